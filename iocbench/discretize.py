@@ -1,0 +1,43 @@
+"""Discretisation: the system's discrete map x_{k+1} = f(x_k, u_k) at Ts as a compiled CasADi Function.
+
+Built once per (system, Ts) and cached (``discrete_function``); RK4 or Euler comes from the system
+(``System.discrete``), or the system overrides ``discrete`` to be given directly in discrete time.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+
+import casadi as ca
+
+_CACHE: dict = {}
+
+
+def symbols(system):
+    """Symbolic state (n,) and input (m,) SX vectors."""
+    return ca.SX.sym("x", system.n), ca.SX.sym("u", system.m)
+
+
+def discrete_function(system, Ts: float) -> ca.Function:
+    """f(x, u) -> x_next (n,), cached per (system.key(), Ts)."""
+    if not Ts > 0:
+        raise ValueError(f"Ts={Ts!r} must be > 0 seconds")
+    key = (system.key(), float(Ts))
+    if key not in _CACHE:
+        x, u = symbols(system)
+        xn = system.discrete(x, u, float(Ts))
+        if xn.shape != (system.n, 1):
+            raise ValueError(f"system {system.name!r}: discrete map has shape {xn.shape}, expected ({system.n}, 1)")
+        _CACHE[key] = ca.Function("f", [x, u], [xn], ["x", "u"], ["x_next"])
+    return _CACHE[key]
+
+
+def simulate(system, Ts: float, x0, U):
+    """Roll the discrete map out: x0 (n,), U (N, m) -> X (N+1, n)."""
+    import numpy as np
+    f = discrete_function(system, Ts)
+    U = np.asarray(U, dtype=float)
+    X = np.empty((U.shape[0] + 1, system.n))
+    X[0] = x0
+    for k in range(U.shape[0]):
+        X[k + 1] = np.asarray(f(X[k], U[k])).ravel()
+    return X

@@ -1,0 +1,51 @@
+"""Synthetic demonstrations by Bellman segments (DESIGN.md protocol step 1).
+
+For each demo: x0 ~ Uniform(system.x0_low, x0_high); solve the forward problem over N + tail steps
+with a free terminal state and Theta(t_k), t_k = t0 + k Ts; keep the first N steps. By Bellman's
+principle the kept segment is optimal for the shortest-path problem with its own endpoints
+(paper eq. timedependentshortestpathopti). Deterministic in ``seed``; observation noise uses an
+independent stream, so the noise-free trajectories do not depend on ``noise``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from iocbench.data import Demonstrations
+from iocbench.ocp import solve_shortest_path
+
+
+def generate_demos(system, profile, Ts: float, N: int, count: int, seed, noise: float = 0.0,
+                   tail: int | None = None, t0: float = 0.0, solver: str = "auto") -> Demonstrations:
+    """``count`` demonstrations of N steps at Ts [s]; noise is the std of Gaussian observation noise.
+
+    Returns Demonstrations with x (count, N+1, n), u (count, N, m), t (count, N+1), and the true
+    theta (count, N, q). Raises RuntimeError naming the demo when a forward solve fails.
+    """
+    if not Ts > 0:
+        raise ValueError(f"Ts={Ts!r} must be > 0")
+    if int(N) != N or N < 2:
+        raise ValueError(f"N={N!r} must be an integer >= 2")
+    if int(count) != count or count < 1:
+        raise ValueError(f"count={count!r} must be an integer >= 1")
+    if not noise >= 0:
+        raise ValueError(f"noise={noise!r} must be >= 0")
+    N, count = int(N), int(count)
+    tail = N if tail is None else int(tail)
+    seq = np.random.SeedSequence(seed)
+    rng_x0, rng_noise = (np.random.default_rng(s) for s in seq.spawn(2))
+    low, high = np.asarray(system.x0_low, float), np.asarray(system.x0_high, float)
+    t_long = t0 + Ts * np.arange(N + tail)
+    theta_long = system.true_theta(profile, t_long)
+    X = np.empty((count, N + 1, system.n))
+    U = np.empty((count, N, system.m))
+    for d in range(count):
+        x0 = rng_x0.uniform(low, high)
+        sol = solve_shortest_path(system, Ts, x0, None, theta_long, solver=solver, terminal="free")
+        if not sol.ok:
+            raise RuntimeError(f"demo {d} (seed {seed!r}, system {system.name}): forward solve failed: {sol.status}")
+        X[d], U[d] = sol.X[: N + 1], sol.U[:N]
+    t = np.tile(t0 + Ts * np.arange(N + 1), (count, 1))
+    demos = Demonstrations(X, U, t, tuple(system.state_names), tuple(system.input_names), float(Ts),
+                           np.tile(theta_long[:N], (count, 1, 1)), tuple(system.weight_names),
+                           {"system": system.name, "seed": seed, "noise": 0.0, "tail": tail})
+    return demos.with_noise(noise, rng_noise)

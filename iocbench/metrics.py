@@ -1,0 +1,50 @@
+"""Scores of an estimate.
+
+validation_error: paper eq. validationerror. For each demo d, forward-solve the shortest-path problem
+with Theta_hat at the demo's stage times and its endpoints (x_d(0), x_d(N)), then
+    e_v = 1/D sum_d sqrt( 1/N sum_{k=0}^{N-1} ||x_hat_d(k) - x_d(k)||^2 + ||u_hat_d(k) - u_d(k)||^2 ),
+in the units of the states and inputs. A failed forward solve scores inf (and is counted).
+
+weight_error: max and RMS of |Theta_hat(t) - Theta(t)| over the given times, divided by max |Theta|.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from iocbench.ocp import solve_shortest_path
+
+
+def validation_report(system, demos, theta_fn, solver: str = "auto") -> dict:
+    """{"error": e_v, "per_demo": (D,), "failed": count, "status": [..]} for ``theta_fn(t) -> (len(t), q)``."""
+    per, status = np.empty(demos.D), []
+    for d in range(demos.D):
+        theta = np.asarray(theta_fn(demos.t[d, :-1]), dtype=float)
+        if theta.shape != (demos.N, system.q) or not np.all(np.isfinite(theta)):
+            per[d] = np.inf
+            status.append(f"theta has shape {theta.shape} or is not finite")
+            continue
+        sol = solve_shortest_path(system, demos.Ts, demos.x[d, 0], demos.x[d, -1], theta, solver=solver)
+        status.append(sol.status)
+        if not sol.ok:
+            per[d] = np.inf
+            continue
+        dx = sol.X[:-1] - demos.x[d, :-1]
+        du = sol.U - demos.u[d]
+        per[d] = np.sqrt(np.mean(np.sum(dx**2, axis=1) + np.sum(du**2, axis=1)))
+    return {"error": float(per.mean()), "per_demo": per,
+            "failed": sum(s != "ok" for s in status), "status": status}
+
+
+def validation_error(system, demos, theta_fn, solver: str = "auto") -> float:
+    """Paper eq. validationerror (see module docstring)."""
+    return validation_report(system, demos, theta_fn, solver)["error"]
+
+
+def weight_error(theta_hat: np.ndarray, theta_true: np.ndarray) -> dict:
+    """{"max": ..., "rms": ...} of |theta_hat - theta_true| (both (T, q)), relative to max |theta_true|."""
+    theta_hat, theta_true = np.asarray(theta_hat, float), np.asarray(theta_true, float)
+    if theta_hat.shape != theta_true.shape:
+        raise ValueError(f"theta shapes differ: {theta_hat.shape} vs {theta_true.shape}")
+    scale = np.max(np.abs(theta_true))
+    diff = np.abs(theta_hat - theta_true)
+    return {"max": float(diff.max() / scale), "rms": float(np.sqrt(np.mean(diff**2)) / scale)}

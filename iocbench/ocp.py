@@ -1,0 +1,213 @@
+"""Forward optimal control: the shortest-path problem (paper eq. timedependentshortestpathopti).
+
+    min_{X, U} sum_{i=0}^{N-1} Theta_i . phi(x_i, u_i)
+    s.t. x_{i+1} = f(x_i, u_i), g(x_i, u_i) <= 0, x_0 = x0, x_N = xN   (x_N free if terminal="free")
+
+Theta_i = Theta(t_i) is time-varying (N, q). Two solvers, both built once per (system, N, Ts,
+terminal) and reused across calls:
+- :class:`IpoptSolver`: CasADi + Ipopt, multiple shooting, any system and constraints;
+- :class:`LQSolver`: exact sparse KKT solve for affine dynamics and quadratic features with no active
+  constraints (the caller falls back to Ipopt when the unconstrained solution violates g <= 0).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from iocbench.discretize import discrete_function, symbols
+
+IPOPT_OPTIONS = {"ipopt.tol": 1e-12, "ipopt.acceptable_tol": 1e-9, "ipopt.max_iter": 500,
+                 "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}
+
+
+@dataclass
+class OCPSolution:
+    """X (N+1, n), U (N, m); status 'ok' or the solver's message; lam (N, P) constraint multipliers."""
+    X: np.ndarray
+    U: np.ndarray
+    status: str
+    iterations: int
+    solver: str
+    lam: np.ndarray | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+
+_CACHE: dict = {}
+
+
+def _cached(cls, system, N: int, Ts: float, terminal: str):
+    if N < 1:
+        raise ValueError(f"N={N!r} must be >= 1")
+    if terminal not in ("fixed", "free"):
+        raise ValueError(f"terminal={terminal!r}: choose 'fixed' or 'free'")
+    key = (cls.__name__, system.key(), int(N), float(Ts), terminal)
+    if key not in _CACHE:
+        _CACHE[key] = cls(system, int(N), float(Ts), terminal)
+    return _CACHE[key]
+
+
+class IpoptSolver:
+    """Multiple-shooting NLP; parameters x0, xN, Theta (q, N). Use :func:`ipopt_solver` (cached)."""
+
+    def __init__(self, system, N, Ts, terminal):
+        self.system, self.N, self.Ts, self.terminal = system, N, Ts, terminal
+        n, m, q = system.n, system.m, system.q
+        f = discrete_function(system, Ts)
+        xs, us = symbols(system)
+        phi = ca.Function("phi", [xs, us], [system.features(xs, us)])
+        gfun = ca.Function("g", [xs, us], [system.constraints(xs, us)])
+        self.P = gfun.size1_out(0)
+        X = ca.SX.sym("X", n, N + 1)
+        U = ca.SX.sym("U", m, N)
+        x0, xN, Th = ca.SX.sym("x0", n), ca.SX.sym("xN", n), ca.SX.sym("Theta", q, N)
+        stage = phi.map(N)(X[:, :N], U)                           # (q, N)
+        cost = ca.sum2(ca.sum1(Th * stage))
+        cons = [X[:, 0] - x0, ca.vec(f.map(N)(X[:, :N], U) - X[:, 1:])]
+        if terminal == "fixed":
+            cons.append(X[:, N] - xN)
+        n_eq = sum(c.shape[0] for c in cons)
+        if self.P:
+            cons.append(ca.vec(gfun.map(N)(X[:, :N], U)))
+        w = ca.vertcat(ca.vec(X), ca.vec(U))
+        self.n_eq = n_eq
+        self.lbg = np.r_[np.zeros(n_eq), np.full(self.P * N, -np.inf)]
+        self.ubg = np.zeros(n_eq + self.P * N)
+        nlp = {"x": w, "p": ca.vertcat(x0, xN, ca.vec(Th)), "f": cost, "g": ca.vertcat(*cons)}
+        self.solver = ca.nlpsol("spp", "ipopt", nlp, IPOPT_OPTIONS)
+
+    def solve(self, x0, xN, theta, guess: OCPSolution | None = None) -> OCPSolution:
+        n, m, N = self.system.n, self.system.m, self.N
+        x0 = np.asarray(x0, float)
+        xN = x0 if xN is None else np.asarray(xN, float)
+        theta = np.asarray(theta, float).reshape(N, self.system.q)
+        if guess is None:
+            s = np.linspace(0, 1, N + 1)[:, None]
+            X0 = (1 - s) * x0 + s * xN
+            U0 = np.zeros((N, m))
+        else:
+            X0, U0 = guess.X, guess.U
+        p = np.r_[x0, xN, theta.T.ravel(order="F")]
+        res = self.solver(x0=np.r_[X0.ravel(), U0.ravel()], p=p, lbg=self.lbg, ubg=self.ubg)
+        stats = self.solver.stats()
+        w = np.asarray(res["x"]).ravel()
+        X = w[: n * (N + 1)].reshape(N + 1, n)
+        U = w[n * (N + 1):].reshape(N, m)
+        lam = np.asarray(res["lam_g"]).ravel()[self.n_eq:].reshape(N, self.P) if self.P else None
+        status = "ok" if stats["success"] else str(stats["return_status"])
+        return OCPSolution(X, U, status, int(stats.get("iter_count", -1)), "ipopt", lam)
+
+
+class LQSolver:
+    """Exact solve for affine f(x, u) = A x + B u + c and quadratic phi, via one sparse KKT system.
+
+    phi_j(z) = 1/2 z^T H_j z + l_j^T z + c_j with z = (x, u); the stage Hessian is sum_j Theta_ij H_j.
+    Raises ValueError at construction when the system is not linear-quadratic.
+    """
+
+    def __init__(self, system, N, Ts, terminal):
+        self.system, self.N, self.Ts, self.terminal = system, N, Ts, terminal
+        xs, us = symbols(system)
+        z = ca.vertcat(xs, us)
+        fx = discrete_function(system, Ts)(xs, us)
+        phi = system.features(xs, us)
+        if not ca.is_linear(fx, z):
+            raise ValueError(f"system {system.name!r} is not linear at Ts={Ts}")
+        if not all(ca.is_quadratic(phi[j], z) for j in range(phi.shape[0])):
+            raise ValueError(f"system {system.name!r} has non-quadratic features")
+        zero = np.zeros(z.shape[0])
+        ev = lambda e: np.asarray(ca.Function("e", [z], [e])(zero), dtype=float)
+        AB = ev(ca.jacobian(fx, z))
+        self.A, self.B, self.c = AB[:, :system.n], AB[:, system.n:], ev(fx).ravel()
+        self.H = np.stack([ev(ca.hessian(phi[j], z)[0]) for j in range(system.q)])     # (q, nz, nz)
+        self.l = np.stack([ev(ca.gradient(phi[j], z)).ravel() for j in range(system.q)])  # (q, nz)
+        g = system.constraints(xs, us)
+        self.gfun = ca.Function("g", [xs, us], [g]) if g.shape[0] else None
+        self._C, self._factor_key, self._factor = self._constraints(), None, None
+
+    def _constraints(self):
+        """Equality constraint matrix over w = [x_0, u_0, ..., x_{N-1}, u_{N-1}, x_N]."""
+        n, m, N = self.system.n, self.system.m, self.N
+        nz, nw = n + m, N * (n + m) + n
+        rows = [sp.hstack([sp.eye(n), sp.csr_matrix((n, nw - n))])]
+        blk = sp.hstack([-sp.csr_matrix(self.A), -sp.csr_matrix(self.B), sp.eye(n)])
+        for i in range(N):
+            rows.append(sp.hstack([sp.csr_matrix((n, i * nz)), blk,
+                                   sp.csr_matrix((n, nw - i * nz - nz - n))]))
+        if self.terminal == "fixed":
+            rows.append(sp.hstack([sp.csr_matrix((n, nw - n)), sp.eye(n)]))
+        return sp.vstack(rows).tocsc()
+
+    def _factorize(self, theta):
+        key = theta.tobytes()
+        if key != self._factor_key:
+            n = self.system.n
+            Hs = np.einsum("ij,jab->iab", theta, self.H)
+            H = sp.block_diag([*Hs, sp.csr_matrix((n, n))])
+            C = self._C
+            K = sp.bmat([[H, C.T], [C, None]]).tocsc()
+            self._factor, self._factor_key = spla.splu(K), key
+        return self._factor
+
+    def solve(self, x0, xN, theta, guess=None) -> OCPSolution:
+        n, m, N = self.system.n, self.system.m, self.N
+        theta = np.ascontiguousarray(theta, dtype=float).reshape(N, self.system.q)
+        rhs_eq = [np.asarray(x0, float)] + [self.c] * N
+        if self.terminal == "fixed":
+            rhs_eq.append(np.asarray(xN, float))
+        lin = np.r_[(theta @ self.l).ravel(), np.zeros(n)]
+        try:
+            sol = self._factorize(theta).solve(np.r_[-lin, np.concatenate(rhs_eq)])
+        except RuntimeError as exc:   # singular KKT matrix (e.g. Theta not positive)
+            return OCPSolution(np.full((N + 1, n), np.nan), np.full((N, m), np.nan), f"singular: {exc}", 0, "lq")
+        w = sol[: N * (n + m) + n]
+        stages = w[: N * (n + m)].reshape(N, n + m)
+        X = np.vstack([stages[:, :n], w[None, N * (n + m):]])
+        U = stages[:, n:]
+        status = "ok" if np.all(np.isfinite(w)) else "not finite"
+        if status == "ok" and self.gfun is not None:
+            g = np.asarray(self.gfun.map(N)(X[:N].T, U.T))
+            if np.any(g > 1e-9):
+                status = "constraints active"
+        return OCPSolution(X, U, status, 1, "lq")
+
+
+def ipopt_solver(system, N, Ts, terminal="fixed") -> IpoptSolver:
+    return _cached(IpoptSolver, system, N, Ts, terminal)
+
+
+def lq_solver(system, N, Ts, terminal="fixed") -> LQSolver | None:
+    """The cached LQ solver, or None when the system is not linear-quadratic."""
+    try:
+        return _cached(LQSolver, system, N, Ts, terminal)
+    except ValueError:
+        return None
+
+
+def solve_shortest_path(system, Ts, x0, xN, theta, solver="auto", terminal="fixed") -> OCPSolution:
+    """Solve the shortest-path problem; theta (N, q) at the stage times.
+
+    solver: "ipopt", "lq" or "auto" (LQ when applicable and its solution satisfies the constraints,
+    else Ipopt warm-started from it).
+    """
+    theta = np.asarray(theta, dtype=float)
+    N = theta.shape[0]
+    if solver not in ("auto", "ipopt", "lq"):
+        raise ValueError(f"solver={solver!r}: choose 'auto', 'ipopt' or 'lq'")
+    guess = None
+    if solver in ("auto", "lq"):
+        lq = lq_solver(system, N, Ts, terminal)
+        if lq is None and solver == "lq":
+            raise ValueError(f"system {system.name!r} is not linear-quadratic; use solver='ipopt'")
+        if lq is not None:
+            sol = lq.solve(x0, xN, theta)
+            if sol.ok or solver == "lq":
+                return sol
+            guess = sol if np.all(np.isfinite(sol.X)) else None
+    return ipopt_solver(system, N, Ts, terminal).solve(x0, xN, theta, guess)

@@ -1,0 +1,149 @@
+"""The system contract: a model (dynamics, features, constraints, true weights), no solvers.
+
+A system is a class with class attributes describing it and methods returning CasADi expressions.
+Subclass :class:`System`, put the file in ``systems/`` (found by discovery) or anywhere and refer to
+it as ``path/to/file.py:ClassName``.
+
+Shapes: state x (n,), input u (m,), features phi(x, u) (q,), constraints g(x, u) (P,) with g <= 0.
+Units are SI; time in seconds.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import casadi as ca
+import numpy as np
+
+
+class System:
+    """Base class of every system. Physical parameters are constructor keyword arguments.
+
+    Class attributes a subclass sets:
+        name: registry name (str)
+        state_names, state_units, input_names, input_units: tuples of str
+        parameters: dict of physical parameter defaults {name: value}; documented in the docstring
+        weights: true constant weights {weight_name: value} (paper Table "Cost parameters");
+            the time-varying one holds its nominal value, used by profile ``constant``
+        varying: name of the time-varying weight
+        x0_low, x0_high: default initial-state range (n,) for demonstrations
+        u_low, u_high: input boxes (m,) or None (default: unconstrained); -inf/inf entries are free
+        discretization: "rk4" (default) or "euler"; ignored if ``discrete`` is overridden
+    """
+
+    name: ClassVar[str] = "system"
+    state_names: ClassVar[tuple[str, ...]] = ()
+    state_units: ClassVar[tuple[str, ...]] = ()
+    input_names: ClassVar[tuple[str, ...]] = ()
+    input_units: ClassVar[tuple[str, ...]] = ()
+    parameters: ClassVar[dict[str, float]] = {}
+    weights: ClassVar[dict[str, float]] = {}
+    varying: ClassVar[str | None] = None
+    x0_low: ClassVar[tuple[float, ...]] = ()
+    x0_high: ClassVar[tuple[float, ...]] = ()
+    u_low: ClassVar[tuple[float, ...] | None] = None
+    u_high: ClassVar[tuple[float, ...] | None] = None
+    discretization: ClassVar[str] = "rk4"
+
+    def __init__(self, **params: Any):
+        unknown = sorted(set(params) - set(self.parameters) - {"u_low", "u_high", "discretization"})
+        if unknown:
+            raise ValueError(
+                f"system {self.name!r}: unknown parameter(s) {unknown}; "
+                f"known: {sorted(self.parameters)} plus u_low, u_high, discretization")
+        self.params = {**self.parameters, **{k: v for k, v in params.items() if k in self.parameters}}
+        for key, value in self.params.items():
+            if not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"system {self.name!r}: parameter {key}={value!r} must be a finite number")
+        self.u_low_ = self._box(params.get("u_low", self.u_low), -np.inf, "u_low")
+        self.u_high_ = self._box(params.get("u_high", self.u_high), np.inf, "u_high")
+        if np.any(self.u_low_ >= self.u_high_):
+            raise ValueError(f"system {self.name!r}: u_low must be below u_high, got "
+                             f"{self.u_low_.tolist()} and {self.u_high_.tolist()}")
+        self.discretization_ = params.get("discretization", self.discretization)
+        if self.discretization_ not in ("rk4", "euler"):
+            raise ValueError(f"system {self.name!r}: discretization={self.discretization_!r}; "
+                             "choose 'rk4' or 'euler'")
+
+    def _box(self, value, default, label):
+        if value is None:
+            return np.full(self.m, default)
+        arr = np.asarray(value, dtype=float).reshape(-1)
+        if arr.shape != (self.m,):
+            raise ValueError(f"system {self.name!r}: {label} needs {self.m} entries, got {arr.shape[0]}")
+        return arr
+
+    # ---- sizes and names -------------------------------------------------------------
+    @property
+    def n(self) -> int:
+        return len(self.state_names)
+
+    @property
+    def m(self) -> int:
+        return len(self.input_names)
+
+    @property
+    def weight_names(self) -> tuple[str, ...]:
+        """Names of the q cost weights, one per feature (default: the state then input names)."""
+        return tuple(self.weights) if self.weights else self.state_names + self.input_names
+
+    @property
+    def q(self) -> int:
+        return len(self.weight_names)
+
+    # ---- the model ---------------------------------------------------------------------
+    def dynamics(self, x, u):
+        """Continuous dynamics x_dot = f_c(x, u) as a CasADi expression (n,)."""
+        raise NotImplementedError(f"system {self.name!r} defines neither dynamics nor discrete")
+
+    def discrete(self, x, u, Ts: float):
+        """Discrete map x_{k+1} = f(x_k, u_k) at sampling time Ts [s].
+
+        Default: one explicit RK4 (or Euler) step of :meth:`dynamics`. Override to give a
+        discrete-time system directly.
+        """
+        f = self.dynamics
+        if self.discretization_ == "euler":
+            return x + Ts * f(x, u)
+        k1 = f(x, u)
+        k2 = f(x + Ts / 2 * k1, u)
+        k3 = f(x + Ts / 2 * k2, u)
+        k4 = f(x + Ts * k3, u)
+        return x + Ts / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+    def features(self, x, u):
+        """Cost features phi(x, u) (q,); default: squares of every state then every input."""
+        return ca.vertcat(x, u) ** 2
+
+    def constraints(self, x, u):
+        """Known inequality constraints g(x, u) <= 0 (P,); default: the finite input boxes."""
+        rows = [u[j] - self.u_high_[j] for j in range(self.m) if np.isfinite(self.u_high_[j])]
+        rows += [self.u_low_[j] - u[j] for j in range(self.m) if np.isfinite(self.u_low_[j])]
+        return ca.vertcat(*rows) if rows else ca.SX(0, 1)
+
+    # ---- the truth ---------------------------------------------------------------------
+    def true_theta(self, profile, t) -> np.ndarray:
+        """True Theta(t) (len(t), q): the constant weights, with ``varying`` replaced by profile(t)."""
+        t = np.asarray(t, dtype=float).reshape(-1)
+        base = np.array([self.weights[w] for w in self.weight_names], dtype=float)
+        theta = np.tile(base, (t.size, 1))
+        if profile is not None and self.varying is not None:
+            theta[:, self.weight_names.index(self.varying)] = np.broadcast_to(profile(t), t.shape)
+        return theta
+
+    def describe(self) -> dict:
+        """JSON-able description: names, units, parameters, weights, boxes (for listings, provenance)."""
+        return {
+            "name": self.name, "class": f"{type(self).__module__}.{type(self).__qualname__}",
+            "states": dict(zip(self.state_names, self.state_units)),
+            "inputs": dict(zip(self.input_names, self.input_units)),
+            "parameters": dict(self.params), "weights": dict(self.weights), "varying": self.varying,
+            "x0_low": list(self.x0_low), "x0_high": list(self.x0_high),
+            "u_low": self.u_low_.tolist(), "u_high": self.u_high_.tolist(),
+            "discretization": self.discretization_,
+        }
+
+    def key(self) -> tuple:
+        """Hashable identity of this configured system (class, parameters, boxes, discretization)."""
+        return (type(self).__module__, type(self).__qualname__, tuple(sorted(self.params.items())),
+                tuple(self.u_low_), tuple(self.u_high_), self.discretization_)

@@ -1,0 +1,1 @@
+"""Registered IOC methods, one file each; found by discovery (``iocbench.plugins``), no central list."""

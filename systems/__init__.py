@@ -1,0 +1,1 @@
+"""Registered systems, one file each; found by discovery (``iocbench.plugins``), no central list."""
