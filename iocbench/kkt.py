@@ -164,5 +164,5 @@ def build_kkt(system, demos, active_tol: float = 1e-6) -> KKTStructure:
     kkt = KKTStructure(demos.t[:, :N].copy(), M, JN, Q, None, g, G, g >= -active_tol, [])
     kkt.Mp = kkt.project(M)
     Gact = [G[d][kkt.active[d]].T for d in range(D)]          # (Nm, a_d)
-    kkt.Gp = [kkt.project(Ga[None])[0] if Ga.shape[1] else Ga for Ga in Gact]
+    kkt.Gp = [Ga - Q[d] @ (Q[d].T @ Ga) for d, Ga in enumerate(Gact)]   # per-demo projection
     return kkt
