@@ -1,0 +1,152 @@
+"""Core subcommands: ``systems``, ``profiles`` (listings), ``demos`` (generate), ``convert`` (npz <-> csv).
+
+Every error prints one line and exits non-zero; no file is written then (writes are atomic).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+
+def register(sub) -> None:
+    p = sub.add_parser("systems", help="list registered systems with parameters, weights and units")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.set_defaults(func=cmd_systems)
+
+    p = sub.add_parser("profiles", help="list registered weight profiles with their formulas")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.set_defaults(func=cmd_profiles)
+
+    p = sub.add_parser("demos", help="generate synthetic demonstrations (Bellman segments) to .npz/.csv")
+    p.add_argument("--system", required=True, help="registered name or path/to/file.py:ClassName")
+    p.add_argument("--profile", default="constant", help="registered name or path/to/file.py:function")
+    p.add_argument("--Ts", type=float, default=0.1, help="sampling time [s] (default 0.1)")
+    p.add_argument("--N", type=int, default=60, help="steps per demonstration (default 60)")
+    p.add_argument("--count", type=int, default=10, help="number of demonstrations (default 10)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--noise", type=float, default=0.0, help="std of Gaussian observation noise (default 0)")
+    p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
+                   help="system parameter, repeatable; u_low/u_high take comma lists, "
+                        "discretization takes rk4|euler")
+    p.add_argument("--out", required=True, help="output file, .npz or .csv")
+    p.set_defaults(func=cmd_demos)
+
+    p = sub.add_parser("convert", help="validate a demonstration file and write it as .npz or .csv")
+    p.add_argument("input", help="input .npz or .csv")
+    p.add_argument("output", help="output .npz or .csv")
+    p.add_argument("--system", default=None, help="check names against this system (name or file.py:Class)")
+    p.add_argument("--Ts", type=float, default=None, help="sampling time [s] of a CSV input (default: inferred)")
+    p.set_defaults(func=cmd_convert)
+
+
+# ---- listings -----------------------------------------------------------------------------------
+def _system_rows() -> list[dict]:
+    from iocbench.plugins import systems
+    rows = []
+    for name, cls in sorted(systems().items()):
+        info = cls().describe()
+        doc = cls.__doc__ or sys.modules[cls.__module__].__doc__ or ""
+        info["doc"] = doc.strip().splitlines()[0].removeprefix(f"{name}: ") if doc.strip() else ""
+        for key in ("u_low", "u_high"):                  # JSON has no inf: null means unbounded
+            info[key] = [v if math.isfinite(v) else None for v in info[key]]
+        rows.append(info)
+    return rows
+
+
+def cmd_systems(args) -> int:
+    rows = _system_rows()
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    for r in rows:
+        print(f"{r['name']}: {r['doc']}")
+        print("  states: " + ", ".join(f"{k} [{v}]" for k, v in r["states"].items()))
+        print("  inputs: " + ", ".join(f"{k} [{v}]" for k, v in r["inputs"].items()))
+        print("  parameters: " + ", ".join(f"{k}={v:g}" for k, v in r["parameters"].items()))
+        print("  weights: " + ", ".join(f"{k}={v:g}" for k, v in r["weights"].items())
+              + f" (time-varying: {r['varying']})")
+        box = "none" if all(v is None for v in r["u_low"] + r["u_high"]) else \
+            f"{[-math.inf if v is None else v for v in r['u_low']]} .. " \
+            f"{[math.inf if v is None else v for v in r['u_high']]}"
+        print(f"  x0 range: {r['x0_low']} .. {r['x0_high']}; input box: {box}; "
+              f"discretization: {r['discretization']}")
+    return 0
+
+
+def cmd_profiles(args) -> int:
+    from iocbench.plugins import profiles
+    from iocbench.systems.profiles import FORMULAS
+    rows = []
+    for name, fn in profiles().items():
+        doc = (fn.__doc__ or "").strip().splitlines()[0] if fn is not None and fn.__doc__ else ""
+        rows.append({"name": name, "formula": FORMULAS.get(name, doc), "doc": doc})
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        width = max(len(r["name"]) for r in rows)
+        for r in rows:
+            print(f"{r['name']:<{width}}  theta(t) = {r['formula']}")
+    return 0
+
+
+# ---- demos --------------------------------------------------------------------------------------
+def parse_params(items: list[str]) -> dict:
+    """``KEY=VALUE`` strings -> system keyword arguments (floats; lists for u_low/u_high)."""
+    params = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ValueError(f"--param {item!r}: expected KEY=VALUE")
+        try:
+            if key == "discretization":
+                params[key] = value.strip()
+            elif key in ("u_low", "u_high"):
+                params[key] = [float(v) for v in value.split(",")]
+            else:
+                params[key] = float(value)
+        except ValueError:
+            raise ValueError(f"--param {item!r}: {value!r} is not a number") from None
+    return params
+
+
+def cmd_demos(args) -> int:
+    from iocbench.demofiles import save_demos, _suffix
+    from iocbench.generate import generate_demos
+    from iocbench.plugins import get_profile, get_system
+
+    out = Path(args.out)
+    _suffix(out)                                         # reject the file type before any work
+    system = get_system(args.system, **parse_params(args.param))
+    profile = get_profile(args.profile)
+    if profile is not None and not callable(profile):
+        raise ValueError(f"--profile {args.profile!r} is not a callable of t")
+    try:
+        demos = generate_demos(system, profile, args.Ts, args.N, args.count, args.seed, noise=args.noise)
+    except RuntimeError as exc:
+        print(f"iocbench demos: error: {exc}", file=sys.stderr)
+        return 1
+    save_demos(demos, out)
+    print(f"wrote {out}: {demos.D} demos of {system.name}, N={demos.N}, Ts={demos.Ts:g} s, "
+          f"profile {args.profile}, seed {args.seed}, noise {args.noise:g}")
+    return 0
+
+
+# ---- convert ------------------------------------------------------------------------------------
+def cmd_convert(args) -> int:
+    from iocbench.demofiles import load_demos, save_demos, _suffix
+    from iocbench.plugins import get_system
+
+    src, dst = Path(args.input), Path(args.output)
+    _suffix(dst)
+    system = get_system(args.system) if args.system else None
+    demos = load_demos(src, system=system, Ts=args.Ts)
+    save_demos(demos, dst)
+    note = ""
+    if demos.theta is not None and dst.suffix.lower() == ".csv":
+        note = " (true weights theta are not part of the CSV schema and were dropped)"
+    print(f"wrote {dst}: {demos.D} demos, N={demos.N}, Ts={demos.Ts!r} s{note}")
+    return 0
