@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import tempfile
 import time
 from dataclasses import asdict, dataclass
@@ -137,7 +138,7 @@ class Method:
             raise RuntimeError(f"method {self.name!r} is not fitted")
         return {
             "format": "iocbench-estimate/1", "method": self.name,
-            "method_class": f"{type(self).__module__}:{type(self).__qualname__}",
+            "method_class": class_spec(type(self)),
             "parameters": _jsonable(self.params), "system": _jsonable(self.system_),
             "weight_names": list(self.weight_names_), "normalization": asdict(self.normalization_),
             "extension": self.extension, "t": self.theta_t_.tolist(), "theta": self.theta_.tolist(),
@@ -147,6 +148,15 @@ class Method:
     def to_json(self, path) -> None:
         """Write the estimate atomically (temp file + rename)."""
         write_text_atomic(path, json.dumps(self.to_dict(), indent=1))
+
+
+def class_spec(cls: type) -> str:
+    """``module:Class``, or ``/abs/path/file.py:Class`` for a class loaded from a file by path
+    (its generated module name would not import in another process)."""
+    module = sys.modules.get(cls.__module__)
+    if cls.__module__.startswith("iocbench_user_") and getattr(module, "__file__", None):
+        return f"{module.__file__}:{cls.__qualname__}"
+    return f"{cls.__module__}:{cls.__qualname__}"
 
 
 def write_text_atomic(path, text: str) -> None:
@@ -178,7 +188,11 @@ def estimate_from_dict(d: dict) -> Method:
     try:
         cls = plugins.method_class(d["method"])
     except ValueError:
-        cls = plugins.load_object(d["method_class"])
+        try:
+            cls = plugins.load_object(d["method_class"])
+        except ImportError as exc:
+            raise ValueError(f"estimate's method {d['method']!r} ({d['method_class']!r}) cannot be "
+                             f"loaded: {exc}") from None
     est = cls(**d["parameters"])
     est.set_state(d["model"])
     est.weight_names_ = tuple(d["weight_names"])
@@ -198,3 +212,25 @@ def load_estimate(path) -> Method:
     except (OSError, json.JSONDecodeError) as exc:
         raise ValueError(f"{path}: cannot read estimate: {exc}") from None
     return estimate_from_dict(d)
+
+
+def system_from_description(desc: dict):
+    """Rebuild the configured system of an estimate from its ``System.describe()`` dict.
+
+    The class comes from the registry when the name and class path match, else from the stored
+    ``module.Class`` path; parameters, input boxes and discretization are restored. ValueError when
+    the class cannot be found (e.g. a system loaded from a file: pass it explicitly instead).
+    """
+    from iocbench import plugins
+    path = str(desc.get("class", ""))
+    cls = plugins.systems().get(desc.get("name"))
+    if cls is None or f"{cls.__module__}.{cls.__qualname__}" != path:
+        module, _, qual = path.rpartition(".")
+        try:
+            cls = plugins.load_object(f"{module}:{qual}")
+        except (ImportError, ValueError) as exc:
+            raise ValueError(f"estimate's system {desc.get('name')!r} (class {path!r}) cannot be "
+                             f"rebuilt ({exc}); give the system explicitly") from None
+    kwargs = dict(desc.get("parameters", {}))
+    kwargs.update({k: desc[k] for k in ("u_low", "u_high", "discretization") if k in desc})
+    return cls(**kwargs)

@@ -1,0 +1,114 @@
+"""Per-step KKT IOC (Englert et al. 2017): a free weight vector theta_i (q,) for every step index i.
+
+theta_i is shared by all demonstrations at step index i (they must share one time grid). With nu_d
+projected out by the KKT structure (iocbench.kkt), this is the bounded least squares over
+z = [theta_0; ...; theta_{N-1}] (free weights only, the normalised one fixed) and lambda >= 0:
+
+    min  ||A z + C lambda - b||^2 + s * sum_i ||theta_{i+1} - theta_i||^2,
+    s = smooth * trace(A^T A) / p   (p = number of free weights in z),
+
+so ``smooth`` is dimensionless: the smoothing relative to the mean squared column norm of A.
+``nonneg`` adds theta >= 0. Structurally unidentifiable entries (an all-zero column of A, e.g. the
+state weights at step 0, whose state x_0 is fixed) are not estimated: they copy the nearest
+identifiable step of the same weight.
+
+Extension: linear interpolation between training instants, the end values held outside them.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from iocbench.method import Method
+from iocbench.methods.spioc import bounded_lstsq, check_bool
+
+
+def step_times(train, tol: float = 1e-9) -> np.ndarray:
+    """Stage times (N,) shared by every demo; ValueError if the demos' time grids differ."""
+    t = train.t[:, :-1]
+    if np.max(np.abs(t - t[:1])) > tol:
+        raise ValueError("demonstrations have different time grids; this method shares weights "
+                         "by step index and needs one common grid")
+    return t[0].copy()
+
+
+def fill_unidentified(theta: np.ndarray, known: np.ndarray) -> np.ndarray:
+    """Copy, per weight (column), each unknown row from the nearest known row; theta, known (N, q)."""
+    theta = theta.copy()
+    idx = np.arange(theta.shape[0])
+    for j in range(theta.shape[1]):
+        k = idx[known[:, j]]
+        if k.size and k.size < idx.size:
+            nearest = k[np.abs(idx[:, None] - k[None, :]).argmin(axis=1)]
+            theta[:, j] = theta[nearest, j]
+    return theta
+
+
+class PerStepKKT(Method):
+    """Free weights per step index, optionally smoothed (Englert et al. 2017)."""
+
+    name = "per-step-kkt"
+    parameters = {"smooth": 0.0, "nonneg": True}
+    extension = ("linear interpolation between the training instants; the first/last values are "
+                 "held before/after them")
+    invalid_parameters = [{"smooth": -1.0}, {"smooth": "much"}, {"nonneg": "no"}]
+
+    def _validate(self, p: dict) -> None:
+        s = p["smooth"]
+        if isinstance(s, bool) or not isinstance(s, (int, float)) or not np.isfinite(s) or s < 0:
+            raise ValueError(f"method {self.name!r}: parameter smooth={s!r} must be a finite number >= 0")
+        check_bool(p, "nonneg", self.name)
+
+    def skip(self, problem):
+        try:
+            step_times(problem.train)
+        except ValueError as exc:
+            return True, str(exc)
+        return False, ""
+
+    def fit(self, problem) -> "PerStepKKT":
+        start = time.perf_counter()
+        t_steps = step_times(problem.train)
+        kkt, q, j0, v = problem.kkt, problem.system.q, problem.norm_index, problem.normalization.value
+        D, N, Nm = kkt.D, kkt.N, kkt.Mp.shape[1]
+        free = np.array([j for j in range(q) if j != j0])
+        offset = np.zeros((D, N, q))
+        offset[:, :, j0] = v
+        _, b, C = kkt.linear_system(np.zeros((D, N, q, 0)), offset)
+        # linear_system with the identity basis over (step, free weight), formed by slicing
+        A = kkt.Mp[:, :, :, free].reshape(D * Nm, N * free.size)
+        known = np.linalg.norm(A, axis=0) > 0
+        p = A.shape[1]
+        s = float(self.params["smooth"]) * float(np.sum(A * A)) / p
+        rows = [np.hstack([A, C])]
+        rhs = [b]
+        if s > 0 and N > 1:
+            Dm = np.zeros(((N - 1) * free.size, p + C.shape[1]))
+            r = np.arange((N - 1) * free.size)
+            Dm[r, r] = -np.sqrt(s)
+            Dm[r, r + free.size] = np.sqrt(s)
+            rows.append(Dm)
+            rhs.append(np.zeros(Dm.shape[0]))
+        bounded = np.r_[np.full(p, bool(self.params["nonneg"])), np.ones(C.shape[1], bool)]
+        sol, obj = bounded_lstsq(np.vstack(rows), np.concatenate(rhs), bounded)
+        theta = np.full((N, q), v, dtype=float)
+        theta[:, free] = sol[:p].reshape(N, free.size)
+        known_full = np.ones((N, q), bool)
+        known_full[:, free] = known.reshape(N, free.size) | (s > 0)
+        self.t_steps_ = t_steps
+        self.theta_steps_ = fill_unidentified(theta, known_full)
+        return self._finish(problem, start, objective=obj, smoothing_weight=s,
+                            unidentified=int((~known_full).sum()), n_active=int(C.shape[1]))
+
+    def theta(self, t) -> np.ndarray:
+        t = np.asarray(t, dtype=float).reshape(-1)
+        return np.stack([np.interp(t, self.t_steps_, self.theta_steps_[:, j])
+                         for j in range(self.theta_steps_.shape[1])], axis=1)
+
+    def get_state(self) -> dict:
+        return {"t_steps": self.t_steps_.tolist(), "theta_steps": self.theta_steps_.tolist()}
+
+    def set_state(self, state: dict) -> None:
+        self.t_steps_ = np.asarray(state["t_steps"], dtype=float)
+        self.theta_steps_ = np.asarray(state["theta_steps"], dtype=float)

@@ -1,0 +1,180 @@
+"""Sliding-window Kalman filter IOC (paper section "The Intuition of Using a Sliding-window Approach").
+
+Each demonstration is cut into windows of M steps (parameter ``window``; starts every ``stride``
+steps, default stride = M, plus one last window ending at step N if the starts do not reach it).
+By Bellman's principle every window is a shortest-path problem with its own endpoints, so the KKT
+structure of all windowed sub-demonstrations is built in one ``build_kkt`` call. With the weights
+held constant inside window w, the projected residual (terminal multiplier nu eliminated, paper eq.
+timedependentlagrangian) is linear, r = H_w theta_f - y_w, theta_f the q-1 free weights (the
+normalised one is fixed and moved to y_w). The multipliers of constraints active in the window are
+eliminated by projecting onto the orthogonal complement of their Jacobians (their sign is not used).
+Each window's rows, stacked over the demonstrations sharing its step indices, are scaled to unit
+mean squared column norm and compressed by a QR factorisation to a (q-1)-dim measurement.
+
+filterpy's KalmanFilter tracks theta_f across windows with the random walk
+    theta_{w+1} = theta_w + e_w,  e_w ~ N(0, q_process I)   [weight^2 per window]
+    z_w = H_w theta_w + v_w,      v_w ~ N(0, r_meas I)      [relative to the scaled residual]
+from the prior N(v 1, p0 I) (v the normalisation value); ``smoother`` applies the RTS smoother,
+``nonneg`` clips the estimate at 0. The estimate is piecewise constant per window.
+
+Extension: theta(t) holds the estimate of the window whose centre time is nearest to t (inside the
+training span this is the window containing t; outside it, the first or last window).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+
+from iocbench.data import Demonstrations
+from iocbench.kkt import build_kkt
+from iocbench.method import Method
+from iocbench.methods.per_step_kkt import step_times
+from iocbench.methods.spioc import check_bool
+
+
+def window_starts(N: int, window: int, stride: int) -> np.ndarray:
+    """Start step indices of the windows of ``window`` steps over N steps (the last one ends at N)."""
+    starts = list(range(0, N - window + 1, stride))
+    if starts[-1] + window < N:
+        starts.append(N - window)
+    return np.asarray(starts, dtype=int)
+
+
+def cut_windows(demos, starts, window: int) -> Demonstrations:
+    """Stack the windowed sub-demonstrations, window-major: index w * D + d; N = window."""
+    sl = [(d, s) for s in starts for d in range(demos.D)]
+    x = np.stack([demos.x[d, s:s + window + 1] for d, s in sl])
+    u = np.stack([demos.u[d, s:s + window] for d, s in sl])
+    t = np.stack([demos.t[d, s:s + window + 1] for d, s in sl])
+    return Demonstrations(x, u, t, demos.state_names, demos.input_names, demos.Ts,
+                          meta={"windows_of": demos.meta.get("system"), "window": window})
+
+
+def _range_basis(V: np.ndarray) -> np.ndarray | None:
+    """Orthonormal basis (rows, k) of range(V), or None when V has no columns or rank 0."""
+    if V.shape[1] == 0:
+        return None
+    U, s, _ = np.linalg.svd(V, full_matrices=False)
+    keep = s > s.max() * max(V.shape) * np.finfo(float).eps
+    return U[:, keep] if keep.any() else None
+
+
+class SlidingWindowKF(Method):
+    """Kalman-filtered constant-per-window weights (the paper's sliding-window baseline)."""
+
+    name = "sliding-window-kf"
+    parameters = {"window": 20, "stride": None, "q_process": 0.1, "r_meas": 1e-2, "p0": 100.0,
+                  "smoother": False, "nonneg": True}
+    extension = ("piecewise constant per window: theta(t) holds the estimate of the window whose "
+                 "centre is nearest to t (the first/last window before/after the training span)")
+    invalid_parameters = [{"window": 0}, {"window": 2.5}, {"stride": 0}, {"q_process": -1.0},
+                          {"r_meas": 0.0}, {"p0": -2.0}, {"smoother": "yes"}]
+
+    def _validate(self, p: dict) -> None:
+        for key in ("window", "stride"):
+            v = p[key]
+            if key == "stride" and v is None:
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ValueError(f"method {self.name!r}: parameter {key}={v!r} must be an integer >= 1")
+        for key, strict in (("q_process", False), ("r_meas", True), ("p0", True)):
+            v = p[key]
+            ok = not isinstance(v, bool) and isinstance(v, (int, float)) and np.isfinite(v) \
+                and (v > 0 if strict else v >= 0)
+            if not ok:
+                raise ValueError(f"method {self.name!r}: parameter {key}={v!r} must be a finite "
+                                 f"number {'> 0' if strict else '>= 0'}")
+        check_bool(p, "smoother", self.name)
+        check_bool(p, "nonneg", self.name)
+
+    def skip(self, problem):
+        M, N = int(self.params["window"]), problem.train.N
+        if M > N:
+            return True, f"window={M} is longer than the demonstrations (N={N})"
+        sys = problem.system
+        if M * sys.m <= sys.n:
+            return True, (f"window={M} is too short: {M} steps x {sys.m} inputs do not exceed the "
+                          f"{sys.n} terminal-constraint directions, so a window carries no information")
+        try:
+            step_times(problem.train)
+        except ValueError as exc:
+            return True, str(exc)
+        return False, ""
+
+    def fit(self, problem) -> "SlidingWindowKF":
+        start = time.perf_counter()
+        skip, reason = self.skip(problem)
+        if skip:
+            raise ValueError(f"method {self.name!r}: {reason}")
+        M = int(self.params["window"])
+        stride = int(self.params["stride"] or M)
+        train, sys = problem.train, problem.system
+        t_steps = step_times(train)
+        q, j0, v = sys.q, problem.norm_index, problem.normalization.value
+        free = [j for j in range(q) if j != j0]
+        p = q - 1
+        starts = window_starts(train.N, M, stride)
+        wk = build_kkt(sys, cut_windows(train, starts, M))
+        Dw, Mm = wk.D, wk.Mp.shape[1]
+        basis = np.zeros((Dw, M, q, p))
+        basis[:, :, free, np.arange(p)] = 1.0
+        offset = np.zeros((Dw, M, q))
+        offset[:, :, j0] = v
+        A, b, C = wk.linear_system(basis, offset)
+        D = train.D
+        zs, Hs = [], []
+        for w in range(starts.size):
+            rows = slice(w * D * Mm, (w + 1) * D * Mm)
+            H, y, Cw = A[rows], b[rows], C[rows]
+            Cw = Cw[:, np.any(Cw != 0, axis=0)]
+            Uc = _range_basis(Cw)
+            if Uc is not None:                     # eliminate the active-constraint multipliers
+                H, y = H - Uc @ (Uc.T @ H), y - Uc @ (Uc.T @ y)
+            scale = np.sqrt(np.sum(H * H) / p)
+            if scale > 0:
+                H, y = H / scale, y / scale
+            Qr, R = np.linalg.qr(H)
+            Hc, zc = np.zeros((p, p)), np.zeros((p, 1))
+            Hc[:R.shape[0]], zc[:R.shape[0], 0] = R, Qr.T @ y
+            Hs.append(Hc)
+            zs.append(zc)
+        kf = KalmanFilter(dim_x=p, dim_z=p)
+        kf.x = np.full((p, 1), float(v))
+        kf.P = float(self.params["p0"]) * np.eye(p)
+        kf.F = np.eye(p)
+        kf.Q = float(self.params["q_process"]) * np.eye(p)
+        Rs = [float(self.params["r_meas"]) * np.eye(p)] * len(zs)
+        means, covs, _, _ = kf.batch_filter(zs, Hs=Hs, Rs=Rs)
+        if self.params["smoother"]:
+            means, covs, _, _ = kf.rts_smoother(means, covs)
+        est = means[:, :, 0]
+        if self.params["nonneg"]:
+            est = np.maximum(est, 0.0)
+        theta = np.full((starts.size, q), float(v))
+        theta[:, free] = est
+        self.window_starts_ = starts
+        self.window_centers_ = np.array([t_steps[s:s + M].mean() for s in starts])
+        self.theta_windows_ = theta
+        self.theta_std_ = np.sqrt(np.maximum(np.diagonal(covs, axis1=1, axis2=2), 0.0))
+        return self._finish(problem, start, iterations=int(starts.size), n_windows=int(starts.size),
+                            stride=stride, n_active=int(C.shape[1]))
+
+    def theta(self, t) -> np.ndarray:
+        t = np.asarray(t, dtype=float).reshape(-1)
+        c = self.window_centers_
+        idx = np.searchsorted((c[1:] + c[:-1]) / 2, t, side="left") if c.size > 1 \
+            else np.zeros(t.size, int)
+        return self.theta_windows_[idx].copy()
+
+    def get_state(self) -> dict:
+        return {"window_starts": self.window_starts_.tolist(),
+                "window_centers": self.window_centers_.tolist(),
+                "theta_windows": self.theta_windows_.tolist(), "theta_std": self.theta_std_.tolist()}
+
+    def set_state(self, state: dict) -> None:
+        self.window_starts_ = np.asarray(state["window_starts"], dtype=int)
+        self.window_centers_ = np.asarray(state["window_centers"], dtype=float)
+        self.theta_windows_ = np.asarray(state["theta_windows"], dtype=float)
+        self.theta_std_ = np.asarray(state["theta_std"], dtype=float)

@@ -1,0 +1,102 @@
+"""spIOC (Menner et al. 2019; paper eq. shortestpathoptiioc): one constant weight vector theta (q,).
+
+    min_{theta, nu_d, lambda_d}  sum_d || sum_i J_i^T theta + J_N^T nu_d + G_d^T lambda_d ||^2
+    s.t. lambda >= 0 on constraints active at the data, lambda = 0 on inactive ones,
+         theta >= 0 (parameter ``nonneg``), theta[w] = v for the normalised weight (w, v).
+
+nu_d is projected out by the KKT structure (iocbench.kkt), so with Theta_d(t_i) = basis z + offset,
+z the q-1 free weights, this is the bounded linear least squares ||A z + C lambda - b||^2 of
+``kkt.linear_system``, solved exactly (active-set NNLS after eliminating the unbounded columns).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.optimize import nnls
+
+from iocbench.method import Method
+
+
+def bounded_lstsq(A: np.ndarray, b: np.ndarray, nonneg: np.ndarray) -> tuple[np.ndarray, float]:
+    """Exact min ||A x - b||^2 s.t. x[j] >= 0 where ``nonneg[j]``; A (r, p), b (r,) -> (x (p,), ||r||^2).
+
+    Columns are scaled to unit norm (all-zero columns get x = 0); the free columns are eliminated
+    by an orthogonal projection, NNLS solves for the bounded ones, then the free ones follow by
+    (minimum-norm) least squares. No iteration tolerance is involved.
+    """
+    A, b = np.asarray(A, float), np.asarray(b, float)
+    nonneg = np.asarray(nonneg, bool)
+    p = A.shape[1]
+    x = np.zeros(p)
+    norms = np.linalg.norm(A, axis=0)
+    live = norms > 1e-300 * max(1.0, norms.max(initial=0.0))
+    if not live.any():
+        return x, float(b @ b)
+    As = A[:, live] / norms[live]
+    bnd = nonneg[live]
+    z = np.zeros(As.shape[1])
+    Af, Ab = As[:, ~bnd], As[:, bnd]
+    if Af.shape[1]:
+        U, s, _ = np.linalg.svd(Af, full_matrices=False)
+        Uf = U[:, s > s.max() * max(Af.shape) * np.finfo(float).eps]
+    else:
+        Uf = np.zeros((A.shape[0], 0))
+    if Ab.shape[1]:
+        Pb = Ab - Uf @ (Uf.T @ Ab)
+        Pr = b - Uf @ (Uf.T @ b)
+        z[bnd] = nnls(Pb, Pr, maxiter=50 * Ab.shape[1])[0]
+    if Af.shape[1]:
+        z[~bnd] = np.linalg.lstsq(Af, b - Ab @ z[bnd], rcond=None)[0]
+    x[live] = z / norms[live]
+    r = A @ x - b
+    return x, float(r @ r)
+
+
+def check_bool(p: dict, key: str, method: str) -> None:
+    """Raise ValueError unless p[key] is a bool."""
+    if not isinstance(p[key], (bool, np.bool_)):
+        raise ValueError(f"method {method!r}: parameter {key}={p[key]!r} must be true or false")
+
+
+class SpIOC(Method):
+    """Constant weights by the spIOC least squares (paper eq. shortestpathoptiioc)."""
+
+    name = "spioc"
+    parameters = {"nonneg": True}
+    extension = "constant weights: theta(t) is the same vector at every t"
+    invalid_parameters = [{"nonneg": "yes"}, {"nonneg": 1.5}]
+
+    def _validate(self, p: dict) -> None:
+        check_bool(p, "nonneg", self.name)
+
+    def fit(self, problem) -> "SpIOC":
+        start = time.perf_counter()
+        kkt, q, j0 = problem.kkt, problem.system.q, problem.norm_index
+        D, N = kkt.D, kkt.N
+        free = [j for j in range(q) if j != j0]
+        basis = np.zeros((D, N, q, q - 1))
+        basis[:, :, free, np.arange(q - 1)] = 1.0
+        offset = np.zeros((D, N, q))
+        offset[:, :, j0] = problem.normalization.value
+        A, b, C = kkt.linear_system(basis, offset)
+        bounded = np.r_[np.full(q - 1, bool(self.params["nonneg"])), np.ones(C.shape[1], bool)]
+        sol, obj = bounded_lstsq(np.hstack([A, C]), b, bounded)
+        theta = np.empty(q)
+        theta[j0] = problem.normalization.value
+        theta[free] = sol[:q - 1]
+        self.theta_const_ = theta
+        self.lam_ = sol[q - 1:]
+        return self._finish(problem, start, objective=obj,
+                            relative_residual=float(np.sqrt(obj) / max(np.linalg.norm(b), 1e-300)),
+                            n_active=int(C.shape[1]))
+
+    def theta(self, t) -> np.ndarray:
+        t = np.asarray(t, dtype=float).reshape(-1)
+        return np.tile(self.theta_const_, (t.size, 1))
+
+    def get_state(self) -> dict:
+        return {"theta_const": self.theta_const_.tolist()}
+
+    def set_state(self, state: dict) -> None:
+        self.theta_const_ = np.asarray(state["theta_const"], dtype=float)
