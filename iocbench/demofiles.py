@@ -259,7 +259,7 @@ def load_csv(path, system=None, Ts: float | None = None) -> Demonstrations:
     if not path.is_file():
         raise DataError(f"{path}: no such file")
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")   # tolerate a BOM (spreadsheets)
     except (OSError, UnicodeDecodeError) as exc:
         raise DataError(f"{path}: unreadable ({exc})") from None
     rows = list(csv.reader(io.StringIO(text)))

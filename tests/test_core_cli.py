@@ -109,3 +109,13 @@ def test_user_system_from_file_through_cli(tmp_path):
     # the goal enters the features: a pendulum with another goal does not explain these demos
     other = get_system(str(ROOT / PLUGIN), goal=-0.4)
     assert build_kkt(other, demos).residual(demos.theta)["relative"].min() > 1e3 * rel.max()
+
+
+def test_user_profile_from_file(tmp_path):
+    out = tmp_path / "ramp.npz"
+    spec = str(ROOT / "tests/plugins/damped_pendulum.py") + ":ramp"
+    assert main(["demos", "--system", "sys1", "--profile", spec, "--N", "20", "--count", "2",
+                 "--out", str(out)]) == 0
+    demos = load_demos(out)
+    np.testing.assert_array_equal(demos.theta[0, :, -1], 2.0 + 0.5 * demos.t[0, :-1])
+    assert build_kkt(get_system("sys1"), demos).residual(demos.theta)["relative"].max() < 1e-8

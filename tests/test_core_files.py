@@ -240,3 +240,11 @@ def test_failed_write_leaves_nothing(tmp_path, demos, monkeypatch):
     with pytest.raises(OSError, match="disk full"):
         save_demos(demos, tmp_path / "d.npz")
     assert os.listdir(tmp_path) == []
+
+
+def test_csv_with_bom_and_crlf(tmp_path, good, demos):
+    text = good[1].read_text().replace("\n", "\r\n")
+    path = tmp_path / "excel.csv"
+    path.write_bytes(b"\xef\xbb\xbf" + text.encode())
+    back = load_demos(path)
+    assert np.array_equal(back.x, demos.x) and np.array_equal(back.u, demos.u)

@@ -6,6 +6,7 @@ the pendulum to the angle ``goal`` [rad] rather than to the origin.
 Defaults: m = 1 kg, l = 1 m, g = 9.81 m/s^2, c = 0.3 1/s, goal = 0.4 rad.
 """
 import casadi as ca
+import numpy as np
 
 from iocbench.system import System
 
@@ -31,3 +32,8 @@ class DampedPendulum(System):
     def features(self, x, u):
         goal = ca.vertcat(self.params["goal"], 0.0)
         return ca.vertcat((x - goal) ** 2, u ** 2)
+
+
+def ramp(t):
+    """A user weight profile: 2 + 0.5 t (any callable of t [s])."""
+    return 2.0 + 0.5 * np.asarray(t, dtype=float)
