@@ -1,0 +1,81 @@
+"""Execution backends: each is a generator ``(cells) -> (cell, rows)`` in completion order.
+
+- :func:`serial`: in this process, in order (debugging; a timeout cannot be enforced and a crashing
+  cell takes the run down with it);
+- :func:`local`: ``workers`` persistent worker processes (:class:`~iocbench.study.isolate.Worker`),
+  each cell with a deadline enforced by SIGKILL, dead workers replaced;
+- :func:`dask`: an existing Dask distributed scheduler; each task runs its cell in a child process
+  with the same timeout (:func:`~iocbench.study.isolate.run_in_subprocess`); a task whose worker dies
+  is resubmitted by Dask.
+"""
+from __future__ import annotations
+
+import time
+import traceback
+import uuid
+from collections import deque
+from multiprocessing.connection import wait
+
+from iocbench.study.cell import execute_cell, failure_rows
+from iocbench.study.isolate import Worker, run_in_subprocess
+
+
+def serial(cells, timeout=None):
+    for cell in cells:
+        yield cell, execute_cell(cell)
+
+
+def local(cells, workers: int, timeout: float | None = None):
+    if workers < 1:
+        raise ValueError(f"--workers {workers}: the local backend needs at least 1 worker")
+    pending, idle, busy = deque(cells), [], []
+    try:
+        while pending or busy:
+            while pending and len(busy) < workers:
+                w = idle.pop() if idle else Worker()
+                try:
+                    w.submit(pending[0], timeout)
+                except (BrokenPipeError, OSError):
+                    w.close(kill=True)
+                    continue
+                pending.popleft()
+                busy.append(w)
+            deadlines = [w.deadline for w in busy if w.deadline is not None]
+            wait_s = max(0.0, min(deadlines) - time.monotonic()) + 0.01 if deadlines else None
+            wait([x for w in busy for x in w.waitables()], timeout=wait_s)
+            for w in list(busy):
+                cell = w.cell
+                rows = w.poll(timeout)
+                if rows is None:
+                    continue
+                busy.remove(w)
+                if w.alive:
+                    idle.append(w)
+                yield cell, rows
+    finally:
+        for w in busy:
+            w.close(kill=True)
+        for w in idle:
+            w.close()
+
+
+def dask(cells, scheduler: str, timeout: float | None = None):
+    from distributed import Client, as_completed
+    client = Client(scheduler, timeout="30s")
+    try:
+        futures = {}
+        for cell in cells:
+            fut = client.submit(run_in_subprocess, cell, timeout, pure=False,
+                                key=f"iocbench-cell-{cell['key']}-{uuid.uuid4().hex[:8]}")
+            futures[fut] = cell
+        for fut in as_completed(futures):
+            cell = futures.pop(fut)
+            try:
+                rows = fut.result()
+            except Exception as exc:   # noqa: BLE001 - e.g. KilledWorker after repeated worker deaths
+                rows = failure_rows(cell, "failed", f"dask task failed: {type(exc).__name__}: {exc}",
+                                    traceback.format_exc())
+            fut.release()
+            yield cell, rows
+    finally:
+        client.close()

@@ -1,0 +1,378 @@
+"""Study files: parse, validate (before anything runs) and expand into cells.
+
+A study is a TOML file (shipped ones live in ``iocbench/studies/*.toml``)::
+
+    name = "tiny"                      # [A-Za-z0-9_-]+, names the results directory
+    description = "..."                # optional
+    mode = "grid"                      # "grid" (cartesian product, default) or "ablation"
+    systems = ["spring1"]              # names or path/to/file.py:Class (relative to this file)
+    profiles = ["nonlin1", "constant"] # names or path/to/file.py:function
+    Ts = 0.1                           # [s]; a scalar or a list of values
+    N = [20, 40]                       # horizon (steps), >= 2
+    E = [1, 2]                         # optional; passed to methods whose parameters have E
+    D_train = 3                        # numbers of training / validation / test demonstrations
+    D_val = 2
+    D_test = 2
+    noise = 0.0                        # std of observation noise (state and input units), default 0
+    seeds = 3                          # a count (0, 1, 2) or a list of non-negative ints
+    "Ts, N" = [[0.1, 20], [0.05, 40]]  # coupled key: these vary together (instead of Ts, N)
+    evaluate = {"Ts, N" = [[0.05, 20]]} # optional: also score the estimate on NEW demos there
+
+    [base]                             # ablation mode only: the base point of every varied axis
+    N = 20
+
+    [[methods]]                        # one table per method (or methods = ["spioc", ...])
+    name = "spioc"                     # name or path/to/file.py:Class (relative to this file)
+    label = "spIOC"                    # optional display label
+    some_param = [1, 2]                # a list is a grid axis; a list-valued parameter: [[1, 2]]
+
+Grid mode: the cartesian product of all axes x methods x method grids x seeds. Ablation mode: the
+base point plus every axis varied alone (seeds and method grids stay full products).
+``evaluate`` keys are ``Ts``, ``N`` or coupled ``"Ts, N"``; a missing one means "the training value".
+"""
+from __future__ import annotations
+
+import json
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from iocbench import plugins
+from iocbench.study import grid, keys
+
+SHIPPED_DIR = Path(__file__).resolve().parent.parent / "studies"
+
+AXES = ("system", "profile", "Ts", "N", "E", "D_train", "D_val", "D_test", "noise")
+ALIASES = {"systems": "system", "profiles": "profile"}
+REQUIRED = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test")
+TOP_KEYS = {"name", "description", "mode", "seeds", "methods", "evaluate", "base"}
+MODES = ("grid", "ablation")
+
+
+class StudyError(ValueError):
+    """An invalid study file; the message names the file, the key and the value."""
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_num(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def check_value(name: str, v) -> str | None:
+    """Why ``v`` is impossible for parameter ``name`` (None if fine). Names are resolved elsewhere."""
+    if name in ("system", "profile"):
+        return None if isinstance(v, str) and v else "must be a non-empty string"
+    if name == "Ts":
+        return None if _is_num(v) and v > 0 else "must be a number > 0 [s]"
+    if name == "N":
+        return None if _is_int(v) and v >= 2 else "must be an integer >= 2"
+    if name == "E":
+        return None if _is_int(v) and v >= 1 else "must be an integer >= 1"
+    if name in ("D_train", "D_val", "D_test"):
+        return None if _is_int(v) and v >= 1 else "must be an integer >= 1"
+    if name == "noise":
+        return None if _is_num(v) and v >= 0 else "must be a finite number >= 0"
+    return "is not a study parameter"
+
+
+def resolve_spec(spec: str, base_dir: Path) -> str:
+    """Make a ``file.py:Name`` spec absolute (relative to the study file, else to the cwd)."""
+    where, sep, attr = spec.rpartition(":")
+    if not sep or not where.endswith(".py"):
+        return spec
+    path = Path(where).expanduser()
+    if not path.is_absolute():
+        path = base_dir / path if (base_dir / path).exists() else Path.cwd() / path
+    return f"{path.resolve()}:{attr}"
+
+
+@dataclass
+class MethodEntry:
+    spec: str                  # as written in the file
+    resolved: str              # loadable spec (absolute path for file specs)
+    cls: type
+    label: str
+    axes: list                 # grid.Axis over the method's parameters
+
+
+@dataclass
+class Study:
+    name: str
+    path: Path
+    description: str
+    mode: str
+    axes: list                                   # grid.Axis over AXES (canonical names)
+    base: dict                                   # ablation base: names tuple -> value tuple
+    seeds: list[int]
+    methods: list[MethodEntry]
+    evaluate: list[dict]                         # [{"Ts": v|None, "N": v|None}, ...]
+    resolved: dict = field(default_factory=dict)  # system/profile spec -> loadable spec
+
+    def points(self) -> list[dict]:
+        return grid.ablation(self.axes, self.base) if self.mode == "ablation" else grid.product(self.axes)
+
+    def cells(self) -> list[dict]:
+        """Every cell (a JSON-able dict) in a fixed order, duplicates removed, with ``cell_id`` and ``key``."""
+        out, seen = [], set()
+        code_cache: dict = {}
+        for point in self.points():
+            for m in self.methods:
+                for mp in (grid.product(m.axes) if m.axes else [{}]):
+                    params = json.loads(json.dumps({**m.cls.parameters, **mp}, default=_nojson))
+                    E = point.get("E")
+                    if "E" in m.cls.parameters:
+                        if E is not None:
+                            params["E"] = E
+                        E = params["E"]
+                    else:
+                        E = None
+                    for seed in self.seeds:
+                        cell = {"study": self.name, **{k: point.get(k) for k in AXES}, "E": E,
+                                "noise": float(point.get("noise", 0.0)), "Ts": float(point["Ts"]),
+                                "seed": seed, "method": m.cls.name, "method_spec": m.spec,
+                                "method_label": m.label, "method_params": params}
+                        cell["evaluate"] = _eval_points(self.evaluate, cell["Ts"], cell["N"])
+                        cell["_system"] = self.resolved[cell["system"]]
+                        cell["_profile"] = self.resolved[cell["profile"]]
+                        cell["_method"] = m.resolved
+                        ck = (cell["_system"], cell["_profile"], m.resolved)
+                        if ck not in code_cache:
+                            code_cache[ck] = {
+                                "method": plugins.source_hash(m.cls),
+                                "system": plugins.source_hash(plugins.system_class(ck[0])),
+                                "profile": keys.file_hash(plugins.get_profile(ck[1])),
+                                "core": keys.core_hash()}
+                        cell["code"] = code_cache[ck]
+                        cell["cell_id"] = keys.cell_id(cell)
+                        cell["key"] = keys.content_key(cell, cell["code"])
+                        if cell["cell_id"] not in seen:
+                            seen.add(cell["cell_id"])
+                            out.append(cell)
+        return out
+
+
+def _nojson(obj):
+    if isinstance(obj, tuple):
+        return list(obj)
+    if hasattr(obj, "tolist"):
+        return obj.tolist()
+    raise TypeError(f"method parameter value {obj!r} is not JSON-able")
+
+
+def _eval_points(evaluate: list[dict], Ts: float, N: int) -> list[list]:
+    out = []
+    for e in evaluate:
+        pt = [float(Ts if e.get("Ts") is None else e["Ts"]), int(N if e.get("N") is None else e["N"])]
+        if pt not in out and pt != [float(Ts), int(N)]:   # the training point is row 0 already
+            out.append(pt)
+    return out
+
+
+# ---- loading -------------------------------------------------------------------------------
+def shipped() -> dict[str, Path]:
+    """Shipped study files by name (file stem)."""
+    return {p.stem: p for p in sorted(SHIPPED_DIR.glob("*.toml"))}
+
+
+def find_study(spec: str | Path) -> Path:
+    path = Path(spec).expanduser()
+    if path.is_file():
+        return path
+    if str(spec) in shipped():
+        return shipped()[str(spec)]
+    raise StudyError(f"study {str(spec)!r}: no such file and not a shipped study; "
+                     f"shipped: {sorted(shipped())}")
+
+
+def load_study(spec: str | Path) -> Study:
+    """Read and validate a study (a shipped name or a path). Raises StudyError."""
+    path = find_study(spec).resolve()
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise StudyError(f"{path}: not valid TOML: {exc}") from None
+    return parse_study(data, path)
+
+
+def parse_study(data: dict, path: Path) -> Study:
+    def fail(key, value, why):
+        raise StudyError(f"{path}: key {key!r}: value {value!r}: {why}")
+
+    base_dir = path.parent
+    name = data.get("name")
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_-]+", name):
+        fail("name", name, "required; letters, digits, '_' and '-' only")
+    mode = data.get("mode", "grid")
+    if mode not in MODES:
+        fail("mode", mode, f"choose one of {list(MODES)}")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        fail("description", description, "must be a string")
+
+    axes, covered = [], set()
+    for key, value in data.items():
+        if key in TOP_KEYS:
+            continue
+        try:
+            names, points = grid.parse_axis(key, value)
+        except ValueError as exc:
+            raise StudyError(f"{path}: {exc}") from None
+        names = tuple(ALIASES.get(n, n) for n in names)
+        for n in names:
+            if n not in AXES:
+                fail(key, value, f"unknown key {n!r}; known: {sorted(TOP_KEYS | set(AXES) | set(ALIASES))}")
+            if n in covered:
+                fail(key, value, f"parameter {n!r} is given twice (plain and coupled keys overlap)")
+            covered.add(n)
+        for pt in points:
+            for n, v in zip(names, pt):
+                why = check_value(n, v)
+                if why:
+                    fail(key, v, f"{n} {why}")
+        axes.append((names, points))
+    for n in REQUIRED:
+        if n not in covered:
+            fail(n if n not in ("system", "profile") else n + "s", None, "required key is missing")
+
+    # names of systems and profiles must resolve
+    resolved = {}
+    for names, points in axes:
+        for pt in points:
+            for n, v in zip(names, pt):
+                if n in ("system", "profile") and v not in resolved:
+                    resolved[v] = resolve_spec(v, base_dir)
+                    try:
+                        (plugins.system_class if n == "system" else plugins.get_profile)(resolved[v])
+                    except Exception as exc:
+                        fail(n + "s", v, f"unknown {n}: {exc}")
+
+    seeds = data.get("seeds", [0])
+    if _is_int(seeds):
+        if seeds < 1:
+            fail("seeds", seeds, "a count of seeds must be >= 1")
+        seeds = list(range(seeds))
+    if not isinstance(seeds, list) or not seeds:
+        fail("seeds", seeds, "must be a count >= 1 or a non-empty list of integers >= 0")
+    for s in seeds:
+        if not _is_int(s) or s < 0:
+            fail("seeds", s, "seeds must be integers >= 0")
+    if len(set(seeds)) != len(seeds):
+        fail("seeds", seeds, "duplicate seeds")
+
+    base = _parse_base(data.get("base"), axes, mode, fail)
+    evaluate = _parse_evaluate(data.get("evaluate"), fail)
+    methods = _parse_methods(data.get("methods"), base_dir, "E" in covered, fail)
+    study = Study(name, path, description, mode, axes, base, seeds, methods, evaluate, resolved)
+    # methods validate their hyperparameters in __init__ (no work there): try every combination
+    for m in methods:
+        e_values = [None] + sorted({p.get("E") for p in study.points()} - {None})
+        for mp in (grid.product(m.axes) if m.axes else [{}]):
+            for E in e_values if "E" in m.cls.parameters else [None]:
+                params = {**mp, **({"E": E} if E is not None else {})}
+                try:
+                    m.cls(**params)
+                except Exception as exc:
+                    fail(f"methods.{m.spec}", params, f"rejected by the method: {exc}")
+    return study
+
+
+def _parse_base(base, axes, mode, fail) -> dict:
+    if mode != "ablation":
+        if base is not None:
+            fail("base", base, "only allowed with mode = \"ablation\"")
+        return {}
+    if base is not None and not isinstance(base, dict):
+        fail("base", base, "must be a table")
+    base = dict(base or {})
+    out = {}
+    for key, value in base.items():
+        names = tuple(ALIASES.get(n, n) for n in grid.split_key(key))
+        match = [a for a in axes if a[0] == names]
+        if not match:
+            fail(f"base.{key}", value, f"no axis {key!r} in this study; axes: {[', '.join(a[0]) for a in axes]}")
+        pt = tuple(value) if len(names) > 1 and isinstance(value, list) else (value,)
+        if len(pt) != len(names):
+            fail(f"base.{key}", value, f"needs {len(names)} entries")
+        for n, v in zip(names, pt):
+            why = check_value(n, v)
+            if why:
+                fail(f"base.{key}", v, f"{n} {why}")
+        out[names] = pt
+    for names, points in axes:
+        if names not in out:
+            if len(points) > 1:
+                fail("base", base, f"axis {', '.join(names)!r} has {len(points)} values: give its base value")
+            out[names] = points[0]
+    return out
+
+
+def _parse_evaluate(ev, fail) -> list[dict]:
+    if ev is None:
+        return []
+    if not isinstance(ev, dict) or not ev:
+        fail("evaluate", ev, "must be a non-empty table with keys Ts, N or \"Ts, N\"")
+    axes = []
+    for key, value in ev.items():
+        try:
+            names, points = grid.parse_axis(key, value)
+        except ValueError as exc:
+            fail(f"evaluate.{key}", value, str(exc))
+        for n in names:
+            if n not in ("Ts", "N"):
+                fail(f"evaluate.{key}", value, f"unknown evaluation parameter {n!r}; use Ts, N")
+        for pt in points:
+            for n, v in zip(names, pt):
+                why = check_value(n, v)
+                if why:
+                    fail(f"evaluate.{key}", v, f"{n} {why}")
+        axes.append((names, points))
+    if len({n for a in axes for n in a[0]}) != sum(len(a[0]) for a in axes):
+        fail("evaluate", ev, "Ts or N given twice")
+    return grid.product(axes)
+
+
+def _parse_methods(methods, base_dir, study_has_E, fail) -> list[MethodEntry]:
+    if methods is None:
+        fail("methods", None, "required key is missing")
+    if not isinstance(methods, list) or not methods:
+        fail("methods", methods, "must be a non-empty list of names or [[methods]] tables")
+    out = []
+    for i, entry in enumerate(methods):
+        if isinstance(entry, str):
+            entry = {"name": entry}
+        if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
+            fail(f"methods[{i}]", entry, "needs a name (a registered method or path/to/file.py:Class)")
+        spec = entry["name"]
+        resolved = resolve_spec(spec, base_dir)
+        try:
+            cls = plugins.method_class(resolved)
+        except Exception as exc:
+            fail(f"methods[{i}].name", spec, f"unknown method: {exc}")
+        label = entry.get("label", getattr(cls, "name", spec))
+        if not isinstance(label, str):
+            fail(f"methods[{i}].label", label, "must be a string")
+        axes, covered = [], set()
+        for key, value in entry.items():
+            if key in ("name", "label"):
+                continue
+            try:
+                names, points = grid.parse_axis(key, value)
+            except ValueError as exc:
+                fail(f"methods[{i}] ({spec})", value, str(exc))
+            for n in names:
+                if n not in cls.parameters:
+                    fail(f"methods[{i}].{key}", value,
+                         f"unknown parameter {n!r} of method {cls.name!r}; known: {sorted(cls.parameters)}")
+                if n == "E" and study_has_E:
+                    fail(f"methods[{i}].{key}", value, "E is a study axis here; give it at the top level only")
+                if n in covered:
+                    fail(f"methods[{i}].{key}", value, f"parameter {n!r} given twice")
+                covered.add(n)
+            axes.append((names, points))
+        out.append(MethodEntry(spec, resolved, cls, label, axes))
+    return out

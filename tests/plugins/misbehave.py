@@ -1,0 +1,43 @@
+"""Misbehaving test methods: one raises, one hangs, one kills its own process (SIGKILL), one skips."""
+import os
+import signal
+import time
+
+import numpy as np
+
+from iocbench.method import Method
+
+
+class _Base(Method):
+    parameters = {}
+
+    def theta(self, t):
+        return np.ones((np.asarray(t).size, 3))
+
+
+class Raises(_Base):
+    name = "test_raises"
+
+    def fit(self, problem):
+        raise RuntimeError("this method always raises")
+
+
+class Hangs(_Base):
+    name = "test_hangs"
+
+    def fit(self, problem):
+        time.sleep(10_000)
+
+
+class SelfKill(_Base):
+    name = "test_selfkill"
+
+    def fit(self, problem):
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
+class Skips(_Base):
+    name = "test_skips"
+
+    def skip(self, problem):
+        return True, f"not for N={problem.train.N}"
