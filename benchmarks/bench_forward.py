@@ -1,0 +1,42 @@
+"""Forward shortest-path solves (iocbench.ocp, paper eq. timedependentshortestpathopti).
+
+One fixed-endpoint solve per call with the true theta_m1 weights; the solver for (system, N, Ts) is
+built and warmed in setup. ``lq`` is the exact linear-quadratic fast path (sys1 only; sys2 is
+nonlinear and skipped). Each call perturbs theta by 1e-12 relative so that the LQ solver refactorises
+its KKT matrix (the cost of a new Theta, not of a cached factorisation).
+"""
+import numpy as np
+
+from . import TS, demos, system
+
+
+class ForwardSolve:
+    params = (["sys1", "sys2"], ["ipopt", "lq"], [30, 60, 120])
+    param_names = ["system", "solver", "N"]
+    timeout = 300
+
+    def setup(self, system_name, solver, N):
+        from iocbench.ocp import lq_solver, solve_shortest_path
+        self.system = system(system_name)
+        if solver == "lq" and lq_solver(self.system, N, TS) is None:
+            raise NotImplementedError(f"{system_name} is not linear-quadratic: no LQ path")
+        dm = demos(system_name, N, 1, seed=1)
+        self.x0, self.xN, self.theta = dm.x[0, 0], dm.x[0, -1], dm.theta[0]
+        self.solver, self.k = solver, 0
+        sol = solve_shortest_path(self.system, TS, self.x0, self.xN, self.theta, solver=solver)
+        if not sol.ok:
+            raise RuntimeError(f"forward solve failed in setup: {sol.status}")
+        self._solve = solve_shortest_path
+
+    def time_solve(self, system_name, solver, N):
+        self.k += 1
+        theta = self.theta * (1.0 + 1e-12 * self.k)
+        self._solve(self.system, TS, self.x0, self.xN, theta, solver=self.solver)
+
+    def track_state_error(self, system_name, solver, N):
+        """Max |X_hat - X_demo| of the solve at the true weights (should be ~solver tolerance)."""
+        sol = self._solve(self.system, TS, self.x0, self.xN, self.theta, solver=self.solver)
+        dm = demos(system_name, N, 1, seed=1)
+        return float(np.max(np.abs(sol.X - dm.x[0])))
+
+    track_state_error.unit = "m or rad"

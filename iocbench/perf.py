@@ -1,0 +1,247 @@
+"""Performance data layer: asv's JSON results as a tidy table, log-log scaling fits, speed-ups.
+
+Pure functions over files and DataFrames, no plotting (the report draws). Input is asv 0.6's
+results directory (``.asv/results`` in asv.conf.json):
+
+    <results>/benchmarks.json                      benchmark name -> {"unit", "type", "param_names", ...}
+    <results>/<machine>/machine.json               machine description
+    <results>/<machine>/<hash8>-<env>.json         one run: {"commit_hash", "date" (ms since epoch),
+        "result_columns": ["result", "params", "version", "started_at", "duration", "stats_ci_99_a",
+        "stats_ci_99_b", "stats_q_25", "stats_q_75", "stats_number", "stats_repeat", ...],
+        "results": {benchmark: [column values in that order, possibly truncated]}, ...}
+
+``result`` and the ``stats_*`` columns are lists over the Cartesian product of ``params`` (each a list
+of repr() strings), in itertools.product order; ``result`` is None when the benchmark failed and NaN
+when it was skipped (NotImplementedError in setup). Time results are seconds (asv's median over
+samples), peakmem bytes, track_* in the unit the benchmark declares.
+"""
+from __future__ import annotations
+
+import ast
+import itertools
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+COLUMNS = ["benchmark", "params", "value", "unit", "commit", "date", "machine", "status", "type",
+           "q25", "q75", "env"]
+"""Fixed columns of :func:`load_results`; one extra column per asv parameter name follows."""
+
+
+def _literal(text):
+    """asv stores parameter values as repr() strings: "'sys1'" -> 'sys1', "60" -> 60."""
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return text
+
+
+def _read_json(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read asv JSON: {exc}") from None
+
+
+def _status(value) -> str:
+    if value is None:
+        return "failed"
+    if isinstance(value, float) and math.isnan(value):
+        return "skipped"
+    return "ok"
+
+
+def load_results(results_dir=".asv/results") -> pd.DataFrame:
+    """All asv results under ``results_dir`` as one row per (run, benchmark, parameter combination).
+
+    Columns: :data:`COLUMNS` (``params`` a dict name -> value, ``value`` float, NaN unless
+    status == "ok"; ``status`` "ok" | "skipped" | "failed"; ``date`` a UTC pandas Timestamp of the
+    commit as asv recorded it; ``type`` "time" | "peakmemory" | "track"; ``q25``/``q75`` asv's
+    sample quartiles or NaN) then one column per parameter name (``system``, ``N``, ...).
+    Raises ValueError if the directory holds no asv result files.
+    """
+    root = Path(results_dir)
+    if not root.is_dir():
+        raise ValueError(f"asv results directory {str(root)!r} does not exist (run `nox -s bench`)")
+    meta_path = root / "benchmarks.json"
+    meta = _read_json(meta_path) if meta_path.is_file() else {}
+    rows, param_names = [], []
+    files = sorted(p for p in root.glob("*/*.json") if p.name != "machine.json")
+    if not files:
+        raise ValueError(f"no asv result files under {str(root)!r}")
+    for path in files:
+        run = _read_json(path)
+        if "results" not in run or "result_columns" not in run:
+            raise ValueError(f"{path}: not an asv 0.6 result file (no 'results'/'result_columns')")
+        cols = run["result_columns"]
+        machine = run.get("params", {}).get("machine", path.parent.name)
+        date = pd.to_datetime(run.get("date"), unit="ms", utc=True)
+        for name, packed in run["results"].items():
+            rec = dict(zip(cols, packed))
+            info = meta.get(name, {})
+            names = list(info.get("param_names", []))
+            grid = rec.get("params") or []
+            combos = list(itertools.product(*grid)) if grid else [()]
+            if len(names) != len(grid):
+                names = [f"param{i}" for i in range(len(grid))]
+            result = rec.get("result")
+            values = [None] * len(combos) if result is None else list(result)
+            q25 = rec.get("stats_q_25") or [None] * len(combos)
+            q75 = rec.get("stats_q_75") or [None] * len(combos)
+            for combo, value, lo, hi in zip(combos, values, q25, q75):
+                params = {k: _literal(v) for k, v in zip(names, combo)}
+                status = _status(value)
+                rows.append({
+                    "benchmark": name, "params": params,
+                    "value": float(value) if status == "ok" else np.nan,
+                    "unit": info.get("unit"), "commit": run.get("commit_hash"), "date": date,
+                    "machine": machine, "status": status, "type": info.get("type", name.split(".")[-1].split("_")[0]),
+                    "q25": np.nan if lo is None else float(lo), "q75": np.nan if hi is None else float(hi),
+                    "env": run.get("env_name")})
+                param_names += [k for k in params if k not in param_names]
+    clash = sorted(set(param_names) & set(COLUMNS))
+    if clash:
+        raise ValueError(f"asv parameter name(s) {clash} clash with the fixed columns {COLUMNS}")
+    df = pd.DataFrame(rows, columns=COLUMNS)
+    for name in param_names:           # object columns (None where a benchmark lacks the parameter);
+        col = pd.Series([r["params"].get(name) for r in rows], dtype=object, index=df.index)
+        vals = [v for v in col if v is not None]
+        if vals and all(isinstance(v, int) and not isinstance(v, bool) for v in vals):
+            col = col.astype("Int64")    # integer parameters stay integers
+        df[name] = col
+    return df
+
+
+def latest(df: pd.DataFrame) -> pd.DataFrame:
+    """Rows of the most recent run per (machine, benchmark): the newest commit date, then the
+    newest result file read for that commit (asv keeps one file per commit and environment)."""
+    if df.empty:
+        return df
+    newest = df.groupby(["machine", "benchmark"])["date"].transform("max")
+    return df[df["date"] == newest]
+
+
+def loglog_slope(x, y) -> tuple[float, float]:
+    """Least-squares line log(y) = slope * log(x) + intercept (numpy.polyfit on natural logs).
+
+    x, y: positive finite arrays of equal length with at least two distinct x. Returns
+    (slope, intercept); cost ~ x**slope, so slope 1 is linear scaling.
+    """
+    x, y = np.asarray(x, dtype=float).ravel(), np.asarray(y, dtype=float).ravel()
+    if x.shape != y.shape:
+        raise ValueError(f"x and y differ in length: {x.size} vs {y.size}")
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(x > 0) and np.all(y > 0)):
+        raise ValueError("loglog_slope needs positive finite x and y")
+    if np.unique(x).size < 2:
+        raise ValueError(f"loglog_slope needs at least two distinct x, got {np.unique(x).tolist()}")
+    slope, intercept = np.polyfit(np.log(x), np.log(y), 1)
+    return float(slope), float(intercept)
+
+
+def scaling_table(df: pd.DataFrame, benchmark: str, size=("N", "D"), by=("system",)) -> pd.DataFrame:
+    """Fitted log-log slope of ``benchmark``'s value against the product of the ``size`` columns.
+
+    Uses the successful rows of the latest run (:func:`latest`), grouped by ``by``. Returns one row
+    per group: the ``by`` columns, ``x`` (e.g. "N*D"), ``slope``, ``intercept``, ``points``, ``x_min``,
+    ``x_max``; plus ``slope_<col>`` for each size column, the slope against that column alone at the
+    other size columns' most common value (NaN when fewer than two distinct values there).
+    """
+    size, by = list(size), list(by)
+    sel = latest(df[(df["benchmark"] == benchmark) & (df["status"] == "ok")])
+    if sel.empty:
+        raise ValueError(f"no successful results for benchmark {benchmark!r}")
+    missing = [c for c in size + by if c not in sel.columns]
+    if missing:
+        raise ValueError(f"benchmark {benchmark!r} has no parameter(s) {missing}")
+    out = []
+    for key, grp in (sel.groupby(by) if by else [((), sel)]):
+        key = key if isinstance(key, tuple) else (key,)
+        x = np.prod(grp[size].to_numpy(dtype=float), axis=1)
+        slope, intercept = loglog_slope(x, grp["value"])
+        row = {**dict(zip(by, key)), "x": "*".join(size), "slope": slope, "intercept": intercept,
+               "points": len(grp), "x_min": float(x.min()), "x_max": float(x.max())}
+        for col in size:
+            others = [c for c in size if c != col]
+            part = grp
+            for c in others:
+                part = part[part[c] == part[c].mode().iloc[0]]
+            row[f"slope_{col}"] = (loglog_slope(part[col], part["value"])[0]
+                                   if part[col].nunique() >= 2 else np.nan)
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+def speedup_table(df: pd.DataFrame, benchmark: str = "bench_ttd.TTDSolvers.time_fit",
+                  param: str = "solver", fast: str = "varpro", slow: str = "ipopt",
+                  accuracy: str | None = "bench_ttd.TTDAcceptance.track_validation_error") -> pd.DataFrame:
+    """Speed-up of ``fast`` over ``slow`` from measured timings, per machine, commit and other params.
+
+    For each run (machine, commit) and each combination of the benchmark's other parameters:
+    ``t_<slow>``, ``t_<fast>`` (seconds) and ``speedup`` = t_slow / t_fast. With ``accuracy`` (a
+    track_* benchmark with the same ``param``) also ``err_<slow>``, ``err_<fast>`` and
+    ``error_ratio`` = err_fast / err_slow (the issue's "no worse than 1.05x" criterion).
+    """
+    sel = df[(df["benchmark"] == benchmark) & (df["status"] == "ok")]
+    if sel.empty:
+        raise ValueError(f"no successful results for benchmark {benchmark!r}")
+    if param not in sel.columns:
+        raise ValueError(f"benchmark {benchmark!r} has no parameter {param!r}")
+    others = sorted({k for p in sel["params"] for k in p} - {param})
+    keys = ["machine", "commit"] + others
+
+    def wide(frame, prefix):
+        frame = frame[frame[param].isin([fast, slow])]
+        # asv parameters of the two benchmarks may differ; keep only the keys they share
+        idx = [k for k in keys if k in frame.columns and frame[k].notna().all()]
+        t = frame.pivot_table(index=idx, columns=param, values="value", aggfunc="first")
+        return t.rename(columns={fast: f"{prefix}_{fast}", slow: f"{prefix}_{slow}"})
+
+    out = wide(sel, "t")
+    for col in (f"t_{fast}", f"t_{slow}"):
+        if col not in out.columns:
+            raise ValueError(f"benchmark {benchmark!r} has no successful {param}={col[2:]!r} result")
+    out = out.dropna(subset=[f"t_{fast}", f"t_{slow}"])
+    out["speedup"] = out[f"t_{slow}"] / out[f"t_{fast}"]
+    if accuracy is not None:
+        acc = df[(df["benchmark"] == accuracy) & (df["status"] == "ok")]
+        if not acc.empty and param in acc.columns:
+            err = wide(acc, "err")
+            join = [k for k in err.index.names if k in out.index.names]
+            out = out.reset_index().merge(err.reset_index()[join + [c for c in err.columns]],
+                                          on=join, how="left").set_index(out.index.names)
+            if f"err_{fast}" in out and f"err_{slow}" in out:
+                out["error_ratio"] = out[f"err_{fast}"] / out[f"err_{slow}"]
+    out.columns.name = None
+    return out.reset_index()
+
+
+SCALING_BENCHMARKS = {
+    "KKT assembly": "bench_kkt.KKTAssembly.time_build_kkt",
+    "TTD inner solve": "bench_ttd.TTDInnerSolve.time_inner_solve",
+}
+"""The benchmarks whose cost against N*D the issue asks for (slope target <= 1.2)."""
+
+
+def summary(df: pd.DataFrame) -> dict[str, pd.DataFrame]:
+    """The headline tables of the latest run: ``status`` (counts per status and benchmark type),
+    ``speedup`` (:func:`speedup_table`) and ``scaling`` (:func:`scaling_table` of
+    :data:`SCALING_BENCHMARKS`, one row per benchmark and system). Tables whose benchmarks have no
+    successful result are omitted."""
+    run = latest(df)
+    out = {"status": run.groupby(["type", "status"]).size().unstack(fill_value=0)}
+    try:
+        out["speedup"] = speedup_table(run)
+    except ValueError:
+        pass
+    parts = []
+    for label, name in SCALING_BENCHMARKS.items():
+        try:
+            parts.append(scaling_table(run, name).assign(benchmark=label))
+        except ValueError:
+            continue
+    if parts:
+        out["scaling"] = pd.concat(parts, ignore_index=True)
+    return out
