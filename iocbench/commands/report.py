@@ -1,0 +1,39 @@
+"""``iocbench reproduce`` (run every paper study, then the report) and ``iocbench report``."""
+from __future__ import annotations
+
+import sys
+
+
+def _common(p):
+    p.add_argument("--profile", default="quick", help="quick (minutes) or full (the paper's grids)")
+    p.add_argument("--out", default="reports/output/report.html", help="HTML file to write")
+    p.add_argument("--results", default=None, help="results root (default results/runs or $IOCBENCH_RESULTS)")
+
+
+def register(sub):
+    p = sub.add_parser("reproduce", help="run every paper study (resuming) and write the HTML report")
+    _common(p)
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (0 = serial)")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
+    p.add_argument("--cell-timeout", type=float, default=None, help="seconds before a cell is killed")
+    p.add_argument("--retry-failed", action="store_true")
+    p.add_argument("--force", action="store_true")
+    p.set_defaults(func=_reproduce)
+    p = sub.add_parser("report", help="write the HTML report from stored results (runs nothing)")
+    _common(p)
+    p.set_defaults(func=_report)
+
+
+def _reproduce(args) -> int:
+    from iocbench.report.reproduce import reproduce
+    path = reproduce(args.profile, args.out, args.workers, args.scheduler, args.cell_timeout,
+                     args.retry_failed, args.force, args.results)
+    print(f"report: {path}", file=sys.stderr)
+    return 0
+
+
+def _report(args) -> int:
+    from iocbench.report.reproduce import build
+    path = build(args.profile, args.out, args.results)
+    print(f"report: {path}", file=sys.stderr)
+    return 0
