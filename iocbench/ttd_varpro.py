@@ -1,0 +1,280 @@
+"""TTD-IOC by variable projection (paper eq. tblrshortestpathoptiregularized, solved in two levels).
+
+For fixed frequencies W the problem in (z, lambda) is convex (z: free entries of A, see
+:mod:`iocbench.trig`; nu is projected out by the KKT structure, lambda >= 0 on constraints active at
+the data):
+
+    V(W) = min_{z, lam >= 0}  ||A(W) z + C lam - b||^2 + sum_l beta_l |z_L,l|
+           s.t. Theta(t_k) = Omega(W, t_k) A >= 0 at the training instants   (optional, ``nonneg``)
+
+with z_L the lasso entries (the paper's A(2:2E+1, 2:q)). It is solved exactly: by least squares when
+every beta_l = 0 and the least-squares solution is feasible (then it is the QP optimum), otherwise as a
+QP (L1 via slacks s >= |z_L|) with a CasADi conic solver built once per sparsity. The outer problem
+min_W V(W) over W in [omega_min, omega_max]^E is E-dimensional: multi-start from the frequency grid,
+L-BFGS-B with the envelope (Danskin) gradient dV/dW = d/dW L(z*, lam*, mu*; W).
+
+Objectives reported here are scaled by 1/||b||^2 (b the residual of the fixed column alone), so they
+are dimensionless; ``objective`` in the diagnostics is this scaled value.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+from scipy.optimize import minimize
+
+from iocbench import trig
+
+QP_SOLVERS = ("qpoases", "highs", "osqp")
+_QP_CACHE: dict = {}
+
+
+def qp_solver(name: str, n: int, m: int) -> ca.Function:
+    """Dense conic solver for n variables and m linear constraints, cached per (name, n, m)."""
+    key = (name, n, m)
+    if key not in _QP_CACHE:
+        opts = {"error_on_fail": False}
+        if name == "qpoases":
+            opts.update({"printLevel": "none", "hessian_type": "semidef", "sparse": False,
+                         "enableRegularisation": True, "terminationTolerance": 1e-12,
+                         "nWSR": 100000})
+        elif name == "highs":
+            opts.update({"highs": {"output_flag": False, "primal_feasibility_tolerance": 1e-10,
+                                   "dual_feasibility_tolerance": 1e-10}})
+        elif name == "osqp":
+            opts.update({"osqp": {"verbose": False, "eps_abs": 1e-10, "eps_rel": 1e-10,
+                                  "max_iter": 200000, "polish": True}})
+        else:
+            raise ValueError(f"qp_solver={name!r}: choose one of {QP_SOLVERS}")
+        sp = {"h": ca.Sparsity.dense(n, n), "a": ca.Sparsity.dense(m, n)}
+        _QP_CACHE[key] = ca.conic("ttd_qp", name, sp, opts)
+    return _QP_CACHE[key]
+
+
+@dataclass(eq=False)
+class TTDSetup:
+    """The data of one TTD-IOC fit, derived once from the KKT structure.
+
+    E frequencies; z has p = (2E+1)(q-1) entries; t (D, N) stage times [s]; tu (T,) unique times
+    (nonnegativity instants), idx (D, N) indices of t into tu; b (D*Nm,), C (D*Nm, n_active) from
+    ``kkt.linear_system``; MpT (D, Nm, q, N) the projected feature Jacobians, for the fast contraction
+    A(W) = sum_i Mp[:, :, i, free] Omega(W, t_i) (identical to ``kkt.linear_system``'s A).
+    """
+    E: int
+    q: int
+    norm_index: int
+    value: float
+    t: np.ndarray
+    tu: np.ndarray
+    b: np.ndarray
+    C: np.ndarray
+    MpT: np.ndarray
+    Mp: np.ndarray
+    scale: float                 # ||b||^2, objective scale
+    gram: np.ndarray             # (q,) ||A0[:, j]||^2, A0 = constant-weight regressor (spIOC's)
+    free: list = field(default_factory=list)
+
+    @classmethod
+    def from_problem(cls, problem, E: int) -> "TTDSetup":
+        kkt, norm = problem.kkt, problem.normalization
+        j0, q = problem.norm_index, kkt.q
+        t = np.asarray(kkt.t, dtype=float)
+        # b and C do not depend on W (the fixed column is constant): get them from the core once
+        offset = np.zeros(t.shape + (q,))
+        offset[:, :, j0] = norm.value
+        _, b, C = kkt.linear_system(np.zeros(t.shape + (q, 1)), offset)
+        Mp = kkt.Mp
+        A0, _, _ = kkt.linear_system(np.broadcast_to(np.eye(q), t.shape + (q, q)).copy())
+        gram = np.sum(A0 ** 2, axis=0)             # ||A0[:, j]||^2, A0 the constant-weight regressor
+        tu = np.unique(t.ravel())
+        return cls(E, q, j0, float(norm.value), t, tu, b, C,
+                   np.ascontiguousarray(Mp.transpose(0, 1, 3, 2)), Mp,
+                   max(float(b @ b), 1e-300), gram, trig.free_columns(q, j0))
+
+    def lasso_weights(self, beta: float, relative: bool) -> np.ndarray:
+        """Raw lasso weight per lasso entry (mask order).
+
+        absolute: beta (the paper's raw beta). relative: beta ||b||^2 / value, with b the projected
+        residual of the normalised weight alone (b = -value A0[:, norm]), so the scaled objective is
+        ||r||^2/||b||^2 + beta ||A_L||_1 / value: invariant to the scale of the residual (units of U,
+        number of demos) and of Theta.
+        """
+        n = int(trig.lasso_mask(self.E, self.q).sum())
+        return np.full(n, beta * (self.scale / self.value if relative else 1.0))
+
+    @property
+    def p(self) -> int:
+        return (2 * self.E + 1) * (self.q - 1)
+
+    @property
+    def n_active(self) -> int:
+        return self.C.shape[1]
+
+    def matrix(self, W) -> np.ndarray:
+        """A(W) (D*Nm, p): the columns of ``kkt.linear_system(trig.basis_map(W, ...))``."""
+        D, N = self.t.shape
+        Om = trig.omega(W, self.t.ravel()).reshape(D, N, -1)
+        out = self.MpT[:, :, self.free, :] @ Om[:, None]          # (D, Nm, q-1, R)
+        return out.reshape(-1, self.p)
+
+    def d_matrix_z(self, W, A) -> np.ndarray:
+        """d(A(W) z)/d w_e at fixed A (2E+1, q): (E, D*Nm)."""
+        dth = trig.dtheta_dW(W, self.t, A)                          # (E, D, N, q)
+        return np.einsum("dkij,edij->edk", self.Mp, dth).reshape(self.E, -1)
+
+    def nonneg_rows(self, W) -> np.ndarray:
+        """Constraint matrix G (T*(q-1), p) with G z = Theta(tu)[:, free].ravel()."""
+        Om = trig.omega(W, self.tu)                                # (T, R)
+        T, R = Om.shape
+        G = np.zeros((T, self.q - 1, self.q - 1, R))
+        for c in range(self.q - 1):
+            G[:, c, c, :] = Om
+        return G.reshape(T * (self.q - 1), self.p)
+
+    def d_nonneg(self, W, A) -> np.ndarray:
+        """d(G z)/d w_e at fixed A: (E, T*(q-1))."""
+        dOm = trig.omega_dW(W, self.tu)                            # (E, T, R)
+        return (dOm @ A[:, self.free]).reshape(self.E, -1)
+
+
+@dataclass
+class InnerSolution:
+    """Exact inner solution at W: z (p,), lam (n_active,), scaled objective, residual norm, dV/dW."""
+    z: np.ndarray
+    lam: np.ndarray
+    objective: float
+    residual: float
+    grad: np.ndarray
+    method: str
+    status: str
+
+
+def inner_solve(setup: TTDSetup, W, lw, nonneg: bool, qp: str = "qpoases",
+                want_grad: bool = True, tol: float = 1e-12) -> InnerSolution:
+    """Solve the convex problem for fixed W exactly (module docstring).
+
+    lw: raw lasso weights per lasso entry (``TTDSetup.lasso_weights``) or a scalar.
+    """
+    W = np.asarray(W, dtype=float)
+    Am, C, b, s = setup.matrix(W), setup.C, setup.b, setup.scale
+    K = np.hstack([Am, C]) if C.shape[1] else Am
+    p, na = setup.p, setup.n_active
+    mask = trig.lasso_mask(setup.E, setup.q)
+    lw = np.broadcast_to(np.asarray(lw, dtype=float), (int(mask.sum()),))
+    lasso = bool(np.any(lw > 0))
+    Om_u = trig.omega(W, setup.tu)
+
+    def nonneg_ok(w):
+        if not nonneg:
+            return True
+        A = trig.assemble_A(w[:p], setup.E, setup.q, setup.norm_index, setup.value)
+        return bool(np.all(Om_u @ A >= -tol * setup.value))
+
+    # exact in stages: a relaxation whose optimum is feasible solves the full convex problem
+    mu, status, w = None, "ok", None
+    if not lasso:
+        method = "lstsq"
+        w = np.linalg.lstsq(K, b, rcond=None)[0]
+        lam_ok = na == 0 or np.all(w[p:] >= -tol * max(1.0, np.abs(w[p:]).max(initial=0)))
+        if not (lam_ok and nonneg_ok(w)):
+            w = None
+    if w is None and (lasso or na):
+        method = qp
+        w, mu, status = _qp(setup, W, K, b, lw, False, qp, mask)
+        if not nonneg_ok(w):
+            w = None
+    if w is None:
+        method = qp + "+nonneg"
+        w, mu, status = _qp(setup, W, K, b, lw, True, qp, mask)
+    z, lam = w[:p], w[p:p + na]
+    r = K @ w[:p + na] - b
+    obj = (r @ r + lw @ np.abs(z[mask])) / s
+    grad = np.zeros(setup.E)
+    if want_grad:
+        A = trig.assemble_A(z, setup.E, setup.q, setup.norm_index, setup.value)
+        grad = 2.0 * setup.d_matrix_z(W, A) @ r / s
+        if mu is not None and mu.size:          # nonneg rows: Lagrangian f + mu^T (G(W) z)
+            grad += setup.d_nonneg(W, A) @ mu / s
+    return InnerSolution(z, lam, float(obj), float(np.linalg.norm(r)), grad, method, status)
+
+
+def _qp(setup, W, K, b, lw, nonneg, qp, mask):
+    """QP in w = [z, lam, s_L]: returns (w, mu for the nonneg rows in CasADi sign, status)."""
+    p, na, s = setup.p, setup.n_active, setup.scale
+    nl = int(mask.sum()) if np.any(lw > 0) else 0
+    n = p + na + nl
+    H = np.zeros((n, n))
+    g = np.zeros(n)
+    KtK = K.T @ K
+    H[:p + na, :p + na] = 2.0 * KtK / s
+    g[:p + na] = -2.0 * (K.T @ b) / s
+    g[p + na:] = lw[:nl] / s
+    rows, lba, uba = [], [], []
+    n_nn = 0
+    if nonneg:
+        G = setup.nonneg_rows(W)
+        n_nn = G.shape[0]
+        rows.append(np.hstack([G, np.zeros((n_nn, n - p))]))
+        lba.append(np.zeros(n_nn))
+        uba.append(np.full(n_nn, np.inf))
+    if nl:
+        L = np.eye(p)[mask]
+        S = np.eye(nl)
+        zeros = np.zeros((nl, na))
+        rows.append(np.hstack([-L, zeros, S]))            # s - z >= 0
+        rows.append(np.hstack([L, zeros, S]))             # s + z >= 0
+        lba += [np.zeros(nl)] * 2
+        uba += [np.full(nl, np.inf)] * 2
+    Acon = np.vstack(rows) if rows else np.zeros((0, n))
+    lbx = np.full(n, -np.inf)
+    lbx[p:] = 0.0
+    solver = qp_solver(qp, n, Acon.shape[0])
+    res = solver(h=H, g=g, a=Acon, lba=np.concatenate(lba) if lba else np.zeros(0),
+                 uba=np.concatenate(uba) if uba else np.zeros(0), lbx=lbx, ubx=np.full(n, np.inf))
+    st = solver.stats()
+    status = "ok" if st.get("success", False) else str(st.get("return_status", "failed"))
+    w = np.asarray(res["x"]).ravel()
+    mu = np.asarray(res["lam_a"]).ravel()[:n_nn] * s      # Lagrangian f + mu^T (G z), unscaled f
+    return w, mu, status
+
+
+@dataclass
+class StartResult:
+    """One local search: start W0, final W (sorted), inner solution, optimiser info."""
+    W0: np.ndarray
+    W: np.ndarray
+    inner: InnerSolution
+    iterations: int
+    message: str
+    success: bool
+
+    @property
+    def status(self) -> str:
+        """'ok' when the local search converged and the inner solve succeeded."""
+        if self.inner.status != "ok":
+            return f"inner: {self.inner.status}"
+        return "ok" if self.success else self.message
+
+
+def local_search(setup: TTDSetup, W0, lw, nonneg: bool, lo: float, hi: float,
+                 qp: str = "qpoases", max_iter: int = 500) -> StartResult:
+    """L-BFGS-B on V(W) from W0 over [lo, hi]^E with the envelope gradient."""
+    def fun(W):
+        sol = inner_solve(setup, W, lw, nonneg, qp)
+        return sol.objective, sol.grad
+
+    res = minimize(fun, np.asarray(W0, float), jac=True, method="L-BFGS-B",
+                   bounds=[(lo, hi)] * setup.E,
+                   options={"maxiter": max_iter, "ftol": 1e-15, "gtol": 1e-13, "maxcor": 20})
+    W = np.sort(res.x)                       # V is symmetric in W: keep it sorted, re-solve there
+    inner = inner_solve(setup, W, lw, nonneg, qp)
+    return StartResult(np.asarray(W0, float), W, inner, int(res.nit), str(res.message), bool(res.success))
+
+
+def fit_varpro(setup: TTDSetup, starts: np.ndarray, lw, nonneg: bool, lo: float,
+               hi: float, qp: str = "qpoases", max_iter: int = 500) -> tuple[StartResult, list]:
+    """Multi-start local searches; returns (best, all) with best the lowest objective."""
+    results = [local_search(setup, W0, lw, nonneg, lo, hi, qp, max_iter) for W0 in starts]
+    best = min(results, key=lambda r: r.inner.objective if np.isfinite(r.inner.objective) else np.inf)
+    return best, results

@@ -1,0 +1,198 @@
+"""TTD-IOC (the paper's Algorithm TTD-IOC, eq. tblrshortestpathoptiregularized).
+
+Theta(t) = Omega(W, t) A (eqs. tfeaturedependentcostfunctionparametermodel, tblrfeaturedecomp), E
+frequencies W [rad/s], A (2E+1, q) with the normalised weight's column fixed to v_alpha =
+[value, 0, ..., 0], lasso on the non-constant rows of the other columns (the paper's
+A(2:2E+1, 2:q)), optional Theta(t) >= 0 at the training instants (paper remark on convexity).
+Line search over beta = beta_i, beta_i + beta_s, ..., <= beta_f, selected by the validation error
+(paper eq. validationerror) on ``problem.val``; a single beta (beta_s = 0 or beta_f = beta_i) needs
+no validation data. Grid of initial frequencies: every w_1 < ... < w_E from
+arange(omega_i, omega_f, omega_s) (omega_s = 0: the single value omega_i), W bounded to
+[omega_min, omega_max].
+
+Solvers (parameter ``solver``):
+- ``varpro`` (default): exact convex inner solve for (A, lambda) given W, L-BFGS-B over W
+  (:mod:`iocbench.ttd_varpro`);
+- ``ipopt``: the paper's joint Ipopt NLP over (W, A, lambda[, nu]) with L1 slacks
+  (:mod:`iocbench.ttd_ipopt`); ``ipopt_form="projected"`` (default: nu eliminated by the KKT
+  structure's orthonormal projection, same minimisers, well scaled on unstable systems) or
+  ``"multipliers"`` (nu_d as NLP variables, the paper's formulation verbatim).
+
+beta convention (``beta_scale``): ``"absolute"`` is the paper's raw beta on
+||r||^2 + beta |A_L|_1. ``"relative"`` (default) multiplies beta by ||b||^2 / value, with b the
+projected residual of the normalised weight alone, i.e. the objective is
+||r||^2/||b||^2 + beta |A_L|_1 / value: invariant to the residual's scale (DESIGN.md: the same raw
+beta biases sys1 and wipes out sys2, whose residuals are ~1e3 smaller). On sys1, relative beta
+shifts the amplitudes by roughly 0.8 beta relative.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from iocbench import trig
+from iocbench.method import Method, Problem
+from iocbench.ttd_varpro import QP_SOLVERS, TTDSetup, fit_varpro
+
+SOLVERS = ("varpro", "ipopt")
+BETA_SCALES = ("relative", "absolute")
+IPOPT_FORMS = ("projected", "multipliers")
+
+
+class TTDIOC(Method):
+    name = "ttd-ioc"
+    parameters = {
+        "E": 2, "solver": "varpro",
+        "beta_i": 0.0, "beta_f": 0.0, "beta_s": 0.0, "beta_scale": "relative",
+        "omega_i": 0.5, "omega_f": 2.5, "omega_s": 1.0, "omega_min": 0.05, "omega_max": 5.0,
+        "nonneg": True, "qp_solver": "qpoases", "ipopt_form": "projected", "max_iter": 1000,
+    }
+    extension = "theta(t) = Omega(W, t) A is defined for all t (trigonometric model)"
+    invalid_parameters = [
+        {"E": 0}, {"E": 1.5}, {"solver": "cvx"}, {"beta_i": -0.1}, {"beta_s": -0.01},
+        {"beta_i": 0.02, "beta_f": 0.01}, {"beta_f": 0.05, "beta_s": 0.0},
+        {"beta_scale": "log"}, {"omega_s": -1.0}, {"omega_min": 0.0},
+        {"omega_min": 3.0, "omega_max": 2.0}, {"omega_i": 0.01}, {"omega_f": 9.0},
+        {"omega_i": 2.0, "omega_f": 1.0}, {"omega_f": 2.5, "omega_s": 0.0},
+        {"qp_solver": "cplex"}, {"ipopt_form": "full"}, {"nonneg": "yes"}, {"max_iter": 0},
+    ]
+
+    # -- hyperparameters --------------------------------------------------------------
+    def _validate(self, p: dict) -> None:
+        def num(key, cond, what):
+            v = p[key]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or not cond(v):
+                raise ValueError(f"ttd-ioc: parameter {key}={v!r} must be {what}")
+
+        for key in ("E", "max_iter"):
+            v = p[key]
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer)) \
+                    or not float(v).is_integer() or v < 1:
+                raise ValueError(f"ttd-ioc: parameter {key}={v!r} must be an integer >= 1")
+        for key, allowed in (("solver", SOLVERS), ("beta_scale", BETA_SCALES),
+                             ("qp_solver", QP_SOLVERS), ("ipopt_form", IPOPT_FORMS)):
+            if p[key] not in allowed:
+                raise ValueError(f"ttd-ioc: parameter {key}={p[key]!r}; choose one of {list(allowed)}")
+        for key in ("beta_i", "beta_f", "beta_s", "omega_s"):
+            num(key, lambda v: v >= 0, "a number >= 0")
+        num("omega_min", lambda v: v > 0, "a number > 0")
+        num("omega_max", lambda v: v > p["omega_min"], f"a number > omega_min={p['omega_min']!r}")
+        num("omega_i", lambda v: p["omega_min"] <= v <= p["omega_max"],
+            f"in [omega_min, omega_max] = [{p['omega_min']!r}, {p['omega_max']!r}]")
+        num("omega_f", lambda v: p["omega_i"] <= v <= p["omega_max"],
+            f"in [omega_i, omega_max] = [{p['omega_i']!r}, {p['omega_max']!r}]")
+        num("beta_f", lambda v: v >= p["beta_i"], f"a number >= beta_i={p['beta_i']!r}")
+        if p["beta_f"] > p["beta_i"] and p["beta_s"] == 0:
+            raise ValueError(f"ttd-ioc: parameter beta_s={p['beta_s']!r} with beta_f={p['beta_f']!r} > "
+                             f"beta_i={p['beta_i']!r}: give a step beta_s > 0")
+        if p["omega_f"] > p["omega_i"] and p["omega_s"] == 0:
+            raise ValueError(f"ttd-ioc: parameter omega_s={p['omega_s']!r} with omega_f={p['omega_f']!r} > "
+                             f"omega_i={p['omega_i']!r}: give a step omega_s > 0")
+        if not isinstance(p["nonneg"], (bool, np.bool_)):
+            raise ValueError(f"ttd-ioc: parameter nonneg={p['nonneg']!r} must be true or false")
+
+    def betas(self) -> np.ndarray:
+        """The line search beta_i, beta_i + beta_s, ..., <= beta_f (Algorithm TTD-IOC)."""
+        p = self.params
+        if p["beta_s"] == 0 or p["beta_f"] == p["beta_i"]:
+            return np.array([float(p["beta_i"])])
+        n = int(np.floor((p["beta_f"] - p["beta_i"]) / p["beta_s"] + 1e-9)) + 1
+        return p["beta_i"] + p["beta_s"] * np.arange(n)
+
+    def starts(self) -> np.ndarray:
+        """Initial frequency vectors (S, E) [rad/s]."""
+        p = self.params
+        return trig.frequency_starts(int(p["E"]), p["omega_i"], p["omega_f"], p["omega_s"],
+                                     p["omega_min"], p["omega_max"])
+
+    def skip(self, problem: Problem) -> tuple[bool, str]:
+        if len(self.betas()) > 1 and problem.val is None:
+            return True, "the beta line search needs validation demonstrations"
+        return False, ""
+
+    # -- fitting ----------------------------------------------------------------------
+    def fit(self, problem: Problem) -> "TTDIOC":
+        start = time.perf_counter()
+        p = self.params
+        betas = self.betas()
+        if len(betas) > 1 and problem.val is None:
+            raise ValueError(f"ttd-ioc: the beta line search over {len(betas)} values "
+                             f"(beta_i={p['beta_i']}, beta_f={p['beta_f']}, beta_s={p['beta_s']}) "
+                             "needs validation demonstrations (problem.val / --val)")
+        E = int(p["E"])
+        setup = TTDSetup.from_problem(problem, E)
+        starts = self.starts()
+        joint = None
+        if p["solver"] == "ipopt":
+            from iocbench.ttd_ipopt import JointData
+            joint = JointData.from_problem(problem, setup, p["ipopt_form"])
+        per_beta, best_k, best_e = [], 0, np.inf
+        for k, beta in enumerate(betas):
+            lw = setup.lasso_weights(float(beta), p["beta_scale"] == "relative")
+            W, A, lam, obj, runs = self._solve(problem, setup, joint, starts, lw)
+            entry = {"beta": float(beta), "beta_eff": float(lw[0]) if lw.size else 0.0,
+                     "frequencies": W.tolist(), "A": A.tolist(), "objective": obj,
+                     "n_active": int(setup.n_active), "lambda_max": float(lam.max(initial=0.0)),
+                     "starts": runs, "val_error": None}
+            if len(betas) > 1:
+                e = problem.validation_error(lambda t, W=W, A=A: trig.omega(W, t) @ A)
+                entry["val_error"] = float(e)
+                if e <= best_e:                      # Algorithm TTD-IOC: e_beta <= e_bar
+                    best_k, best_e = k, e
+            per_beta.append(entry)
+        chosen = per_beta[best_k]
+        self.frequencies_ = np.asarray(chosen["frequencies"], dtype=float)
+        self.A_ = np.asarray(chosen["A"], dtype=float)
+        self.beta_ = chosen["beta"]
+        self.beta_eff_ = chosen["beta_eff"]
+        self.per_beta_ = per_beta
+        best_run = min(chosen["starts"], key=lambda r: r["objective"])
+        status = best_run["status"]
+        if len(betas) > 1 and not np.isfinite(best_e):
+            status = "every validation forward solve failed"
+        return self._finish(problem, start, status=status,
+                            iterations=int(sum(r["iterations"] for b in per_beta for r in b["starts"])),
+                            objective=chosen["objective"], beta=self.beta_,
+                            val_error=chosen["val_error"], n_starts=len(starts), n_betas=len(betas))
+
+    def _solve(self, problem, setup, joint, starts, lw):
+        """One beta: (W, A, lam, objective, per-start diagnostics) of the best start."""
+        p = self.params
+        lo, hi = p["omega_min"], p["omega_max"]
+        if p["solver"] == "varpro":
+            best, runs = fit_varpro(setup, starts, lw, bool(p["nonneg"]), lo, hi,
+                                    p["qp_solver"], int(p["max_iter"]))
+            A = trig.assemble_A(best.inner.z, setup.E, setup.q, setup.norm_index, setup.value)
+            diag = [{"W0": r.W0.tolist(), "W": r.W.tolist(), "objective": r.inner.objective,
+                     "iterations": r.iterations, "status": r.status, "inner": r.inner.method}
+                    for r in runs]
+            return best.W, A, best.inner.lam, best.inner.objective, diag
+        from iocbench.ttd_ipopt import fit_joint
+        best, runs = fit_joint(problem, setup, joint, starts, lw, bool(p["nonneg"]), lo, hi,
+                               int(p["max_iter"]))
+        diag = [{"W0": r.W0.tolist(), "W": r.W.tolist(), "objective": r.objective,
+                 "nlp_objective": r.nlp_objective, "iterations": r.iterations, "status": r.status}
+                for r in runs]
+        return best.W, best.A, best.lam, best.objective, diag
+
+    # -- the estimate -------------------------------------------------------------------
+    def theta(self, t) -> np.ndarray:
+        """Theta_hat(t) = Omega(W, t) A: (len(t), q)."""
+        if not hasattr(self, "A_"):
+            raise RuntimeError("ttd-ioc is not fitted")
+        return trig.omega(self.frequencies_, np.asarray(t, dtype=float).reshape(-1)) @ self.A_
+
+    def get_state(self) -> dict:
+        return {"frequencies": self.frequencies_.tolist(), "A": self.A_.tolist(),
+                "beta": self.beta_, "beta_eff": self.beta_eff_, "per_beta": self.per_beta_}
+
+    def set_state(self, state: dict) -> None:
+        self.frequencies_ = np.asarray(state["frequencies"], dtype=float).reshape(-1)
+        self.A_ = np.asarray(state["A"], dtype=float)
+        if self.A_.shape[0] != 2 * self.frequencies_.size + 1:
+            raise ValueError(f"ttd-ioc state: A has {self.A_.shape[0]} rows, expected "
+                             f"2E+1 = {2 * self.frequencies_.size + 1}")
+        self.beta_ = float(state.get("beta", 0.0))
+        self.beta_eff_ = float(state.get("beta_eff", 0.0))
+        self.per_beta_ = list(state.get("per_beta", []))
