@@ -8,8 +8,10 @@ z = [theta_0; ...; theta_{N-1}] (free weights only, the normalised one fixed) an
     s = smooth * trace(A^T A) / p   (p = number of free weights in z),
 
 so ``smooth`` is dimensionless: the smoothing relative to the mean squared column norm of A.
-``nonneg`` adds theta >= 0. Structurally unidentifiable entries (an all-zero column of A, e.g. the
-state weights at step 0, whose state x_0 is fixed) are not estimated: they copy the nearest
+``nonneg`` adds theta >= 0. Unidentifiable entries are not estimated (without smoothing): the
+state weights at step 0 (their features depend on the fixed x_0 only) and the weights whose column
+of A lies in the span of the active-constraint Jacobians (e.g. the weight of an input that sits on
+its bound at that step in every demo, which the multiplier absorbs). They copy the nearest
 identifiable step of the same weight.
 
 Extension: linear interpolation between training instants, the end values held outside them.
@@ -45,6 +47,35 @@ def fill_unidentified(theta: np.ndarray, known: np.ndarray) -> np.ndarray:
     return theta
 
 
+def without_multipliers(A: np.ndarray, Gp: list) -> np.ndarray:
+    """Rows of A (D*Nm, p) of each demo d projected off the span of its active-constraint
+    Jacobians Gp[d] (Nm, a_d): what the data say about the weights whatever the multipliers."""
+    D = len(Gp)
+    Ad = A.reshape(D, -1, A.shape[1]).copy()
+    for d, G in enumerate(Gp):
+        if G.shape[1]:
+            U, sv, _ = np.linalg.svd(G, full_matrices=False)
+            U = U[:, sv > sv.max() * max(G.shape) * np.finfo(float).eps]
+            Ad[d] -= U @ (U.T @ Ad[d])
+    return Ad.reshape(A.shape)
+
+
+def identifiable(A: np.ndarray, Ap: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
+    """Columns of A that keep a share (> rtol of their norm) in Ap = without_multipliers(A); the
+    others (a feature of the fixed x_0, or the weight of an input on its bound at that step in
+    every demo, which the multiplier absorbs) are not determined by the data."""
+    full, perp = np.linalg.norm(A, axis=0), np.linalg.norm(Ap, axis=0)
+    return (full > 0) & (perp > rtol * full)
+
+
+def rank_deficit(Ap: np.ndarray, rtol: float = 1e-10) -> int:
+    """Number of columns of Ap (identifiable ones) minus its numerical rank."""
+    if Ap.shape[1] == 0:
+        return 0
+    sv = np.linalg.svd(Ap, compute_uv=False)
+    return int(Ap.shape[1] - np.sum(sv > rtol * sv[0])) if sv[0] > 0 else Ap.shape[1]
+
+
 class PerStepKKT(Method):
     """Free weights per step index, optionally smoothed (Englert et al. 2017)."""
 
@@ -78,7 +109,8 @@ class PerStepKKT(Method):
         _, b, C = kkt.linear_system(np.zeros((D, N, q, 0)), offset)
         # linear_system with the identity basis over (step, free weight), formed by slicing
         A = kkt.Mp[:, :, :, free].reshape(D * Nm, N * free.size)
-        known = np.linalg.norm(A, axis=0) > 0
+        Ap = without_multipliers(A, kkt.Gp)
+        known = identifiable(A, Ap)
         p = A.shape[1]
         s = float(self.params["smooth"]) * float(np.sum(A * A)) / p
         rows = [np.hstack([A, C])]
@@ -91,7 +123,9 @@ class PerStepKKT(Method):
             rows.append(Dm)
             rhs.append(np.zeros(Dm.shape[0]))
         bounded = np.r_[np.full(p, bool(self.params["nonneg"])), np.ones(C.shape[1], bool)]
-        sol, obj = bounded_lstsq(np.vstack(rows), np.concatenate(rhs), bounded)
+        use = np.r_[known | (s > 0), np.ones(C.shape[1], bool)]
+        sol = np.zeros(use.size)
+        sol[use], obj = bounded_lstsq(np.vstack(rows)[:, use], np.concatenate(rhs), bounded[use])
         theta = np.full((N, q), v, dtype=float)
         theta[:, free] = sol[:p].reshape(N, free.size)
         known_full = np.ones((N, q), bool)
@@ -99,7 +133,8 @@ class PerStepKKT(Method):
         self.t_steps_ = t_steps
         self.theta_steps_ = fill_unidentified(theta, known_full)
         return self._finish(problem, start, objective=obj, smoothing_weight=s,
-                            unidentified=int((~known_full).sum()), n_active=int(C.shape[1]))
+                            unidentified=int((~known_full).sum()), n_active=int(C.shape[1]),
+                            rank_deficit=rank_deficit(Ap[:, known]) if s == 0 else None)
 
     def theta(self, t) -> np.ndarray:
         t = np.asarray(t, dtype=float).reshape(-1)

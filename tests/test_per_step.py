@@ -2,9 +2,13 @@
 
 Measured (sys1, Ts = 0.1, N = 60, noise-free, smooth = 0): the per-step unknowns are N (q-1) = 480
 and each demo gives N m - n = 174 projected equations, so 2 demos cannot identify them (max relative
-error ~80 with theta >= 0); from 3 demos on the error is ~1e-9 (3), ~4e-11 (4, 5, 10 demos).
+error 80 with theta >= 0); max relative error over the training instants with 3, 4, 5, 10 demos:
+4.8e-10, 3.8e-11, 2.2e-11, 2.0e-11 (validation error ~1e-15). Smoothing biases the weakly
+identified last steps: smooth = 1e-6 gives 0.38 (3 demos) and 0.11 (10 demos) at the last f3 entry.
 The state weights at step 0 multiply features of the fixed x_0 and are never identifiable (5 entries
-with x1 normalised); they copy step 1.
+with x1 normalised); they copy step 1. With input boxes +-0.5 (3.4 % of the constraint entries active)
+10 demos still recover theta_m1 to ~4e-8; with boxes +-0.25 (11 % active) the multipliers absorb too
+much (diagnostic rank_deficit = 26 with 10 demos) and the error is O(1).
 """
 import numpy as np
 import pytest
@@ -42,6 +46,18 @@ def test_two_demos_are_not_enough(case):
     system, demos, t, true = case
     est = PerStepKKT().fit(Problem.build(system, demos.subset(slice(0, 2))))
     assert weight_error(est.theta(t), true)["max"] > 1e-2
+    assert est.diagnostics_["rank_deficit"] == 480 - 5 - 2 * 174     # unknowns - equations
+
+
+def test_recovers_theta_m1_with_active_input_boxes():
+    system = get_system("sys1", u_low=[-0.5] * 3, u_high=[0.5] * 3)
+    profile = get_profile("theta_m1")
+    problem = Problem.build(system, generate_demos(system, profile, TS, N, 10, seed=1))
+    assert 0.01 < problem.kkt.active.mean() < 0.1
+    est = PerStepKKT().fit(problem)
+    t = problem.train.t[0, :-1]
+    assert est.diagnostics_["rank_deficit"] == 0
+    assert weight_error(est.theta(t), system.true_theta(profile, t))["max"] < 1e-6
 
 
 def test_extension_interpolates_inside_and_holds_outside(case):
