@@ -72,7 +72,7 @@ def test_extension_interpolates_inside_and_holds_outside(case):
 
 def test_smoothing_reduces_roughness_on_noisy_data():
     system = get_system("sys1")
-    demos = generate_demos(system, get_profile("theta_m1"), TS, N, 10, seed=3, noise=1e-2)
+    demos = generate_demos(system, get_profile("theta_m1"), TS, 30, 5, seed=3, noise=1e-2)
     problem = Problem.build(system, demos)
     rough = [np.sum(np.diff(PerStepKKT(smooth=s).fit(problem).theta_steps_, axis=0) ** 2)
              for s in (0.0, 1e-4, 1e-2)]

@@ -8,6 +8,8 @@
 ``--param`` values are typed: JSON first (1, 2.5, true, null, [1, 2], "text"), then Python
 literals (True, None, (1, 2)), else the bare string. ``score`` prints the validation error (paper
 eq. validationerror) and, when the data file carries the true weights, the weight-recovery error.
+Exit codes: 0 ok; 1 the fit failed or a forward solve of ``score`` failed (validation error inf);
+2 bad input (one line naming it); 3 the method skips this problem (its reason is printed).
 """
 from __future__ import annotations
 
@@ -126,7 +128,11 @@ def cmd_fit(args) -> int:
     if skip:
         print(f"iocbench fit: method {method.name!r} skips this problem: {reason}", file=sys.stderr)
         return 3
-    method.fit(problem)
+    try:
+        method.fit(problem)
+    except RuntimeError as exc:                      # a solver failure: one line, no estimate
+        print(f"iocbench fit: method {method.name!r} failed: {exc}", file=sys.stderr)
+        return 1
     method.to_json(out)
     diag = method.diagnostics_
     line = f"wrote {out}: {method.name} on {system.name}, {train.D} demos, N={train.N}, " \
