@@ -45,7 +45,7 @@ def local(cells, workers: int, timeout: float | None = None):
             wait([x for w in busy for x in w.waitables()], timeout=wait_s)
             for w in list(busy):
                 cell = w.cell
-                rows = w.poll(timeout)
+                rows = w.poll()
                 if rows is None:
                     continue
                 busy.remove(w)

@@ -1,7 +1,7 @@
 """Process isolation of cells: a raising, hanging or crashing cell becomes one recorded row.
 
 Two forms sharing :func:`iocbench.study.cell.execute_cell` and :func:`failure_rows`:
-- :class:`Worker`: a persistent worker process (forkserver context) fed cells over a pipe; the parent
+- :class:`Worker`: a persistent worker process (a fresh interpreter) fed cells over pipes; the parent
   kills it (SIGKILL, not cooperative) past the deadline and replaces it (local backend);
 - :func:`run_in_subprocess`: one fresh ``python -m iocbench.study.child`` per cell with a timeout
   (the Dask backend's task: Dask worker processes are daemonic and cannot fork multiprocessing
@@ -9,7 +9,6 @@ Two forms sharing :func:`iocbench.study.cell.execute_cell` and :func:`failure_ro
 """
 from __future__ import annotations
 
-import multiprocessing as mp
 import os
 import pickle
 import signal
@@ -17,6 +16,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from multiprocessing.connection import Connection
 from pathlib import Path
 
 from iocbench.study.cell import _now, execute_cell, failure_rows
@@ -51,6 +51,10 @@ def worker_main(conn) -> None:
             return
         if cell is None:
             return
+        try:
+            conn.send("started")            # the parent's clock for --cell-timeout starts now
+        except (BrokenPipeError, OSError):
+            return
         rows = execute_cell(cell)
         try:
             conn.send(rows)
@@ -58,75 +62,103 @@ def worker_main(conn) -> None:
             return
 
 
-_CONTEXT = None
+class _Duplex:
+    """A reading and a writing :class:`multiprocessing.connection.Connection` as one object."""
 
+    def __init__(self, rfd: int, wfd: int):
+        self.r = Connection(rfd, writable=False)
+        self.w = Connection(wfd, readable=False)
 
-def context():
-    """The forkserver context with the cell code preloaded (forks are then cheap)."""
-    global _CONTEXT
-    if _CONTEXT is None:
-        for k, v in THREAD_ENV.items():      # inherited by the forkserver when it first starts
-            os.environ.setdefault(k, v)
-        _CONTEXT = mp.get_context("forkserver")
-        _CONTEXT.set_forkserver_preload(["iocbench.study.cell"])
-    return _CONTEXT
+    def recv(self):
+        return self.r.recv()
+
+    def send(self, obj):
+        self.w.send(obj)
+
+    def poll(self, timeout=0.0):
+        return self.r.poll(timeout)
+
+    def close(self):
+        self.r.close()
+        self.w.close()
 
 
 class Worker:
-    """A persistent cell process with a pipe; at most one cell at a time."""
+    """A persistent cell process (``python -m iocbench.study.worker``) fed over two pipes; at most
+    one cell at a time. A fresh interpreter (not fork/forkserver): nothing of the parent (its
+    ``__main__``, threads, caches) leaks in, and it works inside daemonic processes too."""
 
     def __init__(self):
-        ctx = context()
-        self.conn, child = ctx.Pipe(duplex=True)
-        self.proc = ctx.Process(target=worker_main, args=(child,), daemon=True, name="iocbench-cell")
-        self.proc.start()
-        child.close()
+        p2c_r, p2c_w = os.pipe()
+        c2p_r, c2p_w = os.pipe()
+        self.proc = subprocess.Popen([sys.executable, "-m", "iocbench.study.worker", str(p2c_r), str(c2p_w)],
+                                     pass_fds=(p2c_r, c2p_w), stdin=subprocess.DEVNULL,
+                                     env={**os.environ, **THREAD_ENV})
+        os.close(p2c_r)
+        os.close(c2p_w)
+        self.conn = _Duplex(c2p_r, p2c_w)
         self.cell = None
         self.deadline = None
 
     def submit(self, cell: dict, timeout: float | None) -> None:
         self.conn.send(cell)
-        self.cell, self.started, self.t0 = cell, _now(), time.perf_counter()
-        self.deadline = None if timeout is None else time.monotonic() + timeout
+        self.cell, self.timeout = cell, timeout
+        self.started, self.t0, self.deadline = _now(), time.perf_counter(), None
 
-    def poll(self, timeout: float | None) -> list[dict] | None:
+    def _clock(self) -> None:
+        """The worker has its imports done and the cell in hand: start the timeout clock."""
+        self.started, self.t0 = _now(), time.perf_counter()
+        self.deadline = None if self.timeout is None else time.monotonic() + self.timeout
+
+    def poll(self) -> list[dict] | None:
         """The finished cell's rows, a failed/timeout row set if the process died or overran, or
         None while still running. After a failure row set the worker is dead (``alive`` False)."""
-        if self.conn.poll():
+        dead = False
+        while self.conn.poll():
             try:
-                rows = self.conn.recv()
-                self.cell = None
-                return rows
-            except (EOFError, OSError):
-                pass
+                msg = self.conn.recv()
+            except (EOFError, OSError):    # the process died: its end of the pipe closed
+                dead = True
+                break
+            if isinstance(msg, str) and msg == "started":
+                self._clock()
+                continue
+            self.cell = None
+            return msg
         wall = time.perf_counter() - self.t0
-        if not self.proc.is_alive() or self.proc.exitcode is not None:
-            self.proc.join(5)
-            rows = failure_rows(self.cell, "failed", exit_reason(self.proc.exitcode), "", self.started, wall)
+        if dead or self.proc.poll() is not None:
+            try:
+                self.proc.wait(5)
+            except subprocess.TimeoutExpired:
+                pass
+            rows = failure_rows(self.cell, "failed", exit_reason(self.proc.returncode), "", self.started, wall)
             self.close(kill=True)
             return rows
         if self.deadline is not None and time.monotonic() >= self.deadline:
             self.close(kill=True)
-            return failure_rows(self.cell, "timeout", timeout_reason(timeout), "", self.started, wall)
+            return failure_rows(self.cell, "timeout", timeout_reason(self.timeout), "", self.started, wall)
         return None
 
     @property
     def alive(self) -> bool:
-        return self.proc.is_alive()
+        return self.proc.poll() is None
 
     def waitables(self) -> list:
-        return [self.conn, self.proc.sentinel]
+        return [self.conn.r]
 
     def close(self, kill: bool = False) -> None:
         if not kill:
             try:
                 self.conn.send(None)
-            except (BrokenPipeError, OSError):
+                self.proc.wait(2)
+            except (BrokenPipeError, OSError, subprocess.TimeoutExpired):
                 pass
-            self.proc.join(2)
-        if self.proc.is_alive():
+        if self.proc.poll() is None:
             self.proc.kill()
-        self.proc.join(5)
+        try:
+            self.proc.wait(5)
+        except subprocess.TimeoutExpired:
+            pass
         self.conn.close()
 
 

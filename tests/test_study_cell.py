@@ -1,0 +1,95 @@
+"""A cell is a pure function of its parameters: seeds, keys, rows, estimate JSON."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from iocbench.method import estimate_from_dict
+from iocbench.study import keys
+from iocbench.study.cell import execute_cell, run_cell
+from iocbench.study.spec import load_study
+
+PLUGINS = Path(__file__).parent / "plugins"
+
+STUDY = f"""
+name = "cell"
+systems = ["spring1"]
+profiles = ["nonlin1"]
+Ts = 0.1
+N = 20
+D_train = 3
+D_val = 2
+D_test = 2
+seeds = [0, 1]
+evaluate = {{"Ts, N" = [[0.05, 20], [0.1, 40]]}}
+methods = ["{PLUGINS / 'lsq.py'}:ConstantLSQ", "{PLUGINS / 'misbehave.py'}:Raises",
+           "{PLUGINS / 'misbehave.py'}:Skips"]
+"""
+
+
+@pytest.fixture(scope="module")
+def cells(tmp_path_factory):
+    path = tmp_path_factory.mktemp("cell") / "cell.toml"
+    path.write_text(STUDY)
+    return load_study(path).cells()
+
+
+def strip(rows):
+    return [{k: v for k, v in r.items() if k not in ("fit_wall_s", "cell_wall_s", "started_at",
+                                                     "finished_at", "prov_pid")} for r in rows]
+
+
+def test_rows_metrics_and_determinism(cells):
+    lsq = cells[0]
+    rows = run_cell(lsq)
+    assert [r["row"] for r in rows] == [0, 1, 2]
+    assert [(r["eval_Ts"], r["eval_N"], r["evaluated_on"]) for r in rows] == \
+        [(0.1, 20, "test"), (0.05, 20, "eval"), (0.1, 40, "eval")]
+    r0 = rows[0]
+    assert r0["status"] == "ok" and r0["method"] == "test_lsq"
+    for m in ("val_error", "test_error", "weight_error_max", "weight_error_rms", "fit_wall_s"):
+        assert np.isfinite(r0[m]) and r0[m] >= 0, m
+    assert r0["eval_error"] == r0["test_error"]
+    assert rows[1]["eval_error"] != r0["test_error"]        # new demonstrations at the other Ts
+    assert r0["iterations"] == 1
+    assert strip(run_cell(lsq)) == strip(rows)              # pure: same parameters, same row
+
+
+def test_estimate_json_redraws_theta(cells):
+    row = run_cell(cells[0])[0]
+    est = estimate_from_dict(json.loads(row["estimate"]))
+    t = np.linspace(0, 3, 7)
+    assert est.theta(t).shape == (7, 3)
+    assert "wall_s" not in json.loads(row["estimate"])["diagnostics"]
+
+
+def test_seeds_from_data_parameters_only(cells):
+    by = {(c["method"], c["seed"]): c for c in cells}
+    a, b = run_cell(by["test_lsq", 0])[0], execute_cell(by["test_raises", 0])[0]
+    assert (a["seed_train"], a["seed_val"], a["seed_test"]) == (b["seed_train"], b["seed_val"], b["seed_test"])
+    assert len({a["seed_train"], a["seed_val"], a["seed_test"]}) == 3
+    c = run_cell(by["test_lsq", 1])[0]
+    assert c["seed_train"] != a["seed_train"]
+
+
+def test_failed_and_skipped_rows(cells):
+    by = {(c["method"], c["seed"]): c for c in cells}
+    failed = execute_cell(by["test_raises", 0])
+    assert len(failed) == 3 and {r["status"] for r in failed} == {"failed"}
+    assert "always raises" in failed[0]["reason"] and "Traceback" in failed[0]["traceback"]
+    skipped = execute_cell(by["test_skips", 0])
+    assert {r["status"] for r in skipped} == {"skipped"} and skipped[0]["reason"] == "not for N=20"
+    with pytest.raises(RuntimeError):
+        run_cell(by["test_raises", 0])
+
+
+def test_keys_follow_parameters_and_code(cells):
+    c = dict(cells[0])
+    assert keys.cell_id(c) == c["cell_id"]
+    assert keys.content_key(c, c["code"]) == c["key"]
+    assert keys.content_key({**c, "N": 21}, c["code"]) != c["key"]
+    assert keys.content_key(c, {**c["code"], "method": "0" * 16}) != c["key"]
+    assert keys.content_key(c, {**c["code"], "core": "0" * 16}) != c["key"]
+    assert keys.cell_id({**c, "study": "renamed"}) == c["cell_id"]
+    assert keys.derive_seed("a", 1) == keys.derive_seed("a", 1) != keys.derive_seed("a", 2)

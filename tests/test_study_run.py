@@ -1,0 +1,157 @@
+"""Acceptance of issue 4 (local): serial == 2 workers, rerun from scratch identical, SIGKILL + resume,
+misbehaving methods isolated (raise -> failed, hang -> timeout, self-SIGKILL -> failed)."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from iocbench.study.runner import run_study
+from iocbench.study.spec import load_study
+from iocbench.study.store import Store, comparable, study_results
+
+PLUGINS = Path(__file__).parent / "plugins"
+
+TINY = f"""
+name = "tiny-test"
+systems = ["spring1"]
+profiles = ["nonlin1", "constant"]
+"Ts, N" = [[0.1, 20], [0.05, 30]]
+D_train = 3
+D_val = 2
+D_test = 2
+seeds = 3
+evaluate = {{N = [40]}}
+[[methods]]
+name = "{PLUGINS / 'lsq.py'}:ConstantLSQ"
+sleep = 0.15
+"""
+
+MISBEHAVE = f"""
+name = "misbehave"
+systems = ["spring1"]
+profiles = ["nonlin1"]
+Ts = 0.1
+N = 20
+D_train = 2
+D_val = 2
+D_test = 2
+seeds = 1
+[[methods]]
+name = "{PLUGINS / 'misbehave.py'}:Raises"
+[[methods]]
+name = "{PLUGINS / 'misbehave.py'}:Hangs"
+[[methods]]
+name = "{PLUGINS / 'misbehave.py'}:SelfKill"
+[[methods]]
+name = "{PLUGINS / 'lsq.py'}:ConstantLSQ"
+ridge = [0.0, 0.1]
+"""
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    path = tmp_path_factory.mktemp("tiny") / "tiny.toml"
+    path.write_text(TINY)
+    return load_study(path)
+
+
+@pytest.fixture(scope="module")
+def reference(tiny, tmp_path_factory):
+    root = tmp_path_factory.mktemp("serial")
+    out = run_study(tiny, workers=0, root=root, progress=False)
+    assert out["counts"] == {"ok": 12}
+    return comparable(study_results(tiny, root))
+
+
+def test_tiny_study_shape(reference):
+    assert reference["key"].nunique() == 12 and len(reference) == 24
+    assert (reference["status"] == "ok").all()
+
+
+@pytest.fixture(scope="module")
+def local_run(tiny, tmp_path_factory):
+    root = tmp_path_factory.mktemp("local")
+    out = run_study(tiny, workers=2, root=root, progress=False)
+    assert out["counts"] == {"ok": 12}
+    return study_results(tiny, root)
+
+
+def test_two_local_workers_equal_serial(local_run, reference):
+    assert set(local_run["prov_backend"]) == {"local"} and local_run["prov_pid"].nunique() == 2
+    pd.testing.assert_frame_equal(comparable(local_run), reference, check_exact=True)
+
+
+def test_second_run_from_scratch_identical_metrics(tiny, local_run, tmp_path):
+    run_study(tiny, workers=2, root=tmp_path, progress=False)
+    again = study_results(tiny, tmp_path)
+    metrics = ["key", "seed_train", "val_error", "test_error", "weight_error_max", "weight_error_rms",
+               "eval_error", "estimate"]
+    assert again["finished_at"].iloc[0] != local_run["finished_at"].iloc[0]     # really ran again
+    pd.testing.assert_frame_equal(again[metrics], local_run[metrics], check_exact=True)
+
+
+def _cli(study_path, root, *extra, env=None, log=None):
+    return subprocess.Popen([sys.executable, "-m", "iocbench.cli", "run", str(study_path),
+                             "--results", str(root), *extra], env=env,
+                            stdout=log or subprocess.DEVNULL, stderr=log or subprocess.DEVNULL)
+
+
+def test_sigkill_midway_then_resume(tiny, reference, tmp_path):
+    root, markers = tmp_path / "runs", tmp_path / "markers"
+    env = {**os.environ, "IOCBENCH_TEST_MARKERS": str(markers)}
+    store = Store(tiny.name, root)
+    with open(tmp_path / "run1.log", "w") as log:
+        proc = _cli(tiny.path, root, "--workers", "2", env=env, log=log)
+        deadline = time.monotonic() + 120
+        while len(store.cell_files()) < 4 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    before = store.cell_files()
+    assert 4 <= len(before) < 12, (tmp_path / "run1.log").read_text()
+    for p in before:                                   # every visible file is complete
+        assert set(pd.read_parquet(p)["status"]) == {"ok"}
+    finished = {p.stem for p in before}
+    time.sleep(0.5)                                    # orphaned workers finish their cell and exit
+    with open(tmp_path / "run2.log", "w") as log:
+        assert _cli(tiny.path, root, "--workers", "2", env=env, log=log).wait(timeout=120) == 0
+    assert "already stored" in (tmp_path / "run2.log").read_text()
+    df = study_results(tiny, root)
+    pd.testing.assert_frame_equal(comparable(df), reference, check_exact=True)
+    # executions per cell, from the marker each fit writes
+    runs = pd.Series([json.loads(p.read_text())["seed"] for p in markers.glob("*.json")]).value_counts()
+    seed_of = df.drop_duplicates("key").set_index("key")["seed_train"].astype(str)
+    assert all(runs.get(seed_of[k], 0) == 1 for k in finished), runs   # finished cells ran once
+    assert all(runs.get(s, 0) >= 1 for s in seed_of)
+    assert runs.sum() <= 12 + 2                        # at most the two in-flight cells twice
+    assert not list(store.cells_dir.glob("*.parquet.tmp"))
+
+
+def test_misbehaving_methods_are_isolated(tmp_path):
+    path = tmp_path / "misbehave.toml"
+    path.write_text(MISBEHAVE)
+    study = load_study(path)
+    out = run_study(study, workers=2, cell_timeout=2.0, root=tmp_path / "runs", progress=False)
+    assert out["counts"] == {"ok": 2, "failed": 2, "timeout": 1}
+    df = study_results(study, tmp_path / "runs").set_index("method")
+    assert len(df) == 5
+    assert df.loc["test_raises", "status"] == "failed"
+    assert "RuntimeError: this method always raises" in df.loc["test_raises", "reason"]
+    assert "Traceback" in df.loc["test_raises", "traceback"]
+    assert df.loc["test_hangs", "status"] == "timeout" and "killed" in df.loc["test_hangs", "reason"]
+    assert df.loc["test_selfkill", "status"] == "failed" and "SIGKILL" in df.loc["test_selfkill", "reason"]
+    assert (df.loc["test_lsq", "status"] == "ok").all()
+
+
+def test_serial_warns_that_timeouts_are_not_enforced(tiny, tmp_path, capsys):
+    import io
+    stream = io.StringIO()
+    (tmp_path / "t.toml").write_text(TINY.replace("seeds = 3", "seeds = 1").replace("sleep = 0.2", "sleep = 0.0"))
+    run_study(load_study(tmp_path / "t.toml"), workers=0, cell_timeout=5, root=tmp_path, stream=stream)
+    assert "cannot be enforced" in stream.getvalue() and "ok 4" in stream.getvalue()
