@@ -5,16 +5,24 @@ installed in editable mode with its test extras. ``bench`` runs the asv suite (a
 benchmarks/) against the current checkout in that environment and publishes asv's HTML under
 .asv/html; ``nox -s bench -- full`` runs every benchmark with asv's full sampling instead of --quick,
 and any other arguments are passed to ``asv run`` (e.g. ``-- --bench KKTAssembly``).
+
+Every session runs BLAS single-threaded unless OPENBLAS_NUM_THREADS/OMP_NUM_THREADS/MKL_NUM_THREADS
+are set: on the 2-core machines multi-threaded OpenBLAS made TTD-IOC fits 10-30x slower (thread
+oversubscription), and the studies parallelise over cells instead.
 """
+import os
 import subprocess
 
 import nox
 
 nox.options.sessions = ["tests"]
 PYTHON = "3.11"
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def _install(session):
+    for var in BLAS_THREADS:
+        session.env[var] = os.environ.get(var, "1")
     session.install("-e", ".[test]")
 
 
@@ -35,9 +43,11 @@ def bench(session):
     mode = [] if "full" in args else ["--quick"]
     args = [a for a in args if a != "full"]
     session.run("asv", "machine", "--yes")
+    # exit code 2 = some benchmark failed: still publish, then fail via `iocbench perf --strict`
     session.run("asv", "run", "-E", "existing", "--set-commit-hash", commit, "--show-stderr",
-                *mode, *args)
+                *mode, *args, success_codes=[0, 2])
     session.run("asv", "publish")
+    session.run("iocbench", "perf", "--strict")
 
 
 @nox.session(python=PYTHON)

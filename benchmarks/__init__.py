@@ -7,10 +7,20 @@ before and after the methods land.
 
 Conventions: Ts = 0.1 s; training demos seed 1, validation seed 2, test seed 3 (held out, used
 only by ``track_*`` accuracy benchmarks); profile ``theta_m1`` unless stated.
+
+BLAS runs single-threaded in benchmark processes (OPENBLAS_NUM_THREADS etc. default to 1, set here
+before numpy loads; export them to override): on a shared 2-core machine multi-threaded OpenBLAS
+made the small dense products of the KKT and TTD kernels 5-10x slower and their timings erratic,
+and a study runs one cell per core anyway.
 """
 from __future__ import annotations
 
-import numpy as np
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
 
 TS = 0.1
 SEED_TRAIN, SEED_VAL, SEED_TEST = 1, 2, 3

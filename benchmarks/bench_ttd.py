@@ -1,11 +1,14 @@
 """TTD-IOC (the paper's Algorithm TTD-IOC): variable projection against the paper-faithful Ipopt NLP.
 
 Acceptance case of issues 3 and 6: sys1, theta_m1, Ts = 0.1 s, N = 60, D = 10 training and 5
-validation demos, E = 2 (beta = 0 where the method has such a parameter), noise-free.
+validation demos, E = 2, the method's defaults otherwise (beta = 0, frequency starts from
+0.5..2.5 step 1, Theta >= 0), noise-free. Solvers: ``varpro``; ``ipopt`` (the joint NLP with nu
+projected out, ttd-ioc's default Ipopt form); ``ipopt-multipliers`` (the joint NLP over
+(W, A, nu, lambda), the paper's formulation verbatim).
 - ``TTDSolvers.time_fit``: fit time per solver, after one untimed warm-up fit in setup.
 - ``TTDAcceptance.track_*``: one fit per solver on the same data in one process (setup_cache):
   held-out validation error (5 test demos), max relative weight error, wall seconds, and the
-  speed-up t_ipopt / t_varpro (target >= 20, validation error ratio <= 1.05).
+  speed-up t_solver / t_varpro for each Ipopt form (target >= 20, validation error ratio <= 1.05).
 - ``TTDBasisSize.time_fit``: varpro fit time over E on sys1 and sys2.
 - ``TTDInnerSolve.time_inner_solve``: the exact fixed-W inner solve (iocbench.ttd_varpro.inner_solve,
   least squares at beta = 0 plus the envelope gradient) over N and D, for the slope against N*D.
@@ -16,20 +19,14 @@ from . import (SEED_TEST, SEED_TRAIN, SEED_VAL, accuracy, crop, demos, fit_or_sk
                method_or_skip, system)
 
 N_ACC, D_ACC, E_ACC, D_VAL = 60, 10, 2, 5
-SOLVERS = ["varpro", "ipopt"]
+SOLVERS = ["varpro", "ipopt", "ipopt-multipliers"]
+SOLVER_PARAMS = {"varpro": {"solver": "varpro"}, "ipopt": {"solver": "ipopt"},
+                 "ipopt-multipliers": {"solver": "ipopt", "ipopt_form": "multipliers"}}
 
 
 def _acceptance_params(solver: str, E: int = E_ACC) -> dict:
-    """E and solver, plus beta = 0 (the acceptance case) if the method exposes a beta parameter."""
-    from iocbench import plugins
-    params = {"E": E, "solver": solver}
-    try:
-        known = plugins.method_class("ttd-ioc").parameters
-    except ValueError as exc:
-        raise NotImplementedError(f"method 'ttd-ioc' not available: {exc}") from None
-    if "beta" in known:
-        params["beta"] = 0.0
-    return params
+    """ttd-ioc parameters of a benchmark solver name (method_or_skip skips unknown parameters)."""
+    return {"E": E, **SOLVER_PARAMS[solver]}
 
 
 def _problem(system_name="sys1", N=N_ACC, D=D_ACC):
@@ -103,11 +100,11 @@ class TTDAcceptance:
     track_fit_seconds.unit = "seconds"
 
     def track_speedup(self, cache, solver):
-        """t_ipopt / t_varpro measured in the same process on the same data (reported once, under
-        solver='varpro'; skipped for 'ipopt')."""
-        if solver != "varpro":
-            raise NotImplementedError("speed-up is reported under solver='varpro'")
-        return self._get(cache, "ipopt")["fit_s"] / self.scores["fit_s"]
+        """t_solver / t_varpro, both fitted in the same process on the same data (skipped for
+        solver='varpro' itself)."""
+        if solver == "varpro":
+            raise NotImplementedError("the speed-up is reported under the Ipopt solvers")
+        return self.scores["fit_s"] / self._get(cache, "varpro")["fit_s"]
 
     track_speedup.unit = "ratio"
 

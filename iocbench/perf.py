@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 COLUMNS = ["benchmark", "params", "value", "unit", "commit", "date", "machine", "status", "type",
-           "q25", "q75", "env"]
+           "q25", "q75", "env", "started_at"]
 """Fixed columns of :func:`load_results`; one extra column per asv parameter name follows."""
 
 
@@ -91,6 +91,7 @@ def load_results(results_dir=".asv/results") -> pd.DataFrame:
             values = [None] * len(combos) if result is None else list(result)
             q25 = rec.get("stats_q_25") or [None] * len(combos)
             q75 = rec.get("stats_q_75") or [None] * len(combos)
+            started = pd.to_datetime(rec.get("started_at"), unit="ms", utc=True)
             for combo, value, lo, hi in zip(combos, values, q25, q75):
                 params = {k: _literal(v) for k, v in zip(names, combo)}
                 status = _status(value)
@@ -100,7 +101,7 @@ def load_results(results_dir=".asv/results") -> pd.DataFrame:
                     "unit": info.get("unit"), "commit": run.get("commit_hash"), "date": date,
                     "machine": machine, "status": status, "type": info.get("type", name.split(".")[-1].split("_")[0]),
                     "q25": np.nan if lo is None else float(lo), "q75": np.nan if hi is None else float(hi),
-                    "env": run.get("env_name")})
+                    "env": run.get("env_name"), "started_at": started})
                 param_names += [k for k in params if k not in param_names]
     clash = sorted(set(param_names) & set(COLUMNS))
     if clash:
@@ -116,12 +117,14 @@ def load_results(results_dir=".asv/results") -> pd.DataFrame:
 
 
 def latest(df: pd.DataFrame) -> pd.DataFrame:
-    """Rows of the most recent run per (machine, benchmark): the newest commit date, then the
-    newest result file read for that commit (asv keeps one file per commit and environment)."""
+    """Rows of the most recent run per (machine, benchmark): the newest commit date, then, among
+    the result files of that commit (asv keeps one per commit and environment), the one whose
+    benchmark started last."""
     if df.empty:
         return df
-    newest = df.groupby(["machine", "benchmark"])["date"].transform("max")
-    return df[df["date"] == newest]
+    keys = ["machine", "benchmark"]
+    df = df[df["date"] == df.groupby(keys)["date"].transform("max")]
+    return df[df["started_at"] == df.groupby(keys)["started_at"].transform("max")]
 
 
 def loglog_slope(x, y) -> tuple[float, float]:
@@ -177,9 +180,9 @@ def scaling_table(df: pd.DataFrame, benchmark: str, size=("N", "D"), by=("system
 def speedup_table(df: pd.DataFrame, benchmark: str = "bench_ttd.TTDSolvers.time_fit",
                   param: str = "solver", fast: str = "varpro", slow: str = "ipopt",
                   accuracy: str | None = "bench_ttd.TTDAcceptance.track_validation_error") -> pd.DataFrame:
-    """Speed-up of ``fast`` over ``slow`` from measured timings, per machine, commit and other params.
+    """Speed-up of ``fast`` over ``slow`` from measured timings, per run and other parameters.
 
-    For each run (machine, commit) and each combination of the benchmark's other parameters:
+    For each run (machine, env, commit) and each combination of the benchmark's other parameters:
     ``t_<slow>``, ``t_<fast>`` (seconds) and ``speedup`` = t_slow / t_fast. With ``accuracy`` (a
     track_* benchmark with the same ``param``) also ``err_<slow>``, ``err_<fast>`` and
     ``error_ratio`` = err_fast / err_slow (the issue's "no worse than 1.05x" criterion).
@@ -190,7 +193,7 @@ def speedup_table(df: pd.DataFrame, benchmark: str = "bench_ttd.TTDSolvers.time_
     if param not in sel.columns:
         raise ValueError(f"benchmark {benchmark!r} has no parameter {param!r}")
     others = sorted({k for p in sel["params"] for k in p} - {param})
-    keys = ["machine", "commit"] + others
+    keys = ["machine", "env", "commit"] + others
 
     def wide(frame, prefix):
         frame = frame[frame[param].isin([fast, slow])]
