@@ -11,47 +11,15 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from iocbench import plugins
 from iocbench.study.runner import run_study
 from iocbench.study.spec import load_study
 from iocbench.study.store import Store, comparable, study_results
 
 PLUGINS = Path(__file__).parent / "plugins"
 
-TINY = f"""
-name = "tiny-test"
-systems = ["spring1"]
-profiles = ["nonlin1", "constant"]
-"Ts, N" = [[0.1, 20], [0.05, 30]]
-D_train = 3
-D_val = 2
-D_test = 2
-seeds = 3
-evaluate = {{N = [40]}}
-[[methods]]
-name = "{PLUGINS / 'lsq.py'}:ConstantLSQ"
-sleep = 0.15
-"""
-
-MISBEHAVE = f"""
-name = "misbehave"
-systems = ["spring1"]
-profiles = ["nonlin1"]
-Ts = 0.1
-N = 20
-D_train = 2
-D_val = 2
-D_test = 2
-seeds = 1
-[[methods]]
-name = "{PLUGINS / 'misbehave.py'}:Raises"
-[[methods]]
-name = "{PLUGINS / 'misbehave.py'}:Hangs"
-[[methods]]
-name = "{PLUGINS / 'misbehave.py'}:SelfKill"
-[[methods]]
-name = "{PLUGINS / 'lsq.py'}:ConstantLSQ"
-ridge = [0.0, 0.1]
-"""
+TINY = plugins.load_object(f"{PLUGINS / 'tiny_studies.py'}:TINY")
+MISBEHAVE = plugins.load_object(f"{PLUGINS / 'tiny_studies.py'}:MISBEHAVE")
 
 
 @pytest.fixture(scope="module")
@@ -152,6 +120,6 @@ def test_misbehaving_methods_are_isolated(tmp_path):
 def test_serial_warns_that_timeouts_are_not_enforced(tiny, tmp_path, capsys):
     import io
     stream = io.StringIO()
-    (tmp_path / "t.toml").write_text(TINY.replace("seeds = 3", "seeds = 1").replace("sleep = 0.2", "sleep = 0.0"))
+    (tmp_path / "t.toml").write_text(TINY.replace("seeds = 3", "seeds = 1").replace("sleep = 0.15", "sleep = 0.0"))
     run_study(load_study(tmp_path / "t.toml"), workers=0, cell_timeout=5, root=tmp_path, stream=stream)
     assert "cannot be enforced" in stream.getvalue() and "ok 4" in stream.getvalue()

@@ -4,9 +4,9 @@
   cell takes the run down with it);
 - :func:`local`: ``workers`` persistent worker processes (:class:`~iocbench.study.isolate.Worker`),
   each cell with a deadline enforced by SIGKILL, dead workers replaced;
-- :func:`dask`: an existing Dask distributed scheduler; each task runs its cell in a child process
-  with the same timeout (:func:`~iocbench.study.isolate.run_in_subprocess`); a task whose worker dies
-  is resubmitted by Dask.
+- :func:`dask`: an existing Dask distributed scheduler; each task runs its cell in a persistent
+  child process of the Dask worker with the same timeout and kill
+  (:func:`~iocbench.study.isolate.run_isolated`); a task whose Dask worker dies is rescheduled by Dask.
 """
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from collections import deque
 from multiprocessing.connection import wait
 
 from iocbench.study.cell import execute_cell, failure_rows
-from iocbench.study.isolate import Worker, run_in_subprocess
+from iocbench.study.isolate import Worker, run_isolated
 
 
 def serial(cells, timeout=None):
@@ -65,7 +65,7 @@ def dask(cells, scheduler: str, timeout: float | None = None):
     try:
         futures = {}
         for cell in cells:
-            fut = client.submit(run_in_subprocess, cell, timeout, pure=False,
+            fut = client.submit(run_isolated, cell, timeout, pure=False,
                                 key=f"iocbench-cell-{cell['key']}-{uuid.uuid4().hex[:8]}")
             futures[fut] = cell
         for fut in as_completed(futures):

@@ -1,23 +1,21 @@
 """Process isolation of cells: a raising, hanging or crashing cell becomes one recorded row.
 
-Two forms sharing :func:`iocbench.study.cell.execute_cell` and :func:`failure_rows`:
-- :class:`Worker`: a persistent worker process (a fresh interpreter) fed cells over pipes; the parent
-  kills it (SIGKILL, not cooperative) past the deadline and replaces it (local backend);
-- :func:`run_in_subprocess`: one fresh ``python -m iocbench.study.child`` per cell with a timeout
-  (the Dask backend's task: Dask worker processes are daemonic and cannot fork multiprocessing
-  children, a subprocess works everywhere).
+:class:`Worker` is a persistent worker process (a fresh interpreter, ``python -m
+iocbench.study.worker``) fed cells over pipes; its parent kills it (SIGKILL, not cooperative) once
+the cell's deadline passes, or notices its death, records the row and starts a new one. The local
+backend drives several; :func:`run_isolated` (the Dask task) keeps one per Dask worker thread. A
+subprocess rather than multiprocessing: Dask worker processes are daemonic and may not fork
+multiprocessing children, and a fresh interpreter does not re-import the caller's ``__main__``.
 """
 from __future__ import annotations
 
 import os
-import pickle
 import signal
 import subprocess
 import sys
-import tempfile
 import time
-from multiprocessing.connection import Connection
-from pathlib import Path
+import threading
+from multiprocessing.connection import Connection, wait
 
 from iocbench.study.cell import _now, execute_cell, failure_rows
 
@@ -161,21 +159,30 @@ class Worker:
             pass
         self.conn.close()
 
+    def run_submitted(self) -> list[dict]:
+        """Block until the submitted cell's rows (or its failed/timeout rows). Every change of state
+        (started, finished, died) arrives on the pipe, so waiting without a deadline is safe."""
+        while True:
+            wait_s = None if self.deadline is None else max(0.0, self.deadline - time.monotonic()) + 0.01
+            wait(self.waitables(), timeout=wait_s)
+            rows = self.poll()
+            if rows is not None:
+                return rows
 
-def run_in_subprocess(cell: dict, timeout: float | None = None) -> list[dict]:
-    """Run one cell in a fresh Python process, killed past ``timeout`` seconds. Never raises for the
-    cell's own failures (they become rows)."""
-    started, t0 = _now(), time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="iocbench-cell-") as tmp:
-        inp, out = Path(tmp) / "cell.pkl", Path(tmp) / "rows.pkl"
-        inp.write_bytes(pickle.dumps(cell))
-        try:
-            proc = subprocess.run([sys.executable, "-m", "iocbench.study.child", str(inp), str(out)],
-                                  stdin=subprocess.DEVNULL, stderr=subprocess.PIPE, timeout=timeout,
-                                  env={**os.environ, **THREAD_ENV})
-        except subprocess.TimeoutExpired:   # subprocess.run has SIGKILLed the child
-            return failure_rows(cell, "timeout", timeout_reason(timeout), "", started, time.perf_counter() - t0)
-        if proc.returncode == 0 and out.is_file():
-            return pickle.loads(out.read_bytes())
-        tail = proc.stderr.decode(errors="replace")[-2000:]
-        return failure_rows(cell, "failed", exit_reason(proc.returncode), tail, started, time.perf_counter() - t0)
+
+_LOCAL = threading.local()
+
+
+def run_isolated(cell: dict, timeout: float | None = None) -> list[dict]:
+    """Run one cell on this thread's persistent :class:`Worker` (started on first use, replaced after
+    a kill): the Dask backend's task. Never raises for the cell's own failures (they become rows)."""
+    worker = getattr(_LOCAL, "worker", None)
+    if worker is None or not worker.alive:
+        worker = _LOCAL.worker = Worker()
+    try:
+        worker.submit(cell, timeout)
+    except (BrokenPipeError, OSError):          # died while idle: start a fresh one
+        worker.close(kill=True)
+        worker = _LOCAL.worker = Worker()
+        worker.submit(cell, timeout)
+    return worker.run_submitted()

@@ -1,0 +1,42 @@
+"""CLI: iocbench studies / run (dry run, serial) / results (--csv, --compact); user errors exit 2."""
+import pandas as pd
+import pytest
+
+from iocbench.cli import main
+
+
+def test_studies_lists_shipped_with_sizes(capsys):
+    assert main(["studies"]) == 0
+    line = next(l for l in capsys.readouterr().out.splitlines() if l.startswith("tiny "))
+    assert "8 cells" in line
+
+
+def test_dry_run_then_run_then_results(tmp_path, capsys):
+    root = str(tmp_path / "runs")
+    assert main(["run", "tiny", "--dry-run", "--results", root]) == 0
+    out = capsys.readouterr().out
+    assert "tiny: 8 cells (grid), 8 would run, 0 already stored" in out
+    assert main(["run", "tiny", "--workers", "0", "--results", root]) == 0     # shipped tiny: spioc, per-step
+    assert "ok 8" in capsys.readouterr().err
+    assert main(["run", "tiny", "--dry-run", "--results", root]) == 0
+    assert "0 would run, 8 already stored" in capsys.readouterr().out
+    csv = tmp_path / "tiny.csv"
+    assert main(["results", "tiny", "--results", root, "--csv", str(csv), "--compact"]) == 0
+    out = capsys.readouterr().out
+    assert "tiny: 8 of 8 cells stored, 20 rows; {'ok': 8}" in out
+    df = pd.read_csv(csv)
+    assert len(df) == 20 and set(df["method_label"]) == {"spIOC", "per-step KKT"}
+    assert {"val_error", "test_error", "eval_error", "weight_error_max", "prov_git_commit"} <= set(df.columns)
+    assert list((tmp_path / "runs" / "tiny").iterdir()) != []
+
+
+def test_user_errors_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "bad"\nsystems = ["spring1"]\nprofiles = ["constant"]\nTs = -1.0\nN = 10\n'
+                   'D_train = 1\nD_val = 1\nD_test = 1\nmethods = ["spioc"]\n')
+    assert main(["run", str(bad), "--dry-run"]) == 2
+    err = capsys.readouterr().err
+    assert str(bad) in err and "'Ts'" in err and "-1.0" in err
+    assert main(["run", "tiny", "--cell-timeout", "0", "--results", str(tmp_path)]) == 2
+    with pytest.raises(SystemExit):
+        main(["run", "tiny", "--workers", "1", "--scheduler", "tcp://127.0.0.1:1"])
