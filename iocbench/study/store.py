@@ -18,6 +18,20 @@ import pyarrow.parquet as pq
 from iocbench.study.cell import TIMING_COLUMNS
 
 
+def _fsync_dir(path: Path) -> None:
+    """Make a rename durable (POSIX); a no-op where directories cannot be opened."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
 def default_root() -> Path:
     return Path(os.environ.get("IOCBENCH_RESULTS", "results/runs"))
 
@@ -41,6 +55,7 @@ class Store:
         with open(tmp, "rb") as f:
             os.fsync(f.fileno())
         os.replace(tmp, path)
+        _fsync_dir(self.cells_dir)
         return path
 
     def cell_files(self) -> list[Path]:
