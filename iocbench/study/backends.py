@@ -61,7 +61,10 @@ def local(cells, workers: int, timeout: float | None = None):
 
 def dask(cells, scheduler: str, timeout: float | None = None):
     from distributed import Client, as_completed
-    client = Client(scheduler, timeout="30s")
+    try:
+        client = Client(scheduler, timeout="30s")
+    except (OSError, TimeoutError) as exc:
+        raise ValueError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
     try:
         futures = {}
         for cell in cells:

@@ -19,7 +19,8 @@ from multiprocessing.connection import Connection, wait
 
 from iocbench.study.cell import _now, execute_cell, failure_rows
 
-# One BLAS/OpenMP thread per cell process: cells are the unit of parallelism.
+# One BLAS/OpenMP thread per cell process unless the user's environment says otherwise: cells are
+# the unit of parallelism (multi-threaded OpenBLAS on few cores slows small fits down a lot).
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
@@ -91,7 +92,7 @@ class Worker:
         c2p_r, c2p_w = os.pipe()
         self.proc = subprocess.Popen([sys.executable, "-m", "iocbench.study.worker", str(p2c_r), str(c2p_w)],
                                      pass_fds=(p2c_r, c2p_w), stdin=subprocess.DEVNULL,
-                                     env={**os.environ, **THREAD_ENV})
+                                     env={**THREAD_ENV, **os.environ})
         os.close(p2c_r)
         os.close(c2p_w)
         self.conn = _Duplex(c2p_r, p2c_w)
