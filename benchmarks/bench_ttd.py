@@ -100,10 +100,7 @@ class TTDAcceptance:
     track_fit_seconds.unit = "seconds"
 
     def track_speedup(self, cache, solver):
-        """t_solver / t_varpro, both fitted in the same process on the same data (skipped for
-        solver='varpro' itself)."""
-        if solver == "varpro":
-            raise NotImplementedError("the speed-up is reported under the Ipopt solvers")
+        """t_solver / t_varpro, both fitted in the same process on the same data (1 for varpro)."""
         return self.scores["fit_s"] / self._get(cache, "varpro")["fit_s"]
 
     track_speedup.unit = "ratio"

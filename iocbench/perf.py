@@ -31,6 +31,9 @@ COLUMNS = ["benchmark", "params", "value", "unit", "commit", "date", "machine", 
 """Fixed columns of :func:`load_results`; one extra column per asv parameter name follows."""
 
 
+_TYPES = {"time": "time", "peakmem": "peakmemory", "mem": "memory", "track": "track"}
+
+
 def _literal(text):
     """asv stores parameter values as repr() strings: "'sys1'" -> 'sys1', "60" -> 60."""
     try:
@@ -60,8 +63,11 @@ def load_results(results_dir=".asv/results") -> pd.DataFrame:
     Columns: :data:`COLUMNS` (``params`` a dict name -> value, ``value`` float, NaN unless
     status == "ok"; ``status`` "ok" | "skipped" | "failed"; ``date`` a UTC pandas Timestamp of the
     commit as asv recorded it; ``type`` "time" | "peakmemory" | "track"; ``q25``/``q75`` asv's
-    sample quartiles or NaN) then one column per parameter name (``system``, ``N``, ...).
-    Raises ValueError if the directory holds no asv result files.
+    sample quartiles or NaN; ``env`` asv's environment name; ``started_at`` UTC Timestamp when the
+    benchmark ran) then one column per parameter name (``system``, ``N``, ...): integers as Int64,
+    others as objects, None where a benchmark lacks that parameter. Parameter names come from
+    benchmarks.json (``param0``... for benchmarks it no longer lists).
+    Raises ValueError if the directory holds no asv result files or a file is not asv 0.6 JSON.
     """
     root = Path(results_dir)
     if not root.is_dir():
@@ -99,7 +105,7 @@ def load_results(results_dir=".asv/results") -> pd.DataFrame:
                     "benchmark": name, "params": params,
                     "value": float(value) if status == "ok" else np.nan,
                     "unit": info.get("unit"), "commit": run.get("commit_hash"), "date": date,
-                    "machine": machine, "status": status, "type": info.get("type", name.split(".")[-1].split("_")[0]),
+                    "machine": machine, "status": status, "type": info.get("type", _TYPES.get(name.split(".")[-1].split("_")[0])),
                     "q25": np.nan if lo is None else float(lo), "q75": np.nan if hi is None else float(hi),
                     "env": run.get("env_name"), "started_at": started})
                 param_names += [k for k in params if k not in param_names]
@@ -178,15 +184,20 @@ def scaling_table(df: pd.DataFrame, benchmark: str, size=("N", "D"), by=("system
 
 
 def speedup_table(df: pd.DataFrame, benchmark: str = "bench_ttd.TTDSolvers.time_fit",
-                  param: str = "solver", fast: str = "varpro", slow: str = "ipopt",
+                  param: str = "solver", fast: str = "varpro", slow=("ipopt", "ipopt-multipliers"),
                   accuracy: str | None = "bench_ttd.TTDAcceptance.track_validation_error") -> pd.DataFrame:
-    """Speed-up of ``fast`` over ``slow`` from measured timings, per run and other parameters.
+    """Speed-up of ``fast`` over each ``slow`` value of ``param`` from measured timings.
 
-    For each run (machine, env, commit) and each combination of the benchmark's other parameters:
-    ``t_<slow>``, ``t_<fast>`` (seconds) and ``speedup`` = t_slow / t_fast. With ``accuracy`` (a
-    track_* benchmark with the same ``param``) also ``err_<slow>``, ``err_<fast>`` and
-    ``error_ratio`` = err_fast / err_slow (the issue's "no worse than 1.05x" criterion).
+    One row per run (machine, env, commit), combination of the benchmark's other parameters and
+    slow value with a successful result for both: ``fast``, ``slow`` (the values of ``param``),
+    ``t_fast``, ``t_slow`` (the benchmark's unit, seconds for time_*) and ``speedup`` = t_slow / t_fast.
+    With ``accuracy`` (a track_* benchmark over the same ``param``, e.g. the validation error)
+    also ``err_fast``, ``err_slow`` and ``error_ratio`` = err_fast / err_slow (the issue's
+    "no worse than 1.05x" criterion), NaN where the accuracy run is missing. ``slow`` is one value
+    or a sequence; values without any successful result are left out, and ValueError is raised
+    (naming them) if none has one.
     """
+    slow = [slow] if isinstance(slow, str) else list(slow)
     sel = df[(df["benchmark"] == benchmark) & (df["status"] == "ok")]
     if sel.empty:
         raise ValueError(f"no successful results for benchmark {benchmark!r}")
@@ -195,30 +206,51 @@ def speedup_table(df: pd.DataFrame, benchmark: str = "bench_ttd.TTDSolvers.time_
     others = sorted({k for p in sel["params"] for k in p} - {param})
     keys = ["machine", "env", "commit"] + others
 
-    def wide(frame, prefix):
-        frame = frame[frame[param].isin([fast, slow])]
-        # asv parameters of the two benchmarks may differ; keep only the keys they share
-        idx = [k for k in keys if k in frame.columns and frame[k].notna().all()]
-        t = frame.pivot_table(index=idx, columns=param, values="value", aggfunc="first")
-        return t.rename(columns={fast: f"{prefix}_{fast}", slow: f"{prefix}_{slow}"})
+    def values(frame, label):
+        """{value of param: Series of ``label`` indexed by keys} for fast and slow values."""
+        out = {}
+        for v in [fast] + slow:
+            part = frame[frame[param] == v]
+            if not part.empty:
+                out[v] = part.set_index(keys)["value"].rename(label)
+        return out
 
-    out = wide(sel, "t")
-    for col in (f"t_{fast}", f"t_{slow}"):
-        if col not in out.columns:
-            raise ValueError(f"benchmark {benchmark!r} has no successful {param}={col[2:]!r} result")
-    out = out.dropna(subset=[f"t_{fast}", f"t_{slow}"])
-    out["speedup"] = out[f"t_{slow}"] / out[f"t_{fast}"]
+    times = values(sel, "t")
+    if fast not in times:
+        raise ValueError(f"benchmark {benchmark!r} has no successful {param}={fast!r} result")
+    found = [v for v in slow if v in times]
+    if not found:
+        raise ValueError(f"benchmark {benchmark!r} has no successful {param} in {slow!r}")
+    errs = {}
     if accuracy is not None:
         acc = df[(df["benchmark"] == accuracy) & (df["status"] == "ok")]
         if not acc.empty and param in acc.columns:
-            err = wide(acc, "err")
-            join = [k for k in err.index.names if k in out.index.names]
-            out = out.reset_index().merge(err.reset_index()[join + [c for c in err.columns]],
-                                          on=join, how="left").set_index(out.index.names)
-            if f"err_{fast}" in out and f"err_{slow}" in out:
-                out["error_ratio"] = out[f"err_{fast}"] / out[f"err_{slow}"]
-    out.columns.name = None
-    return out.reset_index()
+            acc_keys = ["machine", "env", "commit"] + sorted({k for p in acc["params"] for k in p} - {param})
+            errs = {v: acc[acc[param] == v].set_index(acc_keys)["value"]
+                    for v in [fast] + slow if (acc[param] == v).any()}
+    rows = []
+    for v in found:
+        both = pd.concat([times[fast].rename("t_fast"), times[v].rename("t_slow")], axis=1,
+                         join="inner").reset_index()
+        for _, r in both.iterrows():
+            run = (r["machine"], r["env"], r["commit"])
+            e_fast = _lookup(errs.get(fast), run)
+            e_slow = _lookup(errs.get(v), run)
+            rows.append({**{k: r[k] for k in keys}, "fast": fast, "slow": v,
+                         "t_fast": r["t_fast"], "t_slow": r["t_slow"], "speedup": r["t_slow"] / r["t_fast"],
+                         "err_fast": e_fast, "err_slow": e_slow, "error_ratio": e_fast / e_slow})
+    return pd.DataFrame(rows)
+
+
+def _lookup(series, run) -> float:
+    """The accuracy value of run (machine, env, commit), NaN if absent (first if several)."""
+    if series is None:
+        return np.nan
+    idx = series.index
+    mask = np.ones(len(series), dtype=bool)
+    for level, v in zip(("machine", "env", "commit"), run):
+        mask &= np.asarray(idx.get_level_values(level) == v)
+    return float(series[mask].iloc[0]) if mask.any() else np.nan
 
 
 SCALING_BENCHMARKS = {
