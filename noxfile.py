@@ -4,7 +4,8 @@ Each session runs in its own virtualenv (nox's default venv backend, Python 3.11
 installed in editable mode with its test extras. ``bench`` runs the asv suite (asv.conf.json,
 benchmarks/) against the current checkout in that environment and publishes asv's HTML under
 .asv/html; ``nox -s bench -- full`` runs every benchmark with asv's full sampling instead of --quick,
-and any other arguments are passed to ``asv run`` (e.g. ``-- --bench KKTAssembly``).
+and any other arguments are passed to ``asv run`` (e.g. ``-- --bench KKTAssembly --show-stderr``
+to see why a benchmark failed).
 
 Every session runs BLAS single-threaded unless OPENBLAS_NUM_THREADS/OMP_NUM_THREADS/MKL_NUM_THREADS
 are set: on the 2-core machines multi-threaded OpenBLAS made TTD-IOC fits 10-30x slower (thread
@@ -44,8 +45,8 @@ def bench(session):
     args = [a for a in args if a != "full"]
     session.run("asv", "machine", "--yes")
     # exit code 2 = some benchmark failed: still publish, then fail via `iocbench perf --strict`
-    session.run("asv", "run", "-E", "existing", "--set-commit-hash", commit, "--show-stderr",
-                *mode, *args, success_codes=[0, 2])
+    session.run("asv", "run", "-E", "existing", "--set-commit-hash", commit, *mode, *args,
+                success_codes=[0, 2])
     session.run("asv", "publish")
     session.run("iocbench", "perf", "--strict")
 

@@ -8,19 +8,53 @@ before and after the methods land.
 Conventions: Ts = 0.1 s; training demos seed 1, validation seed 2, test seed 3 (held out, used
 only by ``track_*`` accuracy benchmarks); profile ``theta_m1`` unless stated.
 
-BLAS runs single-threaded in benchmark processes (OPENBLAS_NUM_THREADS etc. default to 1, set here
-before numpy loads; export them to override): on a shared 2-core machine multi-threaded OpenBLAS
-made the small dense products of the KKT and TTD kernels 5-10x slower and their timings erratic,
-and a study runs one cell per core anyway.
+BLAS runs single-threaded in benchmark processes (OPENBLAS_NUM_THREADS etc. default to 1; export
+them to override): on a shared 2-core machine multi-threaded OpenBLAS made the small dense products
+of the KKT and TTD kernels 5-30x slower and their timings erratic, and a study runs one cell per
+core anyway. asv's runner imports numpy before this package, so the environment variables alone are
+too late for numpy's OpenBLAS: :func:`limit_blas_threads` also sets the thread count of the OpenBLAS
+libraries already loaded (Linux, via /proc/self/maps; a no-op elsewhere).
 """
 from __future__ import annotations
 
+import ctypes
 import os
 
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+import numpy as np
 
-import numpy as np  # noqa: E402
+BLAS_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+_SETTERS = ("openblas_set_num_threads", "openblas_set_num_threads64_",
+            "scipy_openblas_set_num_threads", "scipy_openblas_set_num_threads64_")
+
+
+def limit_blas_threads() -> int:
+    """Default the BLAS thread variables to 1 and apply OPENBLAS_NUM_THREADS to every OpenBLAS
+    library already loaded in this process. Returns the number of libraries adjusted."""
+    for var in BLAS_VARS:
+        os.environ.setdefault(var, "1")
+    threads = int(os.environ["OPENBLAS_NUM_THREADS"])
+    done = 0
+    try:
+        with open("/proc/self/maps") as maps:
+            paths = {line.split()[-1] for line in maps
+                     if "openblas" in line.rsplit("/", 1)[-1].lower() and ".so" in line}
+    except OSError:
+        return 0
+    for path in sorted(paths):
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for name in _SETTERS:
+            setter = getattr(lib, name, None)
+            if setter is not None:
+                setter(threads)
+                done += 1
+                break
+    return done
+
+
+limit_blas_threads()
 
 TS = 0.1
 SEED_TRAIN, SEED_VAL, SEED_TEST = 1, 2, 3
