@@ -21,7 +21,14 @@ def register(sub):
     p.set_defaults(func=_reproduce)
     p = sub.add_parser("report", help="write the HTML report from stored results (runs nothing)")
     _common(p)
+    p.add_argument("--reference", action="store_true",
+                   help="build it from the committed reference results (results/reference/quick)")
     p.set_defaults(func=_report)
+    p = sub.add_parser("reference", help="store the current paper results as the committed reference")
+    p.add_argument("--profile", default="quick")
+    p.add_argument("--results", default=None, help="results root the studies were run into")
+    p.add_argument("--to", default=None, help="reference directory (default results/reference/PROFILE)")
+    p.set_defaults(func=_reference)
 
 
 def _reproduce(args) -> int:
@@ -33,7 +40,20 @@ def _reproduce(args) -> int:
 
 
 def _report(args) -> int:
-    from iocbench.report.reproduce import build
-    path = build(args.profile, args.out, args.results)
+    from iocbench.report.reproduce import REFERENCE_ROOT, build
+    if args.reference:
+        path = build("quick", args.out, args.results or REFERENCE_ROOT, reference=True)
+    else:
+        path = build(args.profile, args.out, args.results)
     print(f"report: {path}", file=sys.stderr)
+    return 0
+
+
+def _reference(args) -> int:
+    from pathlib import Path
+
+    from iocbench.report.reference import save_reference
+    from iocbench.report.reproduce import REFERENCE_ROOT
+    to = Path(args.to) if args.to else REFERENCE_ROOT.parent / args.profile
+    print(f"manifest: {save_reference(args.profile, to, args.results)}", file=sys.stderr)
     return 0
