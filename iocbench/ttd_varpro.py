@@ -25,8 +25,9 @@ import numpy as np
 from scipy.optimize import minimize
 
 from iocbench import trig
+from iocbench.quiet import silenced_stdout
 
-QP_SOLVERS = ("qpoases", "highs", "osqp")
+QP_SOLVERS = ("qpoases", "proxqp", "highs", "osqp")
 _QP_CACHE: dict = {}
 
 
@@ -39,6 +40,9 @@ def qp_solver(name: str, n: int, m: int) -> ca.Function:
             opts.update({"printLevel": "none", "hessian_type": "semidef", "sparse": False,
                          "enableRegularisation": True, "terminationTolerance": 1e-12,
                          "nWSR": 100000})
+        elif name == "proxqp":
+            opts.update({"proxqp": {"eps_abs": 1e-11, "eps_rel": 0.0, "max_iter": 100000,
+                                    "verbose": False}})
         elif name == "highs":
             opts.update({"highs": {"output_flag": False, "primal_feasibility_tolerance": 1e-10,
                                    "dual_feasibility_tolerance": 1e-10}})
@@ -48,7 +52,8 @@ def qp_solver(name: str, n: int, m: int) -> ca.Function:
         else:
             raise ValueError(f"qp_solver={name!r}: choose one of {QP_SOLVERS}")
         sp = {"h": ca.Sparsity.dense(n, n), "a": ca.Sparsity.dense(m, n)}
-        _QP_CACHE[key] = ca.conic("ttd_qp", name, sp, opts)
+        with silenced_stdout():                 # qpOASES prints its licence banner here
+            _QP_CACHE[key] = ca.conic("ttd_qp", name, sp, opts)
     return _QP_CACHE[key]
 
 
@@ -165,28 +170,39 @@ def inner_solve(setup: TTDSetup, W, lw, nonneg: bool, qp: str = "qpoases",
     lasso = bool(np.any(lw > 0))
     Om_u = trig.omega(W, setup.tu)
 
-    def nonneg_ok(w):
+    def violated(w):            # nonneg rows (T*(q-1) order) with Theta < -tol * value
         if not nonneg:
-            return True
+            return np.zeros(0, dtype=int)
         A = trig.assemble_A(w[:p], setup.E, setup.q, setup.norm_index, setup.value)
-        return bool(np.all(Om_u @ A >= -tol * setup.value))
+        return np.flatnonzero((Om_u @ A[:, setup.free]).ravel() < -tol * setup.value)
 
-    # exact in stages: a relaxation whose optimum is feasible solves the full convex problem
-    mu, status, w = None, "ok", None
+    # Exact in stages: a relaxation whose optimum is feasible solves the full convex problem.
+    # lstsq -> QP without Theta >= 0 -> QP with the violated Theta >= 0 rows added until feasible
+    # (cutting planes; every round adds rows, so it ends, at worst with all rows).
+    mu, status, w, v, rows = None, "ok", None, None, np.zeros(0, dtype=int)
+    method = "lstsq"
     if not lasso:
-        method = "lstsq"
         w = np.linalg.lstsq(K, b, rcond=None)[0]
         lam_ok = na == 0 or np.all(w[p:] >= -tol * max(1.0, np.abs(w[p:]).max(initial=0)))
-        if not (lam_ok and nonneg_ok(w)):
+        v = violated(w)
+        if lam_ok and not v.size:
+            v = None
+        elif not lam_ok:
             w = None
-    if w is None and (lasso or na):
+    if w is None:                # lasso, or a multiplier came out negative
         method = qp
-        w, mu, status = _qp(setup, W, K, b, lw, False, qp, mask)
-        if not nonneg_ok(w):
-            w = None
-    if w is None:
+        w, mu, status = _qp(setup, W, K, b, lw, rows, qp, mask)
+        v = violated(w)
+        if not v.size:
+            v = None
+    while v is not None:
         method = qp + "+nonneg"
-        w, mu, status = _qp(setup, W, K, b, lw, True, qp, mask)
+        rows = np.union1d(rows, v)
+        w, mu, status = _qp(setup, W, K, b, lw, rows, qp, mask)
+        v = violated(w)
+        v = np.setdiff1d(v, rows)
+        if not v.size:
+            v = None
     z, lam = w[:p], w[p:p + na]
     r = K @ w[:p + na] - b
     obj = (r @ r + lw @ np.abs(z[mask])) / s
@@ -195,12 +211,13 @@ def inner_solve(setup: TTDSetup, W, lw, nonneg: bool, qp: str = "qpoases",
         A = trig.assemble_A(z, setup.E, setup.q, setup.norm_index, setup.value)
         grad = 2.0 * setup.d_matrix_z(W, A) @ r / s
         if mu is not None and mu.size:          # nonneg rows: Lagrangian f + mu^T (G(W) z)
-            grad += setup.d_nonneg(W, A) @ mu / s
+            grad += setup.d_nonneg(W, A)[:, rows] @ mu / s
     return InnerSolution(z, lam, float(obj), float(np.linalg.norm(r)), grad, method, status)
 
 
-def _qp(setup, W, K, b, lw, nonneg, qp, mask):
-    """QP in w = [z, lam, s_L]: returns (w, mu for the nonneg rows in CasADi sign, status)."""
+def _qp(setup, W, K, b, lw, rows, qp, mask):
+    """QP in w = [z, lam, s_L] with Theta >= 0 on the nonneg rows ``rows`` (indices into
+    ``setup.nonneg_rows``): returns (w, mu for those rows in CasADi's sign, status)."""
     p, na, s = setup.p, setup.n_active, setup.scale
     nl = int(mask.sum()) if np.any(lw > 0) else 0
     n = p + na + nl
@@ -210,23 +227,23 @@ def _qp(setup, W, K, b, lw, nonneg, qp, mask):
     H[:p + na, :p + na] = 2.0 * KtK / s
     g[:p + na] = -2.0 * (K.T @ b) / s
     g[p + na:] = lw[:nl] / s
-    rows, lba, uba = [], [], []
+    blocks, lba, uba = [], [], []
     n_nn = 0
-    if nonneg:
-        G = setup.nonneg_rows(W)
+    if len(rows):
+        G = setup.nonneg_rows(W)[rows]
         n_nn = G.shape[0]
-        rows.append(np.hstack([G, np.zeros((n_nn, n - p))]))
+        blocks.append(np.hstack([G, np.zeros((n_nn, n - p))]))
         lba.append(np.zeros(n_nn))
         uba.append(np.full(n_nn, np.inf))
     if nl:
         L = np.eye(p)[mask]
         S = np.eye(nl)
         zeros = np.zeros((nl, na))
-        rows.append(np.hstack([-L, zeros, S]))            # s - z >= 0
-        rows.append(np.hstack([L, zeros, S]))             # s + z >= 0
+        blocks.append(np.hstack([-L, zeros, S]))            # s - z >= 0
+        blocks.append(np.hstack([L, zeros, S]))             # s + z >= 0
         lba += [np.zeros(nl)] * 2
         uba += [np.full(nl, np.inf)] * 2
-    Acon = np.vstack(rows) if rows else np.zeros((0, n))
+    Acon = np.vstack(blocks) if blocks else np.zeros((0, n))
     lbx = np.full(n, -np.inf)
     lbx[p:] = 0.0
     solver = qp_solver(qp, n, Acon.shape[0])

@@ -122,14 +122,14 @@ def noisy():
     return Problem.build(system, demos.subset(slice(0, 10)), demos.subset(slice(10, 15)))
 
 
-@pytest.mark.parametrize("spec", BASELINES + [pytest.param(TINY, id="tiny-lsq-by-path")])
+@pytest.mark.parametrize("spec", BASELINES + ["ttd-ioc", pytest.param(TINY, id="tiny-lsq-by-path")])
 def test_noisy_theta_m1_returns_an_estimate(spec, noisy):
-    """sigma = 1e-2 on sys1 / theta_m1: every baseline returns a finite, non-negative estimate."""
+    """sigma = 1e-2 on sys1 / theta_m1: every method returns a finite, non-negative estimate."""
     est = method_class(spec)()
     assert est.skip(noisy) == (False, "")
     est.fit(noisy)
     assert est.diagnostics_["status"] == "ok"
     th = est.theta(noisy.val.t[0, :-1])
     assert th.shape == (60, noisy.system.q) and np.all(np.isfinite(th))
-    if spec in BASELINES:
-        assert np.all(th >= 0)
+    if spec != TINY:                  # Theta >= 0 holds to the solvers' tolerance
+        assert np.all(th >= -1e-9 * np.abs(th).max())
