@@ -158,7 +158,7 @@ def test_input_boxes_active_at_some_steps():
 
 
 # -- the paper's claim: better than constant weights --------------------------------------
-CASES = [("sys1", "theta_m2"), ("sys1", "theta_m3"),
+CASES = [("sys1", "theta_m1"), ("sys1", "theta_m2"), ("sys1", "theta_m3"),
          ("sys2", "theta_m1"), ("sys2", "theta_m2"), ("sys2", "theta_m3")]
 
 
