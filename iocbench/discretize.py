@@ -5,7 +5,6 @@ Built once per (system, Ts) and cached (``discrete_function``); RK4 or Euler com
 """
 from __future__ import annotations
 
-from functools import lru_cache
 
 import casadi as ca
 

@@ -104,6 +104,20 @@ class KKTStructure:
             col += Gd.shape[1]
         return A, b, C
 
+    def constant_system(self, norm_index: int, value: float):
+        """:meth:`linear_system` for Theta constant in t with weight ``norm_index`` fixed to ``value``.
+
+        z is the other q - 1 weights in order: returns A (D*Nm, q-1), b (D*Nm,), C (D*Nm, n_active).
+        Shared by every constant-weight fit (spIOC, the sliding window's per-window fits).
+        """
+        D, N, q = self.D, self.N, self.M.shape[3]
+        free = [j for j in range(q) if j != norm_index]
+        basis = np.zeros((D, N, q, q - 1))
+        basis[:, :, free, np.arange(q - 1)] = 1.0
+        offset = np.zeros((D, N, q))
+        offset[:, :, norm_index] = value
+        return self.linear_system(basis, offset)
+
     def residual(self, theta: np.ndarray) -> dict:
         """KKT residual at Theta (D, N, q) with least-squares nu and NNLS lambda on active constraints.
 

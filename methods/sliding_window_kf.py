@@ -117,12 +117,8 @@ class SlidingWindowKF(Method):
         p = q - 1
         starts = window_starts(train.N, M, stride)
         wk = build_kkt(sys, cut_windows(train, starts, M))
-        Dw, Mm = wk.D, wk.Mp.shape[1]
-        basis = np.zeros((Dw, M, q, p))
-        basis[:, :, free, np.arange(p)] = 1.0
-        offset = np.zeros((Dw, M, q))
-        offset[:, :, j0] = v
-        A, b, C = wk.linear_system(basis, offset)
+        Mm = wk.Mp.shape[1]
+        A, b, C = wk.constant_system(j0, v)
         D = train.D
         zs, Hs = [], []
         for w in range(starts.size):

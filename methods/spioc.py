@@ -73,13 +73,8 @@ class SpIOC(Method):
     def fit(self, problem) -> "SpIOC":
         start = time.perf_counter()
         kkt, q, j0 = problem.kkt, problem.system.q, problem.norm_index
-        D, N = kkt.D, kkt.N
         free = [j for j in range(q) if j != j0]
-        basis = np.zeros((D, N, q, q - 1))
-        basis[:, :, free, np.arange(q - 1)] = 1.0
-        offset = np.zeros((D, N, q))
-        offset[:, :, j0] = problem.normalization.value
-        A, b, C = kkt.linear_system(basis, offset)
+        A, b, C = kkt.constant_system(j0, problem.normalization.value)
         bounded = np.r_[np.full(q - 1, bool(self.params["nonneg"])), np.ones(C.shape[1], bool)]
         sol, obj = bounded_lstsq(np.hstack([A, C]), b, bounded)
         theta = np.empty(q)

@@ -12,7 +12,6 @@ from iocbench.trig import omega
 
 def _estimate(system: str, method: str, E: int | None, A=None, W=None):
     sysobj = plugins.get_system(system)
-    q = sysobj.q
     t = np.arange(60) * 0.1
     model = {}
     theta = np.tile([sysobj.weights[w] for w in sysobj.weight_names], (60, 1))

@@ -7,7 +7,6 @@ import os
 import shutil
 from pathlib import Path
 
-import pytest
 
 from iocbench.report.claims import paper_claims
 from iocbench.report.html import build_report

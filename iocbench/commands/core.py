@@ -4,7 +4,6 @@ Every error prints one line and exits non-zero; no file is written then (writes 
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys

@@ -35,24 +35,20 @@ class ConstantLSQ(Method):
                 json.dump({"seed": str(problem.train.meta["seed"]), "params": self.params}, f)
         if self.params["sleep"]:
             time.sleep(self.params["sleep"])
-        kkt, q, k = problem.kkt, problem.system.q, problem.norm_index
+        q, k = problem.system.q, problem.norm_index
         free = [j for j in range(q) if j != k]
-        basis = np.zeros((kkt.D, kkt.N, q, len(free)))
-        for col, j in enumerate(free):
-            basis[:, :, j, col] = 1.0
-        offset = np.zeros((kkt.D, kkt.N, q))
-        offset[:, :, k] = problem.normalization.value
-        A, b, C = kkt.linear_system(basis, offset)
+        A, b, C = problem.kkt.constant_system(k, problem.normalization.value)
         AC = np.hstack([A, C])
         if self.params["ridge"]:
             AC = np.vstack([AC, np.sqrt(self.params["ridge"]) * np.eye(AC.shape[1])])
             b = np.r_[b, np.zeros(AC.shape[1])]
-        z = np.linalg.lstsq(AC, b, rcond=None)[0][:len(free)]
+        sol = np.linalg.lstsq(AC, b, rcond=None)[0]
+        z = sol[:len(free)]
         theta = np.zeros(q)
         theta[k] = problem.normalization.value
         theta[free] = z
         self.const_ = theta
-        return self._finish(problem, start, iterations=1, objective=float(np.sum((AC @ np.linalg.lstsq(AC, b, rcond=None)[0] - b) ** 2)))
+        return self._finish(problem, start, iterations=1, objective=float(np.sum((AC @ sol - b) ** 2)))
 
     def theta(self, t):
         return np.tile(self.const_, (np.asarray(t).size, 1))
