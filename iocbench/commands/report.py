@@ -28,6 +28,10 @@ def register(sub):
     p.add_argument("--profile", default="quick")
     p.add_argument("--results", default=None, help="results root the studies were run into")
     p.add_argument("--to", default=None, help="reference directory (default results/reference/PROFILE)")
+    p.add_argument("--figures", default="reports/figures",
+                   help="where to copy the README's figures from the reference report ('' = don't)")
+    p.add_argument("--readme", default="README.md",
+                   help="README whose claims table (between its markers) is rewritten ('' = don't)")
     p.set_defaults(func=_reference)
 
 
@@ -56,4 +60,13 @@ def _reference(args) -> int:
     from iocbench.report.reproduce import REFERENCE_ROOT
     to = Path(args.to) if args.to else REFERENCE_ROOT.parent / args.profile
     print(f"manifest: {save_reference(args.profile, to, args.results)}", file=sys.stderr)
+    if args.figures:
+        from iocbench.report.reference import readme_figures
+        for path in readme_figures(args.profile, to, Path(args.figures)):
+            print(f"figure: {path}", file=sys.stderr)
+    if args.readme:
+        from iocbench.report.reference import claims_block, update_readme
+        done = update_readme(Path(args.readme), claims_block(args.profile, to))
+        print(f"README claims table: {'updated' if done else 'markers not found'} in {args.readme}",
+              file=sys.stderr)
     return 0

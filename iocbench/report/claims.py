@@ -173,3 +173,14 @@ def paper_claims(frames: dict) -> pd.DataFrame:
             claim_sliding_window_degrades(frames), claim_larger_E(frames), claim_smaller_E(frames),
             claim_generalises(frames), claim_unused_coefficients(frames)]
     return pd.DataFrame(rows, columns=["id", "claim", "measured", "verdict", "basis"])
+
+
+def claims_markdown(claims: pd.DataFrame) -> str:
+    """The claims table as GitHub markdown (claim | measured | verdict), for the README."""
+    def cell(text) -> str:
+        return str(text).replace("|", "\\|").replace("\n", " ")
+
+    lines = ["| Claim (paper, Results and Discussion) | Measured | Verdict |", "|---|---|---|"]
+    lines += [f"| {cell(r.claim)} | {cell(r.measured)} | **{cell(r.verdict)}** |"
+              for r in claims.itertuples()]
+    return "\n".join(lines)

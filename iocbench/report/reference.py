@@ -55,3 +55,48 @@ def verify_manifest(ref_root: Path) -> list[str]:
         elif sha256(path) != digest:
             problems.append(f"{rel}: checksum differs")
     return problems
+
+
+#: the figures the top-level README shows (stems of iocbench.report.figures outputs)
+README_FIGURES = ("compare", "transfer_Ts")
+
+
+def readme_figures(profile: str, ref_root: Path, dest: Path, stems=README_FIGURES) -> list[Path]:
+    """Build the report of the reference results in a temporary directory and copy the PNGs of
+    ``stems`` to ``dest`` (the README's figures); returns the copied paths."""
+    import shutil
+    import tempfile
+
+    from iocbench.report.reproduce import build
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        build(profile, Path(tmp) / "report.html", ref_root, reference=True)
+        for stem in stems:
+            src = Path(tmp) / "figures" / f"{stem}.png"
+            shutil.copyfile(src, dest / src.name)
+            out.append(dest / src.name)
+    return out
+
+
+README_MARKERS = ("<!-- claims:start (written by `iocbench reference`) -->", "<!-- claims:end -->")
+
+
+def claims_block(profile: str, ref_root: Path) -> str:
+    """The README's claims block: markers around the markdown claims table of the reference."""
+    from iocbench.report.claims import claims_markdown, paper_claims
+    from iocbench.report.reproduce import load_frames
+    table = claims_markdown(paper_claims(load_frames(profile, ref_root, reference=True)))
+    return f"{README_MARKERS[0]}\n{table}\n{README_MARKERS[1]}"
+
+
+def update_readme(readme: Path, block: str) -> bool:
+    """Replace the claims block between the markers in ``readme``; False if the markers are absent."""
+    readme = Path(readme)
+    text = readme.read_text()
+    start, end = text.find(README_MARKERS[0]), text.find(README_MARKERS[1])
+    if start < 0 or end < start:
+        return False
+    readme.write_text(text[:start] + block + text[end + len(README_MARKERS[1]):])
+    return True

@@ -1,0 +1,78 @@
+"""The README's worked examples ("Adding a system", "Adding a method") run as written.
+
+Each ```python block whose first line is ``# <file>.py`` is written to that file in a temporary
+directory, and the ```bash block after it is run line by line through ``iocbench.cli.main`` there;
+then the files are used through the Python API and their results checked.
+"""
+import re
+import shlex
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from iocbench import load_estimate
+from iocbench.cli import main
+from iocbench.generate import generate_demos
+from iocbench.method import Problem
+from iocbench.plugins import get_profile, get_system, method_class
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+BLOCK = re.compile(r"```(python|bash)\n(.*?)```", re.S)
+
+
+def examples() -> dict[str, tuple[str, list[str]]]:
+    """{file name: (python source, [iocbench command lines of the following bash block])}."""
+    blocks = BLOCK.findall(README.read_text())
+    out = {}
+    for (lang, code), nxt in zip(blocks, blocks[1:] + [("", "")]):
+        first = code.splitlines()[0]
+        if lang == "python" and re.fullmatch(r"# [\w.]+\.py", first):
+            lines = [ln for ln in nxt[1].splitlines() if ln.startswith("iocbench ")] if nxt[0] == "bash" else []
+            out[first[2:]] = (code, lines)
+    return out
+
+
+@pytest.fixture
+def workdir(tmp_path, monkeypatch):
+    for name, (code, _) in examples().items():
+        (tmp_path / name).write_text(code)
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def run_lines(lines):
+    for line in lines:
+        assert main(shlex.split(line)[1:]) == 0, line
+
+
+def test_readme_has_both_examples():
+    ex = examples()
+    assert {"my_pendulum.py", "my_method.py"} <= set(ex)
+    assert all(lines for _, lines in ex.values())
+
+
+def test_system_example(workdir):
+    run_lines(examples()["my_pendulum.py"][1])
+    est = load_estimate(workdir / "pend.json")
+    assert est.diagnostics_["status"] == "ok"
+    system = get_system(str(workdir / "my_pendulum.py") + ":DampedPendulum")
+    assert system.features(np.zeros(2), np.zeros(1)).shape == (3, 1)
+    # the goal-shifted feature is what the demonstrations were generated with: constant weights
+    # of the same system are recovered exactly
+    demos = generate_demos(system, get_profile("constant"), 0.1, 40, 6, seed=0)
+    fit = method_class("spioc")().fit(Problem.build(system, demos))
+    np.testing.assert_allclose(fit.theta([0.0])[0], [6.0, 1.0, 2.0], rtol=1e-6)
+
+
+def test_method_example(workdir):
+    assert main(["demos", "--system", "sys1", "--profile", "constant", "--count", "4", "--N", "30",
+                 "--out", "train.npz"]) == 0
+    run_lines(examples()["my_method.py"][1])
+    est = load_estimate(workdir / "r.json")
+    sys1 = get_system("sys1")
+    truth = [sys1.weights[w] for w in sys1.weight_names]
+    np.testing.assert_allclose(est.theta([0.0, 1.0]), [truth, truth], rtol=1e-4)
+    cls = method_class(str(workdir / "my_method.py") + ":RidgeConstant")
+    with pytest.raises(ValueError, match=r"ridge=-1\.0"):
+        cls(ridge=-1.0)
