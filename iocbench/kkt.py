@@ -17,6 +17,7 @@ range(J_N^T) (orthonormal basis Q_d): the least-squares nu never has to be forme
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -44,36 +45,79 @@ def local_derivatives(system, Ts: float) -> ca.Function:
     return _LOCAL[key]
 
 
+def backprop(fx, fu, cx, cu, lam_N=None, own_step: bool = False) -> np.ndarray:
+    """Reverse-mode (adjoint) sweep through the linearised dynamics: O(N) per column.
+
+    fx (D, N, n, n), fu (D, N, n, m): local Jacobians of x_{k+1} = f(x_k, u_k) at the data;
+    cx (D, N, n, p), cu (D, N, m, p): per-step seeds (gradients of a stage function w.r.t. x_k, u_k);
+    lam_N (D, n, p) seed on x_N (None: zero). Returns r (D, N, m, p), the gradient w.r.t. u_k of
+    sum_k seed_k through the dynamics:
+
+        lam_k = cx_k + fx_k^T lam_{k+1},   r_k = cu_k + fu_k^T lam_{k+1},   lam_N given.
+
+    ``own_step``: cx, cu have shape (D, N, ., s) and step k's seed feeds only columns k*s..(k+1)*s
+    of p = N*s (the dense per-step Jacobians; O(N^2) as their size).
+    """
+    D, N, n, m = fu.shape
+    s = cx.shape[3]
+    p = N * s if own_step else s
+    lam = np.zeros((D, n, p)) if lam_N is None else np.array(lam_N, dtype=float)
+    r = np.empty((D, N, m, p))
+    fxT, fuT = fx.transpose(0, 1, 3, 2), fu.transpose(0, 1, 3, 2)
+    for k in range(N - 1, -1, -1):
+        rk = fuT[:, k] @ lam
+        lam = fxT[:, k] @ lam
+        if own_step:
+            cols = slice(k * s, (k + 1) * s)
+            rk[:, :, cols] += cu[:, k]
+            lam[:, :, cols] += cx[:, k]
+        else:
+            rk += cu[:, k]
+            lam += cx[:, k]
+        r[:, k] = rk
+    return r
+
+
 @dataclass(eq=False)
 class KKTStructure:
-    """Linear KKT structure of D demonstrations of N steps.
+    """Linear KKT structure of D demonstrations of N steps, stored in O(D N) (linear in N*D).
 
-    t (D, N) stage times [s]; M (D, Nm, N, q) with M[d, :, i, j] = (J_i[j, :])^T;
-    JN (D, n, Nm); Q (D, Nm, n) orthonormal basis of range(J_N^T); Mp = (I - Q Q^T) M;
-    g (D, N, P) constraint values at the data; G (D, N, P, Nm); active (D, N, P) bool;
-    Gp list of D arrays (Nm, a_d): projected Jacobians of the active constraints.
+    t (D, N) stage times [s]; local Jacobians at the recorded points fx (D, N, n, n), fu (D, N, n, m),
+    px (D, N, q, n), pu (D, N, q, m) of the discrete dynamics and the features;
+    JN (D, n, Nm) = d x_N / dU; Q (D, Nm, n) orthonormal basis of range(J_N^T);
+    g (D, N, P) constraint values at the data; active (D, N, P) bool;
+    Ga / Gp: lists of D arrays (Nm, a_d), the Jacobians d g / dU of the active constraints, raw and
+    projected. Products with the feature Jacobians go through :func:`backprop` (O(N) per column);
+    the dense per-step Jacobians ``M`` / ``Mp`` (D, Nm, N, q), M[d, :, i, j] = (J_i[j, :])^T, are
+    built only on demand (O(N^2): per-step KKT and the Ipopt reference solver use them).
     """
     t: np.ndarray
-    M: np.ndarray
+    fx: np.ndarray
+    fu: np.ndarray
+    px: np.ndarray
+    pu: np.ndarray
     JN: np.ndarray
     Q: np.ndarray
-    Mp: np.ndarray
     g: np.ndarray
-    G: np.ndarray
     active: np.ndarray
+    Ga: list
     Gp: list
 
     @property
     def D(self) -> int:
-        return self.M.shape[0]
+        return self.t.shape[0]
 
     @property
     def N(self) -> int:
-        return self.M.shape[2]
+        return self.t.shape[1]
 
     @property
     def q(self) -> int:
-        return self.M.shape[3]
+        return self.px.shape[2]
+
+    @property
+    def Nm(self) -> int:
+        return self.N * self.fu.shape[3]
 
     @property
     def n_active(self) -> int:
@@ -84,25 +128,49 @@ class KKTStructure:
         flat = V.reshape(V.shape[0], V.shape[1], -1)
         return (flat - self.Q @ (self.Q.transpose(0, 2, 1) @ flat)).reshape(V.shape)
 
+    def gradients(self, theta: np.ndarray) -> np.ndarray:
+        """sum_i J_i^T Theta_i for p weight trajectories at once: theta (D, N, q, p) -> (D, Nm, p)."""
+        cx = self.px.transpose(0, 1, 3, 2) @ theta
+        cu = self.pu.transpose(0, 1, 3, 2) @ theta
+        return backprop(self.fx, self.fu, cx, cu).reshape(self.D, self.Nm, theta.shape[3])
+
     def cost_gradient(self, theta: np.ndarray) -> np.ndarray:
         """sum_i J_i^T Theta_i^T per demo: theta (D, N, q) -> (D, Nm)."""
-        return np.einsum("dkij,dij->dk", self.M, theta)
+        return self.gradients(theta[..., None])[..., 0]
+
+    @cached_property
+    def M(self) -> np.ndarray:
+        """Dense (D, Nm, N, q) per-step feature Jacobians (built on first use, O(D N^2 m q))."""
+        cx, cu = self.px.transpose(0, 1, 3, 2), self.pu.transpose(0, 1, 3, 2)
+        return backprop(self.fx, self.fu, cx, cu, own_step=True).reshape(self.D, self.Nm, self.N, self.q)
+
+    @cached_property
+    def Mp(self) -> np.ndarray:
+        """Projected dense Jacobians (I - Q Q^T) M (on first use)."""
+        return self.project(self.M)
 
     def linear_system(self, basis: np.ndarray, offset: np.ndarray | None = None):
         """Stack the projected residual for Theta_d = basis_d @ z + offset_d.
 
         basis (D, N, q, p), offset (D, N, q) -> A (D*Nm, p), b (D*Nm,), C (D*Nm, n_active) with
         projected residual r = A z + C lambda - b (lambda >= 0 the active-constraint multipliers).
+        Cost O(D N p) (one adjoint sweep per column).
         """
-        D, Nm = self.D, self.M.shape[1]
-        A = np.einsum("dkij,dijp->dkp", self.Mp, basis).reshape(D * Nm, -1)
-        b = np.zeros(D * Nm) if offset is None else -np.einsum("dkij,dij->dk", self.Mp, offset).ravel()
-        C = np.zeros((D * Nm, self.n_active))
-        col = 0
-        for d, Gd in enumerate(self.Gp):
+        D, Nm = self.D, self.Nm
+        A = self.project(self.gradients(basis)).reshape(D * Nm, -1)
+        b = (np.zeros(D * Nm) if offset is None
+             else -self.project(self.gradients(offset[..., None])).reshape(-1))
+        return A, b, self.constraint_matrix()
+
+    def constraint_matrix(self, projected: bool = True) -> np.ndarray:
+        """C (D*Nm, n_active): block-diagonal over demos of Gp (or Ga when not projected)."""
+        blocks = self.Gp if projected else self.Ga
+        C = np.zeros((self.D * self.Nm, self.n_active))
+        col, Nm = 0, self.Nm
+        for d, Gd in enumerate(blocks):
             C[d * Nm:(d + 1) * Nm, col:col + Gd.shape[1]] = Gd
             col += Gd.shape[1]
-        return A, b, C
+        return C
 
     def constant_system(self, norm_index: int, value: float):
         """:meth:`linear_system` for Theta constant in t with weight ``norm_index`` fixed to ``value``.
@@ -110,7 +178,7 @@ class KKTStructure:
         z is the other q - 1 weights in order: returns A (D*Nm, q-1), b (D*Nm,), C (D*Nm, n_active).
         Shared by every constant-weight fit (spIOC, the sliding window's per-window fits).
         """
-        D, N, q = self.D, self.N, self.M.shape[3]
+        D, N, q = self.D, self.N, self.q
         free = [j for j in range(q) if j != norm_index]
         basis = np.zeros((D, N, q, q - 1))
         basis[:, :, free, np.arange(q - 1)] = 1.0
@@ -139,8 +207,9 @@ class KKTStructure:
 def build_kkt(system, demos, active_tol: float = 1e-6) -> KKTStructure:
     """KKT structure of ``demos`` for ``system`` (one batched CasADi call for all D*N points).
 
-    active_tol: a constraint with g >= -active_tol at the data is active (gets lambda >= 0);
-    inactive constraints have lambda = 0 (complementarity at known data).
+    Cost and memory O(D N) plus the active constraints' columns. active_tol: a constraint with
+    g >= -active_tol at the data is active (gets lambda >= 0); inactive constraints have lambda = 0
+    (complementarity at known data).
     """
     D, N, n, m, q = demos.D, demos.N, system.n, system.m, system.q
     if (demos.n, demos.m) != (n, m):
@@ -158,25 +227,23 @@ def build_kkt(system, demos, active_tol: float = 1e-6) -> KKTStructure:
     gx, gu = blocks(gx, P, n), blocks(gu, P, m)
     g = g.reshape(P, D, N).transpose(1, 2, 0)
     Nm = N * m
-    S = np.zeros((D, n, Nm))                       # d x_i / dU
-    M = np.empty((D, Nm, N, q))
-    G = np.empty((D, N, P, Nm))
-    for i in range(N):
-        Ji = px[:, i] @ S                            # (D, q, Nm)
-        Ji[:, :, i * m:(i + 1) * m] += pu[:, i]
-        M[:, :, i, :] = Ji.transpose(0, 2, 1)
-        if P:
-            Gi = gx[:, i] @ S
-            Gi[:, :, i * m:(i + 1) * m] += gu[:, i]
-            G[:, i] = Gi
-        S = fx[:, i] @ S
-        S[:, :, i * m:(i + 1) * m] += fu[:, i]
-    JN = S
+    # J_N^T: the adjoint of x_N seeded with the identity
+    zx, zu = np.zeros((D, N, n, n)), np.zeros((D, N, m, n))
+    JN = backprop(fx, fu, zx, zu, np.broadcast_to(np.eye(n), (D, n, n))).reshape(D, Nm, n).transpose(0, 2, 1)
     Q = np.empty((D, Nm, n))
     for d in range(D):
         Q[d] = np.linalg.qr(JN[d].T)[0]
-    kkt = KKTStructure(demos.t[:, :N].copy(), M, JN, Q, None, g, G, g >= -active_tol, [])
-    kkt.Mp = kkt.project(M)
-    Gact = [G[d][kkt.active[d]].T for d in range(D)]          # (Nm, a_d)
-    kkt.Gp = [Ga - Q[d] @ (Q[d].T @ Ga) for d, Ga in enumerate(Gact)]   # per-demo projection
-    return kkt
+    active = g >= -active_tol
+    # active constraints: one adjoint column each, seeded at its own step (padded to the largest a_d)
+    a = active.reshape(D, -1).sum(axis=1)
+    amax = int(a.max(initial=0))
+    cx, cu = np.zeros((D, N, n, amax)), np.zeros((D, N, m, amax))
+    for d in range(D):
+        steps, rows = np.nonzero(active[d])
+        cols = np.arange(steps.size)
+        cx[d, steps, :, cols] = gx[d, steps, rows]
+        cu[d, steps, :, cols] = gu[d, steps, rows]
+    Gall = backprop(fx, fu, cx, cu).reshape(D, Nm, amax) if amax else np.zeros((D, Nm, 0))
+    Ga = [np.ascontiguousarray(Gall[d, :, :a[d]]) for d in range(D)]            # (Nm, a_d)
+    Gp = [Gd - Q[d] @ (Q[d].T @ Gd) for d, Gd in enumerate(Ga)]                  # per-demo projection
+    return KKTStructure(demos.t[:, :N].copy(), fx, fu, px, pu, JN, Q, g, active, Ga, Gp)

@@ -67,12 +67,7 @@ class JointData:
         if form == "projected":
             C, b, JNt = setup.C, setup.b, np.zeros((D * Nm, 0))
         else:
-            blocks = [kkt.G[d][kkt.active[d]].T for d in range(D)]        # (Nm, a_d), as kkt.Gp
-            C = np.zeros((D * Nm, sum(g.shape[1] for g in blocks)))
-            col = 0
-            for d, g in enumerate(blocks):
-                C[d * Nm:(d + 1) * Nm, col:col + g.shape[1]] = g
-                col += g.shape[1]
+            C = kkt.constraint_matrix(projected=False)                      # raw active Jacobians
             b = -setup.value * M[:, :, :, setup.norm_index].sum(axis=2).reshape(-1)
             n = kkt.JN.shape[1]
             JNt = np.zeros((D * Nm, D * n))

@@ -62,9 +62,8 @@ class TTDSetup:
     """The data of one TTD-IOC fit, derived once from the KKT structure.
 
     E frequencies; z has p = (2E+1)(q-1) entries; t (D, N) stage times [s]; tu (T,) unique times
-    (nonnegativity instants), idx (D, N) indices of t into tu; b (D*Nm,), C (D*Nm, n_active) from
-    ``kkt.linear_system``; MpT (D, Nm, q, N) the projected feature Jacobians, for the fast contraction
-    A(W) = sum_i Mp[:, :, i, free] Omega(W, t_i) (identical to ``kkt.linear_system``'s A).
+    (nonnegativity instants); b (D*Nm,), C (D*Nm, n_active) from ``kkt.linear_system``; A(W) and
+    its W-derivative go through ``kkt.gradients`` (one adjoint sweep per column: O(D N) per W).
     """
     E: int
     q: int
@@ -74,8 +73,7 @@ class TTDSetup:
     tu: np.ndarray
     b: np.ndarray
     C: np.ndarray
-    MpT: np.ndarray
-    Mp: np.ndarray
+    kkt: object                  # iocbench.kkt.KKTStructure
     scale: float                 # ||b||^2, objective scale
     gram: np.ndarray             # (q,) ||A0[:, j]||^2, A0 = constant-weight regressor (spIOC's)
     free: list = field(default_factory=list)
@@ -89,12 +87,10 @@ class TTDSetup:
         offset = np.zeros(t.shape + (q,))
         offset[:, :, j0] = norm.value
         _, b, C = kkt.linear_system(np.zeros(t.shape + (q, 1)), offset)
-        Mp = kkt.Mp
         A0, _, _ = kkt.linear_system(np.broadcast_to(np.eye(q), t.shape + (q, q)).copy())
         gram = np.sum(A0 ** 2, axis=0)             # ||A0[:, j]||^2, A0 the constant-weight regressor
         tu = np.unique(t.ravel())
-        return cls(E, q, j0, float(norm.value), t, tu, b, C,
-                   np.ascontiguousarray(Mp.transpose(0, 1, 3, 2)), Mp,
+        return cls(E, q, j0, float(norm.value), t, tu, b, C, kkt,
                    max(float(b @ b), 1e-300), gram, trig.free_columns(q, j0))
 
     def lasso_weights(self, beta: float, relative: bool) -> np.ndarray:
@@ -118,15 +114,14 @@ class TTDSetup:
 
     def matrix(self, W) -> np.ndarray:
         """A(W) (D*Nm, p): the columns of ``kkt.linear_system(trig.basis_map(W, ...))``."""
-        D, N = self.t.shape
-        Om = trig.omega(W, self.t.ravel()).reshape(D, N, -1)
-        out = self.MpT[:, :, self.free, :] @ Om[:, None]          # (D, Nm, q-1, R)
-        return out.reshape(-1, self.p)
+        basis, _ = trig.basis_map(W, self.t, self.q, self.norm_index, self.value)
+        return self.kkt.project(self.kkt.gradients(basis)).reshape(-1, self.p)
 
     def d_matrix_z(self, W, A) -> np.ndarray:
         """d(A(W) z)/d w_e at fixed A (2E+1, q): (E, D*Nm)."""
         dth = trig.dtheta_dW(W, self.t, A)                          # (E, D, N, q)
-        return np.einsum("dkij,edij->edk", self.Mp, dth).reshape(self.E, -1)
+        g = self.kkt.project(self.kkt.gradients(dth.transpose(1, 2, 3, 0)))   # (D, Nm, E)
+        return g.reshape(-1, self.E).T
 
     def nonneg_rows(self, W) -> np.ndarray:
         """Constraint matrix G (T*(q-1), p) with G z = Theta(tu)[:, free].ravel()."""

@@ -77,3 +77,35 @@ def test_active_input_boxes(profile):
     A, b, C = kkt.linear_system(np.broadcast_to(np.eye(q), (demos.D, demos.N, q, q)).copy()
                                 if profile == "constant" else demos.theta[..., None])
     assert C.shape == (A.shape[0], kkt.n_active)
+
+
+@pytest.mark.parametrize("sname", ["sys1", "sys2"])
+def test_adjoint_gradients_match_casadi_differentiation_of_the_shooting_map(sname):
+    """Independent check of the O(N) adjoint: on the rollout x_{i+1} = f(x_i, u_i) from the recorded
+    x0 and U, CasADi's own Jacobians of sum_i Theta_i phi(x_i, u_i) and of x_N w.r.t. U equal
+    kkt.cost_gradient / kkt.JN; the dense M (built on demand) agrees with kkt.gradients."""
+    import casadi as ca
+
+    from iocbench.discretize import discrete_function
+    system = get_system(sname)
+    demos = generate_demos(system, get_profile("theta_m1"), 0.1, 12, 2, seed=5)
+    kkt = build_kkt(system, demos)
+    f = discrete_function(system, demos.Ts)
+    n, m, N = system.n, system.m, demos.N
+    U = ca.SX.sym("U", N * m)
+    rng = np.random.default_rng(0)
+    theta = rng.uniform(0.5, 2.0, size=(demos.D, N, system.q))
+    for d in range(demos.D):
+        x, cost = ca.DM(demos.x[d, 0]), 0
+        for i in range(N):
+            ui = U[i * m:(i + 1) * m]
+            cost += ca.dot(ca.DM(theta[d, i]), system.features(x, ui))
+            x = f(x, ui)
+        jac = ca.Function("j", [U], [ca.gradient(cost, U), ca.jacobian(x, U)])
+        grad, jn = (np.asarray(v) for v in jac(demos.u[d].ravel()))
+        scale = np.abs(grad).max()
+        np.testing.assert_allclose(kkt.cost_gradient(theta)[d], grad.ravel(), atol=1e-7 * scale)
+        np.testing.assert_allclose(kkt.JN[d], jn, atol=1e-7 * np.abs(jn).max())
+    dense = np.einsum("dkij,dijp->dkp", kkt.M, theta[..., None])[..., 0]
+    np.testing.assert_allclose(dense, kkt.cost_gradient(theta), rtol=1e-12, atol=1e-12 * np.abs(dense).max())
+    assert kkt.M.shape == (demos.D, N * m, N, system.q)

@@ -22,13 +22,8 @@ class TinyLSQ(Method):
 
     def fit(self, problem):
         start = time.perf_counter()
-        kkt, q, j0 = problem.kkt, problem.system.q, problem.norm_index
-        free = [j for j in range(q) if j != j0]
-        basis = np.zeros((kkt.D, kkt.N, q, q - 1))
-        basis[:, :, free, np.arange(q - 1)] = 1.0
-        offset = np.zeros((kkt.D, kkt.N, q))
-        offset[:, :, j0] = problem.normalization.value
-        A, b, C = kkt.linear_system(basis, offset)
+        q, j0 = problem.system.q, problem.norm_index
+        A, b, C = problem.kkt.constant_system(j0, problem.normalization.value)
         AC = np.hstack([A, C])
         r = np.sqrt(self.params["ridge"]) * np.eye(AC.shape[1])
         z = np.linalg.lstsq(np.vstack([AC, r]), np.r_[b, np.zeros(AC.shape[1])], rcond=None)[0]
