@@ -139,7 +139,7 @@ class Method:
         return {
             "format": "iocbench-estimate/1", "method": self.name,
             "method_class": class_spec(type(self)),
-            "parameters": _jsonable(self.params), "system": _jsonable(self.system_),
+            "parameters": _jsonable(self.params), "system": _box_nulls(_jsonable(self.system_)),
             "weight_names": list(self.weight_names_), "normalization": asdict(self.normalization_),
             "extension": self.extension, "t": self.theta_t_.tolist(), "theta": self.theta_.tolist(),
             "model": _jsonable(self.get_state()), "diagnostics": _jsonable(self.diagnostics_),
@@ -178,6 +178,15 @@ def _jsonable(obj):
     if isinstance(obj, np.generic):
         return obj.item()
     return obj
+
+
+def _box_nulls(desc: dict) -> dict:
+    """Unbounded input-box entries as null (standard JSON has no Infinity); see system_from_description."""
+    out = dict(desc)
+    for key in ("u_low", "u_high"):
+        if key in out and out[key] is not None:
+            out[key] = [None if not np.isfinite(v) else v for v in out[key]]
+    return out
 
 
 def estimate_from_dict(d: dict) -> Method:
@@ -233,4 +242,7 @@ def system_from_description(desc: dict):
                              f"rebuilt ({exc}); give the system explicitly") from None
     kwargs = dict(desc.get("parameters", {}))
     kwargs.update({k: desc[k] for k in ("u_low", "u_high", "discretization") if k in desc})
+    for key, free in (("u_low", -np.inf), ("u_high", np.inf)):      # null = unbounded entry
+        if kwargs.get(key) is not None:
+            kwargs[key] = [free if v is None else v for v in kwargs[key]]
     return cls(**kwargs)

@@ -133,3 +133,23 @@ def test_noisy_theta_m1_returns_an_estimate(spec, noisy):
     assert th.shape == (60, noisy.system.q) and np.all(np.isfinite(th))
     if spec != TINY:                  # Theta >= 0 holds to the solvers' tolerance
         assert np.all(th >= -1e-9 * np.abs(th).max())
+
+
+def test_estimate_json_is_strict_json_and_keeps_half_open_boxes(tmp_path):
+    """Unbounded box entries are written as null (no Infinity) and rebuilt as +-inf."""
+    import json
+
+    from iocbench.method import system_from_description
+    system = get_system("sys1", u_low=[-0.4, -np.inf, -0.4])
+    demos = generate_demos(system, get_profile("constant"), 0.1, 20, 3, seed=0)
+    est = method_class("spioc")().fit(Problem.build(system, demos))
+    est.to_json(tmp_path / "e.json")
+
+    def reject(name):
+        raise ValueError(f"non-standard JSON constant {name}")
+
+    d = json.loads((tmp_path / "e.json").read_text(), parse_constant=reject)
+    assert d["system"]["u_low"] == [-0.4, None, -0.4] and d["system"]["u_high"] == [None] * 3
+    back = system_from_description(d["system"])
+    np.testing.assert_array_equal(back.u_low_, [-0.4, -np.inf, -0.4])
+    np.testing.assert_array_equal(back.u_high_, [np.inf] * 3)

@@ -40,3 +40,17 @@ def test_user_errors_exit_2(tmp_path, capsys):
     assert main(["run", "tiny", "--cell-timeout", "0", "--results", str(tmp_path)]) == 2
     with pytest.raises(SystemExit):
         main(["run", "tiny", "--workers", "1", "--scheduler", "tcp://127.0.0.1:1"])
+
+
+def test_failed_cells_give_exit_status_3(tmp_path, capsys):
+    """A study whose cells fail still finishes (rows stored) but `iocbench run` exits 3."""
+    from iocbench.commands.studies import EXIT_CELLS_FAILED
+    from iocbench.plugins import load_object
+    text = load_object(str(__import__("pathlib").Path(__file__).parent / "plugins" / "tiny_studies.py") + ":MISBEHAVE")
+    raises_only = text.split("[[methods]]")[0] + "[[methods]]" + text.split("[[methods]]")[1]
+    study = tmp_path / "raises.toml"
+    study.write_text(raises_only.replace('name = "misbehave"', 'name = "raises"', 1))
+    assert main(["run", str(study), "--workers", "0", "--results", str(tmp_path / "runs")]) == EXIT_CELLS_FAILED
+    assert "1 cell(s) failed" in capsys.readouterr().err
+    assert main(["results", str(study), "--results", str(tmp_path / "runs")]) == 0
+    assert "failed" in capsys.readouterr().out

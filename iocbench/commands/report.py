@@ -36,11 +36,12 @@ def register(sub):
 
 
 def _reproduce(args) -> int:
-    from iocbench.report.reproduce import reproduce
-    path = reproduce(args.profile, args.out, args.workers, args.scheduler, args.cell_timeout,
-                     args.retry_failed, args.force, args.results)
+    from iocbench.commands.studies import failed_exit_code
+    from iocbench.report.reproduce import reproduce_runs
+    path, runs = reproduce_runs(args.profile, args.out, args.workers, args.scheduler, args.cell_timeout,
+                                args.retry_failed, args.force, args.results)
     print(f"report: {path}", file=sys.stderr)
-    return 0
+    return failed_exit_code(*runs.values())
 
 
 def _report(args) -> int:

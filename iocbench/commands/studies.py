@@ -18,7 +18,9 @@ SHOW = ["cell", "system", "profile", "Ts", "N", "E", "D_train", "noise", "seed",
 
 def register(sub) -> None:
     p = sub.add_parser("run", help="run a study (resumes: only cells without a stored result)",
-                       description="Run the cells of a study that have no stored result.")
+                       description="Run the cells of a study that have no stored result. Exit status: "
+                                   "0 every cell ok or skipped, 2 bad input, 3 some cells failed or "
+                                   "timed out (their rows and reasons are stored).")
     p.add_argument("study", help="shipped study name or path/to/study.toml")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--workers", type=int, default=None,
@@ -64,9 +66,23 @@ def cmd_run(args) -> int:
         print(f"{study.name}: {len(cells)} cells ({study.mode}), {len(todo)} would run, "
               f"{len(cells) - len(todo)} already stored")
         return 0
-    run_study(study, workers=args.workers, scheduler=args.scheduler, cell_timeout=args.cell_timeout,
-              retry_failed=args.retry_failed, force=args.force, root=args.results,
-              progress=not args.quiet)
+    summary = run_study(study, workers=args.workers, scheduler=args.scheduler,
+                        cell_timeout=args.cell_timeout, retry_failed=args.retry_failed,
+                        force=args.force, root=args.results, progress=not args.quiet)
+    return failed_exit_code(summary)
+
+
+#: exit status of ``run`` / ``reproduce`` when the study finished but some cells failed or timed out
+EXIT_CELLS_FAILED = 3
+
+
+def failed_exit_code(*summaries) -> int:
+    """0, or EXIT_CELLS_FAILED (with a line on stderr) when any summary counts failed/timeout cells."""
+    bad = sum(s["counts"].get("failed", 0) + s["counts"].get("timeout", 0) for s in summaries)
+    if bad:
+        print(f"iocbench: {bad} cell(s) failed or timed out (stored with their reason; "
+              "rerun with --retry-failed); exit status {EXIT_CELLS_FAILED}", file=sys.stderr)
+        return EXIT_CELLS_FAILED
     return 0
 
 

@@ -57,10 +57,21 @@ def build(profile: str = "quick", out=DEFAULT_OUT, root=None, extra_provenance=N
     return build_report(frames, Path(out), perf=perf, extra_provenance=extra)
 
 
+def reproduce_runs(profile: str = "quick", out=DEFAULT_OUT, workers=None, scheduler=None,
+                   cell_timeout=None, retry_failed=False, force=False, root=None,
+                   progress=True) -> tuple[Path, dict]:
+    """Run every paper study of ``profile`` (resuming), then write the report; returns
+    (report path, {role: run summary})."""
+    t0 = time.perf_counter()
+    runs = run_all(profile, workers, scheduler, cell_timeout, retry_failed, force, root, progress)
+    wall = time.perf_counter() - t0
+    path = build(profile, out, root,
+                 {"reproduction wall time [s] (this invocation, incl. resumed cells)": f"{wall:.0f}"})
+    return path, runs
+
+
 def reproduce(profile: str = "quick", out=DEFAULT_OUT, workers=None, scheduler=None, cell_timeout=None,
               retry_failed=False, force=False, root=None, progress=True) -> Path:
     """Run every paper study of ``profile`` (resuming), then write the report; returns its path."""
-    t0 = time.perf_counter()
-    run_all(profile, workers, scheduler, cell_timeout, retry_failed, force, root, progress)
-    wall = time.perf_counter() - t0
-    return build(profile, out, root, {"reproduction wall time [s] (this invocation, incl. resumed cells)": f"{wall:.0f}"})
+    return reproduce_runs(profile, out, workers, scheduler, cell_timeout, retry_failed, force, root,
+                          progress)[0]
