@@ -185,7 +185,7 @@ def _box_nulls(desc: dict) -> dict:
     out = dict(desc)
     for key in ("u_low", "u_high"):
         if key in out and out[key] is not None:
-            out[key] = [None if not np.isfinite(v) else v for v in out[key]]
+            out[key] = [None if v is None or not np.isfinite(v) else v for v in out[key]]
     return out
 
 
