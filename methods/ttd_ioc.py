@@ -41,6 +41,7 @@ IPOPT_FORMS = ("projected", "multipliers")
 
 
 class TTDIOC(Method):
+    """Time-varying weights as trigonometric basis functions in a KKT-residual IOC (the paper's method)."""
     name = "ttd-ioc"
     parameters = {
         "E": 2, "solver": "varpro",

@@ -82,5 +82,10 @@ def fabricated_frames(ttd_wins: bool = True) -> dict:
             err = 1e-4 * 10**k if ttd_wins else 1e-2 / 10**k
             sliding.append(_row(system="spring1", profile=f"nonlin{k}", method="sliding-window-kf", seed=seed,
                                 val_error=err * (1 + 0.1 * seed), test_error=err))
+    A, W = _ttd_A("sys1", 2)
+    noise = [_row(system="sys1", profile="theta_m1", method=method, D_train=D, noise=sigma,
+                  test_error=max(sigma, 1e-12) * (1 if method == "ttd-ioc" else 10), val_error=sigma,
+                  **({"_A": A, "_W": W, "E": 2} if method == "ttd-ioc" else {}))
+             for method in ("ttd-ioc", "spioc") for D in (5, 20) for sigma in (0.0, 1e-3, 1e-2)]
     return {"compare": pd.DataFrame(compare), "E": pd.DataFrame(E_rows), "transfer": pd.DataFrame(transfer),
-            "sliding": pd.DataFrame(sliding)}
+            "sliding": pd.DataFrame(sliding), "noise": pd.DataFrame(noise)}

@@ -109,6 +109,38 @@ def fig_compare(df, metric="test_error") -> plt.Figure:
     return fig
 
 
+def fig_noise(df) -> plt.Figure:
+    """Beyond the paper: held-out test error against observation noise, one panel per D_train."""
+    df = _ok(df)
+    if df.empty:
+        return _empty("noise and data amount")
+    sizes = sorted(df["D_train"].unique())
+    levels = sorted(df["noise"].unique())
+    fig, axes = plt.subplots(1, len(sizes), figsize=(4.2 * len(sizes), 3.4), squeeze=False, sharey=True)
+    methods = [m for m in LABELS if m in set(df["method"])] + sorted(set(df["method"]) - set(LABELS))
+    for ax, D in zip(axes[0], sizes):
+        g = df[df["D_train"] == D]
+        for method in methods:
+            h = g[g["method"] == method]
+            if h.empty:
+                continue
+            x = h["noise"].map(levels.index)
+            ax.scatter(x, _positive(h["test_error"]), s=12, alpha=0.5, color=COLORS.get(method),
+                       marker=MARKERS.get(method, "o"))
+            med = h.assign(x=x).groupby("x")["test_error"].median()
+            ax.plot(med.index, _positive(med.values), "-", color=COLORS.get(method),
+                    marker=MARKERS.get(method, "o"), label=LABELS.get(method, method))
+        ax.set_xticks(range(len(levels)), [f"{v:g}" for v in levels])
+        ax.set_yscale("log")
+        ax.set_xlabel("observation noise std (state/input units)")
+        ax.set_title(f"sys1, theta_m1, D_train = {D}")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].set_ylabel("held-out test error e_v")
+    axes[0][0].legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
 def fig_E(df) -> plt.Figure:
     """Paper fig. 'The effect of varying E' (truth: 2 trigonometric features), spIOC as reference."""
     df = _ok(df)

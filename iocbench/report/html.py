@@ -50,15 +50,37 @@ def claims_html(table: pd.DataFrame) -> str:
             '<th>how it is judged</th></tr></thead><tbody>' + "".join(rows) + "</tbody></table>")
 
 
+def median_ci(values, level: float = 0.9) -> tuple[float, float, float]:
+    """Distribution-free interval for the median from order statistics: (low, high, coverage).
+
+    [x_(k), x_(n-k+1)] with the largest k whose binomial coverage 1 - 2 P(Bin(n, 1/2) < k) is at
+    least ``level``; with too few values for that, the widest interval (min, max) and its coverage.
+    """
+    from scipy.stats import binom
+    x = np.sort(np.asarray(values, dtype=float))
+    n = x.size
+    if n == 0:
+        return float("nan"), float("nan"), float("nan")
+    k = 1
+    while k + 1 <= (n + 1) // 2 and 1 - 2 * binom.cdf(k, n, 0.5) >= level:
+        k += 1
+    return float(x[k - 1]), float(x[n - k]), float(1 - 2 * binom.cdf(k - 1, n, 0.5))
+
+
 def summary_table(df: pd.DataFrame, by: list[str], metrics=("val_error", "test_error", "weight_error_max",
                                                                "fit_wall_s")) -> pd.DataFrame:
-    """Median and seed count of the metrics per group (ok rows of the training point only)."""
+    """Median and seed count of the metrics per group (ok rows of the training point only), with a
+    distribution-free interval for the median test error (:func:`median_ci`)."""
     ok = df[(df["status"] == "ok") & (df["evaluated_on"] == "test")]
     if ok.empty:
         return pd.DataFrame()
     g = ok.groupby(by)
     out = g[list(metrics)].median().add_prefix("median ")
     out["seeds"] = g.size()
+    if "test_error" in metrics:
+        ci = g["test_error"].apply(lambda v: median_ci(v.dropna()))
+        out["test_error interval (low, high, coverage)"] = [
+            f"{lo:.3g}, {hi:.3g}, {cov:.0%}" if n > 1 else "one seed" for (lo, hi, cov), n in zip(ci, out["seeds"])]
     return out.reset_index()
 
 
@@ -106,11 +128,15 @@ def registry_tables() -> tuple[pd.DataFrame, pd.DataFrame]:
     return pd.DataFrame(meths), pd.DataFrame(syss)
 
 
+#: provenance columns that differ per worker process (kept in the results, not listed in the report)
+PER_PROCESS = {"prov_pid"}
+
+
 def provenance_table(frames: dict, extra: dict | None = None) -> pd.DataFrame:
     rows = {}
     for df in frames.values():
         if df is not None and not df.empty:
-            for c in [c for c in df.columns if c.startswith("prov_")]:
+            for c in [c for c in df.columns if c.startswith("prov_") and c not in PER_PROCESS]:
                 rows.setdefault(c[5:], set()).update(map(str, df[c].dropna().unique()))
     out = [{"item": k, "value": ", ".join(sorted(v))} for k, v in sorted(rows.items())]
     out.append({"item": "report generated", "value": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")})
@@ -162,6 +188,9 @@ def build_report(frames: dict, out: Path, perf: dict | None = None, extra_proven
         add(F.fig_theta(compare, system), f"theta_{system}", f"Estimated vs true time-varying weight on {system} "
             "(seed 0; per-step and windowed estimates extended as each method states).")
     add(F.fig_fit_time(compare), "fit_time", "Fit wall time of every method on the same cells.")
+    add(F.fig_noise(frames.get("noise")), "noise", "Beyond the paper: every method under Gaussian observation "
+        "noise on the recorded states and inputs (training, validation and test demos alike, so the error "
+        "has a floor near the noise level), for several numbers of training demonstrations.")
     perf = perf or {}
     for stem, (fig, caption) in perf.get("figures", {}).items():
         add(fig, stem, caption)
@@ -182,7 +211,8 @@ def build_report(frames: dict, out: Path, perf: dict | None = None, extra_proven
         parts.append(_table(cost_parameter_table(compare)))
     parts.append("<h2>Result tables</h2>")
     for role, by in (("compare", ["system", "profile", "method"]), ("E", ["method", "E"]),
-                     ("sliding", ["method", "profile"]), ("solvers", ["system", "profile", "method", "param_solver"])):
+                     ("sliding", ["method", "profile"]), ("solvers", ["system", "profile", "method", "param_solver"]),
+                     ("noise", ["D_train", "noise", "method"])):
         df = frames.get(role)
         if df is not None and not df.empty:
             by = [b for b in by if b in df.columns]

@@ -58,7 +58,7 @@ def verify_manifest(ref_root: Path) -> list[str]:
 
 
 #: the figures the top-level README shows (stems of iocbench.report.figures outputs)
-README_FIGURES = ("compare", "transfer_Ts")
+README_FIGURES = ("compare", "transfer_Ts", "noise")
 
 
 def readme_figures(profile: str, ref_root: Path, dest: Path, stems=README_FIGURES) -> list[Path]:

@@ -1,7 +1,8 @@
 """The paper reproduction: run one study per paper figure, then build the HTML report.
 
 Profiles: ``quick`` (few seeds, small grids: minutes on 2 cores) and ``full`` (the paper's grids,
-several seeds). Each role maps to a shipped study file ``iocbench/studies/paper_<role>_<profile>.toml``.
+several seeds). Each role maps to a shipped study file ``iocbench/studies/<STEMS[role]>_<profile>.toml``:
+``paper_<role>`` for the paper's figures, ``beyond_noise`` for observation noise and data amount.
 Runs resume: rerunning computes only missing cells.
 """
 from __future__ import annotations
@@ -11,7 +12,9 @@ from pathlib import Path
 
 from iocbench.study import load_study, run_study, study_results
 
-ROLES = ("compare", "sliding", "E", "transfer", "solvers", "scaling")
+ROLES = ("compare", "sliding", "E", "transfer", "solvers", "scaling", "noise")
+#: study file stem per role (``<stem>_<profile>.toml``): one per paper figure, plus studies beyond it
+STEMS = {**{role: f"paper_{role}" for role in ROLES}, "noise": "beyond_noise"}
 PROFILES = ("quick", "full")
 DEFAULT_OUT = Path("reports/output/report.html")
 #: committed reference results of the quick profile (compacted study tables + MANIFEST.sha256)
@@ -22,7 +25,7 @@ def study_names(profile: str) -> dict[str, str]:
     """{role: shipped study name} for the profile."""
     if profile not in PROFILES:
         raise ValueError(f"--profile {profile!r}: choose one of {list(PROFILES)}")
-    return {role: f"paper_{role}_{profile}" for role in ROLES}
+    return {role: f"{STEMS[role]}_{profile}" for role in ROLES}
 
 
 def load_frames(profile: str, root=None, reference: bool = False) -> dict:
