@@ -54,3 +54,11 @@ def test_failed_cells_give_exit_status_3(tmp_path, capsys):
     assert "1 cell(s) failed" in capsys.readouterr().err
     assert main(["results", str(study), "--results", str(tmp_path / "runs")]) == 0
     assert "failed" in capsys.readouterr().out
+
+
+def test_report_without_results_says_what_to_run(tmp_path, capsys):
+    out = tmp_path / "r.html"
+    assert main(["report", "--results", str(tmp_path / "none"), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "no stored results" in err and "iocbench reproduce --profile quick" in err and "--reference" in err
+    assert out.is_file() and "no data" in out.read_text()

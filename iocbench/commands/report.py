@@ -49,6 +49,13 @@ def _report(args) -> int:
     if args.reference:
         path = build("quick", args.out, args.results or REFERENCE_ROOT, reference=True)
     else:
+        from iocbench.report.reproduce import load_frames
+        missing = [role for role, df in load_frames(args.profile, args.results).items() if df.empty]
+        if missing:
+            print(f"iocbench report: no stored results of the current code for {', '.join(missing)} "
+                  f"({args.profile} profile); those parts say 'no data'. Run `iocbench reproduce "
+                  f"--profile {args.profile}` first, or `iocbench report --reference` for the committed "
+                  "reference results.", file=sys.stderr)
         path = build(args.profile, args.out, args.results)
     print(f"report: {path}", file=sys.stderr)
     return 0
