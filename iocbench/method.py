@@ -131,6 +131,8 @@ class Method:
         self.diagnostics_ = {"status": "ok", "iterations": None, "objective": None,
                              **diagnostics, "wall_s": time.perf_counter() - start}
         self.theta_ = self.theta(self.theta_t_)
+        from iocbench.provenance import provenance
+        self.provenance_ = {k.removeprefix("prov_"): v for k, v in provenance().items()}
         return self
 
     def to_dict(self) -> dict:
@@ -143,6 +145,7 @@ class Method:
             "weight_names": list(self.weight_names_), "normalization": asdict(self.normalization_),
             "extension": self.extension, "t": self.theta_t_.tolist(), "theta": self.theta_.tolist(),
             "model": _jsonable(self.get_state()), "diagnostics": _jsonable(self.diagnostics_),
+            "provenance": _jsonable(getattr(self, "provenance_", None)),   # where and with what it was fitted
         }
 
     def to_json(self, path) -> None:
@@ -210,6 +213,7 @@ def estimate_from_dict(d: dict) -> Method:
     est.theta_t_ = np.asarray(d["t"], dtype=float)
     est.theta_ = np.asarray(d["theta"], dtype=float)
     est.diagnostics_ = d["diagnostics"]
+    est.provenance_ = d.get("provenance")
     return est
 
 

@@ -153,3 +153,19 @@ def test_estimate_json_is_strict_json_and_keeps_half_open_boxes(tmp_path):
     back = system_from_description(d["system"])
     np.testing.assert_array_equal(back.u_low_, [-0.4, -np.inf, -0.4])
     np.testing.assert_array_equal(back.u_high_, [np.inf] * 3)
+
+
+def test_estimate_carries_provenance_through_a_round_trip(tmp_path):
+    """Estimate files record the code version and package versions they were fitted with."""
+    import casadi
+    import json
+
+    import iocbench
+    system = get_system("spring1")
+    est = method_class("spioc")().fit(Problem.build(system, generate_demos(system, None, 0.1, 20, 3, seed=0)))
+    est.to_json(tmp_path / "e.json")
+    prov = json.loads((tmp_path / "e.json").read_text())["provenance"]
+    assert prov["iocbench"] == iocbench.__version__ and prov["casadi"] == casadi.__version__
+    assert {"git_commit", "git_dirty", "python", "numpy", "machine"} <= set(prov)
+    load_estimate(tmp_path / "e.json").to_json(tmp_path / "again.json")
+    assert json.loads((tmp_path / "again.json").read_text())["provenance"] == prov

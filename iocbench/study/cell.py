@@ -10,7 +10,8 @@ Ts/N). Every row carries all parameters, the cell metrics and the eval metrics o
     weight_error_max/_rms     |Theta_hat - Theta| at the test demos' stage times, relative to max |Theta|
     eval_error, eval_weight_error_max/_rms   the same on that row's evaluation demos
     fit_wall_s [s], iterations, objective, method_status (from method.diagnostics_)
-    estimate                  method.to_dict() as JSON (diagnostics' wall_s removed: it is fit_wall_s)
+    estimate                  method.to_dict() as JSON (diagnostics' wall_s removed: it is fit_wall_s;
+                              provenance removed: the row's prov_* columns carry it)
 
 Noise (if any) is applied to all demonstrations (they are what one observes); weight errors compare
 with the true Theta(t). ``execute_cell`` never raises: exceptions become ``failed`` rows.
@@ -115,6 +116,7 @@ def run_cell(cell: dict) -> list[dict]:
         diag = dict(getattr(method, "diagnostics_", {}) or {})
         estimate = method.to_dict()
         estimate["diagnostics"].pop("wall_s", None)
+        estimate.pop("provenance", None)          # the row's prov_* columns carry it
         val_err, _ = _scores(system, profile, demos["val"], method.theta)
         test_err, test_w = _scores(system, profile, demos["test"], method.theta)
         common = {"status": "ok", "val_error": val_err, "test_error": test_err,
