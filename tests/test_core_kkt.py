@@ -91,7 +91,7 @@ def test_adjoint_gradients_match_casadi_differentiation_of_the_shooting_map(snam
     demos = generate_demos(system, get_profile("theta_m1"), 0.1, 12, 2, seed=5)
     kkt = build_kkt(system, demos)
     f = discrete_function(system, demos.Ts)
-    n, m, N = system.n, system.m, demos.N
+    m, N = system.m, demos.N
     U = ca.SX.sym("U", N * m)
     rng = np.random.default_rng(0)
     theta = rng.uniform(0.5, 2.0, size=(demos.D, N, system.q))
