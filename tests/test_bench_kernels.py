@@ -46,3 +46,13 @@ def test_bench_ttd_inner_solve_sys1(benchmark):
     sol = benchmark(inner_solve, setup, W, setup.lasso_weights(0.0, True), False)
     assert sol.method == "lstsq" and sol.objective < 1e-20       # the true frequencies: exact fit
     assert sol.grad.shape == (2,) and np.all(np.abs(sol.grad) < 1e-8)
+
+
+def test_bench_ipopt_build_sys1(benchmark, forward):
+    """What the per-(system, N, Ts) solver cache saves on every demo and cell: building the NLP."""
+    from iocbench.ocp import IpoptSolver
+    system, x0, xN, theta = forward
+    solver = benchmark.pedantic(IpoptSolver, args=(system, N, TS, "fixed"), rounds=3, iterations=1)
+    assert solver is not ipopt_solver(system, N, TS)
+    np.testing.assert_allclose(solver.solve(x0, xN, theta).U, ipopt_solver(system, N, TS).solve(x0, xN, theta).U,
+                               atol=1e-10)
