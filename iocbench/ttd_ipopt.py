@@ -55,7 +55,7 @@ class JointData:
         if form not in FORMS:
             raise ValueError(f"ipopt_form={form!r}: choose one of {FORMS}")
         kkt = problem.kkt
-        D, Nm, N, q = kkt.M.shape
+        D, Nm, N, q = kkt.D, kkt.Nm, kkt.N, kkt.q
         M = kkt.Mp if form == "projected" else kkt.M
         T = setup.tu.size
         k_of = np.searchsorted(setup.tu, setup.t)                 # (D, N) time index

@@ -102,7 +102,7 @@ class PerStepKKT(Method):
         start = time.perf_counter()
         t_steps = step_times(problem.train)
         kkt, q, j0, v = problem.kkt, problem.system.q, problem.norm_index, problem.normalization.value
-        D, N, Nm = kkt.D, kkt.N, kkt.Mp.shape[1]
+        D, N, Nm = kkt.D, kkt.N, kkt.Nm
         free = np.array([j for j in range(q) if j != j0])
         offset = np.zeros((D, N, q))
         offset[:, :, j0] = v

@@ -117,7 +117,7 @@ class SlidingWindowKF(Method):
         p = q - 1
         starts = window_starts(train.N, M, stride)
         wk = build_kkt(sys, cut_windows(train, starts, M))
-        Mm = wk.Mp.shape[1]
+        Mm = wk.Nm
         A, b, C = wk.constant_system(j0, v)
         D = train.D
         zs, Hs = [], []

@@ -97,3 +97,18 @@ def test_smoother_and_overlap_run(spring):
     assert not np.allclose(base.theta_windows_, smooth.theta_windows_)
     for est in (base, smooth, slide):
         assert np.all(np.isfinite(est.theta_)) and np.all(est.theta_ >= 0)
+
+
+def test_fit_does_not_build_the_dense_jacobians(monkeypatch):
+    """The windowed fit uses the O(N) adjoint products only: the O(N^2) dense M is never formed."""
+    from iocbench import kkt as kkt_module
+    from iocbench.plugins import get_profile, get_system
+
+    def refuse(self):
+        raise AssertionError("dense M built")
+
+    monkeypatch.setattr(kkt_module.KKTStructure, "M", property(refuse))
+    system = get_system("spring1")
+    demos = generate_demos(system, get_profile("nonlin1"), 0.1, 40, 3, seed=0)
+    est = SlidingWindowKF().fit(Problem.build(system, demos))
+    assert est.diagnostics_["status"] == "ok"
