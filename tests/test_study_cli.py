@@ -51,7 +51,7 @@ def test_failed_cells_give_exit_status_3(tmp_path, capsys):
     study = tmp_path / "raises.toml"
     study.write_text(raises_only.replace('name = "misbehave"', 'name = "raises"', 1))
     assert main(["run", str(study), "--workers", "0", "--results", str(tmp_path / "runs")]) == EXIT_CELLS_FAILED
-    assert "1 cell(s) failed" in capsys.readouterr().err
+    assert "1 cell(s) failed or timed out" in (err := capsys.readouterr().err) and "exit status 3" in err
     assert main(["results", str(study), "--results", str(tmp_path / "runs")]) == 0
     assert "failed" in capsys.readouterr().out
 

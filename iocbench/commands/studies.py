@@ -81,7 +81,7 @@ def failed_exit_code(*summaries) -> int:
     bad = sum(s["counts"].get("failed", 0) + s["counts"].get("timeout", 0) for s in summaries)
     if bad:
         print(f"iocbench: {bad} cell(s) failed or timed out (stored with their reason; "
-              "rerun with --retry-failed); exit status {EXIT_CELLS_FAILED}", file=sys.stderr)
+              f"rerun with --retry-failed); exit status {EXIT_CELLS_FAILED}", file=sys.stderr)
         return EXIT_CELLS_FAILED
     return 0
 
