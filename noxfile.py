@@ -11,6 +11,7 @@ Every session runs BLAS single-threaded unless OPENBLAS_NUM_THREADS/OMP_NUM_THRE
 are set: on the 2-core machines multi-threaded OpenBLAS made TTD-IOC fits 10-30x slower (thread
 oversubscription), and the studies parallelise over cells instead.
 """
+
 import os
 import subprocess
 
@@ -38,15 +39,13 @@ def tests(session):
 def bench(session):
     """asv against HEAD in this environment: asv machine --yes; asv run -E existing; asv publish."""
     _install(session)
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], check=True, capture_output=True,
-                            text=True).stdout.strip()
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], check=True, capture_output=True, text=True).stdout.strip()
     args = list(session.posargs)
     mode = [] if "full" in args else ["--quick"]
     args = [a for a in args if a != "full"]
     session.run("asv", "machine", "--yes")
     # exit code 2 = some benchmark failed: still publish, then fail via `iocbench perf --strict`
-    session.run("asv", "run", "-E", "existing", "--set-commit-hash", commit, *mode, *args,
-                success_codes=[0, 2])
+    session.run("asv", "run", "-E", "existing", "--set-commit-hash", commit, *mode, *args, success_codes=[0, 2])
     session.run("asv", "publish")
     session.run("iocbench", "perf", "--strict")
 

@@ -15,6 +15,7 @@ core anyway. asv's runner imports numpy before this package, so the environment 
 too late for numpy's OpenBLAS: :func:`limit_blas_threads` also sets the thread count of the OpenBLAS
 libraries already loaded (Linux, via /proc/self/maps; a no-op elsewhere).
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -23,8 +24,12 @@ import os
 import numpy as np
 
 BLAS_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-_SETTERS = ("openblas_set_num_threads", "openblas_set_num_threads64_",
-            "scipy_openblas_set_num_threads", "scipy_openblas_set_num_threads64_")
+_SETTERS = (
+    "openblas_set_num_threads",
+    "openblas_set_num_threads64_",
+    "scipy_openblas_set_num_threads",
+    "scipy_openblas_set_num_threads64_",
+)
 
 
 def limit_blas_threads() -> int:
@@ -36,8 +41,9 @@ def limit_blas_threads() -> int:
     done = 0
     try:
         with open("/proc/self/maps") as maps:
-            paths = {line.split()[-1] for line in maps
-                     if "openblas" in line.rsplit("/", 1)[-1].lower() and ".so" in line}
+            paths = {
+                line.split()[-1] for line in maps if "openblas" in line.rsplit("/", 1)[-1].lower() and ".so" in line
+            }
     except OSError:
         return 0
     for path in sorted(paths):
@@ -64,6 +70,7 @@ METHODS = ("spioc", "ttd-ioc", "per-step-kkt", "sliding-window-kf")
 
 def system(name: str):
     from iocbench import plugins
+
     return plugins.get_system(name)
 
 
@@ -71,6 +78,7 @@ def demos(system_name: str, N: int, D: int, seed: int, profile: str = "theta_m1"
     """``D`` noise-free demonstrations of ``N`` steps at Ts = 0.1 s (iocbench.generate.generate_demos)."""
     from iocbench import plugins
     from iocbench.generate import generate_demos
+
     return generate_demos(system(system_name), plugins.get_profile(profile), TS, int(N), int(D), seed=seed)
 
 
@@ -78,16 +86,26 @@ def crop(dm, N: int, D: int):
     """First ``D`` demos, first ``N`` steps. By Bellman's principle a sub-segment of an optimal
     trajectory is optimal for its own endpoints, so one large set serves every smaller (N, D)."""
     from iocbench.data import Demonstrations
+
     if N > dm.N or D > dm.D:
         raise ValueError(f"cannot crop demos (N={dm.N}, D={dm.D}) to N={N}, D={D}")
-    return Demonstrations(dm.x[:D, :N + 1], dm.u[:D, :N], dm.t[:D, :N + 1], dm.state_names,
-                          dm.input_names, dm.Ts, None if dm.theta is None else dm.theta[:D, :N],
-                          dm.weight_names, dict(dm.meta))
+    return Demonstrations(
+        dm.x[:D, : N + 1],
+        dm.u[:D, :N],
+        dm.t[:D, : N + 1],
+        dm.state_names,
+        dm.input_names,
+        dm.Ts,
+        None if dm.theta is None else dm.theta[:D, :N],
+        dm.weight_names,
+        dict(dm.meta),
+    )
 
 
 def method_or_skip(name: str, **params):
     """An unfitted method instance; NotImplementedError (asv: skipped) if absent or params unknown."""
     from iocbench import plugins
+
     try:
         cls = plugins.method_class(name)
     except (ValueError, ImportError) as exc:
@@ -113,8 +131,11 @@ def accuracy(method, problem, test) -> dict:
     """Scores of a fitted method: held-out validation error (paper eq. validationerror) on ``test``
     and the max relative weight error at the training instants (metrics.weight_error)."""
     from iocbench.metrics import validation_error, weight_error
+
     t = problem.train.t[0, :-1]
     true = problem.train.theta[0]
-    return {"validation_error": float(validation_error(problem.system, test, method.theta)),
-            "weight_error": float(weight_error(np.asarray(method.theta(t)), true)["max"]),
-            "wall_s": float(method.diagnostics_.get("wall_s", np.nan))}
+    return {
+        "validation_error": float(validation_error(problem.system, test, method.theta)),
+        "weight_error": float(weight_error(np.asarray(method.theta(t)), true)["max"]),
+        "wall_s": float(method.diagnostics_.get("wall_s", np.nan)),
+    }

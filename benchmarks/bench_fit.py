@@ -6,10 +6,10 @@ KKT structure is built in setup, and one untimed fit warms any cached solver).
 max relative weight error at the training instants, N = 60, D = 10, so accuracy regressions show
 in the same history as speed. Methods not present in the checkout are skipped.
 """
+
 import time
 
-from . import (METHODS, SEED_TEST, SEED_TRAIN, SEED_VAL, accuracy, crop, demos, fit_or_skip,
-               method_or_skip, system)
+from . import METHODS, SEED_TEST, SEED_TRAIN, SEED_VAL, accuracy, crop, demos, fit_or_skip, method_or_skip, system
 
 SYSTEMS = ["sys1", "sys2"]
 N_GRID = [30, 60]
@@ -18,12 +18,14 @@ D_VAL = D_TEST = 5
 
 
 def _data(N=max(N_GRID), D=max(D_GRID)):
-    return {s: (demos(s, N, D, SEED_TRAIN), demos(s, N, D_VAL, SEED_VAL), demos(s, N, D_TEST, SEED_TEST))
-            for s in SYSTEMS}
+    return {
+        s: (demos(s, N, D, SEED_TRAIN), demos(s, N, D_VAL, SEED_VAL), demos(s, N, D_TEST, SEED_TEST)) for s in SYSTEMS
+    }
 
 
 def _problem(cache, system_name, N, D):
     from iocbench.method import Problem
+
     train, val, _ = cache[system_name]
     return Problem.build(system(system_name), crop(train, N, D), crop(val, N, val.D))
 
@@ -70,7 +72,7 @@ class MethodAccuracy:
                     out[m, s] = {**accuracy(est, problem, test), "fit_s": time.perf_counter() - start}
                 except NotImplementedError as exc:
                     out[m, s] = str(exc)
-                except Exception as exc:            # a real failure: the benchmark fails, visibly
+                except Exception as exc:  # a real failure: the benchmark fails, visibly
                     out[m, s] = RuntimeError(f"{m} on {s}: {type(exc).__name__}: {exc}")
         return out
 

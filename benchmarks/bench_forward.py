@@ -5,6 +5,7 @@ built and warmed in setup. ``lq`` is the exact linear-quadratic fast path (sys1 
 nonlinear and skipped). Each call perturbs theta by 1e-12 relative so that the LQ solver refactorises
 its KKT matrix (the cost of a new Theta, not of a cached factorisation).
 """
+
 import numpy as np
 
 from . import TS, demos, system
@@ -17,6 +18,7 @@ class ForwardSolve:
 
     def setup(self, system_name, solver, N):
         from iocbench.ocp import lq_solver, solve_shortest_path
+
         self.system = system(system_name)
         if solver == "lq" and lq_solver(self.system, N, TS) is None:
             raise NotImplementedError(f"{system_name} is not linear-quadratic: no LQ path")

@@ -3,6 +3,7 @@
 sys1 goes through the LQ fast path, sys2 through Ipopt; the forward solver for N + tail steps is
 built in setup by generating one demo first.
 """
+
 from . import TS, system
 
 
@@ -14,6 +15,7 @@ class GenerateDemos:
     def setup(self, system_name, N, D):
         from iocbench import plugins
         from iocbench.generate import generate_demos
+
         self.system = system(system_name)
         self.profile = plugins.get_profile("theta_m1")
         self._gen = generate_demos

@@ -5,6 +5,7 @@ The local-derivative CasADi Function is built in setup (warm-up call), so the ti
 batched evaluation, the Jacobian chaining and the projection. iocbench.perf.loglog_slope fits the
 cost against N*D from these results.
 """
+
 from . import crop, demos, system
 
 N_GRID = [30, 60, 120]
@@ -21,10 +22,11 @@ class KKTAssembly:
 
     def setup(self, cache, system_name, N, D):
         from iocbench.kkt import build_kkt
+
         self.system = system(system_name)
         self.demos = crop(cache[system_name], N, D)
         self._build = build_kkt
-        build_kkt(self.system, crop(self.demos, N, 1))      # builds the cached CasADi Function
+        build_kkt(self.system, crop(self.demos, N, 1))  # builds the cached CasADi Function
 
     def time_build_kkt(self, cache, system_name, N, D):
         self._build(self.system, self.demos)

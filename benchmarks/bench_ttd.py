@@ -13,15 +13,18 @@ projected out, ttd-ioc's default Ipopt form); ``ipopt-multipliers`` (the joint N
 - ``TTDInnerSolve.time_inner_solve``: the exact fixed-W inner solve (iocbench.ttd_varpro.inner_solve,
   least squares at beta = 0 plus the envelope gradient) over N and D, for the slope against N*D.
 """
+
 import time
 
-from . import (SEED_TEST, SEED_TRAIN, SEED_VAL, accuracy, crop, demos, fit_or_skip,
-               method_or_skip, system)
+from . import SEED_TEST, SEED_TRAIN, SEED_VAL, accuracy, crop, demos, fit_or_skip, method_or_skip, system
 
 N_ACC, D_ACC, E_ACC, D_VAL = 60, 10, 2, 5
 SOLVERS = ["varpro", "ipopt", "ipopt-multipliers"]
-SOLVER_PARAMS = {"varpro": {"solver": "varpro"}, "ipopt": {"solver": "ipopt"},
-                 "ipopt-multipliers": {"solver": "ipopt", "ipopt_form": "multipliers"}}
+SOLVER_PARAMS = {
+    "varpro": {"solver": "varpro"},
+    "ipopt": {"solver": "ipopt"},
+    "ipopt-multipliers": {"solver": "ipopt", "ipopt_form": "multipliers"},
+}
 
 
 def _acceptance_params(solver: str, E: int = E_ACC) -> dict:
@@ -31,8 +34,10 @@ def _acceptance_params(solver: str, E: int = E_ACC) -> dict:
 
 def _problem(system_name="sys1", N=N_ACC, D=D_ACC):
     from iocbench.method import Problem
-    return Problem.build(system(system_name), demos(system_name, N, D, SEED_TRAIN),
-                         demos(system_name, N, D_VAL, SEED_VAL))
+
+    return Problem.build(
+        system(system_name), demos(system_name, N, D, SEED_TRAIN), demos(system_name, N, D_VAL, SEED_VAL)
+    )
 
 
 class TTDSolvers:
@@ -141,6 +146,7 @@ class TTDInnerSolve:
         except ImportError as exc:
             raise NotImplementedError(f"iocbench.ttd_varpro not available: {exc}") from None
         from iocbench.method import Problem
+
         problem = Problem.build(system(system_name), crop(cache[system_name], N, D))
         self.setup_ = ttd_varpro.TTDSetup.from_problem(problem, E_ACC)
         self.W = [2.0, 3.0]

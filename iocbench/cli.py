@@ -3,6 +3,7 @@
 Subcommands live in ``iocbench/commands/*.py``, each with ``register(subparsers)``; they are found by
 discovery, so adding a command never edits this file.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -31,7 +32,7 @@ def main(argv=None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError) as exc:   # user errors: one clear line, no traceback
+    except (ValueError, FileNotFoundError) as exc:  # user errors: one clear line, no traceback
         print(f"iocbench {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -3,6 +3,7 @@
 Shapes: x (D, N+1, n) states, u (D, N, m) inputs, t (D, N+1) absolute times [s], Ts [s].
 Synthetic data also carries the true weights theta (D, N, q) at t[:, :N] and weight_names.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -38,15 +39,22 @@ class Demonstrations:
     def m(self) -> int:
         return self.u.shape[2]
 
-    def subset(self, idx) -> "Demonstrations":
+    def subset(self, idx) -> Demonstrations:
         """The demonstrations at indices ``idx`` (a slice, list or array)."""
         idx = np.arange(self.D)[idx]
-        return Demonstrations(self.x[idx], self.u[idx], self.t[idx], self.state_names,
-                              self.input_names, self.Ts,
-                              None if self.theta is None else self.theta[idx],
-                              self.weight_names, dict(self.meta))
+        return Demonstrations(
+            self.x[idx],
+            self.u[idx],
+            self.t[idx],
+            self.state_names,
+            self.input_names,
+            self.Ts,
+            None if self.theta is None else self.theta[idx],
+            self.weight_names,
+            dict(self.meta),
+        )
 
-    def with_noise(self, sigma: float, rng: np.random.Generator) -> "Demonstrations":
+    def with_noise(self, sigma: float, rng: np.random.Generator) -> Demonstrations:
         """Copy with i.i.d. Gaussian observation noise of std ``sigma`` on recorded states and inputs."""
         if sigma < 0:
             raise ValueError(f"noise sigma={sigma!r} must be >= 0")
@@ -54,13 +62,26 @@ class Demonstrations:
             return self
         x = self.x + sigma * rng.standard_normal(self.x.shape)
         u = self.u + sigma * rng.standard_normal(self.u.shape)
-        return Demonstrations(x, u, self.t, self.state_names, self.input_names, self.Ts,
-                              self.theta, self.weight_names, {**self.meta, "noise": sigma})
+        return Demonstrations(
+            x,
+            u,
+            self.t,
+            self.state_names,
+            self.input_names,
+            self.Ts,
+            self.theta,
+            self.weight_names,
+            {**self.meta, "noise": sigma},
+        )
 
-    def equals(self, other: "Demonstrations") -> bool:
+    def equals(self, other: Demonstrations) -> bool:
         """Bit-exact equality of arrays, names and Ts (meta ignored)."""
-        same = (self.state_names == other.state_names and self.input_names == other.input_names
-                and self.Ts == other.Ts and self.weight_names == other.weight_names)
+        same = (
+            self.state_names == other.state_names
+            and self.input_names == other.input_names
+            and self.Ts == other.Ts
+            and self.weight_names == other.weight_names
+        )
         arrays = [(self.x, other.x), (self.u, other.u), (self.t, other.t)]
         if (self.theta is None) != (other.theta is None):
             return False

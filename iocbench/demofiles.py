@@ -13,6 +13,7 @@ CSV schema (tidy, one row per demo and step):
 
 Every problem raises :class:`DataError` (a ValueError) naming the file, the field and what is wrong.
 """
+
 from __future__ import annotations
 
 import csv
@@ -84,34 +85,48 @@ def validate_demos(demos: Demonstrations, source="<demonstrations>", system=None
     want = {"x": (D, N + 1, len(sn)), "u": (D, N, len(un)), "t": (D, N + 1)}
     for key, arr in (("x", x), ("u", u), ("t", t)):
         if arr.shape != want[key]:
-            _fail(source, key, f"shape {arr.shape}, expected {want[key]} "
-                               f"(D={D}, N={N}, n={len(sn)} state_names, m={len(un)} input_names)")
+            _fail(
+                source,
+                key,
+                f"shape {arr.shape}, expected {want[key]} "
+                f"(D={D}, N={N}, n={len(sn)} state_names, m={len(un)} input_names)",
+            )
         bad = np.argwhere(~np.isfinite(arr))
         if bad.size:
-            _fail(source, key, f"{len(bad)} non-finite value(s), first at index {tuple(bad[0].tolist())}: "
-                               f"{float(arr[tuple(bad[0])])!r}")
+            _fail(
+                source,
+                key,
+                f"{len(bad)} non-finite value(s), first at index {tuple(bad[0].tolist())}: "
+                f"{float(arr[tuple(bad[0])])!r}",
+            )
     Ts = demos.Ts
     if not isinstance(Ts, (float, int, np.floating, np.integer)) or not np.isfinite(Ts) or not Ts > 0:
         _fail(source, "Ts", f"must be a finite number > 0 s, got {Ts!r}")
     dt = np.diff(t, axis=1)
     if np.any(dt <= 0):
         d, k = np.argwhere(dt <= 0)[0]
-        _fail(source, "t", f"not strictly increasing in demo {d}: t[{k}]={float(t[d, k])!r}, t[{k + 1}]={float(t[d, k + 1])!r}")
+        _fail(
+            source,
+            "t",
+            f"not strictly increasing in demo {d}: t[{k}]={float(t[d, k])!r}, t[{k + 1}]={float(t[d, k + 1])!r}",
+        )
     off = np.abs(dt - Ts) > T_RTOL * Ts
     if np.any(off):
         d, k = np.argwhere(off)[0]
         _fail(source, "t", f"step t[{k + 1}]-t[{k}] = {float(dt[d, k])!r} in demo {d} differs from Ts={float(Ts)!r}")
     if (demos.theta is None) != (demos.weight_names is None):
-        _fail(source, "theta" if demos.theta is None else "weight_names",
-              "theta and weight_names come together (both or neither)")
+        _fail(
+            source,
+            "theta" if demos.theta is None else "weight_names",
+            "theta and weight_names come together (both or neither)",
+        )
     if demos.theta is not None:
         wn = _check_names(source, "weight_names", demos.weight_names)
         th = demos.theta
         if not isinstance(th, np.ndarray) or th.dtype.kind != "f":
             _fail(source, "theta", f"must be a float array, got {getattr(th, 'dtype', type(th))}")
         if th.shape != (D, N, len(wn)):
-            _fail(source, "theta", f"shape {th.shape}, expected {(D, N, len(wn))} "
-                                   f"(D, N, q={len(wn)} weight_names)")
+            _fail(source, "theta", f"shape {th.shape}, expected {(D, N, len(wn))} (D, N, q={len(wn)} weight_names)")
         if not np.all(np.isfinite(th)):
             bad = np.argwhere(~np.isfinite(th))[0]
             _fail(source, "theta", f"non-finite value at index {tuple(bad.tolist())}")
@@ -121,8 +136,11 @@ def validate_demos(demos: Demonstrations, source="<demonstrations>", system=None
         if un != tuple(system.input_names):
             _fail(source, "input_names", f"{list(un)} do not match system {system.name!r}: {list(system.input_names)}")
         if demos.weight_names is not None and tuple(demos.weight_names) != tuple(system.weight_names):
-            _fail(source, "weight_names", f"{list(demos.weight_names)} do not match system "
-                                          f"{system.name!r}: {list(system.weight_names)}")
+            _fail(
+                source,
+                "weight_names",
+                f"{list(demos.weight_names)} do not match system {system.name!r}: {list(system.weight_names)}",
+            )
     return demos
 
 
@@ -153,10 +171,14 @@ def save_npz(demos: Demonstrations, path) -> Path:
     """Write ``demos`` to ``path`` (.npz, the schema above); returns the path."""
     path = Path(path)
     validate_demos(demos, path)
-    arrays = {"x": demos.x, "u": demos.u, "t": demos.t,
-              "state_names": np.array(demos.state_names, dtype=str),
-              "input_names": np.array(demos.input_names, dtype=str),
-              "Ts": np.array(float(demos.Ts))}
+    arrays = {
+        "x": demos.x,
+        "u": demos.u,
+        "t": demos.t,
+        "state_names": np.array(demos.state_names, dtype=str),
+        "input_names": np.array(demos.input_names, dtype=str),
+        "Ts": np.array(float(demos.Ts)),
+    }
     if demos.theta is not None:
         arrays["theta"] = demos.theta
         arrays["weight_names"] = np.array(demos.weight_names, dtype=str)
@@ -167,7 +189,7 @@ def save_npz(demos: Demonstrations, path) -> Path:
 def _npz_array(source, data, key, kinds):
     try:
         arr = data[key]
-    except ValueError as exc:   # object arrays need pickle, which is refused
+    except ValueError as exc:  # object arrays need pickle, which is refused
         _fail(source, key, f"unreadable ({exc})")
     except (OSError, EOFError, zipfile.BadZipFile, KeyError) as exc:
         _fail(source, key, f"corrupt entry ({exc})")
@@ -206,8 +228,7 @@ def load_npz(path, system=None) -> Demonstrations:
         if extra:
             _fail(path, extra[0], f"unexpected key (schema keys: {list(REQUIRED_KEYS + OPTIONAL_KEYS)})")
         if ("theta" in keys) != ("weight_names" in keys):
-            _fail(path, "weight_names" if "theta" in keys else "theta",
-                  "missing: theta and weight_names come together")
+            _fail(path, "weight_names" if "theta" in keys else "theta", "missing: theta and weight_names come together")
         num = "fiu"
         x, u, t = (_npz_array(path, data, k, num).astype(float) for k in ("x", "u", "t"))
         Ts = _npz_array(path, data, "Ts", num)
@@ -259,7 +280,7 @@ def load_csv(path, system=None, Ts: float | None = None) -> Demonstrations:
     if not path.is_file():
         raise DataError(f"{path}: no such file")
     try:
-        text = path.read_text(encoding="utf-8-sig")   # tolerate a BOM (spreadsheets)
+        text = path.read_text(encoding="utf-8-sig")  # tolerate a BOM (spreadsheets)
     except (OSError, UnicodeDecodeError) as exc:
         raise DataError(f"{path}: unreadable ({exc})") from None
     rows = list(csv.reader(io.StringIO(text)))
@@ -274,7 +295,7 @@ def load_csv(path, system=None, Ts: float | None = None) -> Demonstrations:
         _fail(path, "header", f"duplicate columns {dup}")
     if any(not c.strip() for c in names):
         _fail(path, "header", f"empty column name in {header}")
-    body = [(i + 2, r) for i, r in enumerate(rows[1:]) if r]   # skip blank lines; i+2 = file line
+    body = [(i + 2, r) for i, r in enumerate(rows[1:]) if r]  # skip blank lines; i+2 = file line
     if not body:
         _fail(path, "demo", "zero demonstrations (no data rows)")
     for line, r in body:
@@ -295,7 +316,9 @@ def load_csv(path, system=None, Ts: float | None = None) -> Demonstrations:
         ks = [_int_cell(path, "k", line, r[1]) for line, r in grp]
         if ks != list(range(len(ks))):
             bad = next(i for i, k in enumerate(ks) if k != i)
-            _fail(path, "k", f"demo {d}, line {grp[bad][0]}: k={ks[bad]}, expected {bad} (k must run 0..N contiguously)")
+            _fail(
+                path, "k", f"demo {d}, line {grp[bad][0]}: k={ks[bad]}, expected {bad} (k must run 0..N contiguously)"
+            )
         if len(ks) < 2:
             _fail(path, "k", f"demo {d} has a single row; needs k = 0..N with N >= 1")
     lengths = {len(g) for _, g in groups}
@@ -307,21 +330,33 @@ def load_csv(path, system=None, Ts: float | None = None) -> Demonstrations:
     if system is not None:
         expect = list(system.state_names) + list(system.input_names)
         if names != expect:
-            _fail(path, "header", f"columns {names} do not match system {system.name!r}: "
-                                  f"states {list(system.state_names)} then inputs {list(system.input_names)}")
+            _fail(
+                path,
+                "header",
+                f"columns {names} do not match system {system.name!r}: "
+                f"states {list(system.state_names)} then inputs {list(system.input_names)}",
+            )
         n = system.n
     else:
         empty = [[r[3 + j].strip() == "" for _, r in last] for j in range(len(names))]
         for j, col in enumerate(empty):
             if any(col) and not all(col):
-                _fail(path, names[j], f"empty on row k=N of demo {groups[col.index(True)][0]} but not of "
-                                      f"demo {groups[col.index(False)][0]} (inputs are empty on row k=N)")
+                _fail(
+                    path,
+                    names[j],
+                    f"empty on row k=N of demo {groups[col.index(True)][0]} but not of "
+                    f"demo {groups[col.index(False)][0]} (inputs are empty on row k=N)",
+                )
         empty_last = [all(col) for col in empty]
         n = empty_last.index(True) if True in empty_last else len(names)
         if not all(empty_last[n:]):
             j = n + empty_last[n:].index(False)
-            _fail(path, names[j], f"has a value on row k=N but follows input column {names[n]!r} "
-                                  "(states first, then inputs; inputs are empty on row k=N)")
+            _fail(
+                path,
+                names[j],
+                f"has a value on row k=N but follows input column {names[n]!r} "
+                "(states first, then inputs; inputs are empty on row k=N)",
+            )
     m = len(names) - n
     if n == 0:
         _fail(path, "header", "no state columns")
@@ -355,8 +390,7 @@ def load_csv(path, system=None, Ts: float | None = None) -> Demonstrations:
         if np.any(np.diff(t, axis=1) <= 0):
             validate_demos(Demonstrations(x, u, t, tuple(names[:n]), tuple(names[n:]), 1.0), path)
         Ts = infer_Ts(t)
-    demos = Demonstrations(x, u, t, tuple(names[:n]), tuple(names[n:]), float(Ts), None, None,
-                           {"file": str(path)})
+    demos = Demonstrations(x, u, t, tuple(names[:n]), tuple(names[n:]), float(Ts), None, None, {"file": str(path)})
     return validate_demos(demos, path, system)
 
 

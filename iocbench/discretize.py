@@ -3,8 +3,8 @@
 Built once per (system, Ts) and cached (``discrete_function``); RK4 or Euler comes from the system
 (``System.discrete``), or the system overrides ``discrete`` to be given directly in discrete time.
 """
-from __future__ import annotations
 
+from __future__ import annotations
 
 import casadi as ca
 
@@ -33,6 +33,7 @@ def discrete_function(system, Ts: float) -> ca.Function:
 def simulate(system, Ts: float, x0, U):
     """Roll the discrete map out: x0 (n,), U (N, m) -> X (N+1, n)."""
     import numpy as np
+
     f = discrete_function(system, Ts)
     U = np.asarray(U, dtype=float)
     X = np.empty((U.shape[0] + 1, system.n))

@@ -6,6 +6,7 @@ principle the kept segment is optimal for the shortest-path problem with its own
 (paper eq. timedependentshortestpathopti). Deterministic in ``seed``; observation noise uses an
 independent stream, so the noise-free trajectories do not depend on ``noise``.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -14,8 +15,18 @@ from iocbench.data import Demonstrations
 from iocbench.ocp import solve_shortest_path
 
 
-def generate_demos(system, profile, Ts: float, N: int, count: int, seed, noise: float = 0.0,
-                   tail: int | None = None, t0: float = 0.0, solver: str = "auto") -> Demonstrations:
+def generate_demos(
+    system,
+    profile,
+    Ts: float,
+    N: int,
+    count: int,
+    seed,
+    noise: float = 0.0,
+    tail: int | None = None,
+    t0: float = 0.0,
+    solver: str = "auto",
+) -> Demonstrations:
     """``count`` demonstrations of N steps at Ts [s]; noise is the std of Gaussian observation noise.
 
     Returns Demonstrations with x (count, N+1, n), u (count, N, m), t (count, N+1), and the true
@@ -35,8 +46,10 @@ def generate_demos(system, profile, Ts: float, N: int, count: int, seed, noise: 
     rng_x0, rng_noise = (np.random.default_rng(s) for s in seq.spawn(2))
     low, high = np.asarray(system.x0_low, float), np.asarray(system.x0_high, float)
     if low.shape != (system.n,) or high.shape != (system.n,) or np.any(low > high):
-        raise ValueError(f"system {system.name!r}: x0_low/x0_high must be {system.n} numbers with "
-                         f"low <= high, got {system.x0_low!r} and {system.x0_high!r}")
+        raise ValueError(
+            f"system {system.name!r}: x0_low/x0_high must be {system.n} numbers with "
+            f"low <= high, got {system.x0_low!r} and {system.x0_high!r}"
+        )
     t_long = t0 + Ts * np.arange(N + tail)
     theta_long = system.true_theta(profile, t_long)
     X = np.empty((count, N + 1, system.n))
@@ -48,7 +61,15 @@ def generate_demos(system, profile, Ts: float, N: int, count: int, seed, noise: 
             raise RuntimeError(f"demo {d} (seed {seed!r}, system {system.name}): forward solve failed: {sol.status}")
         X[d], U[d] = sol.X[: N + 1], sol.U[:N]
     t = np.tile(t0 + Ts * np.arange(N + 1), (count, 1))
-    demos = Demonstrations(X, U, t, tuple(system.state_names), tuple(system.input_names), float(Ts),
-                           np.tile(theta_long[:N], (count, 1, 1)), tuple(system.weight_names),
-                           {"system": system.name, "seed": seed, "noise": 0.0, "tail": tail})
+    demos = Demonstrations(
+        X,
+        U,
+        t,
+        tuple(system.state_names),
+        tuple(system.input_names),
+        float(Ts),
+        np.tile(theta_long[:N], (count, 1, 1)),
+        tuple(system.weight_names),
+        {"system": system.name, "seed": seed, "noise": 0.0, "tail": tail},
+    )
     return demos.with_noise(noise, rng_noise)

@@ -14,6 +14,7 @@ The terminal multiplier nu_d is eliminated exactly by projecting onto the orthog
 range(J_N^T) (orthonormal basis Q_d): the least-squares nu never has to be formed, which avoids the
 1e8 scaling of nu on unstable systems.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -36,11 +37,20 @@ def local_derivatives(system, Ts: float) -> ca.Function:
         f = discrete_function(system, Ts)(x, u)
         phi = system.features(x, u)
         if phi.shape != (system.q, 1):
-            raise ValueError(f"system {system.name!r}: features have shape {phi.shape}, "
-                             f"expected ({system.q}, 1) for weights {list(system.weight_names)}")
+            raise ValueError(
+                f"system {system.name!r}: features have shape {phi.shape}, "
+                f"expected ({system.q}, 1) for weights {list(system.weight_names)}"
+            )
         g = system.constraints(x, u)
-        outs = [ca.jacobian(f, x), ca.jacobian(f, u), ca.jacobian(phi, x), ca.jacobian(phi, u),
-                g, ca.jacobian(g, x), ca.jacobian(g, u)]
+        outs = [
+            ca.jacobian(f, x),
+            ca.jacobian(f, u),
+            ca.jacobian(phi, x),
+            ca.jacobian(phi, u),
+            g,
+            ca.jacobian(g, x),
+            ca.jacobian(g, u),
+        ]
         _LOCAL[key] = ca.Function("local", [x, u], [ca.densify(o) for o in outs])
     return _LOCAL[key]
 
@@ -91,6 +101,7 @@ class KKTStructure:
     the dense per-step Jacobians ``M`` / ``Mp`` (D, Nm, N, q), M[d, :, i, j] = (J_i[j, :])^T, are
     built only on demand (O(N^2): per-step KKT and the Ipopt reference solver use them).
     """
+
     t: np.ndarray
     fx: np.ndarray
     fu: np.ndarray
@@ -158,8 +169,7 @@ class KKTStructure:
         """
         D, Nm = self.D, self.Nm
         A = self.project(self.gradients(basis)).reshape(D * Nm, -1)
-        b = (np.zeros(D * Nm) if offset is None
-             else -self.project(self.gradients(offset[..., None])).reshape(-1))
+        b = np.zeros(D * Nm) if offset is None else -self.project(self.gradients(offset[..., None])).reshape(-1)
         return A, b, self.constraint_matrix()
 
     def constraint_matrix(self, projected: bool = True) -> np.ndarray:
@@ -168,7 +178,7 @@ class KKTStructure:
         C = np.zeros((self.D * self.Nm, self.n_active))
         col, Nm = 0, self.Nm
         for d, Gd in enumerate(blocks):
-            C[d * Nm:(d + 1) * Nm, col:col + Gd.shape[1]] = Gd
+            C[d * Nm : (d + 1) * Nm, col : col + Gd.shape[1]] = Gd
             col += Gd.shape[1]
         return C
 
@@ -220,7 +230,7 @@ def build_kkt(system, demos, active_tol: float = 1e-6) -> KKTStructure:
     fx, fu, px, pu, g, gx, gu = (np.asarray(o) for o in fn(xs, us))
     P = g.shape[0]
 
-    def blocks(a, rows, cols):   # (rows, D*N*cols) -> (D, N, rows, cols)
+    def blocks(a, rows, cols):  # (rows, D*N*cols) -> (D, N, rows, cols)
         return a.reshape(rows, D, N, cols).transpose(1, 2, 0, 3)
 
     fx, fu, px, pu = blocks(fx, n, n), blocks(fu, n, m), blocks(px, q, n), blocks(pu, q, m)
@@ -244,6 +254,6 @@ def build_kkt(system, demos, active_tol: float = 1e-6) -> KKTStructure:
         cx[d, steps, :, cols] = gx[d, steps, rows]
         cu[d, steps, :, cols] = gu[d, steps, rows]
     Gall = backprop(fx, fu, cx, cu).reshape(D, Nm, amax) if amax else np.zeros((D, Nm, 0))
-    Ga = [np.ascontiguousarray(Gall[d, :, :a[d]]) for d in range(D)]            # (Nm, a_d)
-    Gp = [Gd - Q[d] @ (Q[d].T @ Gd) for d, Gd in enumerate(Ga)]                  # per-demo projection
+    Ga = [np.ascontiguousarray(Gall[d, :, : a[d]]) for d in range(D)]  # (Nm, a_d)
+    Gp = [Gd - Q[d] @ (Q[d].T @ Gd) for d, Gd in enumerate(Ga)]  # per-demo projection
     return KKTStructure(demos.t[:, :N].copy(), fx, fu, px, pu, JN, Q, g, active, Ga, Gp)

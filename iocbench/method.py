@@ -13,6 +13,7 @@ A method is a class in ``methods/`` (or ``file.py:ClassName``) subclassing :clas
 
 Estimates serialise to JSON (``Method.to_json`` / :func:`load_estimate`).
 """
+
 from __future__ import annotations
 
 import json
@@ -33,17 +34,18 @@ class Normalization:
 
     This is the paper's ``A(:,1) = v_alpha*`` with v_alpha = [value, 0, ..., 0].
     """
+
     weight: str
     value: float
 
     @classmethod
-    def default(cls, system) -> "Normalization":
+    def default(cls, system) -> Normalization:
         """The first weight that is not time-varying, at its true value."""
         name = next(w for w in system.weight_names if w != system.varying)
         return cls(name, float(system.weights.get(name, 1.0)))
 
     @classmethod
-    def parse(cls, text: str) -> "Normalization":
+    def parse(cls, text: str) -> Normalization:
         """Parse ``WEIGHT=VALUE``."""
         name, sep, value = text.partition("=")
         try:
@@ -56,24 +58,27 @@ class Normalization:
 class Problem:
     """What ``fit`` gets: the system, training demos with their KKT structure, the normalisation,
     and optional validation demos (model selection, e.g. TTD-IOC's beta line search)."""
+
     system: Any
-    train: Any                     # Demonstrations
-    kkt: Any                       # KKTStructure of ``train``
+    train: Any  # Demonstrations
+    kkt: Any  # KKTStructure of ``train``
     normalization: Normalization
-    val: Any = None                # Demonstrations or None
+    val: Any = None  # Demonstrations or None
 
     def __post_init__(self):
         if self.normalization.weight not in self.system.weight_names:
-            raise ValueError(f"normalization weight {self.normalization.weight!r} is not a weight of "
-                             f"{self.system.name!r}: {list(self.system.weight_names)}")
+            raise ValueError(
+                f"normalization weight {self.normalization.weight!r} is not a weight of "
+                f"{self.system.name!r}: {list(self.system.weight_names)}"
+            )
         if not np.isfinite(self.normalization.value) or self.normalization.value <= 0:
             raise ValueError(f"normalization value {self.normalization.value!r} must be a positive number")
 
     @classmethod
-    def build(cls, system, train, val=None, normalization=None) -> "Problem":
+    def build(cls, system, train, val=None, normalization=None) -> Problem:
         from iocbench.kkt import build_kkt
-        return cls(system, train, build_kkt(system, train),
-                   normalization or Normalization.default(system), val)
+
+        return cls(system, train, build_kkt(system, train), normalization or Normalization.default(system), val)
 
     @property
     def norm_index(self) -> int:
@@ -84,6 +89,7 @@ class Problem:
         if self.val is None:
             raise ValueError("this method needs validation demonstrations (--val)")
         from iocbench.metrics import validation_error
+
         return validation_error(self.system, self.val, theta_fn)
 
 
@@ -95,8 +101,7 @@ class Method:
     def __init__(self, **params: Any):
         unknown = sorted(set(params) - set(self.parameters))
         if unknown:
-            raise ValueError(f"method {self.name!r}: unknown parameter(s) {unknown}; "
-                             f"known: {sorted(self.parameters)}")
+            raise ValueError(f"method {self.name!r}: unknown parameter(s) {unknown}; known: {sorted(self.parameters)}")
         merged = {**self.parameters, **params}
         self._validate(merged)
         self.params = merged
@@ -108,7 +113,7 @@ class Method:
     def skip(self, problem: Problem) -> tuple[bool, str]:
         return False, ""
 
-    def fit(self, problem: Problem) -> "Method":
+    def fit(self, problem: Problem) -> Method:
         raise NotImplementedError
 
     def theta(self, t) -> np.ndarray:
@@ -122,16 +127,22 @@ class Method:
         """Restore the fitted fields written by :meth:`get_state`."""
 
     # -- shared ------------------------------------------------------------------------
-    def _finish(self, problem: Problem, start: float, **diagnostics) -> "Method":
+    def _finish(self, problem: Problem, start: float, **diagnostics) -> Method:
         """Record the common fitted state at the end of ``fit``."""
         self.weight_names_ = tuple(problem.system.weight_names)
         self.system_ = problem.system.describe()
         self.normalization_ = problem.normalization
         self.theta_t_ = np.unique(problem.train.t[:, :-1].ravel())
-        self.diagnostics_ = {"status": "ok", "iterations": None, "objective": None,
-                             **diagnostics, "wall_s": time.perf_counter() - start}
+        self.diagnostics_ = {
+            "status": "ok",
+            "iterations": None,
+            "objective": None,
+            **diagnostics,
+            "wall_s": time.perf_counter() - start,
+        }
         self.theta_ = self.theta(self.theta_t_)
         from iocbench.provenance import provenance
+
         self.provenance_ = {k.removeprefix("prov_"): v for k, v in provenance().items()}
         return self
 
@@ -139,13 +150,19 @@ class Method:
         if not hasattr(self, "diagnostics_"):
             raise RuntimeError(f"method {self.name!r} is not fitted")
         return {
-            "format": "iocbench-estimate/1", "method": self.name,
+            "format": "iocbench-estimate/1",
+            "method": self.name,
             "method_class": class_spec(type(self)),
-            "parameters": _jsonable(self.params), "system": _box_nulls(_jsonable(self.system_)),
-            "weight_names": list(self.weight_names_), "normalization": asdict(self.normalization_),
-            "extension": self.extension, "t": self.theta_t_.tolist(), "theta": self.theta_.tolist(),
-            "model": _jsonable(self.get_state()), "diagnostics": _jsonable(self.diagnostics_),
-            "provenance": _jsonable(getattr(self, "provenance_", None)),   # where and with what it was fitted
+            "parameters": _jsonable(self.params),
+            "system": _box_nulls(_jsonable(self.system_)),
+            "weight_names": list(self.weight_names_),
+            "normalization": asdict(self.normalization_),
+            "extension": self.extension,
+            "t": self.theta_t_.tolist(),
+            "theta": self.theta_.tolist(),
+            "model": _jsonable(self.get_state()),
+            "diagnostics": _jsonable(self.diagnostics_),
+            "provenance": _jsonable(getattr(self, "provenance_", None)),  # where and with what it was fitted
         }
 
     def to_json(self, path) -> None:
@@ -195,6 +212,7 @@ def _box_nulls(desc: dict) -> dict:
 def estimate_from_dict(d: dict) -> Method:
     """Rebuild a fitted method from :meth:`Method.to_dict` output."""
     from iocbench import plugins
+
     if d.get("format") != "iocbench-estimate/1":
         raise ValueError(f"not an iocbench estimate (format={d.get('format')!r})")
     try:
@@ -203,8 +221,9 @@ def estimate_from_dict(d: dict) -> Method:
         try:
             cls = plugins.load_object(d["method_class"])
         except ImportError as exc:
-            raise ValueError(f"estimate's method {d['method']!r} ({d['method_class']!r}) cannot be "
-                             f"loaded: {exc}") from None
+            raise ValueError(
+                f"estimate's method {d['method']!r} ({d['method_class']!r}) cannot be loaded: {exc}"
+            ) from None
     est = cls(**d["parameters"])
     est.set_state(d["model"])
     est.weight_names_ = tuple(d["weight_names"])
@@ -235,6 +254,7 @@ def system_from_description(desc: dict):
     the class cannot be found (e.g. a system loaded from a file: pass it explicitly instead).
     """
     from iocbench import plugins
+
     path = str(desc.get("class", ""))
     cls = plugins.systems().get(desc.get("name"))
     if cls is None or f"{cls.__module__}.{cls.__qualname__}" != path:
@@ -242,11 +262,13 @@ def system_from_description(desc: dict):
         try:
             cls = plugins.load_object(f"{module}:{qual}")
         except (ImportError, ValueError) as exc:
-            raise ValueError(f"estimate's system {desc.get('name')!r} (class {path!r}) cannot be "
-                             f"rebuilt ({exc}); give the system explicitly") from None
+            raise ValueError(
+                f"estimate's system {desc.get('name')!r} (class {path!r}) cannot be "
+                f"rebuilt ({exc}); give the system explicitly"
+            ) from None
     kwargs = dict(desc.get("parameters", {}))
     kwargs.update({k: desc[k] for k in ("u_low", "u_high", "discretization") if k in desc})
-    for key, free in (("u_low", -np.inf), ("u_high", np.inf)):      # null = unbounded entry
+    for key, free in (("u_low", -np.inf), ("u_high", np.inf)):  # null = unbounded entry
         if kwargs.get(key) is not None:
             kwargs[key] = [free if v is None else v for v in kwargs[key]]
     return cls(**kwargs)

@@ -7,6 +7,7 @@ in the units of the states and inputs. A failed forward solve scores inf (and is
 
 weight_error: max and RMS of |Theta_hat(t) - Theta(t)| over the given times, divided by max |Theta|.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -31,8 +32,7 @@ def validation_report(system, demos, theta_fn, solver: str = "auto") -> dict:
         dx = sol.X[:-1] - demos.x[d, :-1]
         du = sol.U - demos.u[d]
         per[d] = np.sqrt(np.mean(np.sum(dx**2, axis=1) + np.sum(du**2, axis=1)))
-    return {"error": float(per.mean()), "per_demo": per,
-            "failed": sum(s != "ok" for s in status), "status": status}
+    return {"error": float(per.mean()), "per_demo": per, "failed": sum(s != "ok" for s in status), "status": status}
 
 
 def validation_error(system, demos, theta_fn, solver: str = "auto") -> float:

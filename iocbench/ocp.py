@@ -9,6 +9,7 @@ terminal) and reused across calls:
 - :class:`LQSolver`: exact sparse KKT solve for affine dynamics and quadratic features with no active
   constraints (the caller falls back to Ipopt when the unconstrained solution violates g <= 0).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -20,13 +21,20 @@ import scipy.sparse.linalg as spla
 
 from iocbench.discretize import discrete_function, symbols
 
-IPOPT_OPTIONS = {"ipopt.tol": 1e-12, "ipopt.acceptable_tol": 1e-9, "ipopt.max_iter": 500,
-                 "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}
+IPOPT_OPTIONS = {
+    "ipopt.tol": 1e-12,
+    "ipopt.acceptable_tol": 1e-9,
+    "ipopt.max_iter": 500,
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "print_time": False,
+}
 
 
 @dataclass
 class OCPSolution:
     """X (N+1, n), U (N, m); status 'ok' or the solver's message; lam (N, P) constraint multipliers."""
+
     X: np.ndarray
     U: np.ndarray
     status: str
@@ -67,7 +75,7 @@ class IpoptSolver:
         X = ca.SX.sym("X", n, N + 1)
         U = ca.SX.sym("U", m, N)
         x0, xN, Th = ca.SX.sym("x0", n), ca.SX.sym("xN", n), ca.SX.sym("Theta", q, N)
-        stage = phi.map(N)(X[:, :N], U)                           # (q, N)
+        stage = phi.map(N)(X[:, :N], U)  # (q, N)
         cost = ca.sum2(ca.sum1(Th * stage))
         cons = [X[:, 0] - x0, ca.vec(f.map(N)(X[:, :N], U) - X[:, 1:])]
         if terminal == "fixed":
@@ -98,8 +106,8 @@ class IpoptSolver:
         stats = self.solver.stats()
         w = np.asarray(res["x"]).ravel()
         X = w[: n * (N + 1)].reshape(N + 1, n)
-        U = w[n * (N + 1):].reshape(N, m)
-        lam = np.asarray(res["lam_g"]).ravel()[self.n_eq:].reshape(N, self.P) if self.P else None
+        U = w[n * (N + 1) :].reshape(N, m)
+        lam = np.asarray(res["lam_g"]).ravel()[self.n_eq :].reshape(N, self.P) if self.P else None
         status = "ok" if stats["success"] else str(stats["return_status"])
         return OCPSolution(X, U, status, int(stats.get("iter_count", -1)), "ipopt", lam)
 
@@ -124,8 +132,8 @@ class LQSolver:
         zero = np.zeros(z.shape[0])
         ev = lambda e: np.asarray(ca.Function("e", [z], [e])(zero), dtype=float)
         AB = ev(ca.jacobian(fx, z))
-        self.A, self.B, self.c = AB[:, :system.n], AB[:, system.n:], ev(fx).ravel()
-        self.H = np.stack([ev(ca.hessian(phi[j], z)[0]) for j in range(system.q)])     # (q, nz, nz)
+        self.A, self.B, self.c = AB[:, : system.n], AB[:, system.n :], ev(fx).ravel()
+        self.H = np.stack([ev(ca.hessian(phi[j], z)[0]) for j in range(system.q)])  # (q, nz, nz)
         self.l = np.stack([ev(ca.gradient(phi[j], z)).ravel() for j in range(system.q)])  # (q, nz)
         g = system.constraints(xs, us)
         self.gfun = ca.Function("g", [xs, us], [g]) if g.shape[0] else None
@@ -138,8 +146,7 @@ class LQSolver:
         rows = [sp.hstack([sp.eye(n), sp.csr_matrix((n, nw - n))])]
         blk = sp.hstack([-sp.csr_matrix(self.A), -sp.csr_matrix(self.B), sp.eye(n)])
         for i in range(N):
-            rows.append(sp.hstack([sp.csr_matrix((n, i * nz)), blk,
-                                   sp.csr_matrix((n, nw - i * nz - nz - n))]))
+            rows.append(sp.hstack([sp.csr_matrix((n, i * nz)), blk, sp.csr_matrix((n, nw - i * nz - nz - n))]))
         if self.terminal == "fixed":
             rows.append(sp.hstack([sp.csr_matrix((n, nw - n)), sp.eye(n)]))
         return sp.vstack(rows).tocsc()
@@ -164,11 +171,11 @@ class LQSolver:
         lin = np.r_[(theta @ self.l).ravel(), np.zeros(n)]
         try:
             sol = self._factorize(theta).solve(np.r_[-lin, np.concatenate(rhs_eq)])
-        except RuntimeError as exc:   # singular KKT matrix (e.g. Theta not positive)
+        except RuntimeError as exc:  # singular KKT matrix (e.g. Theta not positive)
             return OCPSolution(np.full((N + 1, n), np.nan), np.full((N, m), np.nan), f"singular: {exc}", 0, "lq")
         w = sol[: N * (n + m) + n]
         stages = w[: N * (n + m)].reshape(N, n + m)
-        X = np.vstack([stages[:, :n], w[None, N * (n + m):]])
+        X = np.vstack([stages[:, :n], w[None, N * (n + m) :]])
         U = stages[:, n:]
         status = "ok" if np.all(np.isfinite(w)) else "not finite"
         if status == "ok" and self.gfun is not None:

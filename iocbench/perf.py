@@ -15,6 +15,7 @@ of repr() strings), in itertools.product order; ``result`` is None when the benc
 when it was skipped (NotImplementedError in setup). Time results are seconds (asv's median over
 samples), peakmem bytes, track_* in the unit the benchmark declares.
 """
+
 from __future__ import annotations
 
 import ast
@@ -26,8 +27,21 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-COLUMNS = ["benchmark", "params", "value", "unit", "commit", "date", "machine", "status", "type",
-           "q25", "q75", "env", "started_at"]
+COLUMNS = [
+    "benchmark",
+    "params",
+    "value",
+    "unit",
+    "commit",
+    "date",
+    "machine",
+    "status",
+    "type",
+    "q25",
+    "q75",
+    "env",
+    "started_at",
+]
 """Fixed columns of :func:`load_results`; one extra column per asv parameter name follows."""
 
 
@@ -101,23 +115,33 @@ def load_results(results_dir=".asv/results") -> pd.DataFrame:
             for combo, value, lo, hi in zip(combos, values, q25, q75):
                 params = {k: _literal(v) for k, v in zip(names, combo)}
                 status = _status(value)
-                rows.append({
-                    "benchmark": name, "params": params,
-                    "value": float(value) if status == "ok" else np.nan,
-                    "unit": info.get("unit"), "commit": run.get("commit_hash"), "date": date,
-                    "machine": machine, "status": status, "type": info.get("type", _TYPES.get(name.split(".")[-1].split("_")[0])),
-                    "q25": np.nan if lo is None else float(lo), "q75": np.nan if hi is None else float(hi),
-                    "env": run.get("env_name"), "started_at": started})
+                rows.append(
+                    {
+                        "benchmark": name,
+                        "params": params,
+                        "value": float(value) if status == "ok" else np.nan,
+                        "unit": info.get("unit"),
+                        "commit": run.get("commit_hash"),
+                        "date": date,
+                        "machine": machine,
+                        "status": status,
+                        "type": info.get("type", _TYPES.get(name.split(".")[-1].split("_")[0])),
+                        "q25": np.nan if lo is None else float(lo),
+                        "q75": np.nan if hi is None else float(hi),
+                        "env": run.get("env_name"),
+                        "started_at": started,
+                    }
+                )
                 param_names += [k for k in params if k not in param_names]
     clash = sorted(set(param_names) & set(COLUMNS))
     if clash:
         raise ValueError(f"asv parameter name(s) {clash} clash with the fixed columns {COLUMNS}")
     df = pd.DataFrame(rows, columns=COLUMNS)
-    for name in param_names:           # object columns (None where a benchmark lacks the parameter);
+    for name in param_names:  # object columns (None where a benchmark lacks the parameter);
         col = pd.Series([r["params"].get(name) for r in rows], dtype=object, index=df.index)
         vals = [v for v in col if v is not None]
         if vals and all(isinstance(v, int) and not isinstance(v, bool) for v in vals):
-            col = col.astype("Int64")    # integer parameters stay integers
+            col = col.astype("Int64")  # integer parameters stay integers
         df[name] = col
     return df
 
@@ -166,26 +190,37 @@ def scaling_table(df: pd.DataFrame, benchmark: str, size=("N", "D"), by=("system
     if missing:
         raise ValueError(f"benchmark {benchmark!r} has no parameter(s) {missing}")
     out = []
-    for key, grp in (sel.groupby(by) if by else [((), sel)]):
+    for key, grp in sel.groupby(by) if by else [((), sel)]:
         key = key if isinstance(key, tuple) else (key,)
         x = np.prod(grp[size].to_numpy(dtype=float), axis=1)
         slope, intercept = loglog_slope(x, grp["value"])
-        row = {**dict(zip(by, key)), "x": "*".join(size), "slope": slope, "intercept": intercept,
-               "points": len(grp), "x_min": float(x.min()), "x_max": float(x.max())}
+        row = {
+            **dict(zip(by, key)),
+            "x": "*".join(size),
+            "slope": slope,
+            "intercept": intercept,
+            "points": len(grp),
+            "x_min": float(x.min()),
+            "x_max": float(x.max()),
+        }
         for col in size:
             others = [c for c in size if c != col]
             part = grp
             for c in others:
                 part = part[part[c] == part[c].mode().iloc[0]]
-            row[f"slope_{col}"] = (loglog_slope(part[col], part["value"])[0]
-                                   if part[col].nunique() >= 2 else np.nan)
+            row[f"slope_{col}"] = loglog_slope(part[col], part["value"])[0] if part[col].nunique() >= 2 else np.nan
         out.append(row)
     return pd.DataFrame(out)
 
 
-def speedup_table(df: pd.DataFrame, benchmark: str = "bench_ttd.TTDSolvers.time_fit",
-                  param: str = "solver", fast: str = "varpro", slow=("ipopt", "ipopt-multipliers"),
-                  accuracy: str | None = "bench_ttd.TTDAcceptance.track_validation_error") -> pd.DataFrame:
+def speedup_table(
+    df: pd.DataFrame,
+    benchmark: str = "bench_ttd.TTDSolvers.time_fit",
+    param: str = "solver",
+    fast: str = "varpro",
+    slow=("ipopt", "ipopt-multipliers"),
+    accuracy: str | None = "bench_ttd.TTDAcceptance.track_validation_error",
+) -> pd.DataFrame:
     """Speed-up of ``fast`` over each ``slow`` value of ``param`` from measured timings.
 
     One row per run (machine, env, commit), combination of the benchmark's other parameters and
@@ -226,19 +261,29 @@ def speedup_table(df: pd.DataFrame, benchmark: str = "bench_ttd.TTDSolvers.time_
         acc = df[(df["benchmark"] == accuracy) & (df["status"] == "ok")]
         if not acc.empty and param in acc.columns:
             acc_keys = ["machine", "env", "commit"] + sorted({k for p in acc["params"] for k in p} - {param})
-            errs = {v: acc[acc[param] == v].set_index(acc_keys)["value"]
-                    for v in [fast] + slow if (acc[param] == v).any()}
+            errs = {
+                v: acc[acc[param] == v].set_index(acc_keys)["value"] for v in [fast] + slow if (acc[param] == v).any()
+            }
     rows = []
     for v in found:
-        both = pd.concat([times[fast].rename("t_fast"), times[v].rename("t_slow")], axis=1,
-                         join="inner").reset_index()
+        both = pd.concat([times[fast].rename("t_fast"), times[v].rename("t_slow")], axis=1, join="inner").reset_index()
         for _, r in both.iterrows():
             run = (r["machine"], r["env"], r["commit"])
             e_fast = _lookup(errs.get(fast), run)
             e_slow = _lookup(errs.get(v), run)
-            rows.append({**{k: r[k] for k in keys}, "fast": fast, "slow": v,
-                         "t_fast": r["t_fast"], "t_slow": r["t_slow"], "speedup": r["t_slow"] / r["t_fast"],
-                         "err_fast": e_fast, "err_slow": e_slow, "error_ratio": e_fast / e_slow})
+            rows.append(
+                {
+                    **{k: r[k] for k in keys},
+                    "fast": fast,
+                    "slow": v,
+                    "t_fast": r["t_fast"],
+                    "t_slow": r["t_slow"],
+                    "speedup": r["t_slow"] / r["t_fast"],
+                    "err_fast": e_fast,
+                    "err_slow": e_slow,
+                    "error_ratio": e_fast / e_slow,
+                }
+            )
     return pd.DataFrame(rows)
 
 

@@ -4,6 +4,7 @@ No central list: every module of the plugin package is imported and scanned for 
 contract class. A user plugin is named by path, ``path/to/file.py:ClassName`` (or a dotted module,
 ``package.module:ClassName``).
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -12,7 +13,7 @@ import importlib.util
 import inspect
 import pkgutil
 import sys
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 
@@ -51,25 +52,32 @@ def _scan(package: str, base: type) -> dict[str, type]:
             continue
         module = importlib.import_module(f"{package}.{info.name}")
         for _, obj in inspect.getmembers(module, inspect.isclass):
-            if issubclass(obj, base) and obj is not base and obj.__module__ == module.__name__ \
-                    and not inspect.isabstract(obj) and getattr(obj, "name", None):
+            if (
+                issubclass(obj, base)
+                and obj is not base
+                and obj.__module__ == module.__name__
+                and not inspect.isabstract(obj)
+                and getattr(obj, "name", None)
+            ):
                 if obj.name in found:
                     raise RuntimeError(f"two plugins named {obj.name!r}: {found[obj.name]} and {obj}")
                 found[obj.name] = obj
     return found
 
 
-@lru_cache(maxsize=None)
+@cache
 def systems() -> dict[str, type]:
     """All registered system classes by name."""
     from iocbench.system import System
+
     return _scan("iocbench.systems", System)
 
 
-@lru_cache(maxsize=None)
+@cache
 def methods() -> dict[str, type]:
     """All registered method classes by name."""
     from iocbench.method import Method
+
     return _scan("iocbench.methods", Method)
 
 
@@ -78,8 +86,7 @@ def _resolve(spec: str, registry: dict, kind: str):
         return registry[spec]
     if ":" in spec:
         return load_object(spec)
-    raise ValueError(f"unknown {kind} {spec!r}; registered: {sorted(registry)}; "
-                     f"or give path/to/file.py:ClassName")
+    raise ValueError(f"unknown {kind} {spec!r}; registered: {sorted(registry)}; or give path/to/file.py:ClassName")
 
 
 def system_class(spec: str) -> type:
@@ -89,6 +96,7 @@ def system_class(spec: str) -> type:
 def get_system(spec, **params):
     """A configured system from a name, a ``file.py:Class`` spec, a class or an instance."""
     from iocbench.system import System
+
     if isinstance(spec, System):
         return spec
     cls = spec if isinstance(spec, type) else system_class(spec)
@@ -101,6 +109,7 @@ def method_class(spec: str) -> type:
 
 def profiles() -> dict:
     from iocbench.systems.profiles import PROFILES
+
     return PROFILES
 
 

@@ -4,6 +4,7 @@ prov_iocbench, prov_git_commit, prov_git_dirty (True/False, None outside a git c
 prov_python, prov_casadi, prov_numpy, prov_machine (e.g. x86_64), prov_platform, prov_hostname,
 prov_cpus.
 """
+
 from __future__ import annotations
 
 import os
@@ -11,7 +12,7 @@ import platform
 import socket
 import subprocess
 import sys
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import iocbench
@@ -26,10 +27,11 @@ def _git(*args) -> str | None:
     return out.stdout if out.returncode == 0 else None
 
 
-@lru_cache(maxsize=None)
+@cache
 def provenance() -> dict:
     import casadi
     import numpy
+
     commit = _git("rev-parse", "HEAD")
     status = _git("status", "--porcelain", "--untracked-files=no") if commit else None
     return {

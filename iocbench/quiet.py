@@ -5,6 +5,7 @@ qpOASES, as shipped in CasADi's wheels, prints its licence banner whenever a sol
 through Python's ``sys.stdout``, so swapping that object for the duration of the call drops it
 (a study would otherwise log ~10 lines per solver built). Not thread-safe: use around single calls only.
 """
+
 from __future__ import annotations
 
 import io

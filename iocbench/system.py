@@ -7,6 +7,7 @@ it as ``path/to/file.py:ClassName``.
 Shapes: state x (n,), input u (m,), features phi(x, u) (q,), constraints g(x, u) (P,) with g <= 0.
 Units are SI; time in seconds.
 """
+
 from __future__ import annotations
 
 import math
@@ -50,7 +51,8 @@ class System:
         if unknown:
             raise ValueError(
                 f"system {self.name!r}: unknown parameter(s) {unknown}; "
-                f"known: {sorted(self.parameters)} plus u_low, u_high, discretization")
+                f"known: {sorted(self.parameters)} plus u_low, u_high, discretization"
+            )
         self.params = {**self.parameters, **{k: v for k, v in params.items() if k in self.parameters}}
         for key, value in self.params.items():
             if not isinstance(value, (int, float)) or not math.isfinite(value):
@@ -58,12 +60,13 @@ class System:
         self.u_low_ = self._box(params.get("u_low", self.u_low), -np.inf, "u_low")
         self.u_high_ = self._box(params.get("u_high", self.u_high), np.inf, "u_high")
         if np.any(self.u_low_ >= self.u_high_):
-            raise ValueError(f"system {self.name!r}: u_low must be below u_high, got "
-                             f"{self.u_low_.tolist()} and {self.u_high_.tolist()}")
+            raise ValueError(
+                f"system {self.name!r}: u_low must be below u_high, got "
+                f"{self.u_low_.tolist()} and {self.u_high_.tolist()}"
+            )
         self.discretization_ = params.get("discretization", self.discretization)
         if self.discretization_ not in ("rk4", "euler"):
-            raise ValueError(f"system {self.name!r}: discretization={self.discretization_!r}; "
-                             "choose 'rk4' or 'euler'")
+            raise ValueError(f"system {self.name!r}: discretization={self.discretization_!r}; choose 'rk4' or 'euler'")
 
     def _box(self, value, default, label):
         if value is None:
@@ -134,16 +137,27 @@ class System:
     def describe(self) -> dict:
         """JSON-able description: names, units, parameters, weights, boxes (for listings, provenance)."""
         return {
-            "name": self.name, "class": f"{type(self).__module__}.{type(self).__qualname__}",
+            "name": self.name,
+            "class": f"{type(self).__module__}.{type(self).__qualname__}",
             "states": dict(zip(self.state_names, self.state_units)),
             "inputs": dict(zip(self.input_names, self.input_units)),
-            "parameters": dict(self.params), "weights": dict(self.weights), "varying": self.varying,
-            "x0_low": list(self.x0_low), "x0_high": list(self.x0_high),
-            "u_low": self.u_low_.tolist(), "u_high": self.u_high_.tolist(),
+            "parameters": dict(self.params),
+            "weights": dict(self.weights),
+            "varying": self.varying,
+            "x0_low": list(self.x0_low),
+            "x0_high": list(self.x0_high),
+            "u_low": self.u_low_.tolist(),
+            "u_high": self.u_high_.tolist(),
             "discretization": self.discretization_,
         }
 
     def key(self) -> tuple:
         """Hashable identity of this configured system (class, parameters, boxes, discretization)."""
-        return (type(self).__module__, type(self).__qualname__, tuple(sorted(self.params.items())),
-                tuple(self.u_low_), tuple(self.u_high_), self.discretization_)
+        return (
+            type(self).__module__,
+            type(self).__qualname__,
+            tuple(sorted(self.params.items())),
+            tuple(self.u_low_),
+            tuple(self.u_high_),
+            self.discretization_,
+        )

@@ -12,6 +12,7 @@ column: :func:`lasso_mask`.
 
 Pure functions; times in seconds, frequencies in rad/s.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -84,12 +85,12 @@ def basis_map(W, t, q: int, norm_index: int, value: float):
     """
     t = np.asarray(t, dtype=float)
     D, N = t.shape
-    Om = omega(W, t.ravel()).reshape(D, N, -1)              # (D, N, R)
+    Om = omega(W, t.ravel()).reshape(D, N, -1)  # (D, N, R)
     R = Om.shape[-1]
     cols = free_columns(q, norm_index)
     basis = np.zeros((D, N, q, (q - 1) * R))
     for c, j in enumerate(cols):
-        basis[:, :, j, c * R:(c + 1) * R] = Om
+        basis[:, :, j, c * R : (c + 1) * R] = Om
     offset = np.zeros((D, N, q))
     offset[:, :, norm_index] = value
     return basis, offset
@@ -99,12 +100,11 @@ def dtheta_dW(W, t, A) -> np.ndarray:
     """d Theta(t) / d w_e at fixed A: t (D, N) -> (E, D, N, q)."""
     t = np.asarray(t, dtype=float)
     D, N = t.shape
-    dOm = omega_dW(W, t.ravel())                             # (E, D*N, R)
+    dOm = omega_dW(W, t.ravel())  # (E, D*N, R)
     return (dOm @ np.asarray(A, dtype=float)).reshape(dOm.shape[0], D, N, -1)
 
 
-def frequency_starts(E: int, omega_i: float, omega_f: float, omega_s: float,
-                     lo: float, hi: float) -> np.ndarray:
+def frequency_starts(E: int, omega_i: float, omega_f: float, omega_s: float, lo: float, hi: float) -> np.ndarray:
     """Initial frequencies (S, E): all w_1 < ... < w_E from arange(omega_i, omega_f, omega_s).
 
     omega_s = 0 gives the single grid value omega_i. With fewer grid values than E, repeated
@@ -112,6 +112,7 @@ def frequency_starts(E: int, omega_i: float, omega_f: float, omega_s: float,
     clipped to [lo, hi], sorted and deduplicated.
     """
     from itertools import combinations, combinations_with_replacement
+
     grid = np.array([omega_i]) if omega_s == 0 else np.arange(omega_i, omega_f + 1e-9 * max(1.0, omega_f), omega_s)
     combos = list(combinations(grid, E))
     if not combos:

@@ -18,6 +18,7 @@ The matrices come from the KKT structure (never rebuilt). The CasADi NLP is buil
 (E, D*Nm, T, q, n_active, D n, n_L, form, nonneg) with the data as parameters, so it is reused across
 starts, betas and data sets of the same shape. Initial guess per start: W0, everything else 0.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -29,8 +30,13 @@ from iocbench import trig
 from iocbench.ttd_varpro import TTDSetup
 
 FORMS = ("projected", "multipliers")
-IPOPT_OPTIONS = {"ipopt.tol": 1e-12, "ipopt.acceptable_tol": 1e-9, "ipopt.print_level": 0,
-                 "ipopt.sb": "yes", "print_time": False}
+IPOPT_OPTIONS = {
+    "ipopt.tol": 1e-12,
+    "ipopt.acceptable_tol": 1e-9,
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "print_time": False,
+}
 _NLP_CACHE: dict = {}
 
 
@@ -43,22 +49,23 @@ class JointData:
     normal equations) and cuts the rows from D*Nm to the number of columns. Column c*T + k of Mf is
     weight free[c] at time tu[k].
     """
-    Mf: np.ndarray        # (rows, T*(q-1))
-    C: np.ndarray         # (rows, n_active)
-    JNt: np.ndarray       # (rows, D*n), or (rows, 0) for "projected"
-    b: np.ndarray         # (rows,)
-    tu: np.ndarray        # (T,) unique stage times [s]
-    const: float          # ||b_full||^2 - ||Q^T b_full||^2 (residual no variable can reach)
+
+    Mf: np.ndarray  # (rows, T*(q-1))
+    C: np.ndarray  # (rows, n_active)
+    JNt: np.ndarray  # (rows, D*n), or (rows, 0) for "projected"
+    b: np.ndarray  # (rows,)
+    tu: np.ndarray  # (T,) unique stage times [s]
+    const: float  # ||b_full||^2 - ||Q^T b_full||^2 (residual no variable can reach)
 
     @classmethod
-    def from_problem(cls, problem, setup: TTDSetup, form: str) -> "JointData":
+    def from_problem(cls, problem, setup: TTDSetup, form: str) -> JointData:
         if form not in FORMS:
             raise ValueError(f"ipopt_form={form!r}: choose one of {FORMS}")
         kkt = problem.kkt
         D, Nm, N, q = kkt.D, kkt.Nm, kkt.N, kkt.q
         M = kkt.Mp if form == "projected" else kkt.M
         T = setup.tu.size
-        k_of = np.searchsorted(setup.tu, setup.t)                 # (D, N) time index
+        k_of = np.searchsorted(setup.tu, setup.t)  # (D, N) time index
         Mf = np.zeros((D, Nm, q - 1, T))
         for d in range(D):
             for i in range(N):
@@ -67,18 +74,17 @@ class JointData:
         if form == "projected":
             C, b, JNt = setup.C, setup.b, np.zeros((D * Nm, 0))
         else:
-            C = kkt.constraint_matrix(projected=False)                      # raw active Jacobians
+            C = kkt.constraint_matrix(projected=False)  # raw active Jacobians
             b = -setup.value * M[:, :, :, setup.norm_index].sum(axis=2).reshape(-1)
             n = kkt.JN.shape[1]
             JNt = np.zeros((D * Nm, D * n))
             for d in range(D):
-                JNt[d * Nm:(d + 1) * Nm, d * n:(d + 1) * n] = kkt.JN[d].T
+                JNt[d * Nm : (d + 1) * Nm, d * n : (d + 1) * n] = kkt.JN[d].T
         K = np.hstack([Mf, C, JNt])
         Q, R = np.linalg.qr(K, mode="reduced")
         bt = Q.T @ b
         c1, c2 = Mf.shape[1], Mf.shape[1] + C.shape[1]
-        return cls(R[:, :c1], R[:, c1:c2], R[:, c2:], bt, setup.tu.copy(),
-                   max(float(b @ b - bt @ bt), 0.0))
+        return cls(R[:, :c1], R[:, c1:c2], R[:, c2:], bt, setup.tu.copy(), max(float(b @ b - bt @ bt), 0.0))
 
 
 def _build(E, q, T, rows, na, nnu, nl, nonneg):
@@ -92,8 +98,8 @@ def _build(E, q, T, rows, na, nnu, nl, nonneg):
     cols = [ca.MX.ones(T, 1)]
     for e in range(E):
         cols += [ca.cos(W[e] * tu), ca.sin(W[e] * tu)]
-    Om = ca.horzcat(*cols)                                        # (T, R)
-    Th = ca.mtimes(Om, ca.reshape(z, R, q - 1))                  # (T, q-1)
+    Om = ca.horzcat(*cols)  # (T, R)
+    Th = ca.mtimes(Om, ca.reshape(z, R, q - 1))  # (T, q-1)
     r = ca.mtimes(Mf, ca.vec(Th)) - b
     if na:
         r = r + ca.mtimes(C, lam)
@@ -126,32 +132,34 @@ def joint_solver(E, q, T, rows, na, nnu, nl, nonneg, max_iter):
 @dataclass
 class JointStart:
     """One Ipopt run: start W0, sorted W and A, the common projected objective, Ipopt info."""
+
     W0: np.ndarray
     W: np.ndarray
     A: np.ndarray
     lam: np.ndarray
-    objective: float          # the varpro objective at (W, z, lam): comparable across solvers
+    objective: float  # the varpro objective at (W, z, lam): comparable across solvers
     nlp_objective: float
     iterations: int
-    status: str               # 'ok' or Ipopt's return status
+    status: str  # 'ok' or Ipopt's return status
 
     @property
     def success(self) -> bool:
         return self.status == "ok"
 
 
-def fit_joint(problem, setup: TTDSetup, data: JointData, starts, lw, nonneg: bool, lo: float,
-              hi: float, max_iter: int = 1000) -> tuple[JointStart, list]:
+def fit_joint(
+    problem, setup: TTDSetup, data: JointData, starts, lw, nonneg: bool, lo: float, hi: float, max_iter: int = 1000
+) -> tuple[JointStart, list]:
     """One Ipopt NLP per initial frequency vector; best = lowest objective among the runs."""
     E, q, p, na = setup.E, setup.q, setup.p, setup.n_active
     T, rows, nnu = data.tu.size, data.b.size, data.JNt.shape[1]
     lw = np.broadcast_to(np.asarray(lw, float), (int(trig.lasso_mask(E, q).sum()),))
     nl = lw.size if np.any(lw > 0) else 0
     solver, nx, ng = joint_solver(E, q, T, rows, na, nnu, nl, nonneg, max_iter)
-    par = np.concatenate([data.Mf.ravel("F"), data.C.ravel("F"), data.JNt.ravel("F"), data.b,
-                          data.tu, lw[:nl], [1.0 / setup.scale]])
-    lbx = np.concatenate([np.full(E, lo), np.full(p, -np.inf), np.zeros(na),
-                          np.full(nnu, -np.inf), np.zeros(nl)])
+    par = np.concatenate(
+        [data.Mf.ravel("F"), data.C.ravel("F"), data.JNt.ravel("F"), data.b, data.tu, lw[:nl], [1.0 / setup.scale]]
+    )
+    lbx = np.concatenate([np.full(E, lo), np.full(p, -np.inf), np.zeros(na), np.full(nnu, -np.inf), np.zeros(nl)])
     ubx = np.concatenate([np.full(E, hi), np.full(nx - E, np.inf)])
     lbg, ubg = np.zeros(ng), np.full(ng, np.inf)
     results = []
@@ -161,14 +169,21 @@ def fit_joint(problem, setup: TTDSetup, data: JointData, starts, lw, nonneg: boo
         sol = solver(x0=x0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         st = solver.stats()
         x = np.asarray(sol["x"]).ravel()
-        W, z, lam = x[:E], x[E:E + p], x[E + p:E + p + na]
+        W, z, lam = x[:E], x[E : E + p], x[E + p : E + p + na]
         A = trig.assemble_A(z, E, q, setup.norm_index, setup.value)
         W, A = trig.sort_frequencies(W, A)
-        results.append(JointStart(np.asarray(W0, float), W, A, lam,
-                                  _common_objective(setup, W, A, lam, lw),
-                                  float(sol["f"]) + data.const / setup.scale,
-                                  int(st.get("iter_count", -1)),
-                                  "ok" if st.get("success") else str(st.get("return_status"))))
+        results.append(
+            JointStart(
+                np.asarray(W0, float),
+                W,
+                A,
+                lam,
+                _common_objective(setup, W, A, lam, lw),
+                float(sol["f"]) + data.const / setup.scale,
+                int(st.get("iter_count", -1)),
+                "ok" if st.get("success") else str(st.get("return_status")),
+            )
+        )
     finite = [r for r in results if np.isfinite(r.objective)]
     best = min(finite or results, key=lambda r: r.objective if np.isfinite(r.objective) else np.inf)
     return best, results

@@ -16,6 +16,7 @@ L-BFGS-B with the envelope (Danskin) gradient dV/dW = d/dW L(z*, lam*, mu*; W).
 Objectives reported here are scaled by 1/||b||^2 (b the residual of the fixed column alone), so they
 are dimensionless; ``objective`` in the diagnostics is this scaled value.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -37,22 +38,36 @@ def qp_solver(name: str, n: int, m: int) -> ca.Function:
     if key not in _QP_CACHE:
         opts = {"error_on_fail": False}
         if name == "qpoases":
-            opts.update({"printLevel": "none", "hessian_type": "semidef", "sparse": False,
-                         "enableRegularisation": True, "terminationTolerance": 1e-12,
-                         "nWSR": 100000})
+            opts.update(
+                {
+                    "printLevel": "none",
+                    "hessian_type": "semidef",
+                    "sparse": False,
+                    "enableRegularisation": True,
+                    "terminationTolerance": 1e-12,
+                    "nWSR": 100000,
+                }
+            )
         elif name == "proxqp":
-            opts.update({"proxqp": {"eps_abs": 1e-11, "eps_rel": 0.0, "max_iter": 100000,
-                                    "verbose": False}})
+            opts.update({"proxqp": {"eps_abs": 1e-11, "eps_rel": 0.0, "max_iter": 100000, "verbose": False}})
         elif name == "highs":
-            opts.update({"highs": {"output_flag": False, "primal_feasibility_tolerance": 1e-10,
-                                   "dual_feasibility_tolerance": 1e-10}})
+            opts.update(
+                {
+                    "highs": {
+                        "output_flag": False,
+                        "primal_feasibility_tolerance": 1e-10,
+                        "dual_feasibility_tolerance": 1e-10,
+                    }
+                }
+            )
         elif name == "osqp":
-            opts.update({"osqp": {"verbose": False, "eps_abs": 1e-10, "eps_rel": 1e-10,
-                                  "max_iter": 200000, "polish": True}})
+            opts.update(
+                {"osqp": {"verbose": False, "eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 200000, "polish": True}}
+            )
         else:
             raise ValueError(f"qp_solver={name!r}: choose one of {QP_SOLVERS}")
         sp = {"h": ca.Sparsity.dense(n, n), "a": ca.Sparsity.dense(m, n)}
-        with silenced_stdout():                 # qpOASES prints its licence banner here
+        with silenced_stdout():  # qpOASES prints its licence banner here
             _QP_CACHE[key] = ca.conic("ttd_qp", name, sp, opts)
     return _QP_CACHE[key]
 
@@ -65,6 +80,7 @@ class TTDSetup:
     (nonnegativity instants); b (D*Nm,), C (D*Nm, n_active) from ``kkt.linear_system``; A(W) and
     its W-derivative go through ``kkt.gradients`` (one adjoint sweep per column: O(D N) per W).
     """
+
     E: int
     q: int
     norm_index: int
@@ -73,13 +89,13 @@ class TTDSetup:
     tu: np.ndarray
     b: np.ndarray
     C: np.ndarray
-    kkt: object                  # iocbench.kkt.KKTStructure
-    scale: float                 # ||b||^2, objective scale
-    gram: np.ndarray             # (q,) ||A0[:, j]||^2, A0 = constant-weight regressor (spIOC's)
+    kkt: object  # iocbench.kkt.KKTStructure
+    scale: float  # ||b||^2, objective scale
+    gram: np.ndarray  # (q,) ||A0[:, j]||^2, A0 = constant-weight regressor (spIOC's)
     free: list = field(default_factory=list)
 
     @classmethod
-    def from_problem(cls, problem, E: int) -> "TTDSetup":
+    def from_problem(cls, problem, E: int) -> TTDSetup:
         kkt, norm = problem.kkt, problem.normalization
         j0, q = problem.norm_index, kkt.q
         t = np.asarray(kkt.t, dtype=float)
@@ -88,10 +104,11 @@ class TTDSetup:
         offset[:, :, j0] = norm.value
         _, b, C = kkt.linear_system(np.zeros(t.shape + (q, 1)), offset)
         A0, _, _ = kkt.linear_system(np.broadcast_to(np.eye(q), t.shape + (q, q)).copy())
-        gram = np.sum(A0 ** 2, axis=0)             # ||A0[:, j]||^2, A0 the constant-weight regressor
+        gram = np.sum(A0**2, axis=0)  # ||A0[:, j]||^2, A0 the constant-weight regressor
         tu = np.unique(t.ravel())
-        return cls(E, q, j0, float(norm.value), t, tu, b, C, kkt,
-                   max(float(b @ b), 1e-300), gram, trig.free_columns(q, j0))
+        return cls(
+            E, q, j0, float(norm.value), t, tu, b, C, kkt, max(float(b @ b), 1e-300), gram, trig.free_columns(q, j0)
+        )
 
     def lasso_weights(self, beta: float, relative: bool) -> np.ndarray:
         """Raw lasso weight per lasso entry (mask order).
@@ -119,13 +136,13 @@ class TTDSetup:
 
     def d_matrix_z(self, W, A) -> np.ndarray:
         """d(A(W) z)/d w_e at fixed A (2E+1, q): (E, D*Nm)."""
-        dth = trig.dtheta_dW(W, self.t, A)                          # (E, D, N, q)
-        g = self.kkt.project(self.kkt.gradients(dth.transpose(1, 2, 3, 0)))   # (D, Nm, E)
+        dth = trig.dtheta_dW(W, self.t, A)  # (E, D, N, q)
+        g = self.kkt.project(self.kkt.gradients(dth.transpose(1, 2, 3, 0)))  # (D, Nm, E)
         return g.reshape(-1, self.E).T
 
     def nonneg_rows(self, W) -> np.ndarray:
         """Constraint matrix G (T*(q-1), p) with G z = Theta(tu)[:, free].ravel()."""
-        Om = trig.omega(W, self.tu)                                # (T, R)
+        Om = trig.omega(W, self.tu)  # (T, R)
         T, R = Om.shape
         G = np.zeros((T, self.q - 1, self.q - 1, R))
         for c in range(self.q - 1):
@@ -134,13 +151,14 @@ class TTDSetup:
 
     def d_nonneg(self, W, A) -> np.ndarray:
         """d(G z)/d w_e at fixed A: (E, T*(q-1))."""
-        dOm = trig.omega_dW(W, self.tu)                            # (E, T, R)
+        dOm = trig.omega_dW(W, self.tu)  # (E, T, R)
         return (dOm @ A[:, self.free]).reshape(self.E, -1)
 
 
 @dataclass
 class InnerSolution:
     """Exact inner solution at W: z (p,), lam (n_active,), scaled objective, residual norm, dV/dW."""
+
     z: np.ndarray
     lam: np.ndarray
     objective: float
@@ -150,8 +168,9 @@ class InnerSolution:
     status: str
 
 
-def inner_solve(setup: TTDSetup, W, lw, nonneg: bool, qp: str = "qpoases",
-                want_grad: bool = True, tol: float = 1e-12) -> InnerSolution:
+def inner_solve(
+    setup: TTDSetup, W, lw, nonneg: bool, qp: str = "qpoases", want_grad: bool = True, tol: float = 1e-12
+) -> InnerSolution:
     """Solve the convex problem for fixed W exactly (module docstring).
 
     lw: raw lasso weights per lasso entry (``TTDSetup.lasso_weights``) or a scalar.
@@ -165,7 +184,7 @@ def inner_solve(setup: TTDSetup, W, lw, nonneg: bool, qp: str = "qpoases",
     lasso = bool(np.any(lw > 0))
     Om_u = trig.omega(W, setup.tu)
 
-    def violated(w):            # nonneg rows (T*(q-1) order) with Theta < -tol * value
+    def violated(w):  # nonneg rows (T*(q-1) order) with Theta < -tol * value
         if not nonneg:
             return np.zeros(0, dtype=int)
         A = trig.assemble_A(w[:p], setup.E, setup.q, setup.norm_index, setup.value)
@@ -184,7 +203,7 @@ def inner_solve(setup: TTDSetup, W, lw, nonneg: bool, qp: str = "qpoases",
             v = None
         elif not lam_ok:
             w = None
-    if w is None:                # lasso, or a multiplier came out negative
+    if w is None:  # lasso, or a multiplier came out negative
         method = qp
         w, mu, status = _qp(setup, W, K, b, lw, rows, qp, mask)
         v = violated(w)
@@ -198,14 +217,14 @@ def inner_solve(setup: TTDSetup, W, lw, nonneg: bool, qp: str = "qpoases",
         v = np.setdiff1d(v, rows)
         if not v.size:
             v = None
-    z, lam = w[:p], w[p:p + na]
-    r = K @ w[:p + na] - b
+    z, lam = w[:p], w[p : p + na]
+    r = K @ w[: p + na] - b
     obj = (r @ r + lw @ np.abs(z[mask])) / s
     grad = np.zeros(setup.E)
     if want_grad:
         A = trig.assemble_A(z, setup.E, setup.q, setup.norm_index, setup.value)
         grad = 2.0 * setup.d_matrix_z(W, A) @ r / s
-        if mu is not None and mu.size:          # nonneg rows: Lagrangian f + mu^T (G(W) z)
+        if mu is not None and mu.size:  # nonneg rows: Lagrangian f + mu^T (G(W) z)
             grad += setup.d_nonneg(W, A)[:, rows] @ mu / s
     return InnerSolution(z, lam, float(obj), float(np.linalg.norm(r)), grad, method, status)
 
@@ -219,9 +238,9 @@ def _qp(setup, W, K, b, lw, rows, qp, mask):
     H = np.zeros((n, n))
     g = np.zeros(n)
     KtK = K.T @ K
-    H[:p + na, :p + na] = 2.0 * KtK / s
-    g[:p + na] = -2.0 * (K.T @ b) / s
-    g[p + na:] = lw[:nl] / s
+    H[: p + na, : p + na] = 2.0 * KtK / s
+    g[: p + na] = -2.0 * (K.T @ b) / s
+    g[p + na :] = lw[:nl] / s
     blocks, lba, uba = [], [], []
     n_nn = 0
     if len(rows):
@@ -234,26 +253,34 @@ def _qp(setup, W, K, b, lw, rows, qp, mask):
         L = np.eye(p)[mask]
         S = np.eye(nl)
         zeros = np.zeros((nl, na))
-        blocks.append(np.hstack([-L, zeros, S]))            # s - z >= 0
-        blocks.append(np.hstack([L, zeros, S]))             # s + z >= 0
+        blocks.append(np.hstack([-L, zeros, S]))  # s - z >= 0
+        blocks.append(np.hstack([L, zeros, S]))  # s + z >= 0
         lba += [np.zeros(nl)] * 2
         uba += [np.full(nl, np.inf)] * 2
     Acon = np.vstack(blocks) if blocks else np.zeros((0, n))
     lbx = np.full(n, -np.inf)
     lbx[p:] = 0.0
     solver = qp_solver(qp, n, Acon.shape[0])
-    res = solver(h=H, g=g, a=Acon, lba=np.concatenate(lba) if lba else np.zeros(0),
-                 uba=np.concatenate(uba) if uba else np.zeros(0), lbx=lbx, ubx=np.full(n, np.inf))
+    res = solver(
+        h=H,
+        g=g,
+        a=Acon,
+        lba=np.concatenate(lba) if lba else np.zeros(0),
+        uba=np.concatenate(uba) if uba else np.zeros(0),
+        lbx=lbx,
+        ubx=np.full(n, np.inf),
+    )
     st = solver.stats()
     status = "ok" if st.get("success", False) else str(st.get("return_status", "failed"))
     w = np.asarray(res["x"]).ravel()
-    mu = np.asarray(res["lam_a"]).ravel()[:n_nn] * s      # Lagrangian f + mu^T (G z), unscaled f
+    mu = np.asarray(res["lam_a"]).ravel()[:n_nn] * s  # Lagrangian f + mu^T (G z), unscaled f
     return w, mu, status
 
 
 @dataclass
 class StartResult:
     """One local search: start W0, final W (sorted), inner solution, optimiser info."""
+
     W0: np.ndarray
     W: np.ndarray
     inner: InnerSolution
@@ -269,23 +296,38 @@ class StartResult:
         return "ok" if self.success else self.message
 
 
-def local_search(setup: TTDSetup, W0, lw, nonneg: bool, lo: float, hi: float,
-                 qp: str = "qpoases", max_iter: int = 500) -> StartResult:
+def local_search(
+    setup: TTDSetup, W0, lw, nonneg: bool, lo: float, hi: float, qp: str = "qpoases", max_iter: int = 500
+) -> StartResult:
     """L-BFGS-B on V(W) from W0 over [lo, hi]^E with the envelope gradient."""
+
     def fun(W):
         sol = inner_solve(setup, W, lw, nonneg, qp)
         return sol.objective, sol.grad
 
-    res = minimize(fun, np.asarray(W0, float), jac=True, method="L-BFGS-B",
-                   bounds=[(lo, hi)] * setup.E,
-                   options={"maxiter": max_iter, "ftol": 1e-15, "gtol": 1e-13, "maxcor": 20})
-    W = np.sort(res.x)                       # V is symmetric in W: keep it sorted, re-solve there
+    res = minimize(
+        fun,
+        np.asarray(W0, float),
+        jac=True,
+        method="L-BFGS-B",
+        bounds=[(lo, hi)] * setup.E,
+        options={"maxiter": max_iter, "ftol": 1e-15, "gtol": 1e-13, "maxcor": 20},
+    )
+    W = np.sort(res.x)  # V is symmetric in W: keep it sorted, re-solve there
     inner = inner_solve(setup, W, lw, nonneg, qp)
     return StartResult(np.asarray(W0, float), W, inner, int(res.nit), str(res.message), bool(res.success))
 
 
-def fit_varpro(setup: TTDSetup, starts: np.ndarray, lw, nonneg: bool, lo: float,
-               hi: float, qp: str = "qpoases", max_iter: int = 500) -> tuple[StartResult, list]:
+def fit_varpro(
+    setup: TTDSetup,
+    starts: np.ndarray,
+    lw,
+    nonneg: bool,
+    lo: float,
+    hi: float,
+    qp: str = "qpoases",
+    max_iter: int = 500,
+) -> tuple[StartResult, list]:
     """Multi-start local searches; returns (best, all) with best the lowest objective."""
     results = [local_search(setup, W0, lw, nonneg, lo, hi, qp, max_iter) for W0 in starts]
     best = min(results, key=lambda r: r.inner.objective if np.isfinite(r.inner.objective) else np.inf)

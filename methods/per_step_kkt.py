@@ -16,22 +16,25 @@ identifiable step of the same weight.
 
 Extension: linear interpolation between training instants, the end values held outside them.
 """
+
 from __future__ import annotations
 
 import time
 
 import numpy as np
+from iocbench.methods.spioc import bounded_lstsq, check_bool
 
 from iocbench.method import Method
-from iocbench.methods.spioc import bounded_lstsq, check_bool
 
 
 def step_times(train, tol: float = 1e-9) -> np.ndarray:
     """Stage times (N,) shared by every demo; ValueError if the demos' time grids differ."""
     t = train.t[:, :-1]
     if np.max(np.abs(t - t[:1])) > tol:
-        raise ValueError("demonstrations have different time grids; this method shares weights "
-                         "by step index and needs one common grid")
+        raise ValueError(
+            "demonstrations have different time grids; this method shares weights "
+            "by step index and needs one common grid"
+        )
     return t[0].copy()
 
 
@@ -81,8 +84,7 @@ class PerStepKKT(Method):
 
     name = "per-step-kkt"
     parameters = {"smooth": 0.0, "nonneg": True}
-    extension = ("linear interpolation between the training instants; the first/last values are "
-                 "held before/after them")
+    extension = "linear interpolation between the training instants; the first/last values are held before/after them"
     invalid_parameters = [{"smooth": -1.0}, {"smooth": "much"}, {"nonneg": "no"}]
 
     def _validate(self, p: dict) -> None:
@@ -98,7 +100,7 @@ class PerStepKKT(Method):
             return True, str(exc)
         return False, ""
 
-    def fit(self, problem) -> "PerStepKKT":
+    def fit(self, problem) -> PerStepKKT:
         start = time.perf_counter()
         t_steps = step_times(problem.train)
         kkt, q, j0, v = problem.kkt, problem.system.q, problem.norm_index, problem.normalization.value
@@ -132,14 +134,21 @@ class PerStepKKT(Method):
         known_full[:, free] = known.reshape(N, free.size) | (s > 0)
         self.t_steps_ = t_steps
         self.theta_steps_ = fill_unidentified(theta, known_full)
-        return self._finish(problem, start, objective=obj, smoothing_weight=s,
-                            unidentified=int((~known_full).sum()), n_active=int(C.shape[1]),
-                            rank_deficit=rank_deficit(Ap[:, known]) if s == 0 else None)
+        return self._finish(
+            problem,
+            start,
+            objective=obj,
+            smoothing_weight=s,
+            unidentified=int((~known_full).sum()),
+            n_active=int(C.shape[1]),
+            rank_deficit=rank_deficit(Ap[:, known]) if s == 0 else None,
+        )
 
     def theta(self, t) -> np.ndarray:
         t = np.asarray(t, dtype=float).reshape(-1)
-        return np.stack([np.interp(t, self.t_steps_, self.theta_steps_[:, j])
-                         for j in range(self.theta_steps_.shape[1])], axis=1)
+        return np.stack(
+            [np.interp(t, self.t_steps_, self.theta_steps_[:, j]) for j in range(self.theta_steps_.shape[1])], axis=1
+        )
 
     def get_state(self) -> dict:
         return {"t_steps": self.t_steps_.tolist(), "theta_steps": self.theta_steps_.tolist()}

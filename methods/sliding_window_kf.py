@@ -20,18 +20,19 @@ from the prior N(v 1, p0 I) (v the normalisation value); ``smoother`` applies th
 Extension: theta(t) holds the estimate of the window whose centre time is nearest to t (inside the
 training span this is the window containing t; outside it, the first or last window).
 """
+
 from __future__ import annotations
 
 import time
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
+from iocbench.methods.per_step_kkt import step_times
+from iocbench.methods.spioc import check_bool
 
 from iocbench.data import Demonstrations
 from iocbench.kkt import build_kkt
 from iocbench.method import Method
-from iocbench.methods.per_step_kkt import step_times
-from iocbench.methods.spioc import check_bool
 
 
 def window_starts(N: int, window: int, stride: int) -> np.ndarray:
@@ -45,11 +46,18 @@ def window_starts(N: int, window: int, stride: int) -> np.ndarray:
 def cut_windows(demos, starts, window: int) -> Demonstrations:
     """Stack the windowed sub-demonstrations, window-major: index w * D + d; N = window."""
     sl = [(d, s) for s in starts for d in range(demos.D)]
-    x = np.stack([demos.x[d, s:s + window + 1] for d, s in sl])
-    u = np.stack([demos.u[d, s:s + window] for d, s in sl])
-    t = np.stack([demos.t[d, s:s + window + 1] for d, s in sl])
-    return Demonstrations(x, u, t, demos.state_names, demos.input_names, demos.Ts,
-                          meta={"windows_of": demos.meta.get("system"), "window": window})
+    x = np.stack([demos.x[d, s : s + window + 1] for d, s in sl])
+    u = np.stack([demos.u[d, s : s + window] for d, s in sl])
+    t = np.stack([demos.t[d, s : s + window + 1] for d, s in sl])
+    return Demonstrations(
+        x,
+        u,
+        t,
+        demos.state_names,
+        demos.input_names,
+        demos.Ts,
+        meta={"windows_of": demos.meta.get("system"), "window": window},
+    )
 
 
 def _range_basis(V: np.ndarray) -> np.ndarray | None:
@@ -65,12 +73,28 @@ class SlidingWindowKF(Method):
     """Kalman-filtered constant-per-window weights (the paper's sliding-window baseline)."""
 
     name = "sliding-window-kf"
-    parameters = {"window": 20, "stride": None, "q_process": 0.1, "r_meas": 1e-2, "p0": 100.0,
-                  "smoother": False, "nonneg": True}
-    extension = ("piecewise constant per window: theta(t) holds the estimate of the window whose "
-                 "centre is nearest to t (the first/last window before/after the training span)")
-    invalid_parameters = [{"window": 0}, {"window": 2.5}, {"stride": 0}, {"q_process": -1.0},
-                          {"r_meas": 0.0}, {"p0": -2.0}, {"smoother": "yes"}]
+    parameters = {
+        "window": 20,
+        "stride": None,
+        "q_process": 0.1,
+        "r_meas": 1e-2,
+        "p0": 100.0,
+        "smoother": False,
+        "nonneg": True,
+    }
+    extension = (
+        "piecewise constant per window: theta(t) holds the estimate of the window whose "
+        "centre is nearest to t (the first/last window before/after the training span)"
+    )
+    invalid_parameters = [
+        {"window": 0},
+        {"window": 2.5},
+        {"stride": 0},
+        {"q_process": -1.0},
+        {"r_meas": 0.0},
+        {"p0": -2.0},
+        {"smoother": "yes"},
+    ]
 
     def _validate(self, p: dict) -> None:
         for key in ("window", "stride"):
@@ -81,11 +105,16 @@ class SlidingWindowKF(Method):
                 raise ValueError(f"method {self.name!r}: parameter {key}={v!r} must be an integer >= 1")
         for key, strict in (("q_process", False), ("r_meas", True), ("p0", True)):
             v = p[key]
-            ok = not isinstance(v, bool) and isinstance(v, (int, float)) and np.isfinite(v) \
+            ok = (
+                not isinstance(v, bool)
+                and isinstance(v, (int, float))
+                and np.isfinite(v)
                 and (v > 0 if strict else v >= 0)
+            )
             if not ok:
-                raise ValueError(f"method {self.name!r}: parameter {key}={v!r} must be a finite "
-                                 f"number {'> 0' if strict else '>= 0'}")
+                raise ValueError(
+                    f"method {self.name!r}: parameter {key}={v!r} must be a finite number {'> 0' if strict else '>= 0'}"
+                )
         check_bool(p, "smoother", self.name)
         check_bool(p, "nonneg", self.name)
 
@@ -95,15 +124,17 @@ class SlidingWindowKF(Method):
             return True, f"window={M} is longer than the demonstrations (N={N})"
         sys = problem.system
         if M * sys.m <= sys.n:
-            return True, (f"window={M} is too short: {M} steps x {sys.m} inputs do not exceed the "
-                          f"{sys.n} terminal-constraint directions, so a window carries no information")
+            return True, (
+                f"window={M} is too short: {M} steps x {sys.m} inputs do not exceed the "
+                f"{sys.n} terminal-constraint directions, so a window carries no information"
+            )
         try:
             step_times(problem.train)
         except ValueError as exc:
             return True, str(exc)
         return False, ""
 
-    def fit(self, problem) -> "SlidingWindowKF":
+    def fit(self, problem) -> SlidingWindowKF:
         start = time.perf_counter()
         skip, reason = self.skip(problem)
         if skip:
@@ -126,14 +157,14 @@ class SlidingWindowKF(Method):
             H, y, Cw = A[rows], b[rows], C[rows]
             Cw = Cw[:, np.any(Cw != 0, axis=0)]
             Uc = _range_basis(Cw)
-            if Uc is not None:                     # eliminate the active-constraint multipliers
+            if Uc is not None:  # eliminate the active-constraint multipliers
                 H, y = H - Uc @ (Uc.T @ H), y - Uc @ (Uc.T @ y)
             scale = np.sqrt(np.sum(H * H) / p)
             if scale > 0:
                 H, y = H / scale, y / scale
             Qr, R = np.linalg.qr(H)
             Hc, zc = np.zeros((p, p)), np.zeros((p, 1))
-            Hc[:R.shape[0]], zc[:R.shape[0], 0] = R, Qr.T @ y
+            Hc[: R.shape[0]], zc[: R.shape[0], 0] = R, Qr.T @ y
             Hs.append(Hc)
             zs.append(zc)
         kf = KalmanFilter(dim_x=p, dim_z=p)
@@ -151,23 +182,31 @@ class SlidingWindowKF(Method):
         theta = np.full((starts.size, q), float(v))
         theta[:, free] = est
         self.window_starts_ = starts
-        self.window_centers_ = np.array([t_steps[s:s + M].mean() for s in starts])
+        self.window_centers_ = np.array([t_steps[s : s + M].mean() for s in starts])
         self.theta_windows_ = theta
         self.theta_std_ = np.sqrt(np.maximum(np.diagonal(covs, axis1=1, axis2=2), 0.0))
-        return self._finish(problem, start, iterations=int(starts.size), n_windows=int(starts.size),
-                            stride=stride, n_active=int(C.shape[1]))
+        return self._finish(
+            problem,
+            start,
+            iterations=int(starts.size),
+            n_windows=int(starts.size),
+            stride=stride,
+            n_active=int(C.shape[1]),
+        )
 
     def theta(self, t) -> np.ndarray:
         t = np.asarray(t, dtype=float).reshape(-1)
         c = self.window_centers_
-        idx = np.searchsorted((c[1:] + c[:-1]) / 2, t, side="left") if c.size > 1 \
-            else np.zeros(t.size, int)
+        idx = np.searchsorted((c[1:] + c[:-1]) / 2, t, side="left") if c.size > 1 else np.zeros(t.size, int)
         return self.theta_windows_[idx].copy()
 
     def get_state(self) -> dict:
-        return {"window_starts": self.window_starts_.tolist(),
-                "window_centers": self.window_centers_.tolist(),
-                "theta_windows": self.theta_windows_.tolist(), "theta_std": self.theta_std_.tolist()}
+        return {
+            "window_starts": self.window_starts_.tolist(),
+            "window_centers": self.window_centers_.tolist(),
+            "theta_windows": self.theta_windows_.tolist(),
+            "theta_std": self.theta_std_.tolist(),
+        }
 
     def set_state(self, state: dict) -> None:
         self.window_starts_ = np.asarray(state["window_starts"], dtype=int)

@@ -8,6 +8,7 @@ nu_d is projected out by the KKT structure (iocbench.kkt), so with Theta_d(t_i) 
 z the q-1 free weights, this is the bounded linear least squares ||A z + C lambda - b||^2 of
 ``kkt.linear_system``, solved exactly (active-set NNLS after eliminating the unbounded columns).
 """
+
 from __future__ import annotations
 
 import time
@@ -70,7 +71,7 @@ class SpIOC(Method):
     def _validate(self, p: dict) -> None:
         check_bool(p, "nonneg", self.name)
 
-    def fit(self, problem) -> "SpIOC":
+    def fit(self, problem) -> SpIOC:
         start = time.perf_counter()
         kkt, q, j0 = problem.kkt, problem.system.q, problem.norm_index
         free = [j for j in range(q) if j != j0]
@@ -79,12 +80,16 @@ class SpIOC(Method):
         sol, obj = bounded_lstsq(np.hstack([A, C]), b, bounded)
         theta = np.empty(q)
         theta[j0] = problem.normalization.value
-        theta[free] = sol[:q - 1]
+        theta[free] = sol[: q - 1]
         self.theta_const_ = theta
-        self.lam_ = sol[q - 1:]
-        return self._finish(problem, start, objective=obj,
-                            relative_residual=float(np.sqrt(obj) / max(np.linalg.norm(b), 1e-300)),
-                            n_active=int(C.shape[1]))
+        self.lam_ = sol[q - 1 :]
+        return self._finish(
+            problem,
+            start,
+            objective=obj,
+            relative_residual=float(np.sqrt(obj) / max(np.linalg.norm(b), 1e-300)),
+            n_active=int(C.shape[1]),
+        )
 
     def theta(self, t) -> np.ndarray:
         t = np.asarray(t, dtype=float).reshape(-1)

@@ -25,6 +25,7 @@ projected residual of the normalised weight alone, i.e. the objective is
 beta biases sys1 and wipes out sys2, whose residuals are ~1e3 smaller). On sys1, relative beta
 shifts the amplitudes by roughly 0.8 beta relative.
 """
+
 from __future__ import annotations
 
 import time
@@ -42,21 +43,46 @@ IPOPT_FORMS = ("projected", "multipliers")
 
 class TTDIOC(Method):
     """Time-varying weights as trigonometric basis functions in a KKT-residual IOC (the paper's method)."""
+
     name = "ttd-ioc"
     parameters = {
-        "E": 2, "solver": "varpro",
-        "beta_i": 0.0, "beta_f": 0.0, "beta_s": 0.0, "beta_scale": "relative",
-        "omega_i": 0.5, "omega_f": 2.5, "omega_s": 1.0, "omega_min": 0.05, "omega_max": 5.0,
-        "nonneg": True, "qp_solver": "qpoases", "ipopt_form": "projected", "max_iter": 1000,
+        "E": 2,
+        "solver": "varpro",
+        "beta_i": 0.0,
+        "beta_f": 0.0,
+        "beta_s": 0.0,
+        "beta_scale": "relative",
+        "omega_i": 0.5,
+        "omega_f": 2.5,
+        "omega_s": 1.0,
+        "omega_min": 0.05,
+        "omega_max": 5.0,
+        "nonneg": True,
+        "qp_solver": "qpoases",
+        "ipopt_form": "projected",
+        "max_iter": 1000,
     }
     extension = "theta(t) = Omega(W, t) A is defined for all t (trigonometric model)"
     invalid_parameters = [
-        {"E": 0}, {"E": 1.5}, {"solver": "cvx"}, {"beta_i": -0.1}, {"beta_s": -0.01},
-        {"beta_i": 0.02, "beta_f": 0.01}, {"beta_f": 0.05, "beta_s": 0.0},
-        {"beta_scale": "log"}, {"omega_s": -1.0}, {"omega_min": 0.0},
-        {"omega_min": 3.0, "omega_max": 2.0}, {"omega_i": 0.01}, {"omega_f": 9.0},
-        {"omega_i": 2.0, "omega_f": 1.0}, {"omega_f": 2.5, "omega_s": 0.0},
-        {"qp_solver": "cplex"}, {"ipopt_form": "full"}, {"nonneg": "yes"}, {"max_iter": 0},
+        {"E": 0},
+        {"E": 1.5},
+        {"solver": "cvx"},
+        {"beta_i": -0.1},
+        {"beta_s": -0.01},
+        {"beta_i": 0.02, "beta_f": 0.01},
+        {"beta_f": 0.05, "beta_s": 0.0},
+        {"beta_scale": "log"},
+        {"omega_s": -1.0},
+        {"omega_min": 0.0},
+        {"omega_min": 3.0, "omega_max": 2.0},
+        {"omega_i": 0.01},
+        {"omega_f": 9.0},
+        {"omega_i": 2.0, "omega_f": 1.0},
+        {"omega_f": 2.5, "omega_s": 0.0},
+        {"qp_solver": "cplex"},
+        {"ipopt_form": "full"},
+        {"nonneg": "yes"},
+        {"max_iter": 0},
     ]
 
     # -- hyperparameters --------------------------------------------------------------
@@ -68,28 +94,41 @@ class TTDIOC(Method):
 
         for key in ("E", "max_iter"):
             v = p[key]
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer)) \
-                    or not float(v).is_integer() or v < 1:
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer)) or not float(v).is_integer() or v < 1:
                 raise ValueError(f"ttd-ioc: parameter {key}={v!r} must be an integer >= 1")
-        for key, allowed in (("solver", SOLVERS), ("beta_scale", BETA_SCALES),
-                             ("qp_solver", QP_SOLVERS), ("ipopt_form", IPOPT_FORMS)):
+        for key, allowed in (
+            ("solver", SOLVERS),
+            ("beta_scale", BETA_SCALES),
+            ("qp_solver", QP_SOLVERS),
+            ("ipopt_form", IPOPT_FORMS),
+        ):
             if p[key] not in allowed:
                 raise ValueError(f"ttd-ioc: parameter {key}={p[key]!r}; choose one of {list(allowed)}")
         for key in ("beta_i", "beta_f", "beta_s", "omega_s"):
             num(key, lambda v: v >= 0, "a number >= 0")
         num("omega_min", lambda v: v > 0, "a number > 0")
         num("omega_max", lambda v: v > p["omega_min"], f"a number > omega_min={p['omega_min']!r}")
-        num("omega_i", lambda v: p["omega_min"] <= v <= p["omega_max"],
-            f"in [omega_min, omega_max] = [{p['omega_min']!r}, {p['omega_max']!r}]")
-        num("omega_f", lambda v: p["omega_i"] <= v <= p["omega_max"],
-            f"in [omega_i, omega_max] = [{p['omega_i']!r}, {p['omega_max']!r}]")
+        num(
+            "omega_i",
+            lambda v: p["omega_min"] <= v <= p["omega_max"],
+            f"in [omega_min, omega_max] = [{p['omega_min']!r}, {p['omega_max']!r}]",
+        )
+        num(
+            "omega_f",
+            lambda v: p["omega_i"] <= v <= p["omega_max"],
+            f"in [omega_i, omega_max] = [{p['omega_i']!r}, {p['omega_max']!r}]",
+        )
         num("beta_f", lambda v: v >= p["beta_i"], f"a number >= beta_i={p['beta_i']!r}")
         if p["beta_f"] > p["beta_i"] and p["beta_s"] == 0:
-            raise ValueError(f"ttd-ioc: parameter beta_s={p['beta_s']!r} with beta_f={p['beta_f']!r} > "
-                             f"beta_i={p['beta_i']!r}: give a step beta_s > 0")
+            raise ValueError(
+                f"ttd-ioc: parameter beta_s={p['beta_s']!r} with beta_f={p['beta_f']!r} > "
+                f"beta_i={p['beta_i']!r}: give a step beta_s > 0"
+            )
         if p["omega_f"] > p["omega_i"] and p["omega_s"] == 0:
-            raise ValueError(f"ttd-ioc: parameter omega_s={p['omega_s']!r} with omega_f={p['omega_f']!r} > "
-                             f"omega_i={p['omega_i']!r}: give a step omega_s > 0")
+            raise ValueError(
+                f"ttd-ioc: parameter omega_s={p['omega_s']!r} with omega_f={p['omega_f']!r} > "
+                f"omega_i={p['omega_i']!r}: give a step omega_s > 0"
+            )
         if not isinstance(p["nonneg"], (bool, np.bool_)):
             raise ValueError(f"ttd-ioc: parameter nonneg={p['nonneg']!r} must be true or false")
 
@@ -104,8 +143,9 @@ class TTDIOC(Method):
     def starts(self) -> np.ndarray:
         """Initial frequency vectors (S, E) [rad/s]."""
         p = self.params
-        return trig.frequency_starts(int(p["E"]), p["omega_i"], p["omega_f"], p["omega_s"],
-                                     p["omega_min"], p["omega_max"])
+        return trig.frequency_starts(
+            int(p["E"]), p["omega_i"], p["omega_f"], p["omega_s"], p["omega_min"], p["omega_max"]
+        )
 
     def skip(self, problem: Problem) -> tuple[bool, str]:
         if len(self.betas()) > 1 and problem.val is None:
@@ -113,33 +153,43 @@ class TTDIOC(Method):
         return False, ""
 
     # -- fitting ----------------------------------------------------------------------
-    def fit(self, problem: Problem) -> "TTDIOC":
+    def fit(self, problem: Problem) -> TTDIOC:
         start = time.perf_counter()
         p = self.params
         betas = self.betas()
         if len(betas) > 1 and problem.val is None:
-            raise ValueError(f"ttd-ioc: the beta line search over {len(betas)} values "
-                             f"(beta_i={p['beta_i']}, beta_f={p['beta_f']}, beta_s={p['beta_s']}) "
-                             "needs validation demonstrations (problem.val / --val)")
+            raise ValueError(
+                f"ttd-ioc: the beta line search over {len(betas)} values "
+                f"(beta_i={p['beta_i']}, beta_f={p['beta_f']}, beta_s={p['beta_s']}) "
+                "needs validation demonstrations (problem.val / --val)"
+            )
         E = int(p["E"])
         setup = TTDSetup.from_problem(problem, E)
         starts = self.starts()
         joint = None
         if p["solver"] == "ipopt":
             from iocbench.ttd_ipopt import JointData
+
             joint = JointData.from_problem(problem, setup, p["ipopt_form"])
         per_beta, best_k, best_e = [], 0, np.inf
         for k, beta in enumerate(betas):
             lw = setup.lasso_weights(float(beta), p["beta_scale"] == "relative")
             W, A, lam, obj, runs = self._solve(problem, setup, joint, starts, lw)
-            entry = {"beta": float(beta), "beta_eff": float(lw[0]) if lw.size else 0.0,
-                     "frequencies": W.tolist(), "A": A.tolist(), "objective": obj,
-                     "n_active": int(setup.n_active), "lambda_max": float(lam.max(initial=0.0)),
-                     "starts": runs, "val_error": None}
+            entry = {
+                "beta": float(beta),
+                "beta_eff": float(lw[0]) if lw.size else 0.0,
+                "frequencies": W.tolist(),
+                "A": A.tolist(),
+                "objective": obj,
+                "n_active": int(setup.n_active),
+                "lambda_max": float(lam.max(initial=0.0)),
+                "starts": runs,
+                "val_error": None,
+            }
             if len(betas) > 1:
                 e = problem.validation_error(lambda t, W=W, A=A: trig.omega(W, t) @ A)
                 entry["val_error"] = float(e)
-                if e <= best_e:                      # Algorithm TTD-IOC: e_beta <= e_bar
+                if e <= best_e:  # Algorithm TTD-IOC: e_beta <= e_bar
                     best_k, best_e = k, e
             per_beta.append(entry)
         chosen = per_beta[best_k]
@@ -152,29 +202,51 @@ class TTDIOC(Method):
         status = best_run["status"]
         if len(betas) > 1 and not np.isfinite(best_e):
             status = "every validation forward solve failed"
-        return self._finish(problem, start, status=status,
-                            iterations=int(sum(r["iterations"] for b in per_beta for r in b["starts"])),
-                            objective=chosen["objective"], beta=self.beta_,
-                            val_error=chosen["val_error"], n_starts=len(starts), n_betas=len(betas))
+        return self._finish(
+            problem,
+            start,
+            status=status,
+            iterations=int(sum(r["iterations"] for b in per_beta for r in b["starts"])),
+            objective=chosen["objective"],
+            beta=self.beta_,
+            val_error=chosen["val_error"],
+            n_starts=len(starts),
+            n_betas=len(betas),
+        )
 
     def _solve(self, problem, setup, joint, starts, lw):
         """One beta: (W, A, lam, objective, per-start diagnostics) of the best start."""
         p = self.params
         lo, hi = p["omega_min"], p["omega_max"]
         if p["solver"] == "varpro":
-            best, runs = fit_varpro(setup, starts, lw, bool(p["nonneg"]), lo, hi,
-                                    p["qp_solver"], int(p["max_iter"]))
+            best, runs = fit_varpro(setup, starts, lw, bool(p["nonneg"]), lo, hi, p["qp_solver"], int(p["max_iter"]))
             A = trig.assemble_A(best.inner.z, setup.E, setup.q, setup.norm_index, setup.value)
-            diag = [{"W0": r.W0.tolist(), "W": r.W.tolist(), "objective": r.inner.objective,
-                     "iterations": r.iterations, "status": r.status, "inner": r.inner.method}
-                    for r in runs]
+            diag = [
+                {
+                    "W0": r.W0.tolist(),
+                    "W": r.W.tolist(),
+                    "objective": r.inner.objective,
+                    "iterations": r.iterations,
+                    "status": r.status,
+                    "inner": r.inner.method,
+                }
+                for r in runs
+            ]
             return best.W, A, best.inner.lam, best.inner.objective, diag
         from iocbench.ttd_ipopt import fit_joint
-        best, runs = fit_joint(problem, setup, joint, starts, lw, bool(p["nonneg"]), lo, hi,
-                               int(p["max_iter"]))
-        diag = [{"W0": r.W0.tolist(), "W": r.W.tolist(), "objective": r.objective,
-                 "nlp_objective": r.nlp_objective, "iterations": r.iterations, "status": r.status}
-                for r in runs]
+
+        best, runs = fit_joint(problem, setup, joint, starts, lw, bool(p["nonneg"]), lo, hi, int(p["max_iter"]))
+        diag = [
+            {
+                "W0": r.W0.tolist(),
+                "W": r.W.tolist(),
+                "objective": r.objective,
+                "nlp_objective": r.nlp_objective,
+                "iterations": r.iterations,
+                "status": r.status,
+            }
+            for r in runs
+        ]
         return best.W, best.A, best.lam, best.objective, diag
 
     # -- the estimate -------------------------------------------------------------------
@@ -185,15 +257,21 @@ class TTDIOC(Method):
         return trig.omega(self.frequencies_, np.asarray(t, dtype=float).reshape(-1)) @ self.A_
 
     def get_state(self) -> dict:
-        return {"frequencies": self.frequencies_.tolist(), "A": self.A_.tolist(),
-                "beta": self.beta_, "beta_eff": self.beta_eff_, "per_beta": self.per_beta_}
+        return {
+            "frequencies": self.frequencies_.tolist(),
+            "A": self.A_.tolist(),
+            "beta": self.beta_,
+            "beta_eff": self.beta_eff_,
+            "per_beta": self.per_beta_,
+        }
 
     def set_state(self, state: dict) -> None:
         self.frequencies_ = np.asarray(state["frequencies"], dtype=float).reshape(-1)
         self.A_ = np.asarray(state["A"], dtype=float)
         if self.A_.shape[0] != 2 * self.frequencies_.size + 1:
-            raise ValueError(f"ttd-ioc state: A has {self.A_.shape[0]} rows, expected "
-                             f"2E+1 = {2 * self.frequencies_.size + 1}")
+            raise ValueError(
+                f"ttd-ioc state: A has {self.A_.shape[0]} rows, expected 2E+1 = {2 * self.frequencies_.size + 1}"
+            )
         self.beta_ = float(state.get("beta", 0.0))
         self.beta_eff_ = float(state.get("beta_eff", 0.0))
         self.per_beta_ = list(state.get("per_beta", []))

@@ -6,6 +6,7 @@ system fills its table value). Sliding-window family ``nonlin0`` .. ``nonlin4``:
 theta(t) = 3 + 1.5 sin(k t) for k = 0..4, i.e. the weight changes faster (more curvature per window of
 fixed length) as k grows; k = 0 is constant. A user profile is any callable of t.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -33,6 +34,7 @@ def _nonlin(k: int):
     def profile(t):
         t = np.asarray(t, dtype=float)
         return 3.0 + 1.5 * np.sin(k * t)
+
     profile.__name__ = f"nonlin{k}"
     profile.__doc__ = f"3 + 1.5 sin({k} t) (sliding-window family, order {k})."
     profile.order = k

@@ -3,6 +3,7 @@
 States [x, xdot] (m, m/s), input [f] (N). Defaults (not in the paper): m = 1 kg, k = 1 N/m, d = 0.5 N s/m.
 Weights (not in the paper): x 5, xdot 3, f varying (nominal 2).
 """
+
 import casadi as ca
 
 from iocbench.system import System

@@ -6,6 +6,7 @@ phi1ddot = g/l sin phi1 + a cos phi1 F + tau1/(m l^2), phi2ddot = g/l sin phi2 -
 (the paper's equation, implemented as written).
 Defaults (not given in the paper): m = 1 kg, l = 1 m, g = 9.81 m/s^2, a = 0.5 m, k = 1 N/m, d = 0.5 N s/m.
 """
+
 import casadi as ca
 
 from iocbench.system import System

@@ -7,4 +7,4 @@ from pathlib import Path
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-sys.path.insert(0, str(Path(__file__).parent))   # test helpers (report_fixtures) importable
+sys.path.insert(0, str(Path(__file__).parent))  # test helpers (report_fixtures) importable

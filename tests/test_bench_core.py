@@ -3,6 +3,7 @@
 Disabled in normal runs (``--benchmark-disable`` in pyproject addopts: each runs once as a test);
 time them with ``python -m pytest tests/test_bench_core.py --benchmark-enable``.
 """
+
 import pytest
 
 from iocbench.generate import generate_demos
@@ -13,7 +14,7 @@ from iocbench.plugins import get_profile, get_system
 @pytest.fixture(scope="module")
 def setup():
     system = get_system("sys1")
-    demos = generate_demos(system, get_profile("theta_m1"), 0.1, 60, 10, seed=0)   # warms the caches
+    demos = generate_demos(system, get_profile("theta_m1"), 0.1, 60, 10, seed=0)  # warms the caches
     return system, demos
 
 
@@ -32,6 +33,7 @@ def test_bench_build_kkt_sys1(benchmark, setup):
 
 def test_bench_generate_sys2(benchmark):
     system = get_system("sys2")
-    demos = benchmark.pedantic(generate_demos, args=(system, get_profile("theta_m1"), 0.1, 60, 10, 0),
-                               rounds=3, iterations=1)
+    demos = benchmark.pedantic(
+        generate_demos, args=(system, get_profile("theta_m1"), 0.1, 60, 10, 0), rounds=3, iterations=1
+    )
     assert demos.x.shape == (10, 61, 4)

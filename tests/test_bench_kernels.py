@@ -5,6 +5,7 @@ sys1, Ts = 0.1 s, N = 60 (inner solve: D = 10 training demos, E = 2). Disabled i
 (``--benchmark-disable`` in pyproject: each runs once as a test, asserting its result); time them
 with ``python -m pytest tests/test_bench_kernels.py --benchmark-enable``.
 """
+
 import numpy as np
 import pytest
 
@@ -23,7 +24,7 @@ def forward():
     t = np.arange(N) * TS
     theta = system.true_theta(get_profile("theta_m1"), t)
     x0, xN = np.full(system.n, 0.5), np.zeros(system.n)
-    ipopt_solver(system, N, TS).solve(x0, xN, theta)          # builds and caches the solvers
+    ipopt_solver(system, N, TS).solve(x0, xN, theta)  # builds and caches the solvers
     lq_solver(system, N, TS).solve(x0, xN, theta)
     return system, x0, xN, theta
 
@@ -44,15 +45,17 @@ def test_bench_ttd_inner_solve_sys1(benchmark):
     setup = TTDSetup.from_problem(Problem.build(system, demos), 2)
     W = np.array([2.0, 3.0])
     sol = benchmark(inner_solve, setup, W, setup.lasso_weights(0.0, True), False)
-    assert sol.method == "lstsq" and sol.objective < 1e-20       # the true frequencies: exact fit
+    assert sol.method == "lstsq" and sol.objective < 1e-20  # the true frequencies: exact fit
     assert sol.grad.shape == (2,) and np.all(np.abs(sol.grad) < 1e-8)
 
 
 def test_bench_ipopt_build_sys1(benchmark, forward):
     """What the per-(system, N, Ts) solver cache saves on every demo and cell: building the NLP."""
     from iocbench.ocp import IpoptSolver
+
     system, x0, xN, theta = forward
     solver = benchmark.pedantic(IpoptSolver, args=(system, N, TS, "fixed"), rounds=3, iterations=1)
     assert solver is not ipopt_solver(system, N, TS)
-    np.testing.assert_allclose(solver.solve(x0, xN, theta).U, ipopt_solver(system, N, TS).solve(x0, xN, theta).U,
-                               atol=1e-10)
+    np.testing.assert_allclose(
+        solver.solve(x0, xN, theta).U, ipopt_solver(system, N, TS).solve(x0, xN, theta).U, atol=1e-10
+    )

@@ -1,4 +1,5 @@
 """CLI: ``iocbench methods``, ``fit`` and ``score`` end to end (iocbench/commands/methods.py)."""
+
 import json
 import subprocess
 import sys
@@ -24,7 +25,7 @@ def files(tmp_path_factory):
     demos = generate_demos(system, None, 0.1, 30, 7, seed=4)
     save_demos(demos.subset(slice(0, 4)), d / "train.npz")
     save_demos(demos.subset(slice(4, 7)), d / "val.npz")
-    save_demos(demos.subset(slice(4, 7)), d / "val.csv")            # CSV: no true weights
+    save_demos(demos.subset(slice(4, 7)), d / "val.csv")  # CSV: no true weights
     varying = generate_demos(system, get_profile("theta_m1"), 0.1, 30, 4, seed=5)
     save_demos(varying, d / "m1.npz")
     return d
@@ -48,8 +49,24 @@ def test_methods_listing(capsys):
 
 def test_fit_and_score_spioc(files, capsys):
     out = files / "spioc.json"
-    assert main(["fit", "--method", "spioc", "--system", "sys1", "--data", str(files / "train.npz"),
-                 "--val", str(files / "val.npz"), "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "fit",
+                "--method",
+                "spioc",
+                "--system",
+                "sys1",
+                "--data",
+                str(files / "train.npz"),
+                "--val",
+                str(files / "val.npz"),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert "validation error" in capsys.readouterr().out
     est = json.loads(out.read_text())
     assert est["method"] == "spioc" and est["system"]["class"] == "iocbench.systems.sys1.Sys1"
@@ -67,9 +84,30 @@ def test_fit_and_score_spioc(files, capsys):
 
 def test_fit_typed_params_and_normalization(files, capsys):
     out = files / "kf.json"
-    assert main(["fit", "--method", "sliding-window-kf", "--param", "window=10", "--param",
-                 "smoother=true", "--param", "q_process=0.5", "--normalize", "f1=2",
-                 "--system", "sys1", "--data", str(files / "m1.npz"), "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "fit",
+                "--method",
+                "sliding-window-kf",
+                "--param",
+                "window=10",
+                "--param",
+                "smoother=true",
+                "--param",
+                "q_process=0.5",
+                "--normalize",
+                "f1=2",
+                "--system",
+                "sys1",
+                "--data",
+                str(files / "m1.npz"),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert capsys.readouterr().out.startswith("wrote")
     est = json.loads(out.read_text())
     assert est["parameters"]["window"] == 10 and est["parameters"]["smoother"] is True
@@ -96,8 +134,17 @@ def test_fit_rejections(files, capsys):
     assert main(base + ["--method", "spioc", "--normalize", "nope=1"]) == 2
     assert "nope" in capsys.readouterr().err
     assert not (files / "x.json").exists()
-    bad_out = ["fit", "--method", "spioc", "--system", "sys1", "--data", str(files / "train.npz"),
-               "--out", str(files / "x.txt")]
+    bad_out = [
+        "fit",
+        "--method",
+        "spioc",
+        "--system",
+        "sys1",
+        "--data",
+        str(files / "train.npz"),
+        "--out",
+        str(files / "x.txt"),
+    ]
     assert main(bad_out) == 2 and ".json" in capsys.readouterr().err
 
 
@@ -119,18 +166,28 @@ def test_path_method_and_path_system_in_new_processes(tmp_path):
     save_demos(demos.subset(slice(3, 5)), tmp_path / "val.npz")
     cli = [sys.executable, "-m", "iocbench.cli"]
     out = tmp_path / "est.json"
-    fit = subprocess.run(cli + ["fit", "--method", TINY, "--system", PENDULUM, "--data",
-                                str(tmp_path / "train.npz"), "--out", str(out)],
-                         capture_output=True, text=True, cwd=tmp_path)
+    fit = subprocess.run(
+        cli + ["fit", "--method", TINY, "--system", PENDULUM, "--data", str(tmp_path / "train.npz"), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert fit.returncode == 0, fit.stderr
     assert json.loads(out.read_text())["method_class"] == TINY
-    score = subprocess.run(cli + ["score", "--estimate", str(out), "--data", str(tmp_path / "val.npz"),
-                                  "--system", PENDULUM, "--json"],
-                           capture_output=True, text=True, cwd=tmp_path)
+    score = subprocess.run(
+        cli + ["score", "--estimate", str(out), "--data", str(tmp_path / "val.npz"), "--system", PENDULUM, "--json"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert score.returncode == 0, score.stderr
     assert json.loads(score.stdout)["weight_error"]["max"] < 1e-6
     # without --system the file-defined system cannot be rebuilt: one clear error line
-    nosys = subprocess.run(cli + ["score", "--estimate", str(out), "--data", str(tmp_path / "val.npz")],
-                           capture_output=True, text=True, cwd=tmp_path)
+    nosys = subprocess.run(
+        cli + ["score", "--estimate", str(out), "--data", str(tmp_path / "val.npz")],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert nosys.returncode == 2 and "give the system explicitly" in nosys.stderr
     assert "Traceback" not in nosys.stderr

@@ -1,5 +1,6 @@
 """Acceptance: NPZ and CSV round-trip bit-exactly; broken files are rejected with a message naming
 the file and the field; through the CLI (``iocbench convert``) nothing is written then."""
+
 import csv
 import io
 import os
@@ -39,13 +40,13 @@ def test_npz_roundtrip_bit_exact(tmp_path, demos, sys1):
     with np.load(tmp_path / "d.npz") as raw:
         assert sorted(raw.files) == sorted(["x", "u", "t", "state_names", "input_names", "Ts", "theta", "weight_names"])
         assert raw["Ts"].shape == () and raw["state_names"].dtype.kind == "U"
-    assert os.listdir(tmp_path) == ["d.npz"]                       # no temporary left behind
+    assert os.listdir(tmp_path) == ["d.npz"]  # no temporary left behind
 
 
 def test_csv_roundtrip_bit_exact(tmp_path, demos, sys1):
     path = save_demos(demos, tmp_path / "d.csv")
     back = load_demos(path, system=sys1)
-    assert back.theta is None                                      # weights are not in the CSV schema
+    assert back.theta is None  # weights are not in the CSV schema
     assert np.array_equal(back.x, demos.x) and np.array_equal(back.u, demos.u)
     assert np.array_equal(back.t, demos.t)
     assert back.Ts == demos.Ts and back.state_names == demos.state_names
@@ -56,7 +57,7 @@ def test_csv_roundtrip_bit_exact(tmp_path, demos, sys1):
     rows = list(csv.reader(io.StringIO(path.read_text())))
     assert rows[0] == ["demo", "k", "t", *sys1.state_names, *sys1.input_names]
     last = [r for r in rows[1:] if r[1] == str(demos.N)]
-    assert len(last) == demos.D and all(c == "" for r in last for c in r[3 + sys1.n:])
+    assert len(last) == demos.D and all(c == "" for r in last for c in r[3 + sys1.n :])
 
 
 @pytest.mark.parametrize("Ts", [0.05, 0.1, 0.02, 0.25])
@@ -99,9 +100,12 @@ def _csv_text(rows):
 def broken_npz(raw):
     """name -> (arrays or bytes, field named in the message, load with system?)"""
     x, u, t = raw["x"], raw["u"], raw["t"]
-    nan_u = u.copy(); nan_u[1, 4, 2] = np.nan
-    dec_t = t.copy(); dec_t[0, 5] = dec_t[0, 3]
-    names = raw["state_names"].copy(); names[1] = names[0]
+    nan_u = u.copy()
+    nan_u[1, 4, 2] = np.nan
+    dec_t = t.copy()
+    dec_t[0, 5] = dec_t[0, 3]
+    names = raw["state_names"].copy()
+    names[1] = names[0]
     return {
         "x wrong shape": (_npz(raw, x=x[:, :, :5]), "'x'", False),
         "u has NaN": (_npz(raw, u=nan_u), "'u'", False),
@@ -236,6 +240,7 @@ def test_invalid_demos_are_not_saved_and_old_file_survives(tmp_path, demos):
 def test_failed_write_leaves_nothing(tmp_path, demos, monkeypatch):
     def boom(*a, **k):
         raise OSError("disk full")
+
     monkeypatch.setattr(np, "savez", boom)
     with pytest.raises(OSError, match="disk full"):
         save_demos(demos, tmp_path / "d.npz")

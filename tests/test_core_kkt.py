@@ -1,6 +1,7 @@
 """Acceptance: exact demos satisfy the KKT conditions with the true Theta(t) (relative residual
 < 1e-8, least-squares nu), a wrong constant Theta gives a residual orders of magnitude larger, and the
 constrained path (active input boxes, NNLS lambda) works too."""
+
 import numpy as np
 import pytest
 
@@ -74,8 +75,9 @@ def test_active_input_boxes(profile):
     assert wrong.min() > 1e3 * rel.max()
     # linear_system carries the active constraints as columns of C, one per active (demo, step, row)
     q = system.q
-    A, b, C = kkt.linear_system(np.broadcast_to(np.eye(q), (demos.D, demos.N, q, q)).copy()
-                                if profile == "constant" else demos.theta[..., None])
+    A, b, C = kkt.linear_system(
+        np.broadcast_to(np.eye(q), (demos.D, demos.N, q, q)).copy() if profile == "constant" else demos.theta[..., None]
+    )
     assert C.shape == (A.shape[0], kkt.n_active)
 
 
@@ -87,6 +89,7 @@ def test_adjoint_gradients_match_casadi_differentiation_of_the_shooting_map(snam
     import casadi as ca
 
     from iocbench.discretize import discrete_function
+
     system = get_system(sname)
     demos = generate_demos(system, get_profile("theta_m1"), 0.1, 12, 2, seed=5)
     kkt = build_kkt(system, demos)
@@ -98,7 +101,7 @@ def test_adjoint_gradients_match_casadi_differentiation_of_the_shooting_map(snam
     for d in range(demos.D):
         x, cost = ca.DM(demos.x[d, 0]), 0
         for i in range(N):
-            ui = U[i * m:(i + 1) * m]
+            ui = U[i * m : (i + 1) * m]
             cost += ca.dot(ca.DM(theta[d, i]), system.features(x, ui))
             x = f(x, ui)
         jac = ca.Function("j", [U], [ca.gradient(cost, U), ca.jacobian(x, U)])

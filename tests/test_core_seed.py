@@ -1,5 +1,6 @@
 """Determinism: same seed -> bit-identical demos; different seed -> different demos; the observation
 noise is an independent stream that only scales with sigma (the noise-free trajectories never move)."""
+
 import numpy as np
 import pytest
 
@@ -27,7 +28,7 @@ def test_same_seed_bit_identical(system):
 def test_different_seed_different_demos(system):
     a, b = gen(system, 4), gen(system, 5)
     assert not a.equals(b)
-    assert np.abs(a.x[:, 0] - b.x[:, 0]).min() > 0          # every initial state differs
+    assert np.abs(a.x[:, 0] - b.x[:, 0]).min() > 0  # every initial state differs
     assert np.array_equal(a.t, b.t) and np.array_equal(a.theta, b.theta)
 
 
@@ -41,7 +42,7 @@ def test_noise_only_scales_with_sigma(system):
     assert 0.005 < np.concatenate([e1x.ravel(), e1u.ravel()]).std() < 0.015
     assert np.array_equal(n1.t, clean.t) and np.array_equal(n1.theta, clean.theta)
     other = gen(system, 5, 0.01)
-    assert not np.allclose(other.x - gen(system, 5).x, e1x)      # the noise stream follows the seed
+    assert not np.allclose(other.x - gen(system, 5).x, e1x)  # the noise stream follows the seed
 
 
 def test_seed_sequence_prefix_stable(system):

@@ -4,6 +4,7 @@ Each method class must expose ``invalid_parameters``: a non-empty list of dicts,
 constructor rejects with a ValueError naming the parameter. Tiny data: spring1, Ts = 0.1, N = 20,
 3 training and 2 validation demos of profile nonlin1.
 """
+
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,7 @@ from iocbench.plugins import get_profile, get_system, method_class, methods
 TINY = f"{Path(__file__).parent / 'plugins' / 'tiny_method.py'}:TinyLSQ"
 SPECS = [pytest.param(m, id=m) for m in sorted(methods())] + [pytest.param(TINY, id="tiny-lsq-by-path")]
 BASELINES = ["spioc", "per-step-kkt", "sliding-window-kf"]
-T_ANY = np.array([3.7, -1.0, 0.0, 0.05, 1.234, 1.9, 2.5, 100.0])   # unsorted, outside the span too
+T_ANY = np.array([3.7, -1.0, 0.0, 0.05, 1.234, 1.9, 2.5, 100.0])  # unsorted, outside the span too
 
 
 @pytest.fixture(scope="module")
@@ -39,9 +40,10 @@ def fitted(tiny):
             assert not skip, f"{spec} skips the tiny contract problem: {reason}"
             x = tiny.train.x.copy()
             assert est.fit(tiny) is est
-            np.testing.assert_array_equal(tiny.train.x, x)          # fit does not modify the data
+            np.testing.assert_array_equal(tiny.train.x, x)  # fit does not modify the data
             cache[spec] = est
         return cache[spec]
+
     return get
 
 
@@ -58,8 +60,9 @@ def test_class_attributes(spec):
     assert isinstance(cls.parameters, dict)
     assert isinstance(cls.extension, str) and cls.extension
     bad = getattr(cls, "invalid_parameters", None)
-    assert isinstance(bad, list) and bad and all(isinstance(b, dict) and b for b in bad), \
+    assert isinstance(bad, list) and bad and all(isinstance(b, dict) and b for b in bad), (
         f"{spec}: define invalid_parameters, a non-empty list of rejected settings"
+    )
     assert set().union(*bad) <= set(cls.parameters)
 
 
@@ -109,8 +112,18 @@ def test_json_round_trip(spec, fitted, tmp_path):
     np.testing.assert_array_equal(back.theta(T_ANY), est.theta(T_ANY))
     np.testing.assert_array_equal(back.theta(est.theta_t_), est.theta_)
     d = back.to_dict()
-    for key in ("method", "parameters", "system", "weight_names", "normalization", "t", "theta",
-                "model", "diagnostics", "extension"):
+    for key in (
+        "method",
+        "parameters",
+        "system",
+        "weight_names",
+        "normalization",
+        "t",
+        "theta",
+        "model",
+        "diagnostics",
+        "extension",
+    ):
         assert key in d
     assert d["theta"] == est.to_dict()["theta"]
 
@@ -131,7 +144,7 @@ def test_noisy_theta_m1_returns_an_estimate(spec, noisy):
     assert est.diagnostics_["status"] == "ok"
     th = est.theta(noisy.val.t[0, :-1])
     assert th.shape == (60, noisy.system.q) and np.all(np.isfinite(th))
-    if spec != TINY:                  # Theta >= 0 holds to the solvers' tolerance
+    if spec != TINY:  # Theta >= 0 holds to the solvers' tolerance
         assert np.all(th >= -1e-9 * np.abs(th).max())
 
 
@@ -140,6 +153,7 @@ def test_estimate_json_is_strict_json_and_keeps_half_open_boxes(tmp_path):
     import json
 
     from iocbench.method import system_from_description
+
     system = get_system("sys1", u_low=[-0.4, -np.inf, -0.4])
     demos = generate_demos(system, get_profile("constant"), 0.1, 20, 3, seed=0)
     est = method_class("spioc")().fit(Problem.build(system, demos))
@@ -157,10 +171,12 @@ def test_estimate_json_is_strict_json_and_keeps_half_open_boxes(tmp_path):
 
 def test_estimate_carries_provenance_through_a_round_trip(tmp_path):
     """Estimate files record the code version and package versions they were fitted with."""
-    import casadi
     import json
 
+    import casadi
+
     import iocbench
+
     system = get_system("spring1")
     est = method_class("spioc")().fit(Problem.build(system, generate_demos(system, None, 0.1, 20, 3, seed=0)))
     est.to_json(tmp_path / "e.json")

@@ -10,12 +10,13 @@ with x1 normalised); they copy step 1. With input boxes +-0.5 (3.4 % of the cons
 10 demos still recover theta_m1 to ~4e-8; with boxes +-0.25 (11 % active) the multipliers absorb too
 much (diagnostic rank_deficit = 26 with 10 demos) and the error is O(1).
 """
+
 import numpy as np
 import pytest
+from iocbench.methods.per_step_kkt import PerStepKKT, fill_unidentified
 
 from iocbench.generate import generate_demos
 from iocbench.method import Problem
-from iocbench.methods.per_step_kkt import PerStepKKT, fill_unidentified
 from iocbench.metrics import weight_error
 from iocbench.plugins import get_profile, get_system
 
@@ -38,7 +39,7 @@ def test_recovers_theta_m1_at_training_instants(case, count, tol):
     est = PerStepKKT().fit(problem)
     err = weight_error(est.theta(t), true)
     assert err["max"] < tol, err
-    assert est.diagnostics_["unidentified"] == system.n - 1      # state weights at step 0 (x1 fixed)
+    assert est.diagnostics_["unidentified"] == system.n - 1  # state weights at step 0 (x1 fixed)
     assert problem.validation_error(est.theta) < 1e-8
 
 
@@ -46,7 +47,7 @@ def test_two_demos_are_not_enough(case):
     system, demos, t, true = case
     est = PerStepKKT().fit(Problem.build(system, demos.subset(slice(0, 2))))
     assert weight_error(est.theta(t), true)["max"] > 1e-2
-    assert est.diagnostics_["rank_deficit"] == 480 - 5 - 2 * 174     # unknowns - equations
+    assert est.diagnostics_["rank_deficit"] == 480 - 5 - 2 * 174  # unknowns - equations
 
 
 def test_recovers_theta_m1_with_active_input_boxes():
@@ -74,8 +75,7 @@ def test_smoothing_reduces_roughness_on_noisy_data():
     system = get_system("sys1")
     demos = generate_demos(system, get_profile("theta_m1"), TS, 30, 5, seed=3, noise=1e-2)
     problem = Problem.build(system, demos)
-    rough = [np.sum(np.diff(PerStepKKT(smooth=s).fit(problem).theta_steps_, axis=0) ** 2)
-             for s in (0.0, 1e-4, 1e-2)]
+    rough = [np.sum(np.diff(PerStepKKT(smooth=s).fit(problem).theta_steps_, axis=0) ** 2) for s in (0.0, 1e-4, 1e-2)]
     assert rough[0] > rough[1] > rough[2]
 
 
@@ -85,8 +85,7 @@ def test_fill_unidentified_copies_nearest_known():
     np.testing.assert_array_equal(fill_unidentified(theta, known)[:, 0], [2.0, 2.0, 3.0, 3.0])
 
 
-@pytest.mark.parametrize("bad", [{"smooth": -1.0}, {"smooth": float("nan")}, {"smooth": "a"},
-                                 {"nonneg": 0}])
+@pytest.mark.parametrize("bad", [{"smooth": -1.0}, {"smooth": float("nan")}, {"smooth": "a"}, {"nonneg": 0}])
 def test_rejects_bad_parameters(bad):
     with pytest.raises(ValueError, match=next(iter(bad))):
         PerStepKKT(**bad)
@@ -95,7 +94,6 @@ def test_rejects_bad_parameters(bad):
 def test_skips_demos_on_different_time_grids(case):
     system, demos, _, _ = case
     sub = demos.subset(slice(0, 3))
-    shifted = type(sub)(sub.x, sub.u, sub.t + np.arange(3)[:, None], sub.state_names,
-                        sub.input_names, sub.Ts)
+    shifted = type(sub)(sub.x, sub.u, sub.t + np.arange(3)[:, None], sub.state_names, sub.input_names, sub.Ts)
     skip, reason = PerStepKKT().skip(Problem.build(system, shifted))
     assert skip and "time grid" in reason

@@ -1,5 +1,6 @@
 """iocbench.perf on a trimmed copy of real asv 0.6 results (tests/data/asv/results, see trim.py there)
 and on synthetic scaling data with known exponents."""
+
 import itertools
 import json
 import math
@@ -43,7 +44,7 @@ def df():
 def test_one_row_per_run_benchmark_and_parameter_combination(df):
     expected = sum(math.prod(len(g) for g in packed[1]) for run in _runs() for packed in run["results"].values())
     assert len(df) == expected
-    assert list(df.columns[:len(perf.COLUMNS)]) == perf.COLUMNS
+    assert list(df.columns[: len(perf.COLUMNS)]) == perf.COLUMNS
     assert set(df["machine"]) == {"vm"}
 
 
@@ -72,10 +73,13 @@ def test_values_dates_and_skips_match_the_raw_files(df):
 def test_failed_results_are_marked_failed(tmp_path):
     dst = tmp_path / "results"
     shutil.copytree(FIXTURE, dst)
-    path = next(p for p in sorted(dst.glob("*/*.json")) if p.name != "machine.json"
-                and KKT in json.loads(p.read_text())["results"])
+    path = next(
+        p
+        for p in sorted(dst.glob("*/*.json"))
+        if p.name != "machine.json" and KKT in json.loads(p.read_text())["results"]
+    )
     run = json.loads(path.read_text())
-    run["results"][KKT][0] = None                # asv writes null when a benchmark fails
+    run["results"][KKT][0] = None  # asv writes null when a benchmark fails
     path.write_text(json.dumps(run))
     rows = perf.load_results(dst)
     rows = rows[(rows["benchmark"] == KKT) & (rows["commit"] == run["commit_hash"])]
@@ -112,7 +116,7 @@ def test_speedup_table_is_the_ratio_of_measured_timings(df):
 
 def test_speedup_table_per_parameter_and_missing_solver(df):
     table = perf.speedup_table(df, FORWARD, fast="lq", slow="ipopt", accuracy=None)
-    assert set(table["system"]) == {"sys1"}           # sys2 has no LQ path: skipped, not a row
+    assert set(table["system"]) == {"sys1"}  # sys2 has no LQ path: skipped, not a row
     assert sorted(table["N"].unique()) == [30, 60, 120] and table["error_ratio"].isna().all()
     with pytest.raises(ValueError, match="'cvx'"):
         perf.speedup_table(df, FORWARD, fast="lq", slow="cvx", accuracy=None)
@@ -122,25 +126,45 @@ def test_speedup_table_per_parameter_and_missing_solver(df):
 
 def test_loglog_slope_recovers_known_exponents():
     x = np.array([150.0, 300, 600, 1200, 2400])
-    slope, intercept = perf.loglog_slope(x, 2.5e-5 * x ** 1.3)
+    slope, intercept = perf.loglog_slope(x, 2.5e-5 * x**1.3)
     assert slope == pytest.approx(1.3, abs=1e-12) and intercept == pytest.approx(np.log(2.5e-5), abs=1e-10)
     rng = np.random.default_rng(0)
-    noisy = 3.0 * x ** 0.9 * np.exp(0.02 * rng.standard_normal(x.size))
+    noisy = 3.0 * x**0.9 * np.exp(0.02 * rng.standard_normal(x.size))
     assert perf.loglog_slope(x, noisy)[0] == pytest.approx(0.9, abs=0.05)
 
 
-@pytest.mark.parametrize("x, y, match", [([1, 2], [1, 0], "positive"), ([1, 2], [1, np.nan], "positive"),
-                                         ([3, 3], [1, 2], "two distinct"), ([1, 2, 3], [1, 2], "differ")])
+@pytest.mark.parametrize(
+    "x, y, match",
+    [
+        ([1, 2], [1, 0], "positive"),
+        ([1, 2], [1, np.nan], "positive"),
+        ([3, 3], [1, 2], "two distinct"),
+        ([1, 2, 3], [1, 2], "differ"),
+    ],
+)
 def test_loglog_slope_rejects_bad_input(x, y, match):
     with pytest.raises(ValueError, match=match):
         perf.loglog_slope(x, y)
 
 
 def test_scaling_table_separates_the_exponents_of_n_and_d():
-    rows = [{"benchmark": "b", "status": "ok", "machine": "m", "date": pd.Timestamp(0, tz="UTC"),
-             "started_at": pd.Timestamp(0, tz="UTC"),
-             "system": s, "N": N, "D": D, "value": c * N ** 2 * D, "params": {}}
-            for s, c in (("a", 1e-6), ("b", 3e-6)) for N in (30, 60, 120) for D in (5, 10, 20)]
+    rows = [
+        {
+            "benchmark": "b",
+            "status": "ok",
+            "machine": "m",
+            "date": pd.Timestamp(0, tz="UTC"),
+            "started_at": pd.Timestamp(0, tz="UTC"),
+            "system": s,
+            "N": N,
+            "D": D,
+            "value": c * N**2 * D,
+            "params": {},
+        }
+        for s, c in (("a", 1e-6), ("b", 3e-6))
+        for N in (30, 60, 120)
+        for D in (5, 10, 20)
+    ]
     table = perf.scaling_table(pd.DataFrame(rows), "b").set_index("system")
     assert table.loc["a", "slope_N"] == pytest.approx(2.0, abs=1e-9)
     assert table.loc["b", "slope_D"] == pytest.approx(1.0, abs=1e-9)
@@ -160,6 +184,7 @@ def test_scaling_table_on_measured_kkt_matches_an_independent_fit(df):
 
 def test_summary_and_cli_print_the_headline_tables(capsys):
     from iocbench.cli import main
+
     tables = perf.summary(perf.load_results(FIXTURE))
     assert {"status", "speedup", "scaling"} <= set(tables)
     assert main(["perf", "--results", str(FIXTURE)]) == 0

@@ -4,6 +4,7 @@ Each ```python block whose first line is ``# <file>.py`` is written to that file
 directory, and the ```bash block after it is run line by line through ``iocbench.cli.main`` there;
 then the files are used through the Python API and their results checked.
 """
+
 import re
 import shlex
 from pathlib import Path
@@ -66,8 +67,10 @@ def test_system_example(workdir):
 
 
 def test_method_example(workdir):
-    assert main(["demos", "--system", "sys1", "--profile", "constant", "--count", "4", "--N", "30",
-                 "--out", "train.npz"]) == 0
+    assert (
+        main(["demos", "--system", "sys1", "--profile", "constant", "--count", "4", "--N", "30", "--out", "train.npz"])
+        == 0
+    )
     run_lines(examples()["my_method.py"][1])
     est = load_estimate(workdir / "r.json")
     sys1 = get_system("sys1")

@@ -5,6 +5,7 @@ Tolerance: |new - ref| <= 1e-6 + 1e-3 |ref| on val_error, test_error and weight_
 units; exact fits sit near 1e-14, so an absolute floor is needed; 1e-3 relative covers BLAS and
 solver-tolerance differences between machines).
 """
+
 import json
 
 import numpy as np
@@ -17,9 +18,14 @@ from iocbench.study import Store, load_study
 from iocbench.study.cell import run_cell
 
 METRICS = ("val_error", "test_error", "weight_error_max")
-PICKS = [("compare", "spioc", "sys2"), ("compare", "ttd-ioc", "sys1"), ("compare", "per-step-kkt", "sys1"),
-         ("sliding", "sliding-window-kf", "spring1"), ("transfer", "ttd-ioc", "sys1"),
-         ("noise", "ttd-ioc", "sys1")]
+PICKS = [
+    ("compare", "spioc", "sys2"),
+    ("compare", "ttd-ioc", "sys1"),
+    ("compare", "per-step-kkt", "sys1"),
+    ("sliding", "sliding-window-kf", "spring1"),
+    ("transfer", "ttd-ioc", "sys1"),
+    ("noise", "ttd-ioc", "sys1"),
+]
 
 
 def test_manifest_checksums():
@@ -55,12 +61,14 @@ def test_readme_claims_table_is_the_reference_one():
     from pathlib import Path
 
     from iocbench.report.reference import claims_block
+
     readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
     assert claims_block("quick", REFERENCE_ROOT) in readme
 
 
 def test_update_readme_replaces_only_the_block(tmp_path):
     from iocbench.report.reference import README_MARKERS, update_readme
+
     path = tmp_path / "R.md"
     path.write_text(f"intro\n{README_MARKERS[0]}\nold\n{README_MARKERS[1]}\noutro\n")
     assert update_readme(path, f"{README_MARKERS[0]}\nNEW\n{README_MARKERS[1]}")
@@ -73,14 +81,21 @@ def test_readme_noise_numbers_are_the_reference_ones():
     """The README's sentence on the noise study quotes the reference run (2 significant digits)."""
     import re
     from pathlib import Path
+
     readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
     text = re.search(r"Held-out test error at noise std 1e-2 .*?training demos\s+(.*?)\.\n", readme, re.S).group(1)
-    quoted = {name: [float(v) for v in pair] for name, *pair in
-              re.findall(r"([A-Za-z][\w -]*?) ([\d.e+-]+) / ([\d.e+-]+)", " ".join(text.split()))}
+    quoted = {
+        name: [float(v) for v in pair]
+        for name, *pair in re.findall(r"([A-Za-z][\w -]*?) ([\d.e+-]+) / ([\d.e+-]+)", " ".join(text.split()))
+    }
     df = Store(study_names("quick")["noise"], REFERENCE_ROOT).load()
     df = df[(df["noise"] == 0.01) & (df["evaluated_on"] == "test")]
-    labels = {"TTD-IOC": "ttd-ioc", "spIOC": "spioc", "sliding-window KF": "sliding-window-kf",
-              "per-step KKT": "per-step-kkt"}
+    labels = {
+        "TTD-IOC": "ttd-ioc",
+        "spIOC": "spioc",
+        "sliding-window KF": "sliding-window-kf",
+        "per-step KKT": "per-step-kkt",
+    }
     assert set(quoted) == set(labels), quoted
     for label, values in quoted.items():
         ref = [df[(df["method"] == labels[label]) & (df["D_train"] == D)]["test_error"].median() for D in (5, 20)]

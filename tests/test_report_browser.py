@@ -3,23 +3,33 @@ every image loaded, one claims row per claim; a full-page screenshot is saved as
 
 Needs Debian's chromium (/usr/bin/chromium, installed by .ci/run) and Playwright's Python API.
 """
+
 import os
 import shutil
 from pathlib import Path
 
+from report_fixtures import fabricated_frames
 
 from iocbench.report.claims import paper_claims
 from iocbench.report.html import build_report
-from report_fixtures import fabricated_frames
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 ARTIFACTS = Path(os.environ.get("IOCBENCH_ARTIFACTS", Path(__file__).resolve().parent.parent / "test-artifacts"))
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 
 
 def inspect_in_browser(path: Path, screenshot: Path) -> dict:
     from playwright.sync_api import sync_playwright
+
     errors, failed = [], []
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
@@ -31,7 +41,8 @@ def inspect_in_browser(path: Path, screenshot: Path) -> dict:
         images = page.eval_on_selector_all("img", "els => els.map(e => [e.complete, e.naturalWidth])")
         claims = page.eval_on_selector_all("#claims tbody tr", "els => els.length")
         external = page.eval_on_selector_all(
-            "script[src], link[href], img[src]:not([src^='data:'])", "els => els.length")
+            "script[src], link[href], img[src]:not([src^='data:'])", "els => els.length"
+        )
         screenshot.parent.mkdir(parents=True, exist_ok=True)
         page.screenshot(path=str(screenshot), full_page=True)
         browser.close()
@@ -57,6 +68,7 @@ def test_report_from_fabricated_results_in_chromium(tmp_path):
 
 def test_reference_report_in_chromium(tmp_path):
     """The report of the committed reference results (quick profile), as a user sees it."""
-    from iocbench.report.reproduce import build, load_frames, REFERENCE_ROOT
+    from iocbench.report.reproduce import REFERENCE_ROOT, build, load_frames
+
     report = build("quick", tmp_path / "report.html", REFERENCE_ROOT, reference=True)
     check(report, len(paper_claims(load_frames("quick", REFERENCE_ROOT, reference=True))), "report-reference")

@@ -1,8 +1,9 @@
 """The claims table is computed from results: fabricated results where TTD-IOC loses flip every verdict."""
+
 import pytest
+from report_fixtures import fabricated_frames
 
 from iocbench.report.claims import paper_claims
-from report_fixtures import fabricated_frames
 
 
 @pytest.fixture(scope="module")
@@ -22,8 +23,14 @@ def test_all_claims_hold_when_ttd_wins(tables):
 
 def test_verdicts_flip_when_ttd_loses(tables):
     _, lose = tables
-    for claim in ("ttd_below_spioc_sys1", "ttd_below_spioc_sys2", "generalises_Ts_N", "sliding_window_degrades",
-                  "larger_E_no_degradation", "unused_coefficients_zero"):
+    for claim in (
+        "ttd_below_spioc_sys1",
+        "ttd_below_spioc_sys2",
+        "generalises_Ts_N",
+        "sliding_window_degrades",
+        "larger_E_no_degradation",
+        "unused_coefficients_zero",
+    ):
         assert lose.loc[claim, "verdict"] == "does not hold", (claim, lose.loc[claim, "measured"])
     # E=1 still degrades vs E=2 but no longer beats spIOC: only part of that claim holds
     assert lose.loc["smaller_E_still_beats_spioc", "verdict"] == "partly"

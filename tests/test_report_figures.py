@@ -1,9 +1,10 @@
 """Figure functions draw what the rows say (beyond-the-paper noise figure; empty input is explicit)."""
+
 import numpy as np
 import pandas as pd
+from report_fixtures import fabricated_frames
 
 from iocbench.report import figures as F
-from report_fixtures import fabricated_frames
 
 
 def test_noise_figure_has_a_panel_per_training_size_and_a_median_line_per_method():
@@ -28,11 +29,12 @@ def test_median_interval_from_order_statistics():
     from scipy.stats import binom
 
     from iocbench.report.html import median_ci
+
     lo, hi, cov = median_ci([5.0, 1.0, 4.0, 2.0, 3.0])
-    assert (lo, hi) == (1.0, 5.0) and cov == 1 - 2 * 0.5 ** 5          # n = 5: only (min, max)
+    assert (lo, hi) == (1.0, 5.0) and cov == 1 - 2 * 0.5**5  # n = 5: only (min, max)
     x = np.arange(20.0)
     lo, hi, cov = median_ci(x, level=0.9)
     k = int(lo) + 1
     assert hi == x[20 - k] and cov >= 0.9
-    assert 1 - 2 * binom.cdf(k, 20, 0.5) < 0.9                          # one step narrower falls short
+    assert 1 - 2 * binom.cdf(k, 20, 0.5) < 0.9  # one step narrower falls short
     assert np.isnan(median_ci([])[0])

@@ -6,13 +6,14 @@ nonlin0..nonlin4 = 3 + 1.5 sin(k t): mean e_v = 4.0e-5, 3.0e-2, 4.4e-2, 1.0e-1, 
 over seeds 0..2 alone 1.9e-5, 2.7e-2, 3.8e-2, 5.6e-2, 8.5e-2; over seeds 3..5 nonlin3 and nonlin4 swap,
 0.144 vs 0.133, so only the six-seed mean is asserted monotone).
 """
+
 import numpy as np
 import pytest
+from iocbench.methods.sliding_window_kf import SlidingWindowKF, window_starts
+from iocbench.methods.spioc import SpIOC
 
 from iocbench.generate import generate_demos
 from iocbench.method import Problem
-from iocbench.methods.sliding_window_kf import SlidingWindowKF, window_starts
-from iocbench.methods.spioc import SpIOC
 from iocbench.metrics import weight_error
 from iocbench.plugins import get_profile, get_system
 
@@ -37,8 +38,8 @@ def test_validation_error_grows_with_nonlinearity(spring):
 
     ev = np.array([[error(k, s) for s in SEEDS] for k in range(5)]).mean(axis=1)
     print("sliding-window-kf mean validation error nonlin0..4:", ev)
-    assert ev[0] < 1e-3                      # constant weights: only the filter prior's bias
-    assert np.all(np.diff(ev) > 0), ev       # monotone in the order k
+    assert ev[0] < 1e-3  # constant weights: only the filter prior's bias
+    assert np.all(np.diff(ev) > 0), ev  # monotone in the order k
     assert ev[4] > 2 * ev[1]
 
 
@@ -60,7 +61,7 @@ def test_piecewise_constant_and_extension(spring):
     assert th.shape == (6, spring.q)
     w = est.theta_windows_
     np.testing.assert_array_equal(th, w[[0, 0, 0, 1, 2, 2]])
-    assert np.all(th[:, spring.weight_names.index("x")] == 5.0)   # normalised weight fixed
+    assert np.all(th[:, spring.weight_names.index("x")] == 5.0)  # normalised weight fixed
 
 
 def test_window_starts():
@@ -70,9 +71,19 @@ def test_window_starts():
     assert window_starts(10, 10, 10).tolist() == [0]
 
 
-@pytest.mark.parametrize("bad", [{"window": 0}, {"window": 2.5}, {"window": True}, {"stride": 0},
-                                 {"q_process": -1.0}, {"r_meas": 0.0}, {"p0": float("inf")},
-                                 {"smoother": "yes"}])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"window": 0},
+        {"window": 2.5},
+        {"window": True},
+        {"stride": 0},
+        {"q_process": -1.0},
+        {"r_meas": 0.0},
+        {"p0": float("inf")},
+        {"smoother": "yes"},
+    ],
+)
 def test_rejects_bad_parameters(bad):
     with pytest.raises(ValueError, match=next(iter(bad))):
         SlidingWindowKF(**bad)
@@ -84,7 +95,7 @@ def test_window_longer_than_N_or_uninformative_is_skipped(spring):
     assert skip and f"window={N + 1}" in reason and f"N={N}" in reason
     with pytest.raises(ValueError, match="window=61"):
         SlidingWindowKF(window=N + 1).fit(problem)
-    skip, reason = SlidingWindowKF(window=2).skip(problem)      # 2 steps x 1 input <= n = 2
+    skip, reason = SlidingWindowKF(window=2).skip(problem)  # 2 steps x 1 input <= n = 2
     assert skip and "window=2" in reason
 
 

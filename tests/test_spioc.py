@@ -3,13 +3,14 @@
 Measured (10 demos, Ts = 0.1, N = 60, noise-free): max relative weight error 3.3e-16 (sys1),
 1.7e-13 (sys2), 1.2e-12 on sys1 with input boxes +-0.25 active at some steps.
 """
+
 import numpy as np
 import pytest
+from iocbench.methods.spioc import SpIOC, bounded_lstsq
 from scipy.optimize import lsq_linear
 
 from iocbench.generate import generate_demos
 from iocbench.method import Normalization, Problem
-from iocbench.methods.spioc import SpIOC, bounded_lstsq
 from iocbench.metrics import weight_error
 from iocbench.plugins import get_system
 
@@ -37,7 +38,7 @@ def test_recovers_weights_with_active_input_boxes():
     system = get_system("sys1", u_low=[-0.25] * 3, u_high=[0.25] * 3)
     problem = _problem(system)
     active = problem.kkt.active
-    assert 0 < active.mean() < 0.5                       # active at some steps, in every demo
+    assert 0 < active.mean() < 0.5  # active at some steps, in every demo
     assert active.any(axis=(1, 2)).all()
     est = SpIOC().fit(problem)
     t = problem.train.t[0, :-1]
@@ -69,7 +70,7 @@ def test_normalization_and_nonneg():
     assert theta.shape == (3, system.q)
     assert np.all(theta[:, system.weight_names.index("f1")] == 2.0)
     assert np.all(theta >= 0)
-    assert np.all(theta == theta[0])                     # constant in t
+    assert np.all(theta == theta[0])  # constant in t
 
 
 def test_bounded_lstsq_matches_bvls():
@@ -80,7 +81,7 @@ def test_bounded_lstsq_matches_bvls():
     x, obj = bounded_lstsq(A, b, mask)
     ref = lsq_linear(A, b, bounds=(np.where(mask, 0, -np.inf), np.inf), method="bvls", tol=1e-14)
     assert np.all(x[mask] >= 0)
-    assert obj <= 2 * ref.cost * (1 + 1e-9)           # lsq_linear's cost is ||r||^2 / 2
+    assert obj <= 2 * ref.cost * (1 + 1e-9)  # lsq_linear's cost is ||r||^2 / 2
     np.testing.assert_allclose(x, ref.x, rtol=1e-6, atol=1e-9)
 
 

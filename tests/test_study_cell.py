@@ -1,4 +1,5 @@
 """A cell is a pure function of its parameters: seeds, keys, rows, estimate JSON."""
+
 import json
 from pathlib import Path
 
@@ -23,8 +24,8 @@ D_val = 2
 D_test = 2
 seeds = [0, 1]
 evaluate = {{"Ts, N" = [[0.05, 20], [0.1, 40]]}}
-methods = ["{PLUGINS / 'lsq.py'}:ConstantLSQ", "{PLUGINS / 'misbehave.py'}:Raises",
-           "{PLUGINS / 'misbehave.py'}:Skips"]
+methods = ["{PLUGINS / "lsq.py"}:ConstantLSQ", "{PLUGINS / "misbehave.py"}:Raises",
+           "{PLUGINS / "misbehave.py"}:Skips"]
 """
 
 
@@ -36,24 +37,29 @@ def cells(tmp_path_factory):
 
 
 def strip(rows):
-    return [{k: v for k, v in r.items() if k not in ("fit_wall_s", "cell_wall_s", "started_at",
-                                                     "finished_at", "prov_pid")} for r in rows]
+    return [
+        {k: v for k, v in r.items() if k not in ("fit_wall_s", "cell_wall_s", "started_at", "finished_at", "prov_pid")}
+        for r in rows
+    ]
 
 
 def test_rows_metrics_and_determinism(cells):
     lsq = cells[0]
     rows = run_cell(lsq)
     assert [r["row"] for r in rows] == [0, 1, 2]
-    assert [(r["eval_Ts"], r["eval_N"], r["evaluated_on"]) for r in rows] == \
-        [(0.1, 20, "test"), (0.05, 20, "eval"), (0.1, 40, "eval")]
+    assert [(r["eval_Ts"], r["eval_N"], r["evaluated_on"]) for r in rows] == [
+        (0.1, 20, "test"),
+        (0.05, 20, "eval"),
+        (0.1, 40, "eval"),
+    ]
     r0 = rows[0]
     assert r0["status"] == "ok" and r0["method"] == "test_lsq"
     for m in ("val_error", "test_error", "weight_error_max", "weight_error_rms", "fit_wall_s"):
         assert np.isfinite(r0[m]) and r0[m] >= 0, m
     assert r0["eval_error"] == r0["test_error"]
-    assert rows[1]["eval_error"] != r0["test_error"]        # new demonstrations at the other Ts
+    assert rows[1]["eval_error"] != r0["test_error"]  # new demonstrations at the other Ts
     assert r0["iterations"] == 1
-    assert strip(run_cell(lsq)) == strip(rows)              # pure: same parameters, same row
+    assert strip(run_cell(lsq)) == strip(rows)  # pure: same parameters, same row
 
 
 def test_estimate_json_redraws_theta(cells):

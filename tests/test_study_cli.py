@@ -1,4 +1,5 @@
 """CLI: iocbench studies / run (dry run, serial) / results (--csv, --compact); user errors exit 2."""
+
 import pandas as pd
 import pytest
 
@@ -16,7 +17,7 @@ def test_dry_run_then_run_then_results(tmp_path, capsys):
     assert main(["run", "tiny", "--dry-run", "--results", root]) == 0
     out = capsys.readouterr().out
     assert "tiny: 8 cells (grid), 8 would run, 0 already stored" in out
-    assert main(["run", "tiny", "--workers", "0", "--results", root]) == 0     # shipped tiny: spioc, per-step
+    assert main(["run", "tiny", "--workers", "0", "--results", root]) == 0  # shipped tiny: spioc, per-step
     assert "ok 8" in capsys.readouterr().err
     assert main(["run", "tiny", "--dry-run", "--results", root]) == 0
     assert "0 would run, 8 already stored" in capsys.readouterr().out
@@ -32,8 +33,10 @@ def test_dry_run_then_run_then_results(tmp_path, capsys):
 
 def test_user_errors_exit_2(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
-    bad.write_text('name = "bad"\nsystems = ["spring1"]\nprofiles = ["constant"]\nTs = -1.0\nN = 10\n'
-                   'D_train = 1\nD_val = 1\nD_test = 1\nmethods = ["spioc"]\n')
+    bad.write_text(
+        'name = "bad"\nsystems = ["spring1"]\nprofiles = ["constant"]\nTs = -1.0\nN = 10\n'
+        'D_train = 1\nD_val = 1\nD_test = 1\nmethods = ["spioc"]\n'
+    )
     assert main(["run", str(bad), "--dry-run"]) == 2
     err = capsys.readouterr().err
     assert str(bad) in err and "'Ts'" in err and "-1.0" in err
@@ -46,6 +49,7 @@ def test_failed_cells_give_exit_status_3(tmp_path, capsys):
     """A study whose cells fail still finishes (rows stored) but `iocbench run` exits 3."""
     from iocbench.commands.studies import EXIT_CELLS_FAILED
     from iocbench.plugins import load_object
+
     text = load_object(str(__import__("pathlib").Path(__file__).parent / "plugins" / "tiny_studies.py") + ":MISBEHAVE")
     raises_only = text.split("[[methods]]")[0] + "[[methods]]" + text.split("[[methods]]")[1]
     study = tmp_path / "raises.toml"

@@ -1,6 +1,7 @@
 """Acceptance of issue 4 on Dask: a real scheduler and two workers started as separate processes on
 127.0.0.1 (``python -m dask scheduler`` / ``python -m dask worker``, with nannies as users run them).
 Same table as serial; isolation holds inside Dask tasks; killing a worker mid-run still completes."""
+
 import json
 import os
 import signal
@@ -33,25 +34,43 @@ def _wait(pred, timeout, what):
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory):
     from distributed import Client
+
     d = tmp_path_factory.mktemp("dask")
     procs, logs = [], []
 
     def start(args, name):
         log = open(d / f"{name}.log", "w")
         logs.append(log)
-        procs.append(subprocess.Popen([sys.executable, "-m", "dask", *args], stdout=log,
-                                      stderr=subprocess.STDOUT, cwd=d))
+        procs.append(
+            subprocess.Popen([sys.executable, "-m", "dask", *args], stdout=log, stderr=subprocess.STDOUT, cwd=d)
+        )
 
     sched_file = d / "scheduler.json"
-    start(["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-           "--scheduler-file", str(sched_file)], "scheduler")
+    start(
+        ["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard", "--scheduler-file", str(sched_file)],
+        "scheduler",
+    )
     try:
         _wait(sched_file.is_file, 60, "dask scheduler did not start")
         time.sleep(0.2)
         address = json.loads(sched_file.read_text())["address"]
         for i in range(2):
-            start(["worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard",
-                   "--name", f"w{i}", "--local-directory", str(d / f"w{i}")], f"worker{i}")
+            start(
+                [
+                    "worker",
+                    address,
+                    "--nworkers",
+                    "1",
+                    "--nthreads",
+                    "1",
+                    "--no-dashboard",
+                    "--name",
+                    f"w{i}",
+                    "--local-directory",
+                    str(d / f"w{i}"),
+                ],
+                f"worker{i}",
+            )
         client = Client(address, timeout="30s")
         client.wait_for_workers(2, timeout=60)
         yield address, client
@@ -111,8 +130,21 @@ def test_killing_a_dask_worker_midrun_completes(cluster, tiny, reference, tmp_pa
     root = tmp_path / "runs"
     store = Store(tiny.name, root)
     with open(tmp_path / "run.log", "w") as log:
-        proc = subprocess.Popen([sys.executable, "-m", "iocbench.cli", "run", str(tiny.path),
-                                 "--scheduler", address, "--results", str(root)], stdout=log, stderr=log)
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "iocbench.cli",
+                "run",
+                str(tiny.path),
+                "--scheduler",
+                address,
+                "--results",
+                str(root),
+            ],
+            stdout=log,
+            stderr=log,
+        )
         _wait(lambda: len(store.cell_files()) >= 2 or proc.poll() is not None, 120, "no cell finished")
         busy = [w for w, keys in client.processing().items() if keys]
         assert busy, (tmp_path / "run.log").read_text()
@@ -123,4 +155,4 @@ def test_killing_a_dask_worker_midrun_completes(cluster, tiny, reference, tmp_pa
     assert killed_at < 12
     df = study_results(tiny, root)
     pd.testing.assert_frame_equal(comparable(df), reference, check_exact=True)
-    client.wait_for_workers(2, timeout=60)        # the nanny restarted it
+    client.wait_for_workers(2, timeout=60)  # the nanny restarted it

@@ -1,5 +1,6 @@
 """Acceptance of issue 4 (local): serial == 2 workers, rerun from scratch identical, SIGKILL + resume,
 misbehaving methods isolated (raise -> failed, hang -> timeout, self-SIGKILL -> failed)."""
+
 import json
 import os
 import signal
@@ -58,16 +59,27 @@ def test_two_local_workers_equal_serial(local_run, reference):
 def test_second_run_from_scratch_identical_metrics(tiny, local_run, tmp_path):
     run_study(tiny, workers=2, root=tmp_path, progress=False)
     again = study_results(tiny, tmp_path)
-    metrics = ["key", "seed_train", "val_error", "test_error", "weight_error_max", "weight_error_rms",
-               "eval_error", "estimate"]
-    assert again["finished_at"].iloc[0] != local_run["finished_at"].iloc[0]     # really ran again
+    metrics = [
+        "key",
+        "seed_train",
+        "val_error",
+        "test_error",
+        "weight_error_max",
+        "weight_error_rms",
+        "eval_error",
+        "estimate",
+    ]
+    assert again["finished_at"].iloc[0] != local_run["finished_at"].iloc[0]  # really ran again
     pd.testing.assert_frame_equal(again[metrics], local_run[metrics], check_exact=True)
 
 
 def _cli(study_path, root, *extra, env=None, log=None):
-    return subprocess.Popen([sys.executable, "-m", "iocbench.cli", "run", str(study_path),
-                             "--results", str(root), *extra], env=env,
-                            stdout=log or subprocess.DEVNULL, stderr=log or subprocess.DEVNULL)
+    return subprocess.Popen(
+        [sys.executable, "-m", "iocbench.cli", "run", str(study_path), "--results", str(root), *extra],
+        env=env,
+        stdout=log or subprocess.DEVNULL,
+        stderr=log or subprocess.DEVNULL,
+    )
 
 
 def test_sigkill_midway_then_resume(tiny, reference, tmp_path):
@@ -83,10 +95,10 @@ def test_sigkill_midway_then_resume(tiny, reference, tmp_path):
         proc.wait()
     before = store.cell_files()
     assert 4 <= len(before) < 12, (tmp_path / "run1.log").read_text()
-    for p in before:                                   # every visible file is complete
+    for p in before:  # every visible file is complete
         assert set(pd.read_parquet(p)["status"]) == {"ok"}
     finished = {p.stem for p in before}
-    time.sleep(0.5)                                    # orphaned workers finish their cell and exit
+    time.sleep(0.5)  # orphaned workers finish their cell and exit
     with open(tmp_path / "run2.log", "w") as log:
         assert _cli(tiny.path, root, "--workers", "2", env=env, log=log).wait(timeout=120) == 0
     assert "already stored" in (tmp_path / "run2.log").read_text()
@@ -95,9 +107,9 @@ def test_sigkill_midway_then_resume(tiny, reference, tmp_path):
     # executions per cell, from the marker each fit writes
     runs = pd.Series([json.loads(p.read_text())["seed"] for p in markers.glob("*.json")]).value_counts()
     seed_of = df.drop_duplicates("key").set_index("key")["seed_train"].astype(str)
-    assert all(runs.get(seed_of[k], 0) == 1 for k in finished), runs   # finished cells ran once
+    assert all(runs.get(seed_of[k], 0) == 1 for k in finished), runs  # finished cells ran once
     assert all(runs.get(s, 0) >= 1 for s in seed_of)
-    assert runs.sum() <= 12 + 2                        # at most the two in-flight cells twice
+    assert runs.sum() <= 12 + 2  # at most the two in-flight cells twice
     assert not list(store.cells_dir.glob("*.parquet.tmp"))
 
 
@@ -119,6 +131,7 @@ def test_misbehaving_methods_are_isolated(tmp_path):
 
 def test_serial_warns_that_timeouts_are_not_enforced(tiny, tmp_path, capsys):
     import io
+
     stream = io.StringIO()
     (tmp_path / "t.toml").write_text(TINY.replace("seeds = 3", "seeds = 1").replace("sleep = 0.15", "sleep = 0.0"))
     run_study(load_study(tmp_path / "t.toml"), workers=0, cell_timeout=5, root=tmp_path, stream=stream)

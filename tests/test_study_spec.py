@@ -1,4 +1,5 @@
 """Study files: expansion (grid, coupled keys, ablation, evaluate, E) and rejection of invalid files."""
+
 from pathlib import Path
 
 import pytest
@@ -35,11 +36,11 @@ def write(tmp_path, text, name="study.toml") -> Path:
 def test_cartesian_product_and_method_grid(tmp_path):
     study = load_study(write(tmp_path, VALID))
     cells = study.cells()
-    assert len(cells) == 2 * 2 * 2 * 2               # profiles x N x ridge x seeds
+    assert len(cells) == 2 * 2 * 2 * 2  # profiles x N x ridge x seeds
     assert {c["method_params"]["ridge"] for c in cells} == {0.0, 0.5}
     assert {(c["profile"], c["N"]) for c in cells} == {(p, n) for p in ("nonlin1", "constant") for n in (20, 40)}
     assert len({c["key"] for c in cells}) == len(cells) and len({c["cell_id"] for c in cells}) == len(cells)
-    assert all(c["E"] is None for c in cells)        # ConstantLSQ takes no E
+    assert all(c["E"] is None for c in cells)  # ConstantLSQ takes no E
     assert load_study(write(tmp_path, VALID, "again.toml")).cells()[3]["key"] == cells[3]["key"]
 
 
@@ -51,32 +52,43 @@ def test_coupled_keys_vary_together(tmp_path):
 
 
 def test_ablation_one_at_a_time(tmp_path):
-    text = VALID.replace("seeds = 2", 'seeds = 1\nmode = "ablation"\nnoise = [0.0, 0.01, 0.02]') \
-        .replace("ridge = [0.0, 0.5]", "") + '\n[base]\nN = 20\nprofiles = "nonlin1"\nnoise = 0.0\n'
+    text = (
+        VALID.replace("seeds = 2", 'seeds = 1\nmode = "ablation"\nnoise = [0.0, 0.01, 0.02]').replace(
+            "ridge = [0.0, 0.5]", ""
+        )
+        + '\n[base]\nN = 20\nprofiles = "nonlin1"\nnoise = 0.0\n'
+    )
     cells = load_study(write(tmp_path, text)).cells()
     points = [(c["profile"], c["N"], c["noise"]) for c in cells]
-    assert points == [("nonlin1", 20, 0.0), ("constant", 20, 0.0), ("nonlin1", 40, 0.0),
-                      ("nonlin1", 20, 0.01), ("nonlin1", 20, 0.02)]
+    assert points == [
+        ("nonlin1", 20, 0.0),
+        ("constant", 20, 0.0),
+        ("nonlin1", 40, 0.0),
+        ("nonlin1", 20, 0.01),
+        ("nonlin1", 20, 0.02),
+    ]
 
 
 def test_E_goes_to_methods_that_take_it_and_evaluate_points(tmp_path):
-    text = VALID.replace("seeds = 2", 'seeds = 1\nE = [1, 3]\nevaluate = {Ts = [0.05, 0.1], N = 20}') \
+    text = (
+        VALID.replace("seeds = 2", "seeds = 1\nE = [1, 3]\nevaluate = {Ts = [0.05, 0.1], N = 20}")
         + f'\n[[methods]]\nname = "{WITHE}"\nalpha = [1.0, 2.0]\n'
+    )
     cells = load_study(write(tmp_path, text)).cells()
     lsq = [c for c in cells if c["method"] == "test_lsq"]
     withe = [c for c in cells if c["method"] == "test_withe"]
-    assert len(lsq) == 2 * 2 * 2                   # E collapses for a method without E
+    assert len(lsq) == 2 * 2 * 2  # E collapses for a method without E
     assert len(withe) == 2 * 2 * 2 * 2
     assert {(c["E"], c["method_params"]["E"]) for c in withe} == {(1, 1), (3, 3)}
     assert withe[0]["method_params"]["omega"] == [0.5, 2.5]
     by_n = {c["N"]: c["evaluate"] for c in lsq}
-    assert by_n[20] == [[0.05, 20]]                # (0.1, 20) is the training point: row 0
+    assert by_n[20] == [[0.05, 20]]  # (0.1, 20) is the training point: row 0
     assert by_n[40] == [[0.05, 20], [0.1, 20]]
 
 
 def test_shipped_studies_are_valid():
     assert "tiny" in shipped()
-    for name, path in shipped().items():
+    for name, _path in shipped().items():
         assert load_study(name).cells(), name
 
 

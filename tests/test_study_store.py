@@ -1,4 +1,5 @@
 """Results store (atomic per-cell parquet, compaction) and the resume rules."""
+
 from pathlib import Path
 
 import pandas as pd
@@ -20,8 +21,8 @@ D_train = 2
 D_val = 2
 D_test = 2
 seeds = 1
-methods = ["{PLUGINS / 'lsq.py'}:ConstantLSQ", "{PLUGINS / 'misbehave.py'}:Raises",
-           "{PLUGINS / 'misbehave.py'}:Skips"]
+methods = ["{PLUGINS / "lsq.py"}:ConstantLSQ", "{PLUGINS / "misbehave.py"}:Raises",
+           "{PLUGINS / "misbehave.py"}:Skips"]
 """
 
 
@@ -35,15 +36,16 @@ def study(tmp_path):
 def test_write_load_compact(tmp_path):
     store = Store("s", tmp_path)
     store.write("k1", [{"key": "k1", "row": 0, "status": "failed", "x": 1.0}])
-    store.write("k2", [{"key": "k2", "row": 0, "status": "ok", "x": 2.0},
-                       {"key": "k2", "row": 1, "status": "ok", "x": 3.0}])
-    (store.cells_dir / ".k3.123.tmp").write_bytes(b"half a parq")      # a crash mid-write
+    store.write(
+        "k2", [{"key": "k2", "row": 0, "status": "ok", "x": 2.0}, {"key": "k2", "row": 1, "status": "ok", "x": 3.0}]
+    )
+    (store.cells_dir / ".k3.123.tmp").write_bytes(b"half a parq")  # a crash mid-write
     assert store.statuses() == {"k1": "failed", "k2": "ok"}
     assert sorted(store.load()["x"]) == [1.0, 2.0, 3.0]
     store.compact()
     assert store.cell_files() == [] and not list(store.cells_dir.glob(".*.tmp"))
     assert sorted(store.load()["x"]) == [1.0, 2.0, 3.0]
-    store.write("k1", [{"key": "k1", "row": 0, "status": "ok", "x": 9.0}])   # a retry wins
+    store.write("k1", [{"key": "k1", "row": 0, "status": "ok", "x": 9.0}])  # a retry wins
     assert store.statuses() == {"k1": "ok", "k2": "ok"}
     assert sorted(store.load()["x"]) == [2.0, 3.0, 9.0]
 
@@ -54,7 +56,7 @@ def test_resume_rules_and_failures_never_ok(study, tmp_path):
     assert out["counts"] == {"ok": 2, "failed": 2, "skipped": 2}
     store = Store(study.name, root)
     first = {p.name: p.stat().st_mtime_ns for p in store.cell_files()}
-    assert plan(study, store)[1] == []                            # nothing left to do
+    assert plan(study, store)[1] == []  # nothing left to do
     assert run_study(study, workers=0, root=root, progress=False)["run"] == 0
     assert {p.name: p.stat().st_mtime_ns for p in store.cell_files()} == first
     todo = plan(study, store, retry_failed=True)[1]

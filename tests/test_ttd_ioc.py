@@ -5,6 +5,7 @@ The Ipopt solver runs from one start near the truth, W0 = (1.5, 2.5) (omega grid
 to keep the test time small; the default 3-start grid is exercised by the varpro tests and by
 tests/test_bench_ttd.py.
 """
+
 import numpy as np
 import pytest
 
@@ -16,7 +17,7 @@ from iocbench.plugins import get_profile, get_system, method_class
 from iocbench.ttd_varpro import TTDSetup, inner_solve
 
 TTD = method_class("ttd-ioc")
-NEAR = {"omega_i": 1.5, "omega_f": 2.5, "omega_s": 1.0}      # one Ipopt start near W = (2, 3)
+NEAR = {"omega_i": 1.5, "omega_f": 2.5, "omega_s": 1.0}  # one Ipopt start near W = (2, 3)
 _CACHE: dict = {}
 
 
@@ -68,10 +69,9 @@ def test_sorting_frequencies_keeps_theta():
 
 
 def test_frequency_starts():
-    np.testing.assert_allclose(trig.frequency_starts(2, 0.5, 2.5, 1.0, 0.05, 5.0),
-                               [[0.5, 1.5], [0.5, 2.5], [1.5, 2.5]])
+    np.testing.assert_allclose(trig.frequency_starts(2, 0.5, 2.5, 1.0, 0.05, 5.0), [[0.5, 1.5], [0.5, 2.5], [1.5, 2.5]])
     np.testing.assert_allclose(trig.frequency_starts(1, 0.8, 0.8, 0.0, 0.05, 5.0), [[0.8]])
-    s = trig.frequency_starts(3, 0.5, 1.5, 1.0, 0.05, 5.0)       # fewer grid values than E
+    s = trig.frequency_starts(3, 0.5, 1.5, 1.0, 0.05, 5.0)  # fewer grid values than E
     assert s.shape[1] == 3 and np.all(np.diff(s, axis=1) > 0)
 
 
@@ -79,8 +79,7 @@ def test_basis_map_feeds_kkt_linear_system_and_fast_matrix_agrees():
     prob = problem()
     setup = TTDSetup.from_problem(prob, 2)
     W = np.array([1.7, 3.2])
-    basis, offset = trig.basis_map(W, prob.kkt.t, prob.system.q, prob.norm_index,
-                                   prob.normalization.value)
+    basis, offset = trig.basis_map(W, prob.kkt.t, prob.system.q, prob.norm_index, prob.normalization.value)
     A, b, C = prob.kkt.linear_system(basis, offset)
     np.testing.assert_allclose(setup.matrix(W), A, rtol=0, atol=1e-12 * np.abs(A).max())
     np.testing.assert_allclose(setup.b, b)
@@ -95,18 +94,22 @@ def test_basis_map_feeds_kkt_linear_system_and_fast_matrix_agrees():
 
 
 # -- the inner problem -------------------------------------------------------------------
-@pytest.mark.parametrize("beta, nonneg, W", [(0.0, False, [2.1, 2.8]), (0.05, True, [2.1, 2.8]),
-                                             (0.0, True, [0.4, 0.9])])
+@pytest.mark.parametrize(
+    "beta, nonneg, W", [(0.0, False, [2.1, 2.8]), (0.05, True, [2.1, 2.8]), (0.0, True, [0.4, 0.9])]
+)
 def test_envelope_gradient_matches_finite_differences(beta, nonneg, W):
     setup = TTDSetup.from_problem(problem(), 2)
     lw = setup.lasso_weights(beta, relative=True)
     W = np.asarray(W)
     sol = inner_solve(setup, W, lw, nonneg)
     if W[0] < 1:
-        assert sol.method.endswith("+nonneg")             # Theta >= 0 binds at this far start
+        assert sol.method.endswith("+nonneg")  # Theta >= 0 binds at this far start
     h = 1e-6
-    fd = [(inner_solve(setup, W + h * e, lw, nonneg).objective
-           - inner_solve(setup, W - h * e, lw, nonneg).objective) / (2 * h) for e in np.eye(2)]
+    fd = [
+        (inner_solve(setup, W + h * e, lw, nonneg).objective - inner_solve(setup, W - h * e, lw, nonneg).objective)
+        / (2 * h)
+        for e in np.eye(2)
+    ]
     np.testing.assert_allclose(sol.grad, fd, rtol=1e-4, atol=1e-9)
 
 
@@ -114,15 +117,17 @@ def test_qp_path_equals_least_squares_when_nothing_binds():
     setup = TTDSetup.from_problem(problem(), 2)
     W = np.array([2.1, 2.8])
     ls = inner_solve(setup, W, 0.0, False)
-    qp = inner_solve(setup, W, 1e-300, False)          # positive lasso weight forces the QP path
+    qp = inner_solve(setup, W, 1e-300, False)  # positive lasso weight forces the QP path
     assert ls.method == "lstsq" and qp.method == "qpoases"
     np.testing.assert_allclose(qp.z, ls.z, rtol=0, atol=1e-7 * np.abs(ls.z).max())
 
 
 # -- acceptance: exact recovery of theta_m1 -----------------------------------------------
-@pytest.mark.parametrize("solver, extra", [("varpro", {}), ("ipopt", NEAR),
-                                           ("ipopt", {**NEAR, "ipopt_form": "multipliers"})],
-                         ids=["varpro", "ipopt-projected", "ipopt-multipliers"])
+@pytest.mark.parametrize(
+    "solver, extra",
+    [("varpro", {}), ("ipopt", NEAR), ("ipopt", {**NEAR, "ipopt_form": "multipliers"})],
+    ids=["varpro", "ipopt-projected", "ipopt-multipliers"],
+)
 def test_recovers_theta_m1_exactly(solver, extra):
     prob = problem()
     est = TTD(E=2, solver=solver, **extra).fit(prob)
@@ -158,8 +163,14 @@ def test_input_boxes_active_at_some_steps():
 
 
 # -- the paper's claim: better than constant weights --------------------------------------
-CASES = [("sys1", "theta_m1"), ("sys1", "theta_m2"), ("sys1", "theta_m3"),
-         ("sys2", "theta_m1"), ("sys2", "theta_m2"), ("sys2", "theta_m3")]
+CASES = [
+    ("sys1", "theta_m1"),
+    ("sys1", "theta_m2"),
+    ("sys1", "theta_m3"),
+    ("sys2", "theta_m1"),
+    ("sys2", "theta_m2"),
+    ("sys2", "theta_m3"),
+]
 
 
 @pytest.mark.parametrize("system_name, profile", CASES)
@@ -167,7 +178,7 @@ def test_validation_error_below_constant_weights(system_name, profile):
     prob = problem(system_name, profile)
     est = TTD().fit(prob)
     e_ttd = prob.validation_error(est.theta)
-    const = method_class("spioc")().fit(prob)               # constant weights (methods/spioc.py)
+    const = method_class("spioc")().fit(prob)  # constant weights (methods/spioc.py)
     e_const = prob.validation_error(const.theta)
     assert e_ttd < e_const, (e_ttd, e_const)
 
@@ -200,14 +211,13 @@ def test_beta_line_search_selects_by_validation_error():
     assert est.skip(no_val)[0]
     with pytest.raises(ValueError, match="validation"):
         est.fit(no_val)
-    TTD(beta_i=0.01, beta_f=0.01).fit(no_val)                             # a single beta needs no validation
+    TTD(beta_i=0.01, beta_f=0.01).fit(no_val)  # a single beta needs no validation
 
 
 def test_absolute_beta_is_the_papers_raw_weight():
     setup = TTDSetup.from_problem(problem(), 2)
     np.testing.assert_allclose(setup.lasso_weights(0.05, relative=False), 0.05)
-    np.testing.assert_allclose(setup.lasso_weights(0.05, relative=True),
-                               0.05 * setup.scale / setup.value)
+    np.testing.assert_allclose(setup.lasso_weights(0.05, relative=True), 0.05 * setup.scale / setup.value)
 
 
 @pytest.mark.parametrize("E", [1, 3])
@@ -221,7 +231,7 @@ def test_other_basis_sizes_and_json_round_trip(E, tmp_path):
     t = np.linspace(-1, 20, 7)
     np.testing.assert_array_equal(back.theta(t), est.theta(t))
     assert back.get_state()["per_beta"][0]["starts"]
-    if E == 3:                                 # the true profile has 2 frequencies: E = 3 fits too
+    if E == 3:  # the true profile has 2 frequencies: E = 3 fits too
         assert max_weight_error(est, prob, "theta_m1") < 1e-4
 
 
@@ -236,6 +246,7 @@ def test_rejected_hyperparameters_name_parameter_and_value(bad):
 def test_fit_prints_nothing_to_stdout(capsys):
     """qpOASES' licence banner (printed whenever a CasADi qpOASES solver is built) is swallowed."""
     from iocbench import ttd_varpro
+
     ttd_varpro._QP_CACHE.clear()
     TTD(beta_i=0.01, beta_f=0.01).fit(problem())
     assert len(ttd_varpro._QP_CACHE) > 0

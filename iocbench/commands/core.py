@@ -2,6 +2,7 @@
 
 Every error prints one line and exits non-zero; no file is written then (writes are atomic).
 """
+
 from __future__ import annotations
 
 import json
@@ -27,9 +28,13 @@ def register(sub) -> None:
     p.add_argument("--count", type=int, default=10, help="number of demonstrations (default 10)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--noise", type=float, default=0.0, help="std of Gaussian observation noise (default 0)")
-    p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
-                   help="system parameter, repeatable; u_low/u_high take comma lists, "
-                        "discretization takes rk4|euler")
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="system parameter, repeatable; u_low/u_high take comma lists, discretization takes rk4|euler",
+    )
     p.add_argument("--out", required=True, help="output file, .npz or .csv")
     p.set_defaults(func=cmd_demos)
 
@@ -44,12 +49,13 @@ def register(sub) -> None:
 # ---- listings -----------------------------------------------------------------------------------
 def _system_rows() -> list[dict]:
     from iocbench.plugins import systems
+
     rows = []
     for name, cls in sorted(systems().items()):
         info = cls().describe()
         doc = cls.__doc__ or sys.modules[cls.__module__].__doc__ or ""
         info["doc"] = doc.strip().splitlines()[0].removeprefix(f"{name}: ") if doc.strip() else ""
-        for key in ("u_low", "u_high"):                  # JSON has no inf: null means unbounded
+        for key in ("u_low", "u_high"):  # JSON has no inf: null means unbounded
             info[key] = [v if math.isfinite(v) else None for v in info[key]]
         rows.append(info)
     return rows
@@ -65,19 +71,25 @@ def cmd_systems(args) -> int:
         print("  states: " + ", ".join(f"{k} [{v}]" for k, v in r["states"].items()))
         print("  inputs: " + ", ".join(f"{k} [{v}]" for k, v in r["inputs"].items()))
         print("  parameters: " + ", ".join(f"{k}={v:g}" for k, v in r["parameters"].items()))
-        print("  weights: " + ", ".join(f"{k}={v:g}" for k, v in r["weights"].items())
-              + f" (time-varying: {r['varying']})")
-        box = "none" if all(v is None for v in r["u_low"] + r["u_high"]) else \
-            f"{[-math.inf if v is None else v for v in r['u_low']]} .. " \
+        print(
+            "  weights: "
+            + ", ".join(f"{k}={v:g}" for k, v in r["weights"].items())
+            + f" (time-varying: {r['varying']})"
+        )
+        box = (
+            "none"
+            if all(v is None for v in r["u_low"] + r["u_high"])
+            else f"{[-math.inf if v is None else v for v in r['u_low']]} .. "
             f"{[math.inf if v is None else v for v in r['u_high']]}"
-        print(f"  x0 range: {r['x0_low']} .. {r['x0_high']}; input box: {box}; "
-              f"discretization: {r['discretization']}")
+        )
+        print(f"  x0 range: {r['x0_low']} .. {r['x0_high']}; input box: {box}; discretization: {r['discretization']}")
     return 0
 
 
 def cmd_profiles(args) -> int:
     from iocbench.plugins import profiles
     from iocbench.systems.profiles import FORMULAS
+
     rows = []
     for name, fn in profiles().items():
         doc = (fn.__doc__ or "").strip().splitlines()[0] if fn is not None and fn.__doc__ else ""
@@ -113,12 +125,12 @@ def parse_params(items: list[str]) -> dict:
 
 
 def cmd_demos(args) -> int:
-    from iocbench.demofiles import save_demos, _suffix
+    from iocbench.demofiles import _suffix, save_demos
     from iocbench.generate import generate_demos
     from iocbench.plugins import get_profile, get_system
 
     out = Path(args.out)
-    _suffix(out)                                         # reject the file type before any work
+    _suffix(out)  # reject the file type before any work
     system = get_system(args.system, **parse_params(args.param))
     profile = get_profile(args.profile)
     if profile is not None and not callable(profile):
@@ -129,14 +141,16 @@ def cmd_demos(args) -> int:
         print(f"iocbench demos: error: {exc}", file=sys.stderr)
         return 1
     save_demos(demos, out)
-    print(f"wrote {out}: {demos.D} demos of {system.name}, N={demos.N}, Ts={demos.Ts:g} s, "
-          f"profile {args.profile}, seed {args.seed}, noise {args.noise:g}")
+    print(
+        f"wrote {out}: {demos.D} demos of {system.name}, N={demos.N}, Ts={demos.Ts:g} s, "
+        f"profile {args.profile}, seed {args.seed}, noise {args.noise:g}"
+    )
     return 0
 
 
 # ---- convert ------------------------------------------------------------------------------------
 def cmd_convert(args) -> int:
-    from iocbench.demofiles import load_demos, save_demos, _suffix
+    from iocbench.demofiles import _suffix, load_demos, save_demos
     from iocbench.plugins import get_system
 
     src, dst = Path(args.input), Path(args.output)

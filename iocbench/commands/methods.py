@@ -11,6 +11,7 @@ eq. validationerror) and, when the data file carries the true weights, the weigh
 Exit codes: 0 ok; 1 the fit failed or a forward solve of ``score`` failed (validation error inf);
 2 bad input (one line naming it); 3 the method skips this problem (its reason is printed).
 """
+
 from __future__ import annotations
 
 import ast
@@ -26,25 +27,45 @@ def register(sub) -> None:
 
     p = sub.add_parser("fit", help="fit an IOC method on demonstrations and write the estimate (JSON)")
     p.add_argument("--method", required=True, help="registered name or path/to/file.py:ClassName")
-    p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
-                   help="method hyperparameter, repeatable; typed (JSON or Python literal, else string)")
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="method hyperparameter, repeatable; typed (JSON or Python literal, else string)",
+    )
     p.add_argument("--system", required=True, help="registered name or path/to/file.py:ClassName")
-    p.add_argument("--system-param", action="append", default=[], metavar="KEY=VALUE",
-                   help="system parameter, repeatable (as for `iocbench demos --param`)")
+    p.add_argument(
+        "--system-param",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="system parameter, repeatable (as for `iocbench demos --param`)",
+    )
     p.add_argument("--data", required=True, help="training demonstrations (.npz or .csv)")
     p.add_argument("--val", default=None, help="validation demonstrations (model selection)")
-    p.add_argument("--normalize", default=None, metavar="WEIGHT=VALUE",
-                   help="weight fixed for scale (default: first constant weight at its true value)")
+    p.add_argument(
+        "--normalize",
+        default=None,
+        metavar="WEIGHT=VALUE",
+        help="weight fixed for scale (default: first constant weight at its true value)",
+    )
     p.add_argument("--out", required=True, help="output estimate .json")
     p.set_defaults(func=cmd_fit)
 
     p = sub.add_parser("score", help="validation error (and weight error) of an estimate on demonstrations")
     p.add_argument("--estimate", required=True, help="estimate .json written by `iocbench fit`")
     p.add_argument("--data", required=True, help="demonstrations (.npz or .csv) to score on")
-    p.add_argument("--system", default=None,
-                   help="override the system stored in the estimate (needed for file-defined systems)")
-    p.add_argument("--system-param", action="append", default=[], metavar="KEY=VALUE",
-                   help="system parameter for --system, repeatable")
+    p.add_argument(
+        "--system", default=None, help="override the system stored in the estimate (needed for file-defined systems)"
+    )
+    p.add_argument(
+        "--system-param",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="system parameter for --system, repeatable",
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=cmd_score)
 
@@ -78,6 +99,7 @@ def parse_method_params(items: list[str]) -> dict:
 def _system(spec: str, items: list[str]):
     from iocbench.commands.core import parse_params
     from iocbench.plugins import get_system
+
     return get_system(spec, **parse_params(items))
 
 
@@ -85,12 +107,19 @@ def _system(spec: str, items: list[str]):
 def method_rows() -> list[dict]:
     """One dict per registered method: name, class, parameters (defaults), extension, summary."""
     from iocbench.plugins import methods
+
     rows = []
     for name, cls in sorted(methods().items()):
         doc = (cls.__doc__ or sys.modules[cls.__module__].__doc__ or "").strip()
-        rows.append({"name": name, "class": f"{cls.__module__}:{cls.__qualname__}",
-                     "parameters": dict(cls.parameters), "extension": cls.extension,
-                     "doc": doc.splitlines()[0] if doc else ""})
+        rows.append(
+            {
+                "name": name,
+                "class": f"{cls.__module__}:{cls.__qualname__}",
+                "parameters": dict(cls.parameters),
+                "extension": cls.extension,
+                "doc": doc.splitlines()[0] if doc else "",
+            }
+        )
     return rows
 
 
@@ -130,13 +159,15 @@ def cmd_fit(args) -> int:
         return 3
     try:
         method.fit(problem)
-    except RuntimeError as exc:                      # a solver failure: one line, no estimate
+    except RuntimeError as exc:  # a solver failure: one line, no estimate
         print(f"iocbench fit: method {method.name!r} failed: {exc}", file=sys.stderr)
         return 1
     method.to_json(out)
     diag = method.diagnostics_
-    line = f"wrote {out}: {method.name} on {system.name}, {train.D} demos, N={train.N}, " \
-           f"status {diag.get('status')}, {diag.get('wall_s', float('nan')):.3g} s"
+    line = (
+        f"wrote {out}: {method.name} on {system.name}, {train.D} demos, N={train.N}, "
+        f"status {diag.get('status')}, {diag.get('wall_s', float('nan')):.3g} s"
+    )
     if val is not None:
         line += f", validation error {problem.validation_error(method.theta):.6g}"
     print(line)
@@ -147,9 +178,12 @@ def cmd_fit(args) -> int:
 def score(est, system, demos) -> dict:
     """{"validation_error", "failed", "weight_error" (None without true weights)} of ``est`` on ``demos``."""
     from iocbench.metrics import validation_report, weight_error
+
     if tuple(est.weight_names_) != tuple(system.weight_names):
-        raise ValueError(f"estimate weights {list(est.weight_names_)} do not match system "
-                         f"{system.name!r}: {list(system.weight_names)}")
+        raise ValueError(
+            f"estimate weights {list(est.weight_names_)} do not match system "
+            f"{system.name!r}: {list(system.weight_names)}"
+        )
     rep = validation_report(system, demos, est.theta)
     result = {"validation_error": rep["error"], "failed": rep["failed"], "weight_error": None}
     if demos.theta is not None:
@@ -163,16 +197,16 @@ def cmd_score(args) -> int:
     from iocbench.method import load_estimate, system_from_description
 
     est = load_estimate(args.estimate)
-    system = _system(args.system, args.system_param) if args.system \
-        else system_from_description(est.system_)
+    system = _system(args.system, args.system_param) if args.system else system_from_description(est.system_)
     demos = load_demos(args.data, system)
     res = score(est, system, demos)
     if args.json:
         print(json.dumps({"method": est.name, "system": system.name, "demos": demos.D, **res}))
         return 0
-    print(f"{est.name} on {system.name}, {demos.D} demos: validation error "
-          f"{res['validation_error']:.6g}" + (f" ({res['failed']} forward solves failed)"
-                                               if res["failed"] else ""))
+    print(
+        f"{est.name} on {system.name}, {demos.D} demos: validation error "
+        f"{res['validation_error']:.6g}" + (f" ({res['failed']} forward solves failed)" if res["failed"] else "")
+    )
     if res["weight_error"] is not None:
         w = res["weight_error"]
         print(f"weight error (relative to max |theta|): max {w['max']:.6g}, rms {w['rms']:.6g}")

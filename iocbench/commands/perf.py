@@ -1,4 +1,5 @@
 """``iocbench perf``: print the headline performance tables from asv's JSON results (iocbench.perf)."""
+
 from __future__ import annotations
 
 
@@ -13,6 +14,7 @@ def cmd_perf(args) -> int:
     import pandas as pd
 
     from iocbench import perf
+
     df = perf.load_results(args.results)
     tables = perf.summary(df)
     with pd.option_context("display.width", 160, "display.max_columns", 20, "display.precision", 4):

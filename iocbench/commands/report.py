@@ -1,4 +1,5 @@
 """``iocbench reproduce`` (run every paper study, then the report) and ``iocbench report``."""
+
 from __future__ import annotations
 
 import sys
@@ -21,41 +22,64 @@ def register(sub):
     p.set_defaults(func=_reproduce)
     p = sub.add_parser("report", help="write the HTML report from stored results (runs nothing)")
     _common(p)
-    p.add_argument("--reference", action="store_true",
-                   help="build it from the committed reference results (results/reference/quick)")
+    p.add_argument(
+        "--reference",
+        action="store_true",
+        help="build it from the committed reference results (results/reference/quick)",
+    )
     p.set_defaults(func=_report)
     p = sub.add_parser("reference", help="store the current paper results as the committed reference")
     p.add_argument("--profile", default="quick")
     p.add_argument("--results", default=None, help="results root the studies were run into")
     p.add_argument("--to", default=None, help="reference directory (default results/reference/PROFILE)")
-    p.add_argument("--figures", default="reports/figures",
-                   help="where to copy the README's figures from the reference report ('' = don't)")
-    p.add_argument("--readme", default="README.md",
-                   help="README whose claims table (between its markers) is rewritten ('' = don't)")
+    p.add_argument(
+        "--figures",
+        default="reports/figures",
+        help="where to copy the README's figures from the reference report ('' = don't)",
+    )
+    p.add_argument(
+        "--readme",
+        default="README.md",
+        help="README whose claims table (between its markers) is rewritten ('' = don't)",
+    )
     p.set_defaults(func=_reference)
 
 
 def _reproduce(args) -> int:
     from iocbench.commands.studies import failed_exit_code
     from iocbench.report.reproduce import reproduce_runs
-    path, runs = reproduce_runs(args.profile, args.out, args.workers, args.scheduler, args.cell_timeout,
-                                args.retry_failed, args.force, args.results)
+
+    path, runs = reproduce_runs(
+        args.profile,
+        args.out,
+        args.workers,
+        args.scheduler,
+        args.cell_timeout,
+        args.retry_failed,
+        args.force,
+        args.results,
+    )
     print(f"report: {path}", file=sys.stderr)
     return failed_exit_code(*runs.values())
 
 
 def _report(args) -> int:
     from iocbench.report.reproduce import REFERENCE_ROOT, build
+
     if args.reference:
         path = build("quick", args.out, args.results or REFERENCE_ROOT, reference=True)
     else:
         from iocbench.report.reproduce import load_frames
+
         missing = [role for role, df in load_frames(args.profile, args.results).items() if df.empty]
         if missing:
-            print(f"iocbench report: no stored results of the current code for {', '.join(missing)} "
-                  f"({args.profile} profile); those parts say 'no data'. Run `iocbench reproduce "
-                  f"--profile {args.profile}` first, or `iocbench report --reference` for the committed "
-                  "reference results.", file=sys.stderr)
+            print(
+                f"iocbench report: no stored results of the current code for {', '.join(missing)} "
+                f"({args.profile} profile); those parts say 'no data'. Run `iocbench reproduce "
+                f"--profile {args.profile}` first, or `iocbench report --reference` for the committed "
+                "reference results.",
+                file=sys.stderr,
+            )
         path = build(args.profile, args.out, args.results)
     print(f"report: {path}", file=sys.stderr)
     return 0
@@ -66,15 +90,17 @@ def _reference(args) -> int:
 
     from iocbench.report.reference import save_reference
     from iocbench.report.reproduce import REFERENCE_ROOT
+
     to = Path(args.to) if args.to else REFERENCE_ROOT.parent / args.profile
     print(f"manifest: {save_reference(args.profile, to, args.results)}", file=sys.stderr)
     if args.figures:
         from iocbench.report.reference import readme_figures
+
         for path in readme_figures(args.profile, to, Path(args.figures)):
             print(f"figure: {path}", file=sys.stderr)
     if args.readme:
         from iocbench.report.reference import claims_block, update_readme
+
         done = update_readme(Path(args.readme), claims_block(args.profile, to))
-        print(f"README claims table: {'updated' if done else 'markers not found'} in {args.readme}",
-              file=sys.stderr)
+        print(f"README claims table: {'updated' if done else 'markers not found'} in {args.readme}", file=sys.stderr)
     return 0

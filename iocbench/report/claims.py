@@ -8,6 +8,7 @@ held-out verdicts use ``test_error`` (demos that no model selection saw).
 
 Verdicts: "holds", "partly", "does not hold", "no data".
 """
+
 from __future__ import annotations
 
 import json
@@ -57,10 +58,13 @@ def claim_ttd_below_spioc(frames, system: str) -> dict:
                 t, s = med[(profile, TTD)], med[(profile, SP)]
                 flags.append(bool(t < s))
                 parts.append(f"{profile}: TTD {_fmt(t)} vs spIOC {_fmt(s)}")
-    return {"id": f"ttd_below_spioc_{system}",
-            "claim": f"TTD-IOC has a lower validation error than spIOC on {system} for theta_m1..m3",
-            "measured": "; ".join(parts) or "-", "verdict": _verdict(flags),
-            "basis": "median held-out test error over seeds, per profile"}
+    return {
+        "id": f"ttd_below_spioc_{system}",
+        "claim": f"TTD-IOC has a lower validation error than spIOC on {system} for theta_m1..m3",
+        "measured": "; ".join(parts) or "-",
+        "verdict": _verdict(flags),
+        "basis": "median held-out test error over seeds, per profile",
+    }
 
 
 def claim_sliding_window_degrades(frames) -> dict:
@@ -75,10 +79,14 @@ def claim_sliding_window_degrades(frames) -> dict:
             grows = mean.iloc[-1] > 2 * mean.iloc[0]
             verdict = "holds" if rho >= 0.8 and grows else ("partly" if rho > 0 or grows else "does not hold")
             measured = ", ".join(f"order {int(k)}: {_fmt(v)}" for k, v in mean.items()) + f"; Spearman rho {rho:.2f}"
-    return {"id": "sliding_window_degrades", "claim": "The sliding-window Kalman approach degrades as the "
-            "nonlinearity of Theta(t) increases", "measured": measured, "verdict": verdict,
-            "basis": "mean validation error over seeds per order of the nonlin family (holds: Spearman "
-                     "rho >= 0.8 and last > 2x first)"}
+    return {
+        "id": "sliding_window_degrades",
+        "claim": "The sliding-window Kalman approach degrades as the nonlinearity of Theta(t) increases",
+        "measured": measured,
+        "verdict": verdict,
+        "basis": "mean validation error over seeds per order of the nonlin family (holds: Spearman "
+        "rho >= 0.8 and last > 2x first)",
+    }
 
 
 def _by_E(frames):
@@ -100,9 +108,13 @@ def claim_larger_E(frames) -> dict:
                 flags.append(bool(err <= max(2 * ref, FLOOR)))
                 parts.append(f"E={int(E)}: {_fmt(err)}")
         parts.insert(0, f"E=2: {_fmt(ref)}")
-    return {"id": "larger_E_no_degradation", "claim": "A larger E than the truth's 2 features does not "
-            "degrade the validation error", "measured": "; ".join(parts) or "-", "verdict": _verdict(flags),
-            "basis": f"median test error; degraded = above 2x the E=2 error and above {FLOOR:g}"}
+    return {
+        "id": "larger_E_no_degradation",
+        "claim": "A larger E than the truth's 2 features does not degrade the validation error",
+        "measured": "; ".join(parts) or "-",
+        "verdict": _verdict(flags),
+        "basis": f"median test error; degraded = above 2x the E=2 error and above {FLOOR:g}",
+    }
 
 
 def claim_smaller_E(frames) -> dict:
@@ -111,9 +123,13 @@ def claim_smaller_E(frames) -> dict:
     if ttd is not None and 1 in ttd.index and 2 in ttd.index:
         flags = [bool(ttd[1] > ttd[2]), bool(ttd[1] < sp)]
         measured = f"E=1: {_fmt(ttd[1])}, E=2: {_fmt(ttd[2])}, spIOC: {_fmt(sp)}"
-    return {"id": "smaller_E_still_beats_spioc", "claim": "A smaller E degrades the validation error but "
-            "still beats spIOC", "measured": measured, "verdict": _verdict(flags),
-            "basis": "median test error: E=1 above E=2, and E=1 below spIOC"}
+    return {
+        "id": "smaller_E_still_beats_spioc",
+        "claim": "A smaller E degrades the validation error but still beats spIOC",
+        "measured": measured,
+        "verdict": _verdict(flags),
+        "basis": "median test error: E=1 above E=2, and E=1 below spIOC",
+    }
 
 
 def claim_generalises(frames) -> dict:
@@ -122,20 +138,26 @@ def claim_generalises(frames) -> dict:
     if not df.empty:
         df = df[(df["eval_Ts"] != df["Ts"]) | (df["eval_N"] != df["N"])]
         med = df.groupby(["profile", "eval_Ts", "eval_N", "method"])["eval_error"].median()
-        for (profile, ts, n), grp in med.groupby(level=[0, 1, 2]):
+        for (_profile, _ts, _n), grp in med.groupby(level=[0, 1, 2]):
             g = grp.droplevel([0, 1, 2])
             if TTD in g and SP in g:
                 flags.append(bool(g[TTD] < g[SP]))
         n_pts = len(flags)
-        parts.append(f"TTD-IOC below spIOC at {sum(flags)} of {n_pts} (profile, Ts, N) points away "
-                     f"from the training Ts = 0.1 s, N = 60")
+        parts.append(
+            f"TTD-IOC below spIOC at {sum(flags)} of {n_pts} (profile, Ts, N) points away "
+            f"from the training Ts = 0.1 s, N = 60"
+        )
         if n_pts:
             t = df[df["method"] == TTD]["eval_error"].median()
             s = df[df["method"] == SP]["eval_error"].median()
             parts.append(f"median TTD {_fmt(t)} vs spIOC {_fmt(s)}")
-    return {"id": "generalises_Ts_N", "claim": "TTD-IOC estimates trained at Ts = 0.1, N = 60 generalise to "
-            "other Ts and N", "measured": "; ".join(parts) or "-", "verdict": _verdict(flags),
-            "basis": "eval error on new demonstrations at each other Ts / N, TTD-IOC vs spIOC"}
+    return {
+        "id": "generalises_Ts_N",
+        "claim": "TTD-IOC estimates trained at Ts = 0.1, N = 60 generalise to other Ts and N",
+        "measured": "; ".join(parts) or "-",
+        "verdict": _verdict(flags),
+        "basis": "eval error on new demonstrations at each other Ts / N, TTD-IOC vs spIOC",
+    }
 
 
 def unused_coefficient_ratios(estimate: dict, weight: str, used: int = 2) -> list[float]:
@@ -161,26 +183,40 @@ def claim_unused_coefficients(frames, threshold: float = 1e-2) -> dict:
     verdict = _verdict(flags) if flags else "no data"
     if flags and not all(flags) and max(ratios) < 10 * threshold:
         verdict = "partly"
-    return {"id": "unused_coefficients_zero", "claim": "Coefficients of unused basis functions are close to zero",
-            "measured": (f"largest unused/used coefficient ratio {_fmt(max(ratios))} over {len(ratios)} unused "
-                         f"frequencies (E = 3, 4)") if ratios else "-",
-            "verdict": verdict, "basis": f"ratio of unused to largest frequency-pair norm in A below {threshold:g}"}
+    return {
+        "id": "unused_coefficients_zero",
+        "claim": "Coefficients of unused basis functions are close to zero",
+        "measured": (
+            f"largest unused/used coefficient ratio {_fmt(max(ratios))} over {len(ratios)} unused "
+            f"frequencies (E = 3, 4)"
+        )
+        if ratios
+        else "-",
+        "verdict": verdict,
+        "basis": f"ratio of unused to largest frequency-pair norm in A below {threshold:g}",
+    }
 
 
 def paper_claims(frames: dict) -> pd.DataFrame:
     """The claims table: one row per claim with the measured numbers and a verdict."""
-    rows = [claim_ttd_below_spioc(frames, "sys1"), claim_ttd_below_spioc(frames, "sys2"),
-            claim_sliding_window_degrades(frames), claim_larger_E(frames), claim_smaller_E(frames),
-            claim_generalises(frames), claim_unused_coefficients(frames)]
+    rows = [
+        claim_ttd_below_spioc(frames, "sys1"),
+        claim_ttd_below_spioc(frames, "sys2"),
+        claim_sliding_window_degrades(frames),
+        claim_larger_E(frames),
+        claim_smaller_E(frames),
+        claim_generalises(frames),
+        claim_unused_coefficients(frames),
+    ]
     return pd.DataFrame(rows, columns=["id", "claim", "measured", "verdict", "basis"])
 
 
 def claims_markdown(claims: pd.DataFrame) -> str:
     """The claims table as GitHub markdown (claim | measured | verdict), for the README."""
+
     def cell(text) -> str:
         return str(text).replace("|", "\\|").replace("\n", " ")
 
     lines = ["| Claim (paper, Results and Discussion) | Measured | Verdict |", "|---|---|---|"]
-    lines += [f"| {cell(r.claim)} | {cell(r.measured)} | **{cell(r.verdict)}** |"
-              for r in claims.itertuples()]
+    lines += [f"| {cell(r.claim)} | {cell(r.measured)} | **{cell(r.verdict)}** |" for r in claims.itertuples()]
     return "\n".join(lines)

@@ -4,6 +4,7 @@ Errors are the paper's validation error (eq. validationerror) in state/input uni
 in the paper; every seed is drawn as a point and the median as a line or marker, so the seed spread
 is visible. ``save(fig, stem)`` writes SVG and PNG.
 """
+
 from __future__ import annotations
 
 import json
@@ -16,10 +17,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-LABELS = {"ttd-ioc": "TTD-IOC", "spioc": "spIOC", "per-step-kkt": "per-step KKT",
-          "sliding-window-kf": "sliding-window KF"}
-COLORS = {"ttd-ioc": "tab:blue", "spioc": "tab:orange", "per-step-kkt": "tab:green",
-          "sliding-window-kf": "tab:red"}
+LABELS = {
+    "ttd-ioc": "TTD-IOC",
+    "spioc": "spIOC",
+    "per-step-kkt": "per-step KKT",
+    "sliding-window-kf": "sliding-window KF",
+}
+COLORS = {"ttd-ioc": "tab:blue", "spioc": "tab:orange", "per-step-kkt": "tab:green", "sliding-window-kf": "tab:red"}
 MARKERS = {"ttd-ioc": "o", "spioc": "s", "per-step-kkt": "^", "sliding-window-kf": "D"}
 ERR = "validation error e_v (state/input units)"
 
@@ -62,11 +66,18 @@ def fig_sliding_window(df) -> plt.Figure:
     fig, ax = plt.subplots(figsize=(5, 3.4))
     for method, g in df.groupby("method"):
         order = g["profile"].str.extract(r"(\d+)$")[0].astype(int)
-        ax.scatter(order, _positive(g["val_error"]), s=14, alpha=0.5, color=COLORS.get(method),
-                   marker=MARKERS.get(method, "o"))
+        ax.scatter(
+            order, _positive(g["val_error"]), s=14, alpha=0.5, color=COLORS.get(method), marker=MARKERS.get(method, "o")
+        )
         med = g.assign(order=order).groupby("order")["val_error"].median()
-        ax.plot(med.index, _positive(med.values), "-", color=COLORS.get(method), marker=MARKERS.get(method, "o"),
-                label=LABELS.get(method, method) + " (median)")
+        ax.plot(
+            med.index,
+            _positive(med.values),
+            "-",
+            color=COLORS.get(method),
+            marker=MARKERS.get(method, "o"),
+            label=LABELS.get(method, method) + " (median)",
+        )
     ax.set_yscale("log")
     ax.set_xlabel("order k of the profile 3 + 1.5 sin(k t)")
     ax.set_ylabel(ERR)
@@ -94,10 +105,22 @@ def fig_compare(df, metric="test_error") -> plt.Figure:
                 if vals.empty:
                     continue
                 x = i + (k - (len(methods) - 1) / 2) * width
-                ax.scatter(np.full(len(vals), x), _positive(vals), s=12, alpha=0.5, color=COLORS.get(method),
-                           marker=MARKERS.get(method, "o"))
-                ax.plot([x - width / 2.5, x + width / 2.5], _positive([vals.median()] * 2), "-",
-                        color=COLORS.get(method), lw=2.5, label=LABELS.get(method, method) if i == 0 else None)
+                ax.scatter(
+                    np.full(len(vals), x),
+                    _positive(vals),
+                    s=12,
+                    alpha=0.5,
+                    color=COLORS.get(method),
+                    marker=MARKERS.get(method, "o"),
+                )
+                ax.plot(
+                    [x - width / 2.5, x + width / 2.5],
+                    _positive([vals.median()] * 2),
+                    "-",
+                    color=COLORS.get(method),
+                    lw=2.5,
+                    label=LABELS.get(method, method) if i == 0 else None,
+                )
         ax.set_xticks(range(len(profiles)), profiles)
         ax.set_yscale("log")
         ax.set_xlabel("true profile of the time-varying weight")
@@ -125,11 +148,23 @@ def fig_noise(df) -> plt.Figure:
             if h.empty:
                 continue
             x = h["noise"].map(levels.index)
-            ax.scatter(x, _positive(h["test_error"]), s=12, alpha=0.5, color=COLORS.get(method),
-                       marker=MARKERS.get(method, "o"))
+            ax.scatter(
+                x,
+                _positive(h["test_error"]),
+                s=12,
+                alpha=0.5,
+                color=COLORS.get(method),
+                marker=MARKERS.get(method, "o"),
+            )
             med = h.assign(x=x).groupby("x")["test_error"].median()
-            ax.plot(med.index, _positive(med.values), "-", color=COLORS.get(method),
-                    marker=MARKERS.get(method, "o"), label=LABELS.get(method, method))
+            ax.plot(
+                med.index,
+                _positive(med.values),
+                "-",
+                color=COLORS.get(method),
+                marker=MARKERS.get(method, "o"),
+                label=LABELS.get(method, method),
+            )
         ax.set_xticks(range(len(levels)), [f"{v:g}" for v in levels])
         ax.set_yscale("log")
         ax.set_xlabel("observation noise std (state/input units)")
@@ -170,7 +205,7 @@ def fig_transfer(df, axis: str) -> plt.Figure:
     other = {"Ts": "eval_N", "N": "eval_Ts"}[axis]
     df = _ok(df, evaluated_on="eval")
     if not df.empty:
-        df = df[df[other] == df[other.replace("eval_", "")]]     # vary only this axis
+        df = df[df[other] == df[other.replace("eval_", "")]]  # vary only this axis
     if df.empty:
         return _empty(f"varying {axis}")
     profiles = sorted(df["profile"].unique())
@@ -180,8 +215,13 @@ def fig_transfer(df, axis: str) -> plt.Figure:
         for method, gm in g.groupby("method"):
             med = gm.groupby(col)["eval_error"].median()
             ax.scatter(gm[col], _positive(gm["eval_error"]), s=12, alpha=0.4, color=COLORS.get(method))
-            ax.plot(med.index, _positive(med.values), marker=MARKERS.get(method, "o"), color=COLORS.get(method),
-                    label=LABELS.get(method, method))
+            ax.plot(
+                med.index,
+                _positive(med.values),
+                marker=MARKERS.get(method, "o"),
+                color=COLORS.get(method),
+                label=LABELS.get(method, method),
+            )
         ax.set_yscale("log")
         ax.set_xlabel("sampling time Ts [s]" if axis == "Ts" else "horizon N [steps]")
         ax.set_title(f"sys1, {profile}")
@@ -196,6 +236,7 @@ def fig_theta(df, system: str) -> plt.Figure:
     """Estimated vs true time-varying weight, per profile and method (first seed): the estimate's stored
     Theta_hat at its training instants against the true Theta(t)."""
     from iocbench import plugins
+
     df = _ok(df)
     df = df[df["system"] == system] if not df.empty else df
     if df.empty:
@@ -211,8 +252,13 @@ def fig_theta(df, system: str) -> plt.Figure:
         ax.plot(t, sysobj.true_theta(plugins.get_profile(profile), t)[:, j], "k-", lw=2.5, label="true")
         for method, gm in g.groupby("method"):
             est = json.loads(gm["estimate"].iloc[0])
-            ax.plot(est["t"], np.asarray(est["theta"])[:, j], "--", color=COLORS.get(method),
-                    label=LABELS.get(method, method))
+            ax.plot(
+                est["t"],
+                np.asarray(est["theta"])[:, j],
+                "--",
+                color=COLORS.get(method),
+                label=LABELS.get(method, method),
+            )
         ax.set_xlabel("time t [s]")
         ax.set_title(f"{system}, {profile}")
         ax.grid(True, alpha=0.3)
@@ -233,8 +279,15 @@ def fig_fit_time(df) -> plt.Figure:
         for i, system in enumerate(sorted(df["system"].unique())):
             vals = df[(df["method"] == method) & (df["system"] == system)]["fit_wall_s"]
             x = k + 0.2 * (i - 0.5)
-            ax.scatter(np.full(len(vals), x), vals, s=12, alpha=0.6, color=COLORS.get(method),
-                       marker="o" if i == 0 else "x", label=system if k == 0 else None)
+            ax.scatter(
+                np.full(len(vals), x),
+                vals,
+                s=12,
+                alpha=0.6,
+                color=COLORS.get(method),
+                marker="o" if i == 0 else "x",
+                label=system if k == 0 else None,
+            )
     ax.set_xticks(range(len(methods)), [LABELS.get(m, m) for m in methods], fontsize=8)
     ax.set_yscale("log")
     ax.set_ylabel("fit wall time [s]")

@@ -7,8 +7,8 @@
 - the asv history (``.asv/results``, written by ``nox -s bench``) when present, read from asv's JSON
   (asv's own HTML loads scripts from the internet, so it is not embedded).
 """
-from __future__ import annotations
 
+from __future__ import annotations
 
 import numpy as np
 import pandas as pd
@@ -28,17 +28,26 @@ def solver_table(df: pd.DataFrame) -> pd.DataFrame:
     if ok.empty or "param_solver" not in ok:
         return pd.DataFrame()
     ok = ok[ok["method"] == "ttd-ioc"]
-    wide = ok.pivot_table(index=["system", "profile", "seed"], columns="param_solver",
-                          values=["fit_wall_s", "val_error", "test_error"], aggfunc="first")
+    wide = ok.pivot_table(
+        index=["system", "profile", "seed"],
+        columns="param_solver",
+        values=["fit_wall_s", "val_error", "test_error"],
+        aggfunc="first",
+    )
     if ("fit_wall_s", "ipopt") not in wide or ("fit_wall_s", "varpro") not in wide:
         return pd.DataFrame()
-    out = pd.DataFrame({
-        "ipopt fit [s]": wide[("fit_wall_s", "ipopt")], "varpro fit [s]": wide[("fit_wall_s", "varpro")],
-        "speed-up (ipopt / varpro)": wide[("fit_wall_s", "ipopt")] / wide[("fit_wall_s", "varpro")],
-        "ipopt val error": wide[("val_error", "ipopt")], "varpro val error": wide[("val_error", "varpro")],
-        "val error ratio (varpro / ipopt)": wide[("val_error", "varpro")] / wide[("val_error", "ipopt")],
-        "ipopt test error": wide[("test_error", "ipopt")], "varpro test error": wide[("test_error", "varpro")],
-    })
+    out = pd.DataFrame(
+        {
+            "ipopt fit [s]": wide[("fit_wall_s", "ipopt")],
+            "varpro fit [s]": wide[("fit_wall_s", "varpro")],
+            "speed-up (ipopt / varpro)": wide[("fit_wall_s", "ipopt")] / wide[("fit_wall_s", "varpro")],
+            "ipopt val error": wide[("val_error", "ipopt")],
+            "varpro val error": wide[("val_error", "varpro")],
+            "val error ratio (varpro / ipopt)": wide[("val_error", "varpro")] / wide[("val_error", "ipopt")],
+            "ipopt test error": wide[("test_error", "ipopt")],
+            "varpro test error": wide[("test_error", "varpro")],
+        }
+    )
     return out.reset_index()
 
 
@@ -56,13 +65,21 @@ def slopes(table: pd.DataFrame, base_N=60, base_D=10, base_E=2) -> pd.DataFrame:
     """Fitted log-log slope of fit time against N (D, E at base), D (N, E at base) and E, per method."""
     rows = []
     for method, g in table.groupby("method"):
-        for axis, mask in (("N", (g["D_train"] == base_D) & ((g["E"] == base_E) | g["E"].isna())),
-                           ("D_train", (g["N"] == base_N) & ((g["E"] == base_E) | g["E"].isna())),
-                           ("E", (g["N"] == base_N) & (g["D_train"] == base_D))):
+        for axis, mask in (
+            ("N", (g["D_train"] == base_D) & ((g["E"] == base_E) | g["E"].isna())),
+            ("D_train", (g["N"] == base_N) & ((g["E"] == base_E) | g["E"].isna())),
+            ("E", (g["N"] == base_N) & (g["D_train"] == base_D)),
+        ):
             sub = g[mask].dropna(subset=[axis]).groupby(axis)["fit_wall_s"].median()
             if len(sub) >= 2:
-                rows.append({"method": method, "against": axis, "points": len(sub),
-                             "slope": float(np.polyfit(np.log(sub.index.astype(float)), np.log(sub.values), 1)[0])})
+                rows.append(
+                    {
+                        "method": method,
+                        "against": axis,
+                        "points": len(sub),
+                        "slope": float(np.polyfit(np.log(sub.index.astype(float)), np.log(sub.values), 1)[0]),
+                    }
+                )
     return pd.DataFrame(rows)
 
 
@@ -70,8 +87,9 @@ def asv_table() -> pd.DataFrame:
     """The latest asv results (benchmark, params, value) if ``.asv/results`` exists, else empty."""
     try:
         from iocbench import perf
+
         return perf.latest(perf.load_results())
-    except Exception:   # noqa: BLE001 - no asv results yet is normal
+    except Exception:  # noqa: BLE001 - no asv results yet is normal
         return pd.DataFrame()
 
 
@@ -83,8 +101,10 @@ def performance_section(frames: dict) -> dict:
     if st.empty:
         parts.append("<p>No solver-comparison results.</p>")
     else:
-        parts.append(f"<p>Median speed-up {st['speed-up (ipopt / varpro)'].median():.1f}x; median validation "
-                     f"error ratio varpro / ipopt {st['val error ratio (varpro / ipopt)'].median():.3g}.</p>")
+        parts.append(
+            f"<p>Median speed-up {st['speed-up (ipopt / varpro)'].median():.1f}x; median validation "
+            f"error ratio varpro / ipopt {st['val error ratio (varpro / ipopt)'].median():.3g}.</p>"
+        )
         parts.append(st.to_html(index=False, border=0, float_format=lambda x: f"{x:.3g}"))
     sc = scaling_table(frames.get("scaling"))
     parts.append("<h3>Cost against N, D and E</h3>")
@@ -94,8 +114,10 @@ def performance_section(frames: dict) -> dict:
         sl = slopes(sc)
         parts.append(sl.to_html(index=False, border=0, float_format=lambda x: f"{x:.2f}"))
         base = sc[(sc["E"].isna()) | (sc["E"] == 2)]
-        figs["scaling_ND"] = (F.fig_loglog(base, "N*D", "fit_wall_s", "method", "fit time vs N*D (sys1)"),
-                              "Fit wall time [s] against N*D on log-log axes, slope fitted per method.")
+        figs["scaling_ND"] = (
+            F.fig_loglog(base, "N*D", "fit_wall_s", "method", "fit time vs N*D (sys1)"),
+            "Fit wall time [s] against N*D on log-log axes, slope fitted per method.",
+        )
     asv = asv_table()
     parts.append("<h3>asv benchmarks (latest run)</h3>")
     if asv.empty:

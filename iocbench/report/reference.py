@@ -4,6 +4,7 @@ Layout: ``results/reference/<profile>/<study>/table.parquet`` (the study store's
 the normal loaders read it) and ``results/reference/<profile>/MANIFEST.sha256`` (``sha256  path``
 lines, as ``sha256sum -c`` reads them).
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -68,6 +69,7 @@ def readme_figures(profile: str, ref_root: Path, dest: Path, stems=README_FIGURE
     import tempfile
 
     from iocbench.report.reproduce import build
+
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     out = []
@@ -87,6 +89,7 @@ def claims_block(profile: str, ref_root: Path) -> str:
     """The README's claims block: markers around the markdown claims table of the reference."""
     from iocbench.report.claims import claims_markdown, paper_claims
     from iocbench.report.reproduce import load_frames
+
     table = claims_markdown(paper_claims(load_frames(profile, ref_root, reference=True)))
     return f"{README_MARKERS[0]}\n{table}\n{README_MARKERS[1]}"
 
@@ -98,5 +101,5 @@ def update_readme(readme: Path, block: str) -> bool:
     start, end = text.find(README_MARKERS[0]), text.find(README_MARKERS[1])
     if start < 0 or end < start:
         return False
-    readme.write_text(text[:start] + block + text[end + len(README_MARKERS[1]):])
+    readme.write_text(text[:start] + block + text[end + len(README_MARKERS[1]) :])
     return True

@@ -12,22 +12,27 @@ Modules: spec (study files), grid (expansion), keys (seeds, ids, content keys), 
 store (parquet per cell), isolate (worker processes, timeouts), backends, runner, progress,
 provenance.
 """
+
 from __future__ import annotations
 
 __all__ = ["load_study", "run_study", "study_results", "Store", "StudyError", "comparable", "run_cell"]
 
 
-def __getattr__(name):   # lazy: keep imports cheap
+def __getattr__(name):  # lazy: keep imports cheap
     if name in ("load_study", "StudyError"):
         from iocbench.study import spec
+
         return getattr(spec, name)
     if name == "run_study":
         from iocbench.study.runner import run_study
+
         return run_study
     if name in ("study_results", "Store", "comparable"):
         from iocbench.study import store
+
         return getattr(store, name)
     if name == "run_cell":
         from iocbench.study.cell import run_cell
+
         return run_cell
     raise AttributeError(name)

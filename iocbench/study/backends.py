@@ -8,6 +8,7 @@
   child process of the Dask worker with the same timeout and kill
   (:func:`~iocbench.study.isolate.run_isolated`); a task whose Dask worker dies is rescheduled by Dask.
 """
+
 from __future__ import annotations
 
 import time
@@ -61,6 +62,7 @@ def local(cells, workers: int, timeout: float | None = None):
 
 def dask(cells, scheduler: str, timeout: float | None = None):
     from distributed import Client, as_completed
+
     try:
         client = Client(scheduler, timeout="30s")
     except (OSError, TimeoutError) as exc:
@@ -68,16 +70,18 @@ def dask(cells, scheduler: str, timeout: float | None = None):
     try:
         futures = {}
         for cell in cells:
-            fut = client.submit(run_isolated, cell, timeout, pure=False,
-                                key=f"iocbench-cell-{cell['key']}-{uuid.uuid4().hex[:8]}")
+            fut = client.submit(
+                run_isolated, cell, timeout, pure=False, key=f"iocbench-cell-{cell['key']}-{uuid.uuid4().hex[:8]}"
+            )
             futures[fut] = cell
         for fut in as_completed(futures):
             cell = futures.pop(fut)
             try:
                 rows = fut.result()
-            except Exception as exc:   # noqa: BLE001 - e.g. KilledWorker after repeated worker deaths
-                rows = failure_rows(cell, "failed", f"dask task failed: {type(exc).__name__}: {exc}",
-                                    traceback.format_exc())
+            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker after repeated worker deaths
+                rows = failure_rows(
+                    cell, "failed", f"dask task failed: {type(exc).__name__}: {exc}", traceback.format_exc()
+                )
             fut.release()
             yield cell, rows
     finally:

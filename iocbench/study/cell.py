@@ -16,6 +16,7 @@ Ts/N). Every row carries all parameters, the cell metrics and the eval metrics o
 Noise (if any) is applied to all demonstrations (they are what one observes); weight errors compare
 with the true Theta(t). ``execute_cell`` never raises: exceptions become ``failed`` rows.
 """
+
 from __future__ import annotations
 
 import datetime as _dt
@@ -34,14 +35,23 @@ from iocbench.metrics import validation_error, weight_error
 from iocbench.study.keys import derive_seed
 from iocbench.study.provenance import provenance
 
-METRICS = ("val_error", "test_error", "weight_error_max", "weight_error_rms", "eval_error",
-           "eval_weight_error_max", "eval_weight_error_rms", "iterations", "objective")
+METRICS = (
+    "val_error",
+    "test_error",
+    "weight_error_max",
+    "weight_error_rms",
+    "eval_error",
+    "eval_weight_error_max",
+    "eval_weight_error_rms",
+    "iterations",
+    "objective",
+)
 TIMING_COLUMNS = ("fit_wall_s", "cell_wall_s", "started_at", "finished_at")
 STATUSES = ("ok", "failed", "skipped", "timeout")
 
 
 def _now() -> str:
-    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
+    return _dt.datetime.now(_dt.UTC).isoformat(timespec="milliseconds")
 
 
 def _scalar(v):
@@ -50,48 +60,98 @@ def _scalar(v):
 
 def demo_seed(cell: dict, role: str, Ts=None, N=None) -> int:
     """Seed of the demos of ``role`` (train/val/test/eval): data parameters only, never the method."""
-    return derive_seed("demos", cell["system"], cell["profile"], float(cell["Ts"] if Ts is None else Ts),
-                       int(cell["N"] if N is None else N), int(cell["seed"]), role)
+    return derive_seed(
+        "demos",
+        cell["system"],
+        cell["profile"],
+        float(cell["Ts"] if Ts is None else Ts),
+        int(cell["N"] if N is None else N),
+        int(cell["seed"]),
+        role,
+    )
 
 
 def base_rows(cell: dict) -> list[dict]:
     """Parameter columns of the cell's rows (one per evaluation point), metrics empty."""
-    row = {"study": cell["study"], "cell_id": cell["cell_id"], "key": cell["key"],
-           "system": cell["system"], "profile": cell["profile"], "Ts": float(cell["Ts"]),
-           "N": int(cell["N"]), "E": cell["E"], "D_train": int(cell["D_train"]),
-           "D_val": int(cell["D_val"]), "D_test": int(cell["D_test"]), "noise": float(cell["noise"]),
-           "seed": int(cell["seed"]), "method": cell["method"], "method_label": cell["method_label"],
-           "method_spec": cell["method_spec"],
-           "method_params": json.dumps(cell["method_params"], sort_keys=True),
-           **{f"param_{k}": _scalar(v) for k, v in sorted(cell["method_params"].items())},
-           **{f"hash_{k}": v for k, v in cell["code"].items()},
-           "seed_train": demo_seed(cell, "train"), "seed_val": demo_seed(cell, "val"),
-           "seed_test": demo_seed(cell, "test"),
-           "status": None, "reason": "", "traceback": "",
-           **{m: math.nan for m in METRICS}, "method_status": None, "estimate": None,
-           "fit_wall_s": math.nan, "cell_wall_s": math.nan, "started_at": None, "finished_at": None,
-           **provenance(), "prov_pid": os.getpid()}
-    rows = [{**row, "row": 0, "evaluated_on": "test", "eval_Ts": row["Ts"], "eval_N": row["N"],
-             "seed_eval": row["seed_test"]}]
+    row = {
+        "study": cell["study"],
+        "cell_id": cell["cell_id"],
+        "key": cell["key"],
+        "system": cell["system"],
+        "profile": cell["profile"],
+        "Ts": float(cell["Ts"]),
+        "N": int(cell["N"]),
+        "E": cell["E"],
+        "D_train": int(cell["D_train"]),
+        "D_val": int(cell["D_val"]),
+        "D_test": int(cell["D_test"]),
+        "noise": float(cell["noise"]),
+        "seed": int(cell["seed"]),
+        "method": cell["method"],
+        "method_label": cell["method_label"],
+        "method_spec": cell["method_spec"],
+        "method_params": json.dumps(cell["method_params"], sort_keys=True),
+        **{f"param_{k}": _scalar(v) for k, v in sorted(cell["method_params"].items())},
+        **{f"hash_{k}": v for k, v in cell["code"].items()},
+        "seed_train": demo_seed(cell, "train"),
+        "seed_val": demo_seed(cell, "val"),
+        "seed_test": demo_seed(cell, "test"),
+        "status": None,
+        "reason": "",
+        "traceback": "",
+        **{m: math.nan for m in METRICS},
+        "method_status": None,
+        "estimate": None,
+        "fit_wall_s": math.nan,
+        "cell_wall_s": math.nan,
+        "started_at": None,
+        "finished_at": None,
+        **provenance(),
+        "prov_pid": os.getpid(),
+    }
+    rows = [
+        {
+            **row,
+            "row": 0,
+            "evaluated_on": "test",
+            "eval_Ts": row["Ts"],
+            "eval_N": row["N"],
+            "seed_eval": row["seed_test"],
+        }
+    ]
     for i, (Ts, N) in enumerate(cell["evaluate"], start=1):
-        rows.append({**row, "row": i, "evaluated_on": "eval", "eval_Ts": float(Ts), "eval_N": int(N),
-                     "seed_eval": demo_seed(cell, "eval", Ts, N)})
+        rows.append(
+            {
+                **row,
+                "row": i,
+                "evaluated_on": "eval",
+                "eval_Ts": float(Ts),
+                "eval_N": int(N),
+                "seed_eval": demo_seed(cell, "eval", Ts, N),
+            }
+        )
     return rows
 
 
-def failure_rows(cell: dict, status: str, reason: str, traceback: str = "", started_at=None,
-                 wall=math.nan) -> list[dict]:
+def failure_rows(
+    cell: dict, status: str, reason: str, traceback: str = "", started_at=None, wall=math.nan
+) -> list[dict]:
     rows = base_rows(cell)
     for r in rows:
-        r.update(status=status, reason=reason, traceback=traceback, started_at=started_at,
-                 finished_at=_now(), cell_wall_s=wall)
+        r.update(
+            status=status,
+            reason=reason,
+            traceback=traceback,
+            started_at=started_at,
+            finished_at=_now(),
+            cell_wall_s=wall,
+        )
     return rows
 
 
 def _scores(system, profile, demos, theta_fn) -> tuple[float, dict]:
     t = np.unique(demos.t[:, :-1].ravel())
-    return (validation_error(system, demos, theta_fn),
-            weight_error(theta_fn(t), system.true_theta(profile, t)))
+    return (validation_error(system, demos, theta_fn), weight_error(theta_fn(t), system.true_theta(profile, t)))
 
 
 def run_cell(cell: dict) -> list[dict]:
@@ -101,8 +161,10 @@ def run_cell(cell: dict) -> list[dict]:
     system = plugins.get_system(cell["_system"])
     profile = plugins.get_profile(cell["_profile"])
     Ts, N, noise = float(cell["Ts"]), int(cell["N"]), float(cell["noise"])
-    demos = {role: generate_demos(system, profile, Ts, N, int(cell[f"D_{role}"]), rows[0][f"seed_{role}"], noise)
-             for role in ("train", "val", "test")}
+    demos = {
+        role: generate_demos(system, profile, Ts, N, int(cell[f"D_{role}"]), rows[0][f"seed_{role}"], noise)
+        for role in ("train", "val", "test")
+    }
     problem = Problem.build(system, demos["train"], demos["val"])
     method = plugins.method_class(cell["_method"])(**cell["method_params"])
     skip, reason = method.skip(problem)
@@ -116,21 +178,29 @@ def run_cell(cell: dict) -> list[dict]:
         diag = dict(getattr(method, "diagnostics_", {}) or {})
         estimate = method.to_dict()
         estimate["diagnostics"].pop("wall_s", None)
-        estimate.pop("provenance", None)          # the row's prov_* columns carry it
+        estimate.pop("provenance", None)  # the row's prov_* columns carry it
         val_err, _ = _scores(system, profile, demos["val"], method.theta)
         test_err, test_w = _scores(system, profile, demos["test"], method.theta)
-        common = {"status": "ok", "val_error": val_err, "test_error": test_err,
-                  "weight_error_max": test_w["max"], "weight_error_rms": test_w["rms"],
-                  "iterations": _num(diag.get("iterations")), "objective": _num(diag.get("objective")),
-                  "method_status": None if diag.get("status") is None else str(diag.get("status")),
-                  "estimate": json.dumps(estimate, sort_keys=True), "fit_wall_s": fit_wall}
+        common = {
+            "status": "ok",
+            "val_error": val_err,
+            "test_error": test_err,
+            "weight_error_max": test_w["max"],
+            "weight_error_rms": test_w["rms"],
+            "iterations": _num(diag.get("iterations")),
+            "objective": _num(diag.get("objective")),
+            "method_status": None if diag.get("status") is None else str(diag.get("status")),
+            "estimate": json.dumps(estimate, sort_keys=True),
+            "fit_wall_s": fit_wall,
+        }
         for r in rows:
             r.update(common)
             if r["evaluated_on"] == "test":
                 e_err, e_w = test_err, test_w
             else:
-                ev = generate_demos(system, profile, r["eval_Ts"], r["eval_N"], int(cell["D_test"]),
-                                    r["seed_eval"], noise)
+                ev = generate_demos(
+                    system, profile, r["eval_Ts"], r["eval_N"], int(cell["D_test"]), r["seed_eval"], noise
+                )
                 e_err, e_w = _scores(system, profile, ev, method.theta)
             r.update(eval_error=e_err, eval_weight_error_max=e_w["max"], eval_weight_error_rms=e_w["rms"])
     wall, finished = time.perf_counter() - t0, _now()
@@ -151,6 +221,7 @@ def execute_cell(cell: dict) -> list[dict]:
     started, t0 = _now(), time.perf_counter()
     try:
         return run_cell(cell)
-    except Exception as exc:   # noqa: BLE001 - a method may raise anything; record it
-        return failure_rows(cell, "failed", f"{type(exc).__name__}: {exc}", _tb.format_exc(),
-                            started, time.perf_counter() - t0)
+    except Exception as exc:  # noqa: BLE001 - a method may raise anything; record it
+        return failure_rows(
+            cell, "failed", f"{type(exc).__name__}: {exc}", _tb.format_exc(), started, time.perf_counter() - t0
+        )

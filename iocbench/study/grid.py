@@ -5,6 +5,7 @@ tuples of the same length. A plain key ``Ts = [0.1, 0.05]`` is the axis (("Ts",)
 a coupled key ``"Ts, N" = [[0.1, 60], [0.05, 120]]`` is (("Ts", "N"), [(0.1, 60), (0.05, 120)]):
 its parameters vary together. Pure functions; errors are ValueError naming the key and value.
 """
+
 from __future__ import annotations
 
 import itertools
@@ -35,13 +36,11 @@ def parse_axis(key: str, value: Any) -> Axis:
     if len(names) == 1:
         return names, [(v,) for v in values]
     if not isinstance(value, list):
-        raise ValueError(f"key {key!r}: value {value!r}: a coupled key needs a list of "
-                         f"[{', '.join(names)}] lists")
+        raise ValueError(f"key {key!r}: value {value!r}: a coupled key needs a list of [{', '.join(names)}] lists")
     points = []
     for v in values:
         if not isinstance(v, list) or len(v) != len(names):
-            raise ValueError(f"key {key!r}: value {v!r}: each point needs {len(names)} entries "
-                             f"({', '.join(names)})")
+            raise ValueError(f"key {key!r}: value {v!r}: each point needs {len(names)} entries ({', '.join(names)})")
         points.append(tuple(v))
     return names, points
 

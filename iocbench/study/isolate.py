@@ -7,14 +7,15 @@ backend drives several; :func:`run_isolated` (the Dask task) keeps one per Dask 
 subprocess rather than multiprocessing: Dask worker processes are daemonic and may not fork
 multiprocessing children, and a fresh interpreter does not re-import the caller's ``__main__``.
 """
+
 from __future__ import annotations
 
 import os
 import signal
 import subprocess
 import sys
-import time
 import threading
+import time
 from multiprocessing.connection import Connection, wait
 
 from iocbench.study.cell import _now, execute_cell, failure_rows
@@ -42,7 +43,7 @@ def timeout_reason(timeout) -> str:
 
 def worker_main(conn) -> None:
     """Loop of a persistent worker: receive a cell, send back its rows; None or EOF ends it."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent handles Ctrl-C and kills us
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and kills us
     while True:
         try:
             cell = conn.recv()
@@ -51,7 +52,7 @@ def worker_main(conn) -> None:
         if cell is None:
             return
         try:
-            conn.send("started")            # the parent's clock for --cell-timeout starts now
+            conn.send("started")  # the parent's clock for --cell-timeout starts now
         except (BrokenPipeError, OSError):
             return
         rows = execute_cell(cell)
@@ -90,9 +91,12 @@ class Worker:
     def __init__(self):
         p2c_r, p2c_w = os.pipe()
         c2p_r, c2p_w = os.pipe()
-        self.proc = subprocess.Popen([sys.executable, "-m", "iocbench.study.worker", str(p2c_r), str(c2p_w)],
-                                     pass_fds=(p2c_r, c2p_w), stdin=subprocess.DEVNULL,
-                                     env={**THREAD_ENV, **os.environ})
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "iocbench.study.worker", str(p2c_r), str(c2p_w)],
+            pass_fds=(p2c_r, c2p_w),
+            stdin=subprocess.DEVNULL,
+            env={**THREAD_ENV, **os.environ},
+        )
         os.close(p2c_r)
         os.close(c2p_w)
         self.conn = _Duplex(c2p_r, p2c_w)
@@ -116,7 +120,7 @@ class Worker:
         while self.conn.poll():
             try:
                 msg = self.conn.recv()
-            except (EOFError, OSError):    # the process died: its end of the pipe closed
+            except (EOFError, OSError):  # the process died: its end of the pipe closed
                 dead = True
                 break
             if isinstance(msg, str) and msg == "started":
@@ -182,7 +186,7 @@ def run_isolated(cell: dict, timeout: float | None = None) -> list[dict]:
         worker = _LOCAL.worker = Worker()
     try:
         worker.submit(cell, timeout)
-    except (BrokenPipeError, OSError):          # died while idle: start a fresh one
+    except (BrokenPipeError, OSError):  # died while idle: start a fresh one
         worker.close(kill=True)
         worker = _LOCAL.worker = Worker()
         worker.submit(cell, timeout)

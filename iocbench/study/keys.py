@@ -7,23 +7,49 @@
   parameters only (system, profile, Ts, N, seed, role), so every method of a study sees the same data
   and nothing depends on run order.
 """
+
 from __future__ import annotations
 
 import hashlib
 import inspect
 import json
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import iocbench
 
 # The code every cell's numbers depend on (relative to the iocbench package directory).
-CORE_FILES = ("system.py", "data.py", "discretize.py", "ocp.py", "generate.py", "kkt.py",
-              "metrics.py", "method.py", "plugins.py", "study/cell.py", "study/keys.py")
+CORE_FILES = (
+    "system.py",
+    "data.py",
+    "discretize.py",
+    "ocp.py",
+    "generate.py",
+    "kkt.py",
+    "metrics.py",
+    "method.py",
+    "plugins.py",
+    "study/cell.py",
+    "study/keys.py",
+)
 
 # The parameters that identify a cell (the columns a study varies).
-IDENTITY = ("system", "profile", "Ts", "N", "E", "D_train", "D_val", "D_test", "noise", "seed",
-            "method", "method_spec", "method_params", "evaluate")
+IDENTITY = (
+    "system",
+    "profile",
+    "Ts",
+    "N",
+    "E",
+    "D_train",
+    "D_val",
+    "D_test",
+    "noise",
+    "seed",
+    "method",
+    "method_spec",
+    "method_params",
+    "evaluate",
+)
 
 
 def _sha(obj) -> str:
@@ -35,7 +61,7 @@ def derive_seed(*parts) -> int:
     return int(_sha(list(parts))[:16], 16) >> 1
 
 
-@lru_cache(maxsize=None)
+@cache
 def core_hash() -> str:
     root = Path(iocbench.__file__).parent
     h = hashlib.sha256()
@@ -50,6 +76,7 @@ def file_hash(obj) -> str:
     """sha256 (16 hex) of the file defining a class or function (``None``: the profiles module)."""
     if obj is None:
         from iocbench.systems import profiles
+
         obj = profiles
     try:
         data = Path(inspect.getsourcefile(obj)).read_bytes()

@@ -3,6 +3,7 @@
 On a terminal the line is redrawn in place; otherwise a line is printed at most every ``every``
 seconds (and at the end), so logs stay short.
 """
+
 from __future__ import annotations
 
 import sys
@@ -34,8 +35,10 @@ class Progress:
         width = 20
         fill = int(width * done / self.total) if self.total else width
         bad = self.counts["failed"] + self.counts["timeout"]
-        return (f"{self.label} [{'#' * fill}{'.' * (width - fill)}] {done}/{self.total} done, "
-                f"{bad} failed, {self.total - done} remaining, elapsed {_hms(elapsed)}, ETA {eta}")
+        return (
+            f"{self.label} [{'#' * fill}{'.' * (width - fill)}] {done}/{self.total} done, "
+            f"{bad} failed, {self.total - done} remaining, elapsed {_hms(elapsed)}, ETA {eta}"
+        )
 
     def update(self, status: str) -> None:
         self.counts[status] += 1

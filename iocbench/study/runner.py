@@ -5,6 +5,7 @@ Resume rule: a cell is run when its content key has no stored result; a stored `
 ``skipped`` (a deterministic outcome of ``method.skip``) are final for that key. A failure is never
 stored as ``ok``.
 """
+
 from __future__ import annotations
 
 import os
@@ -41,9 +42,17 @@ def choose_backend(workers: int | None, scheduler: str | None) -> tuple[str, int
     return ("serial" if workers == 0 else "local"), workers
 
 
-def run_study(study, workers: int | None = None, scheduler: str | None = None,
-              cell_timeout: float | None = None, retry_failed: bool = False, force: bool = False,
-              root=None, progress: bool = True, stream=None) -> dict:
+def run_study(
+    study,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    cell_timeout: float | None = None,
+    retry_failed: bool = False,
+    force: bool = False,
+    root=None,
+    progress: bool = True,
+    stream=None,
+) -> dict:
     """Run the cells of ``study`` that need it; returns {"total", "run", "counts", "store"}."""
     stream = stream if stream is not None else sys.stderr
     if cell_timeout is not None and not cell_timeout > 0:
@@ -52,8 +61,11 @@ def run_study(study, workers: int | None = None, scheduler: str | None = None,
     store = Store(study.name, root)
     cells, todo, _ = plan(study, store, retry_failed, force)
     if backend == "serial" and cell_timeout is not None and progress:
-        print("warning: --workers 0 runs cells in this process; --cell-timeout cannot be enforced "
-              "and a crashing cell stops the run", file=stream)
+        print(
+            "warning: --workers 0 runs cells in this process; --cell-timeout cannot be enforced "
+            "and a crashing cell stops the run",
+            file=stream,
+        )
     if backend == "serial":
         gen = backends.serial(todo)
     elif backend == "local":
@@ -62,9 +74,12 @@ def run_study(study, workers: int | None = None, scheduler: str | None = None,
         gen = backends.dask(todo, scheduler, cell_timeout)
     bar = Progress(len(todo), f"{study.name} ({backend})", stream, enabled=progress)
     if progress:
-        print(f"{study.name}: {len(cells)} cells, {len(cells) - len(todo)} already stored, "
-              f"{len(todo)} to run on {backend}" + (f" x{workers}" if backend == "local" else ""),
-              file=stream, flush=True)
+        print(
+            f"{study.name}: {len(cells)} cells, {len(cells) - len(todo)} already stored, "
+            f"{len(todo)} to run on {backend}" + (f" x{workers}" if backend == "local" else ""),
+            file=stream,
+            flush=True,
+        )
     for cell, rows in gen:
         for r in rows:
             r["prov_backend"] = backend

@@ -30,6 +30,7 @@ Grid mode: the cartesian product of all axes x methods x method grids x seeds. A
 base point plus every axis varied alone (seeds and method grids stay full products).
 ``evaluate`` keys are ``Ts``, ``N`` or coupled ``"Ts, N"``; a missing one means "the training value".
 """
+
 from __future__ import annotations
 
 import json
@@ -93,11 +94,11 @@ def resolve_spec(spec: str, base_dir: Path) -> str:
 
 @dataclass
 class MethodEntry:
-    spec: str                  # as written in the file
-    resolved: str              # loadable spec (absolute path for file specs)
+    spec: str  # as written in the file
+    resolved: str  # loadable spec (absolute path for file specs)
     cls: type
     label: str
-    axes: list                 # grid.Axis over the method's parameters
+    axes: list  # grid.Axis over the method's parameters
 
 
 @dataclass
@@ -106,11 +107,11 @@ class Study:
     path: Path
     description: str
     mode: str
-    axes: list                                   # grid.Axis over AXES (canonical names)
-    base: dict                                   # ablation base: names tuple -> value tuple
+    axes: list  # grid.Axis over AXES (canonical names)
+    base: dict  # ablation base: names tuple -> value tuple
     seeds: list[int]
     methods: list[MethodEntry]
-    evaluate: list[dict]                         # [{"Ts": v|None, "N": v|None}, ...]
+    evaluate: list[dict]  # [{"Ts": v|None, "N": v|None}, ...]
     resolved: dict = field(default_factory=dict)  # system/profile spec -> loadable spec
 
     def points(self) -> list[dict]:
@@ -122,7 +123,7 @@ class Study:
         code_cache: dict = {}
         for point in self.points():
             for m in self.methods:
-                for mp in (grid.product(m.axes) if m.axes else [{}]):
+                for mp in grid.product(m.axes) if m.axes else [{}]:
                     params = json.loads(json.dumps({**m.cls.parameters, **mp}, default=_nojson))
                     E = point.get("E")
                     if "E" in m.cls.parameters:
@@ -132,10 +133,18 @@ class Study:
                     else:
                         E = None
                     for seed in self.seeds:
-                        cell = {"study": self.name, **{k: point.get(k) for k in AXES}, "E": E,
-                                "noise": float(point.get("noise", 0.0)), "Ts": float(point["Ts"]),
-                                "seed": seed, "method": m.cls.name, "method_spec": m.spec,
-                                "method_label": m.label, "method_params": params}
+                        cell = {
+                            "study": self.name,
+                            **{k: point.get(k) for k in AXES},
+                            "E": E,
+                            "noise": float(point.get("noise", 0.0)),
+                            "Ts": float(point["Ts"]),
+                            "seed": seed,
+                            "method": m.cls.name,
+                            "method_spec": m.spec,
+                            "method_label": m.label,
+                            "method_params": params,
+                        }
                         cell["evaluate"] = _eval_points(self.evaluate, cell["Ts"], cell["N"])
                         cell["_system"] = self.resolved[cell["system"]]
                         cell["_profile"] = self.resolved[cell["profile"]]
@@ -146,7 +155,8 @@ class Study:
                                 "method": plugins.source_hash(m.cls),
                                 "system": plugins.source_hash(plugins.system_class(ck[0])),
                                 "profile": keys.file_hash(plugins.get_profile(ck[1])),
-                                "core": keys.core_hash()}
+                                "core": keys.core_hash(),
+                            }
                         cell["code"] = code_cache[ck]
                         cell["cell_id"] = keys.cell_id(cell)
                         cell["key"] = keys.content_key(cell, cell["code"])
@@ -168,7 +178,7 @@ def _eval_points(evaluate: list[dict], Ts: float, N: int) -> list[list]:
     out = []
     for e in evaluate:
         pt = [float(Ts if e.get("Ts") is None else e["Ts"]), int(N if e.get("N") is None else e["N"])]
-        if pt not in out and pt != [float(Ts), int(N)]:   # the training point is row 0 already
+        if pt not in out and pt != [float(Ts), int(N)]:  # the training point is row 0 already
             out.append(pt)
     return out
 
@@ -185,8 +195,7 @@ def find_study(spec: str | Path) -> Path:
         return path
     if str(spec) in shipped():
         return shipped()[str(spec)]
-    raise StudyError(f"study {str(spec)!r}: no such file and not a shipped study; "
-                     f"shipped: {sorted(shipped())}")
+    raise StudyError(f"study {str(spec)!r}: no such file and not a shipped study; shipped: {sorted(shipped())}")
 
 
 def load_study(spec: str | Path) -> Study:
@@ -271,7 +280,7 @@ def parse_study(data: dict, path: Path) -> Study:
     # methods validate their hyperparameters in __init__ (no work there): try every combination
     for m in methods:
         e_values = [None] + sorted({p.get("E") for p in study.points()} - {None})
-        for mp in (grid.product(m.axes) if m.axes else [{}]):
+        for mp in grid.product(m.axes) if m.axes else [{}]:
             for E in e_values if "E" in m.cls.parameters else [None]:
                 params = {**mp, **({"E": E} if E is not None else {})}
                 try:
@@ -284,7 +293,7 @@ def parse_study(data: dict, path: Path) -> Study:
 def _parse_base(base, axes, mode, fail) -> dict:
     if mode != "ablation":
         if base is not None:
-            fail("base", base, "only allowed with mode = \"ablation\"")
+            fail("base", base, 'only allowed with mode = "ablation"')
         return {}
     if base is not None and not isinstance(base, dict):
         fail("base", base, "must be a table")
@@ -315,7 +324,7 @@ def _parse_evaluate(ev, fail) -> list[dict]:
     if ev is None:
         return []
     if not isinstance(ev, dict) or not ev:
-        fail("evaluate", ev, "must be a non-empty table with keys Ts, N or \"Ts, N\"")
+        fail("evaluate", ev, 'must be a non-empty table with keys Ts, N or "Ts, N"')
     axes = []
     for key, value in ev.items():
         try:
@@ -366,8 +375,11 @@ def _parse_methods(methods, base_dir, study_has_E, fail) -> list[MethodEntry]:
                 fail(f"methods[{i}] ({spec})", value, str(exc))
             for n in names:
                 if n not in cls.parameters:
-                    fail(f"methods[{i}].{key}", value,
-                         f"unknown parameter {n!r} of method {cls.name!r}; known: {sorted(cls.parameters)}")
+                    fail(
+                        f"methods[{i}].{key}",
+                        value,
+                        f"unknown parameter {n!r} of method {cls.name!r}; known: {sorted(cls.parameters)}",
+                    )
                 if n == "E" and study_has_E:
                     fail(f"methods[{i}].{key}", value, "E is a study axis here; give it at the top level only")
                 if n in covered:

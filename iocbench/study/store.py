@@ -7,6 +7,7 @@ made by :meth:`Store.compact`. A cell file is written to a hidden temp name, fsy
 visible (temp files are ignored and removed by ``compact``). Rewriting a cell (``--retry-failed``,
 ``--force``) replaces its file; a cell file wins over the compacted table.
 """
+
 from __future__ import annotations
 
 import os

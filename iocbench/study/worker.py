@@ -1,5 +1,6 @@
 """``python -m iocbench.study.worker RFD WFD``: a persistent cell worker on two inherited pipe fds
 (see :class:`iocbench.study.isolate.Worker`)."""
+
 from __future__ import annotations
 
 import sys
@@ -7,6 +8,7 @@ import sys
 
 def main(argv: list[str]) -> int:
     from iocbench.study.isolate import _Duplex, worker_main
+
     worker_main(_Duplex(int(argv[0]), int(argv[1])))
     return 0
 

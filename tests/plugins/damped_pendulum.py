@@ -5,6 +5,7 @@ explicit Euler discretisation. Features phi = ((theta - goal)^2, omega^2, tau^2)
 the pendulum to the angle ``goal`` [rad] rather than to the origin.
 Defaults: m = 1 kg, l = 1 m, g = 9.81 m/s^2, c = 0.3 1/s, goal = 0.4 rad.
 """
+
 import casadi as ca
 import numpy as np
 
@@ -26,12 +27,11 @@ class DampedPendulum(System):
 
     def dynamics(self, x, u):
         p = self.params
-        return ca.vertcat(x[1], -p["g"] / p["l"] * ca.sin(x[0]) - p["c"] * x[1]
-                          + u[0] / (p["m"] * p["l"] ** 2))
+        return ca.vertcat(x[1], -p["g"] / p["l"] * ca.sin(x[0]) - p["c"] * x[1] + u[0] / (p["m"] * p["l"] ** 2))
 
     def features(self, x, u):
         goal = ca.vertcat(self.params["goal"], 0.0)
-        return ca.vertcat((x - goal) ** 2, u ** 2)
+        return ca.vertcat((x - goal) ** 2, u**2)
 
 
 def ramp(t):

@@ -5,6 +5,7 @@ min ||A z + C lam - b|| (lam unconstrained in sign here: the test systems have n
 ``sleep`` [s] pads each fit (to have a run to kill mid-way). When IOCBENCH_TEST_MARKERS is set, every
 fit writes one marker file there (to count executions per cell).
 """
+
 import json
 import os
 import time
@@ -43,7 +44,7 @@ class ConstantLSQ(Method):
             AC = np.vstack([AC, np.sqrt(self.params["ridge"]) * np.eye(AC.shape[1])])
             b = np.r_[b, np.zeros(AC.shape[1])]
         sol = np.linalg.lstsq(AC, b, rcond=None)[0]
-        z = sol[:len(free)]
+        z = sol[: len(free)]
         theta = np.zeros(q)
         theta[k] = problem.normalization.value
         theta[free] = z

@@ -1,4 +1,5 @@
 """Misbehaving test methods: one raises, one hangs, one kills its own process (SIGKILL), one skips."""
+
 import os
 import signal
 import time

@@ -3,6 +3,7 @@
 Constant weights by plain (ridge-regularised) least squares over the projected KKT residual
 (paper eq. shortestpathoptiioc without bounds): the active-constraint multipliers are free of sign.
 """
+
 import time
 
 import numpy as np
@@ -27,7 +28,7 @@ class TinyLSQ(Method):
         AC = np.hstack([A, C])
         r = np.sqrt(self.params["ridge"]) * np.eye(AC.shape[1])
         z = np.linalg.lstsq(np.vstack([AC, r]), np.r_[b, np.zeros(AC.shape[1])], rcond=None)[0]
-        self.w_ = np.insert(z[:q - 1], j0, problem.normalization.value)
+        self.w_ = np.insert(z[: q - 1], j0, problem.normalization.value)
         return self._finish(problem, start)
 
     def theta(self, t):

@@ -1,4 +1,5 @@
 """Study texts shared by the run tests (local and Dask): loaded with iocbench.plugins.load_object."""
+
 from pathlib import Path
 
 PLUGINS = Path(__file__).resolve().parent
@@ -15,7 +16,7 @@ D_test = 2
 seeds = 3
 evaluate = {{N = [40]}}
 [[methods]]
-name = "{PLUGINS / 'lsq.py'}:ConstantLSQ"
+name = "{PLUGINS / "lsq.py"}:ConstantLSQ"
 sleep = 0.15
 """
 
@@ -31,12 +32,12 @@ D_val = 2
 D_test = 2
 seeds = 1
 [[methods]]
-name = "{PLUGINS / 'misbehave.py'}:Raises"
+name = "{PLUGINS / "misbehave.py"}:Raises"
 [[methods]]
-name = "{PLUGINS / 'misbehave.py'}:Hangs"
+name = "{PLUGINS / "misbehave.py"}:Hangs"
 [[methods]]
-name = "{PLUGINS / 'misbehave.py'}:SelfKill"
+name = "{PLUGINS / "misbehave.py"}:SelfKill"
 [[methods]]
-name = "{PLUGINS / 'lsq.py'}:ConstantLSQ"
+name = "{PLUGINS / "lsq.py"}:ConstantLSQ"
 ridge = [0.0, 0.1]
 """

@@ -1,4 +1,5 @@
 """A test method that takes E (so studies pass their E axis to it) and a validated parameter alpha."""
+
 import numpy as np
 
 from iocbench.method import Method

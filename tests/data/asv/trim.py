@@ -6,6 +6,7 @@ Keeps machine.json, the benchmarks listed in KEEP (with benchmarks.json entries 
 code) and at most the two newest result files per machine, so tests/test_perf.py reads asv's real
 format (NaN = skipped, null = failed) without depending on a local run.
 """
+
 import json
 import shutil
 import sys
@@ -34,8 +35,10 @@ def main(src: str, dst: str) -> None:
         out = dst / machine.name
         out.mkdir()
         shutil.copy(machine / "machine.json", out / "machine.json")
-        runs = sorted((p for p in machine.glob("*.json") if p.name != "machine.json"),
-                      key=lambda p: json.loads(p.read_text())["date"])[-2:]
+        runs = sorted(
+            (p for p in machine.glob("*.json") if p.name != "machine.json"),
+            key=lambda p: json.loads(p.read_text())["date"],
+        )[-2:]
         for run in runs:
             d = json.loads(run.read_text())
             d["results"] = {k: v for k, v in d["results"].items() if k in KEEP}
