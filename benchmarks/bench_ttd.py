@@ -10,7 +10,7 @@ projected out, ttd-ioc's default Ipopt form); ``ipopt-multipliers`` (the joint N
   held-out validation error (5 test demos), max relative weight error, wall seconds, and the
   speed-up t_solver / t_varpro for each Ipopt form (target >= 20, validation error ratio <= 1.05).
 - ``TTDBasisSize.time_fit``: varpro fit time over E on sys1 and sys2.
-- ``TTDInnerSolve.time_inner_solve``: the exact fixed-W inner solve (iocbench.ttd_varpro.inner_solve,
+- ``TTDInnerSolve.time_inner_solve``: the exact fixed-W inner solve (iocbench.methods.ttd_ioc.varpro.inner_solve,
   least squares at beta = 0 plus the envelope gradient) over N and D, for the slope against N*D.
 """
 
@@ -33,7 +33,7 @@ def _acceptance_params(solver: str, E: int = E_ACC) -> dict:
 
 
 def _problem(system_name="sys1", N=N_ACC, D=D_ACC):
-    from iocbench.method import Problem
+    from iocbench.problem import Problem
 
     return Problem.build(
         system(system_name), demos(system_name, N, D, SEED_TRAIN), demos(system_name, N, D_VAL, SEED_VAL)
@@ -142,10 +142,10 @@ class TTDInnerSolve:
 
     def setup(self, cache, system_name, N, D):
         try:
-            from iocbench import ttd_varpro
+            from iocbench.methods.ttd_ioc import varpro as ttd_varpro
         except ImportError as exc:
-            raise NotImplementedError(f"iocbench.ttd_varpro not available: {exc}") from None
-        from iocbench.method import Problem
+            raise NotImplementedError(f"iocbench.methods.ttd_ioc.varpro not available: {exc}") from None
+        from iocbench.problem import Problem
 
         problem = Problem.build(system(system_name), crop(cache[system_name], N, D))
         self.setup_ = ttd_varpro.TTDSetup.from_problem(problem, E_ACC)

@@ -6,12 +6,12 @@ KKT structure, metrics) -> methods -> studies -> faces (report, CLI).
 
 __version__ = "0.1.0"
 
-__all__ = ["load_estimate", "__version__"]
+__all__ = ["load_estimate", "save_estimate", "__version__"]
 
 
 def __getattr__(name):  # lazy: keep ``import iocbench`` cheap
-    if name == "load_estimate":
-        from iocbench.method import load_estimate
+    if name in ("load_estimate", "save_estimate"):
+        from iocbench import estimate
 
-        return load_estimate
+        return {"load_estimate": estimate.load, "save_estimate": estimate.save}[name]
     raise AttributeError(name)

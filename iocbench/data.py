@@ -88,3 +88,14 @@ class Demonstrations:
         if self.theta is not None:
             arrays.append((self.theta, other.theta))
         return same and all(a.shape == b.shape and np.array_equal(a, b) for a, b in arrays)
+
+
+def step_times(train, tol: float = 1e-9) -> np.ndarray:
+    """Stage times (N,) shared by every demo; ValueError if the demos' time grids differ."""
+    t = train.t[:, :-1]
+    if np.max(np.abs(t - t[:1])) > tol:
+        raise ValueError(
+            "demonstrations have different time grids; this method shares weights "
+            "by step index and needs one common grid"
+        )
+    return t[0].copy()

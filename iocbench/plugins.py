@@ -1,131 +1,266 @@
-"""Plugin discovery: systems (``systems/``), profiles (``systems/profiles.py``) and methods (``methods/``).
+"""Plugin discovery for methods, systems and profiles; no central list anywhere.
 
-No central list: every module of the plugin package is imported and scanned for subclasses of the
-contract class. A user plugin is named by path, ``path/to/file.py:ClassName`` (or a dotted module,
-``package.module:ClassName``).
+Where plugins come from, for each kind (``method``, ``system``, ``profile``):
+
+- the plugin folder (``methods/``, ``systems/``, ``systems/profiles/``, installed as
+  ``iocbench.methods`` / ``iocbench.systems`` / ``iocbench.systems.profiles``): a file per plugin (or
+  per profile family), or a package whose modules define it;
+- entry points of the groups ``iocbench.methods``, ``iocbench.systems``, ``iocbench.profiles``
+  (``name = "package.module:Attr"``), for plugins distributed as their own packages;
+- by path, ``path/to/file.py:Name``, or a dotted ``package.module:Name`` given by the user.
+
+Discovery is lazy: the names of methods and systems in the plugin folders are read from the source
+(a class with a literal ``name = "..."``), so listing them or fitting one method imports only that
+method's module. Every loaded object is checked to be a subclass of the kind's base class (or a
+Profile or callable, for profiles).
 """
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import importlib
+import importlib.metadata
 import importlib.util
 import inspect
-import pkgutil
 import sys
+from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
+from iocbench.method import Method
+from iocbench.pluginspec import USER_PREFIX, plugin_spec  # noqa: F401 - re-exported
+from iocbench.profile import Profile, as_callable
+from iocbench.system import System
+
+
+class PluginError(ValueError):
+    """A plugin that cannot be found, imported or is of the wrong kind; the message names it."""
+
+
+@dataclass(frozen=True)
+class Kind:
+    name: str  # "method", "system", "profile"
+    package: str  # the plugin folder's package
+    group: str  # entry-point group
+    base: type
+
+
+KINDS = {
+    "method": Kind("method", "iocbench.methods", "iocbench.methods", Method),
+    "system": Kind("system", "iocbench.systems", "iocbench.systems", System),
+    "profile": Kind("profile", "iocbench.systems.profiles", "iocbench.profiles", Profile),
+}
+#: packages inside a plugin folder that hold another kind's plugins
+_NESTED = {"iocbench.systems": {"profiles"}}
+
+
+# ---- loading one object ------------------------------------------------------------------------
+def _import_file(path: Path):
+    modname = USER_PREFIX + hashlib.sha1(str(path).encode()).hexdigest()[:12]
+    if modname not in sys.modules:
+        spec = importlib.util.spec_from_file_location(modname, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[modname] = module
+        try:
+            spec.loader.exec_module(module)
+        except BaseException:
+            del sys.modules[modname]
+            raise
+    return sys.modules[modname]
+
 
 def load_object(spec: str):
-    """Load ``file.py:Name`` or ``module:Name``; raise ValueError naming the spec on failure."""
+    """Load ``file.py:Name`` or ``module:Name``; PluginError naming the spec on any failure.
+
+    Importing the file or module runs its code: only call this for specs the user gave.
+    """
     if ":" not in spec:
-        raise ValueError(f"{spec!r} is not a plugin path; write path/to/file.py:ClassName")
+        raise PluginError(f"{spec!r} is not a plugin path; write path/to/file.py:ClassName")
     where, _, attr = spec.rpartition(":")
-    if where.endswith(".py"):
-        path = Path(where).expanduser().resolve()
-        if not path.is_file():
-            raise ValueError(f"plugin file {where!r} (from {spec!r}) does not exist")
-        modname = "iocbench_user_" + hashlib.sha1(str(path).encode()).hexdigest()[:12]
-        if modname not in sys.modules:
-            spec_ = importlib.util.spec_from_file_location(modname, path)
-            module = importlib.util.module_from_spec(spec_)
-            sys.modules[modname] = module
-            try:
-                spec_.loader.exec_module(module)
-            except Exception:
-                del sys.modules[modname]
-                raise
-        module = sys.modules[modname]
-    else:
-        module = importlib.import_module(where)
+    try:
+        if where.endswith(".py"):
+            path = Path(where).expanduser().resolve()
+            if not path.is_file():
+                raise PluginError(f"plugin file {where!r} (from {spec!r}) does not exist")
+            module = _import_file(path)
+        else:
+            module = importlib.import_module(where)
+    except PluginError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a plugin may raise anything on import
+        raise PluginError(f"plugin {spec!r} failed to import: {type(exc).__name__}: {exc}") from None
     if not hasattr(module, attr):
-        raise ValueError(f"{where!r} has no attribute {attr!r} (from {spec!r})")
+        raise PluginError(f"{where!r} has no attribute {attr!r} (from {spec!r})")
     return getattr(module, attr)
 
 
-def _scan(package: str, base: type) -> dict[str, type]:
+def check_kind(obj, kind: str, spec: str):
+    """``obj`` if it is a plugin of ``kind`` (a subclass of the base class; a Profile or callable),
+    else PluginError naming the spec."""
+    k = KINDS[kind]
+    if kind == "profile":
+        if isinstance(obj, Profile) or (callable(obj) and not isinstance(obj, type)):
+            return obj
+    elif isinstance(obj, type) and issubclass(obj, k.base) and obj is not k.base:
+        return obj
+    raise PluginError(f"{spec!r} is not a {kind} plugin (expected a subclass of {k.base.__module__}.{k.base.__name__})")
+
+
+# ---- the index: name -> where it lives -----------------------------------------------------------
+def _literal_name(node: ast.ClassDef) -> str | None:
+    for stmt in node.body:
+        targets = (
+            stmt.targets if isinstance(stmt, ast.Assign) else [stmt.target] if isinstance(stmt, ast.AnnAssign) else []
+        )
+        if any(isinstance(t, ast.Name) and t.id == "name" for t in targets):
+            value = getattr(stmt, "value", None)
+            if isinstance(value, ast.Constant) and isinstance(value.value, str) and value.value:
+                return value.value
+    return None
+
+
+def _source_classes(path: Path) -> list[tuple[str, str]]:
+    """(registry name, class name) of every top-level class with a literal ``name`` in a source file."""
+    try:
+        tree = ast.parse(path.read_bytes(), filename=str(path))
+    except (OSError, SyntaxError, ValueError):
+        return []
+    out = []
+    for node in tree.body:
+        if isinstance(node, ast.ClassDef) and node.bases:
+            name = _literal_name(node)
+            if name:
+                out.append((name, node.name))
+    return out
+
+
+def _folder_modules(package: str):
+    """(module name, path, is_package) of the plugin folder's modules, sorted, skipping ``_*``."""
     pkg = importlib.import_module(package)
-    found: dict[str, type] = {}
-    for info in sorted(pkgutil.iter_modules(pkg.__path__), key=lambda i: i.name):
-        if info.name.startswith("_"):
+    skip = _NESTED.get(package, set())
+    for root in pkg.__path__:
+        for path in sorted(Path(root).iterdir()):
+            stem = path.stem if path.suffix == ".py" else path.name
+            if stem.startswith(("_", ".")) or stem in skip:
+                continue
+            if path.suffix == ".py":
+                yield f"{package}.{stem}", path, False
+            elif (path / "__init__.py").is_file():
+                yield f"{package}.{stem}", path, True
+
+
+def _add(index: dict, name: str, where: str, kind: str) -> None:
+    if name in index and index[name] != where:
+        raise PluginError(f"two {kind} plugins named {name!r}: {index[name]} and {where}")
+    index[name] = where
+
+
+def _entry_points(kind: str) -> list:
+    return list(importlib.metadata.entry_points(group=KINDS[kind].group))
+
+
+@cache
+def index(kind: str) -> dict[str, str]:
+    """{registry name: "module:Attr"} of every discoverable plugin of ``kind``, mostly without imports
+    (profiles: their family modules are imported, they are tiny)."""
+    k = KINDS[kind]
+    out: dict[str, str] = {}
+    for modname, path, is_pkg in _folder_modules(k.package):
+        if kind == "profile":
+            module = importlib.import_module(modname)
+            for attr, obj in vars(module).items():
+                if isinstance(obj, Profile) and not attr.startswith("_"):
+                    _add(out, obj.name, f"{modname}:{attr}", kind)
             continue
-        module = importlib.import_module(f"{package}.{info.name}")
-        for _, obj in inspect.getmembers(module, inspect.isclass):
-            if (
-                issubclass(obj, base)
-                and obj is not base
-                and obj.__module__ == module.__name__
-                and not inspect.isabstract(obj)
-                and getattr(obj, "name", None)
-            ):
-                if obj.name in found:
-                    raise RuntimeError(f"two plugins named {obj.name!r}: {found[obj.name]} and {obj}")
-                found[obj.name] = obj
-    return found
+        files = sorted(path.rglob("*.py")) if is_pkg else [path]
+        for file in files:
+            sub = modname
+            if is_pkg:
+                rel = file.relative_to(path).with_suffix("").parts
+                sub = ".".join([modname, *[p for p in rel if p != "__init__"]])
+            for name, cls in _source_classes(file):
+                _add(out, name, f"{sub}:{cls}", kind)
+    for ep in _entry_points(kind):
+        _add(out, ep.name, ep.value, kind)
+    return out
 
 
 @cache
-def systems() -> dict[str, type]:
-    """All registered system classes by name."""
-    from iocbench.system import System
-
-    return _scan("iocbench.systems", System)
-
-
-@cache
-def methods() -> dict[str, type]:
-    """All registered method classes by name."""
-    from iocbench.method import Method
-
-    return _scan("iocbench.methods", Method)
+def _load_registered(kind: str, name: str):
+    where = index(kind)[name]
+    obj = check_kind(load_object(where), kind, where)
+    if kind != "profile" and obj.name != name:
+        raise PluginError(f"{kind} plugin {where!r} is registered as {name!r} but its name is {obj.name!r}")
+    return obj
 
 
-def _resolve(spec: str, registry: dict, kind: str):
-    if spec in registry:
-        return registry[spec]
+def registered(kind: str) -> dict:
+    """Every registered plugin of ``kind``, imported: {name: class (or Profile)}."""
+    return {name: _load_registered(kind, name) for name in sorted(index(kind))}
+
+
+def resolve(kind: str, spec):
+    """A plugin of ``kind`` from a registered name, a ``file.py:Name`` / ``module:Name`` spec, or the
+    object itself. PluginError (a ValueError) naming the spec and the registered names otherwise."""
+    if not isinstance(spec, str):
+        return check_kind(spec, kind, repr(spec))
+    if spec in index(kind):
+        return _load_registered(kind, spec)
     if ":" in spec:
-        return load_object(spec)
-    raise ValueError(f"unknown {kind} {spec!r}; registered: {sorted(registry)}; or give path/to/file.py:ClassName")
+        return check_kind(load_object(spec), kind, spec)
+    what = "Name" if kind == "profile" else "ClassName"
+    raise PluginError(f"unknown {kind} {spec!r}; registered: {sorted(index(kind))}; or give path/to/file.py:{what}")
 
 
-def system_class(spec: str) -> type:
-    return _resolve(spec, systems(), "system")
+# ---- the kinds, as the rest of the code uses them ----------------------------------------------
+def methods() -> dict[str, type]:
+    """All registered method classes by name (imports them)."""
+    return registered("method")
+
+
+def systems() -> dict[str, type]:
+    """All registered system classes by name (imports them)."""
+    return registered("system")
+
+
+def profiles() -> dict[str, Profile]:
+    """All registered profiles by name."""
+    return registered("profile")
+
+
+def method_class(spec) -> type:
+    return resolve("method", spec)
+
+
+def system_class(spec) -> type:
+    return resolve("system", spec)
 
 
 def get_system(spec, **params):
     """A configured system from a name, a ``file.py:Class`` spec, a class or an instance."""
-    from iocbench.system import System
-
     if isinstance(spec, System):
         return spec
-    cls = spec if isinstance(spec, type) else system_class(spec)
-    return cls(**params)
+    return system_class(spec)(**params)
 
 
-def method_class(spec: str) -> type:
-    return _resolve(spec, methods(), "method")
-
-
-def profiles() -> dict:
-    from iocbench.systems.profiles import PROFILES
-
-    return PROFILES
+def profile_object(spec):
+    """The Profile (or user callable) named by ``spec``."""
+    return resolve("profile", spec)
 
 
 def get_profile(spec):
-    """A profile callable of t (or None for ``constant``) from a name, ``file.py:func`` or a callable."""
-    if spec is None or callable(spec):
-        return spec
-    return _resolve(spec, profiles(), "profile")
+    """What the math takes: None for the constant profile (or None), else a callable of t [s]."""
+    if spec is None:
+        return None
+    return as_callable(profile_object(spec))
 
 
-def source_hash(obj) -> str:
-    """sha256 (first 16 hex) of the source file that defines ``obj`` (class or instance)."""
-    cls = obj if isinstance(obj, type) else type(obj)
+def source_file(obj) -> Path | None:
+    """The file defining a plugin class, function or Profile (None if it has no file)."""
+    target = getattr(obj, "fn", None) or obj
+    target = target if isinstance(target, type) or inspect.isfunction(target) else type(target)
     try:
-        src = inspect.getsourcefile(cls)
-        data = Path(src).read_bytes()
+        return Path(inspect.getsourcefile(target)).resolve()
     except (TypeError, OSError):
-        data = repr(cls).encode()
-    return hashlib.sha256(data).hexdigest()[:16]
+        return None

@@ -16,6 +16,8 @@ from typing import Any, ClassVar
 import casadi as ca
 import numpy as np
 
+from iocbench.pluginspec import plugin_spec
+
 
 class System:
     """Base class of every system. Physical parameters are constructor keyword arguments.
@@ -130,7 +132,7 @@ class System:
         t = np.asarray(t, dtype=float).reshape(-1)
         base = np.array([self.weights[w] for w in self.weight_names], dtype=float)
         theta = np.tile(base, (t.size, 1))
-        if profile is not None and self.varying is not None:
+        if profile is not None and not getattr(profile, "constant", False) and self.varying is not None:
             theta[:, self.weight_names.index(self.varying)] = np.broadcast_to(profile(t), t.shape)
         return theta
 
@@ -139,6 +141,7 @@ class System:
         return {
             "name": self.name,
             "class": f"{type(self).__module__}.{type(self).__qualname__}",
+            "class_spec": plugin_spec(type(self)),
             "states": dict(zip(self.state_names, self.state_units)),
             "inputs": dict(zip(self.input_names, self.input_units)),
             "parameters": dict(self.params),

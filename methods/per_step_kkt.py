@@ -22,20 +22,10 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from iocbench.methods.spioc import bounded_lstsq, check_bool
 
-from iocbench.method import Method
-
-
-def step_times(train, tol: float = 1e-9) -> np.ndarray:
-    """Stage times (N,) shared by every demo; ValueError if the demos' time grids differ."""
-    t = train.t[:, :-1]
-    if np.max(np.abs(t - t[:1])) > tol:
-        raise ValueError(
-            "demonstrations have different time grids; this method shares weights "
-            "by step index and needs one common grid"
-        )
-    return t[0].copy()
+from iocbench.data import step_times
+from iocbench.lstsq import bounded_lstsq
+from iocbench.method import Method, check_bool
 
 
 def fill_unidentified(theta: np.ndarray, known: np.ndarray) -> np.ndarray:
@@ -83,6 +73,7 @@ class PerStepKKT(Method):
     """Free weights per step index, optionally smoothed (Englert et al. 2017)."""
 
     name = "per-step-kkt"
+    label, color, marker = "per-step KKT", "tab:green", "^"
     parameters = {"smooth": 0.0, "nonneg": True}
     extension = "linear interpolation between the training instants; the first/last values are held before/after them"
     invalid_parameters = [{"smooth": -1.0}, {"smooth": "much"}, {"nonneg": "no"}]

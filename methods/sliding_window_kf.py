@@ -27,12 +27,10 @@ import time
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
-from iocbench.methods.per_step_kkt import step_times
-from iocbench.methods.spioc import check_bool
 
-from iocbench.data import Demonstrations
+from iocbench.data import Demonstrations, step_times
 from iocbench.kkt import build_kkt
-from iocbench.method import Method
+from iocbench.method import Method, check_bool
 
 
 def window_starts(N: int, window: int, stride: int) -> np.ndarray:
@@ -73,6 +71,7 @@ class SlidingWindowKF(Method):
     """Kalman-filtered constant-per-window weights (the paper's sliding-window baseline)."""
 
     name = "sliding-window-kf"
+    label, color, marker = "sliding-window KF", "tab:red", "D"
     parameters = {
         "window": 20,
         "stride": None,

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from iocbench.generate import generate_demos
-from iocbench.method import Problem
+from iocbench.methods.ttd_ioc.varpro import TTDSetup, inner_solve
 from iocbench.ocp import ipopt_solver, lq_solver
 from iocbench.plugins import get_profile, get_system
-from iocbench.ttd_varpro import TTDSetup, inner_solve
+from iocbench.problem import Problem
 
 N, TS = 60, 0.1
 

@@ -159,35 +159,41 @@ def test_parse_value():
 
 
 def test_path_method_and_path_system_in_new_processes(tmp_path):
-    """A method and a system given by file path: fit and score in separate processes."""
-    system = get_system(PENDULUM)
+    """A method and a system given by file path: fit and score in separate processes; the estimate
+    stores the system file's path and hash, so score needs no --system while the file exists."""
+    import shutil
+
+    pend = tmp_path / "pend.py"
+    shutil.copyfile(PENDULUM.rpartition(":")[0], pend)
+    spec = f"{pend}:DampedPendulum"
+    system = get_system(spec)
     demos = generate_demos(system, None, 0.1, 20, 5, seed=0)
     save_demos(demos.subset(slice(0, 3)), tmp_path / "train.npz")
     save_demos(demos.subset(slice(3, 5)), tmp_path / "val.npz")
     cli = [sys.executable, "-m", "iocbench.cli"]
     out = tmp_path / "est.json"
-    fit = subprocess.run(
-        cli + ["fit", "--method", TINY, "--system", PENDULUM, "--data", str(tmp_path / "train.npz"), "--out", str(out)],
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-    )
+
+    def run(*args):
+        return subprocess.run(cli + list(args), capture_output=True, text=True, cwd=tmp_path)
+
+    fit = run("fit", "--method", TINY, "--system", spec, "--data", str(tmp_path / "train.npz"), "--out", str(out))
     assert fit.returncode == 0, fit.stderr
-    assert json.loads(out.read_text())["method_class"] == TINY
-    score = subprocess.run(
-        cli + ["score", "--estimate", str(out), "--data", str(tmp_path / "val.npz"), "--system", PENDULUM, "--json"],
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-    )
+    stored = json.loads(out.read_text())
+    assert stored["method_class"] == TINY and stored["system"]["class_spec"] == spec
+    score = run("score", "--estimate", str(out), "--data", str(tmp_path / "val.npz"), "--system", spec, "--json")
     assert score.returncode == 0, score.stderr
     assert json.loads(score.stdout)["weight_error"]["max"] < 1e-6
-    # without --system the file-defined system cannot be rebuilt: one clear error line
-    nosys = subprocess.run(
-        cli + ["score", "--estimate", str(out), "--data", str(tmp_path / "val.npz")],
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-    )
-    assert nosys.returncode == 2 and "give the system explicitly" in nosys.stderr
-    assert "Traceback" not in nosys.stderr
+    # without --system: rebuilt from the stored file path
+    nosys = run("score", "--estimate", str(out), "--data", str(tmp_path / "val.npz"), "--json")
+    assert nosys.returncode == 0, nosys.stderr
+    assert json.loads(nosys.stdout)["weight_error"]["max"] < 1e-6 and nosys.stderr == ""
+    # the file changed since the fit: still rebuilt, with a one-line warning
+    pend.write_text(pend.read_text() + "\n# edited\n")
+    changed = run("score", "--estimate", str(out), "--data", str(tmp_path / "val.npz"))
+    assert changed.returncode == 0 and "changed since the estimate was made" in changed.stderr
+    assert len(changed.stderr.strip().splitlines()) == 1
+    # the file is gone: one clear error line
+    pend.unlink()
+    gone = run("score", "--estimate", str(out), "--data", str(tmp_path / "val.npz"))
+    assert gone.returncode == 2 and "give the system explicitly" in gone.stderr
+    assert "Traceback" not in gone.stderr and len(gone.stderr.strip().splitlines()) == 1

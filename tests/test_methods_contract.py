@@ -10,10 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from iocbench import load_estimate
+from iocbench import load_estimate, save_estimate
+from iocbench.estimate import to_dict
 from iocbench.generate import generate_demos
-from iocbench.method import Method, Problem
+from iocbench.method import Method
 from iocbench.plugins import get_profile, get_system, method_class, methods
+from iocbench.problem import Problem
 
 TINY = f"{Path(__file__).parent / 'plugins' / 'tiny_method.py'}:TinyLSQ"
 SPECS = [pytest.param(m, id=m) for m in sorted(methods())] + [pytest.param(TINY, id="tiny-lsq-by-path")]
@@ -106,12 +108,12 @@ def test_fit_and_theta_shape(spec, tiny, fitted):
 def test_json_round_trip(spec, fitted, tmp_path):
     est = fitted(spec)
     path = tmp_path / "estimate.json"
-    est.to_json(path)
+    save_estimate(est, path)
     back = load_estimate(path)
     assert type(back).__name__ == type(est).__name__ and back.params == est.params
     np.testing.assert_array_equal(back.theta(T_ANY), est.theta(T_ANY))
     np.testing.assert_array_equal(back.theta(est.theta_t_), est.theta_)
-    d = back.to_dict()
+    d = to_dict(back)
     for key in (
         "method",
         "parameters",
@@ -125,7 +127,7 @@ def test_json_round_trip(spec, fitted, tmp_path):
         "extension",
     ):
         assert key in d
-    assert d["theta"] == est.to_dict()["theta"]
+    assert d["theta"] == to_dict(est)["theta"]
 
 
 @pytest.fixture(scope="module")
@@ -152,12 +154,12 @@ def test_estimate_json_is_strict_json_and_keeps_half_open_boxes(tmp_path):
     """Unbounded box entries are written as null (no Infinity) and rebuilt as +-inf."""
     import json
 
-    from iocbench.method import system_from_description
+    from iocbench.estimate import system_from_description
 
     system = get_system("sys1", u_low=[-0.4, -np.inf, -0.4])
     demos = generate_demos(system, get_profile("constant"), 0.1, 20, 3, seed=0)
     est = method_class("spioc")().fit(Problem.build(system, demos))
-    est.to_json(tmp_path / "e.json")
+    save_estimate(est, tmp_path / "e.json")
 
     def reject(name):
         raise ValueError(f"non-standard JSON constant {name}")
@@ -179,9 +181,9 @@ def test_estimate_carries_provenance_through_a_round_trip(tmp_path):
 
     system = get_system("spring1")
     est = method_class("spioc")().fit(Problem.build(system, generate_demos(system, None, 0.1, 20, 3, seed=0)))
-    est.to_json(tmp_path / "e.json")
+    save_estimate(est, tmp_path / "e.json")
     prov = json.loads((tmp_path / "e.json").read_text())["provenance"]
     assert prov["iocbench"] == iocbench.__version__ and prov["casadi"] == casadi.__version__
     assert {"git_commit", "git_dirty", "python", "numpy", "machine"} <= set(prov)
-    load_estimate(tmp_path / "e.json").to_json(tmp_path / "again.json")
+    save_estimate(load_estimate(tmp_path / "e.json"), tmp_path / "again.json")
     assert json.loads((tmp_path / "again.json").read_text())["provenance"] == prov

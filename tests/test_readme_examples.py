@@ -15,8 +15,8 @@ import pytest
 from iocbench import load_estimate
 from iocbench.cli import main
 from iocbench.generate import generate_demos
-from iocbench.method import Problem
 from iocbench.plugins import get_profile, get_system, method_class
+from iocbench.problem import Problem
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 BLOCK = re.compile(r"```(python|bash)\n(.*?)```", re.S)

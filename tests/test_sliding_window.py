@@ -9,13 +9,13 @@ over seeds 0..2 alone 1.9e-5, 2.7e-2, 3.8e-2, 5.6e-2, 8.5e-2; over seeds 3..5 no
 
 import numpy as np
 import pytest
-from iocbench.methods.sliding_window_kf import SlidingWindowKF, window_starts
-from iocbench.methods.spioc import SpIOC
 
 from iocbench.generate import generate_demos
-from iocbench.method import Problem
+from iocbench.methods.sliding_window_kf import SlidingWindowKF, window_starts
+from iocbench.methods.spioc import SpIOC
 from iocbench.metrics import weight_error
 from iocbench.plugins import get_profile, get_system
+from iocbench.problem import Problem
 
 TS, N = 0.1, 60
 SEEDS = range(6)

@@ -6,13 +6,14 @@ Measured (10 demos, Ts = 0.1, N = 60, noise-free): max relative weight error 3.3
 
 import numpy as np
 import pytest
-from iocbench.methods.spioc import SpIOC, bounded_lstsq
 from scipy.optimize import lsq_linear
 
 from iocbench.generate import generate_demos
-from iocbench.method import Normalization, Problem
+from iocbench.lstsq import bounded_lstsq
+from iocbench.methods.spioc import SpIOC
 from iocbench.metrics import weight_error
 from iocbench.plugins import get_system
+from iocbench.problem import Normalization, Problem
 
 TS, N = 0.1, 60
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from iocbench.method import estimate_from_dict
+from iocbench.estimate import from_dict as estimate_from_dict
 from iocbench.study import keys
 from iocbench.study.cell import execute_cell, run_cell
 from iocbench.study.spec import load_study

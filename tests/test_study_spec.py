@@ -40,7 +40,7 @@ def test_cartesian_product_and_method_grid(tmp_path):
     assert {c["method_params"]["ridge"] for c in cells} == {0.0, 0.5}
     assert {(c["profile"], c["N"]) for c in cells} == {(p, n) for p in ("nonlin1", "constant") for n in (20, 40)}
     assert len({c["key"] for c in cells}) == len(cells) and len({c["cell_id"] for c in cells}) == len(cells)
-    assert all(c["E"] is None for c in cells)  # ConstantLSQ takes no E
+    assert all("E" not in c["method_params"] for c in cells)  # ConstantLSQ takes no E
     assert load_study(write(tmp_path, VALID, "again.toml")).cells()[3]["key"] == cells[3]["key"]
 
 
@@ -79,7 +79,7 @@ def test_E_goes_to_methods_that_take_it_and_evaluate_points(tmp_path):
     withe = [c for c in cells if c["method"] == "test_withe"]
     assert len(lsq) == 2 * 2 * 2  # E collapses for a method without E
     assert len(withe) == 2 * 2 * 2 * 2
-    assert {(c["E"], c["method_params"]["E"]) for c in withe} == {(1, 1), (3, 3)}
+    assert {c["method_params"]["E"] for c in withe} == {1, 3}
     assert withe[0]["method_params"]["omega"] == [0.5, 2.5]
     by_n = {c["N"]: c["evaluate"] for c in lsq}
     assert by_n[20] == [[0.05, 20]]  # (0.1, 20) is the training point: row 0

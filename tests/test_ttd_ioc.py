@@ -9,12 +9,12 @@ tests/test_bench_ttd.py.
 import numpy as np
 import pytest
 
-from iocbench import load_estimate, trig
+from iocbench import load_estimate, save_estimate, trig
 from iocbench.generate import generate_demos
-from iocbench.method import Problem
+from iocbench.methods.ttd_ioc.varpro import TTDSetup, inner_solve
 from iocbench.metrics import validation_error, weight_error
 from iocbench.plugins import get_profile, get_system, method_class
-from iocbench.ttd_varpro import TTDSetup, inner_solve
+from iocbench.problem import Problem
 
 TTD = method_class("ttd-ioc")
 NEAR = {"omega_i": 1.5, "omega_f": 2.5, "omega_s": 1.0}  # one Ipopt start near W = (2, 3)
@@ -226,7 +226,7 @@ def test_other_basis_sizes_and_json_round_trip(E, tmp_path):
     est = TTD(E=E).fit(prob)
     assert est.frequencies_.shape == (E,) and est.A_.shape == (2 * E + 1, prob.system.q)
     assert np.all(np.diff(est.frequencies_) >= 0)
-    est.to_json(tmp_path / "e.json")
+    save_estimate(est, tmp_path / "e.json")
     back = load_estimate(tmp_path / "e.json")
     t = np.linspace(-1, 20, 7)
     np.testing.assert_array_equal(back.theta(t), est.theta(t))
@@ -245,7 +245,7 @@ def test_rejected_hyperparameters_name_parameter_and_value(bad):
 
 def test_fit_prints_nothing_to_stdout(capsys):
     """qpOASES' licence banner (printed whenever a CasADi qpOASES solver is built) is swallowed."""
-    from iocbench import ttd_varpro
+    from iocbench.methods.ttd_ioc import varpro as ttd_varpro
 
     ttd_varpro._QP_CACHE.clear()
     TTD(beta_i=0.01, beta_f=0.01).fit(problem())

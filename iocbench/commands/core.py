@@ -88,12 +88,11 @@ def cmd_systems(args) -> int:
 
 def cmd_profiles(args) -> int:
     from iocbench.plugins import profiles
-    from iocbench.systems.profiles import FORMULAS
 
     rows = []
-    for name, fn in profiles().items():
-        doc = (fn.__doc__ or "").strip().splitlines()[0] if fn is not None and fn.__doc__ else ""
-        rows.append({"name": name, "formula": FORMULAS.get(name, doc), "doc": doc})
+    for name, prof in profiles().items():
+        doc = (prof.__doc__ or "").strip().splitlines()[0] if prof.__doc__ else ""
+        rows.append({"name": name, "formula": prof.formula, "doc": doc})
     if args.json:
         print(json.dumps(rows, indent=2))
     else:

@@ -141,8 +141,8 @@ def cmd_fit(args) -> int:
     from pathlib import Path
 
     from iocbench.demofiles import load_demos
-    from iocbench.method import Normalization, Problem
     from iocbench.plugins import method_class
+    from iocbench.problem import Normalization, Problem
 
     out = Path(args.out)
     if out.suffix.lower() != ".json":
@@ -162,7 +162,10 @@ def cmd_fit(args) -> int:
     except RuntimeError as exc:  # a solver failure: one line, no estimate
         print(f"iocbench fit: method {method.name!r} failed: {exc}", file=sys.stderr)
         return 1
-    method.to_json(out)
+    from iocbench.estimate import check_finite, save
+
+    check_finite(method)
+    save(method, out)
     diag = method.diagnostics_
     line = (
         f"wrote {out}: {method.name} on {system.name}, {train.D} demos, N={train.N}, "
@@ -194,7 +197,8 @@ def score(est, system, demos) -> dict:
 
 def cmd_score(args) -> int:
     from iocbench.demofiles import load_demos
-    from iocbench.method import load_estimate, system_from_description
+    from iocbench.estimate import load as load_estimate
+    from iocbench.estimate import system_from_description
 
     est = load_estimate(args.estimate)
     system = _system(args.system, args.system_param) if args.system else system_from_description(est.system_)

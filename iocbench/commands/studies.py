@@ -18,7 +18,6 @@ SHOW = [
     "profile",
     "Ts",
     "N",
-    "E",
     "D_train",
     "noise",
     "seed",
@@ -94,7 +93,6 @@ def cmd_run(args) -> int:
             "profile",
             "Ts",
             "N",
-            "E",
             "D_train",
             "D_val",
             "D_test",
@@ -161,7 +159,10 @@ def cmd_results(args) -> int:
         print(f"{study.name}: no stored results under {Store(study.name, args.results).dir}")
         return 0
     with pd.option_context("display.max_rows", None, "display.width", 250, "display.precision", 4):
-        print(df[[c for c in SHOW if c in df.columns]].to_string(index=False))
+        varied = [c for c in df.columns if c.startswith("param_") and df[c].astype(str).nunique() > 1]
+        shown = [c for c in SHOW if c in df.columns]
+        shown[shown.index("method_label") + 1 : shown.index("method_label") + 1] = varied
+        print(df[shown].to_string(index=False))
     counts = df.drop_duplicates("key")["status"].value_counts().to_dict()
     n_cells = len(study.cells())
     print(f"{study.name}: {df['key'].nunique()} of {n_cells} cells stored, {len(df)} rows; {counts}")

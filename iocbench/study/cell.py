@@ -10,7 +10,7 @@ Ts/N). Every row carries all parameters, the cell metrics and the eval metrics o
     weight_error_max/_rms     |Theta_hat - Theta| at the test demos' stage times, relative to max |Theta|
     eval_error, eval_weight_error_max/_rms   the same on that row's evaluation demos
     fit_wall_s [s], iterations, objective, method_status (from method.diagnostics_)
-    estimate                  method.to_dict() as JSON (diagnostics' wall_s removed: it is fit_wall_s;
+    estimate                  the estimate dict as JSON (diagnostics' wall_s removed: it is fit_wall_s;
                               provenance removed: the row's prov_* columns carry it)
 
 Noise (if any) is applied to all demonstrations (they are what one observes); weight errors compare
@@ -29,9 +29,10 @@ import traceback as _tb
 import numpy as np
 
 from iocbench import plugins
+from iocbench.estimate import check_finite, to_dict
 from iocbench.generate import generate_demos
-from iocbench.method import Problem
 from iocbench.metrics import validation_error, weight_error
+from iocbench.problem import Problem
 from iocbench.study.keys import derive_seed
 from iocbench.study.provenance import provenance
 
@@ -81,7 +82,6 @@ def base_rows(cell: dict) -> list[dict]:
         "profile": cell["profile"],
         "Ts": float(cell["Ts"]),
         "N": int(cell["N"]),
-        "E": cell["E"],
         "D_train": int(cell["D_train"]),
         "D_val": int(cell["D_val"]),
         "D_test": int(cell["D_test"]),
@@ -89,6 +89,8 @@ def base_rows(cell: dict) -> list[dict]:
         "seed": int(cell["seed"]),
         "method": cell["method"],
         "method_label": cell["method_label"],
+        "method_color": cell.get("method_color"),
+        "method_marker": cell.get("method_marker"),
         "method_spec": cell["method_spec"],
         "method_params": json.dumps(cell["method_params"], sort_keys=True),
         **{f"param_{k}": _scalar(v) for k, v in sorted(cell["method_params"].items())},
@@ -176,7 +178,8 @@ def run_cell(cell: dict) -> list[dict]:
         method.fit(problem)
         fit_wall = time.perf_counter() - f0
         diag = dict(getattr(method, "diagnostics_", {}) or {})
-        estimate = method.to_dict()
+        check_finite(method)
+        estimate = to_dict(method)
         estimate["diagnostics"].pop("wall_s", None)
         estimate.pop("provenance", None)  # the row's prov_* columns carry it
         val_err, _ = _scores(system, profile, demos["val"], method.theta)

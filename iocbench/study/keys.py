@@ -1,8 +1,10 @@
 """Identities of a cell: derived seeds, the parameter id and the content key.
 
 - ``cell_id``: sha256 of the cell's parameters (what the grid point *is*), stable across code edits.
-- ``key``: sha256 of the parameters, the seed and the source hashes of the method, system and profile
-  code and of the core package (``CORE_FILES``): a result is reused only when all of these match.
+- ``key``: sha256 of the parameters, the seed, the source of every project module the cell's code can
+  import (the static import closure of the cell runner, the method, the system and the profile:
+  :mod:`iocbench.modules`) and the versions of the numerical packages. A result is reused only when
+  all of these match, so editing any file a cell imports, or upgrading numpy, reruns that cell.
 - ``derive_seed(*parts)``: a 63-bit seed from a hash of ``parts``; demonstrations use the data
   parameters only (system, profile, Ts, N, seed, role), so every method of a study sees the same data
   and nothing depends on run order.
@@ -11,27 +13,10 @@
 from __future__ import annotations
 
 import hashlib
-import inspect
 import json
 from functools import cache
-from pathlib import Path
 
-import iocbench
-
-# The code every cell's numbers depend on (relative to the iocbench package directory).
-CORE_FILES = (
-    "system.py",
-    "data.py",
-    "discretize.py",
-    "ocp.py",
-    "generate.py",
-    "kkt.py",
-    "metrics.py",
-    "method.py",
-    "plugins.py",
-    "study/cell.py",
-    "study/keys.py",
-)
+from iocbench import modules, plugins
 
 # The parameters that identify a cell (the columns a study varies).
 IDENTITY = (
@@ -39,7 +24,6 @@ IDENTITY = (
     "profile",
     "Ts",
     "N",
-    "E",
     "D_train",
     "D_val",
     "D_test",
@@ -50,6 +34,8 @@ IDENTITY = (
     "method_params",
     "evaluate",
 )
+#: the module that runs a cell; its closure holds the shared machinery every cell uses
+RUNNER = "iocbench.study.cell"
 
 
 def _sha(obj) -> str:
@@ -61,28 +47,23 @@ def derive_seed(*parts) -> int:
     return int(_sha(list(parts))[:16], 16) >> 1
 
 
+def _where(kind: str, spec: str) -> str:
+    return plugins.index(kind).get(spec, spec)
+
+
 @cache
-def core_hash() -> str:
-    root = Path(iocbench.__file__).parent
-    h = hashlib.sha256()
-    for rel in CORE_FILES:
-        path = root / rel
-        h.update(rel.encode())
-        h.update(path.read_bytes() if path.is_file() else b"<missing>")
-    return h.hexdigest()[:16]
+def code_hashes(method: str, system: str, profile: str) -> dict:
+    """{"runner", "method", "system", "profile", "versions"} hashes for resolved plugin specs.
 
-
-def file_hash(obj) -> str:
-    """sha256 (16 hex) of the file defining a class or function (``None``: the profiles module)."""
-    if obj is None:
-        from iocbench.systems import profiles
-
-        obj = profiles
-    try:
-        data = Path(inspect.getsourcefile(obj)).read_bytes()
-    except (TypeError, OSError):
-        data = repr(obj).encode()
-    return hashlib.sha256(data).hexdigest()[:16]
+    Each plugin hash covers its module's import closure minus the runner's (so a shared-module edit
+    shows once, in ``runner``, and every cell's key changes with it).
+    """
+    runner = modules.closure(RUNNER)
+    out = {"runner": modules.digest(runner)}
+    for kind, spec in (("method", method), ("system", system), ("profile", profile)):
+        out[kind] = modules.digest(modules.spec_closure(_where(kind, spec)) - runner)
+    out["versions"] = _sha(modules.package_versions())[:16]
+    return out
 
 
 def cell_id(cell: dict) -> str:
@@ -90,5 +71,5 @@ def cell_id(cell: dict) -> str:
 
 
 def content_key(cell: dict, code: dict) -> str:
-    """``code``: {"method", "system", "profile", "core"} source hashes."""
+    """``code``: the hashes of :func:`code_hashes`."""
     return _sha({"params": {k: cell.get(k) for k in IDENTITY}, "code": code})[:24]

@@ -9,7 +9,6 @@ A study is a TOML file (shipped ones live in ``iocbench/studies/*.toml``)::
     profiles = ["nonlin1", "constant"] # names or path/to/file.py:function
     Ts = 0.1                           # [s]; a scalar or a list of values
     N = [20, 40]                       # horizon (steps), >= 2
-    E = [1, 2]                         # optional; passed to methods whose parameters have E
     D_train = 3                        # numbers of training / validation / test demonstrations
     D_val = 2
     D_test = 2
@@ -22,12 +21,15 @@ A study is a TOML file (shipped ones live in ``iocbench/studies/*.toml``)::
     N = 20
 
     [[methods]]                        # one table per method (or methods = ["spioc", ...])
-    name = "spioc"                     # name or path/to/file.py:Class (relative to this file)
-    label = "spIOC"                    # optional display label
-    some_param = [1, 2]                # a list is a grid axis; a list-valued parameter: [[1, 2]]
+    name = "ttd-ioc"                   # name or path/to/file.py:Class (relative to this file)
+    label = "TTD-IOC"                  # optional: display label, colour and marker (default:
+    color = "tab:blue"                 #   the method's own); one method has one look everywhere
+    marker = "o"
+    E = [1, 2]                         # any parameter: a list is a grid axis; a list-valued one: [[1, 2]]
 
 Grid mode: the cartesian product of all axes x methods x method grids x seeds. Ablation mode: the
-base point plus every axis varied alone (seeds and method grids stay full products).
+base point plus every axis varied alone, method parameters included (their base is the method's
+default); seeds stay full products.
 ``evaluate`` keys are ``Ts``, ``N`` or coupled ``"Ts, N"``; a missing one means "the training value".
 """
 
@@ -45,11 +47,13 @@ from iocbench.study import grid, keys
 
 SHIPPED_DIR = Path(__file__).resolve().parent.parent / "studies"
 
-AXES = ("system", "profile", "Ts", "N", "E", "D_train", "D_val", "D_test", "noise")
+AXES = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test", "noise")
 ALIASES = {"systems": "system", "profiles": "profile"}
 REQUIRED = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test")
 TOP_KEYS = {"name", "description", "mode", "seeds", "methods", "evaluate", "base"}
 MODES = ("grid", "ablation")
+#: display keys of a method block (not parameters)
+STYLE = ("label", "color", "marker")
 
 
 class StudyError(ValueError):
@@ -72,8 +76,6 @@ def check_value(name: str, v) -> str | None:
         return None if _is_num(v) and v > 0 else "must be a number > 0 [s]"
     if name == "N":
         return None if _is_int(v) and v >= 2 else "must be an integer >= 2"
-    if name == "E":
-        return None if _is_int(v) and v >= 1 else "must be an integer >= 1"
     if name in ("D_train", "D_val", "D_test"):
         return None if _is_int(v) and v >= 1 else "must be an integer >= 1"
     if name == "noise":
@@ -99,6 +101,17 @@ class MethodEntry:
     cls: type
     label: str
     axes: list  # grid.Axis over the method's parameters
+    color: str | None = None
+    marker: str | None = None
+
+    def points(self, ablate: bool) -> list[dict]:
+        """The method's parameter grid: a full product, or one-at-a-time around its defaults."""
+        if not self.axes:
+            return [{}]
+        if not ablate:
+            return grid.product(self.axes)
+        base = {names: tuple(self.cls.parameters.get(n) for n in names) for names, _ in self.axes}
+        return grid.ablation(self.axes, base)
 
 
 @dataclass
@@ -117,52 +130,46 @@ class Study:
     def points(self) -> list[dict]:
         return grid.ablation(self.axes, self.base) if self.mode == "ablation" else grid.product(self.axes)
 
+    def combos(self) -> list[tuple[dict, MethodEntry, dict]]:
+        """(study point, method, method-parameter point) in a fixed order. In ablation mode a method
+        axis is varied only at the study's base point, and a study axis only at the method's base."""
+        out = []
+        ablate = self.mode == "ablation"
+        for i, point in enumerate(self.points()):
+            for m in self.methods:
+                mpoints = m.points(ablate)
+                out.extend((point, m, mp) for mp in (mpoints if not ablate or i == 0 else mpoints[:1]))
+        return out
+
     def cells(self) -> list[dict]:
         """Every cell (a JSON-able dict) in a fixed order, duplicates removed, with ``cell_id`` and ``key``."""
         out, seen = [], set()
-        code_cache: dict = {}
-        for point in self.points():
-            for m in self.methods:
-                for mp in grid.product(m.axes) if m.axes else [{}]:
-                    params = json.loads(json.dumps({**m.cls.parameters, **mp}, default=_nojson))
-                    E = point.get("E")
-                    if "E" in m.cls.parameters:
-                        if E is not None:
-                            params["E"] = E
-                        E = params["E"]
-                    else:
-                        E = None
-                    for seed in self.seeds:
-                        cell = {
-                            "study": self.name,
-                            **{k: point.get(k) for k in AXES},
-                            "E": E,
-                            "noise": float(point.get("noise", 0.0)),
-                            "Ts": float(point["Ts"]),
-                            "seed": seed,
-                            "method": m.cls.name,
-                            "method_spec": m.spec,
-                            "method_label": m.label,
-                            "method_params": params,
-                        }
-                        cell["evaluate"] = _eval_points(self.evaluate, cell["Ts"], cell["N"])
-                        cell["_system"] = self.resolved[cell["system"]]
-                        cell["_profile"] = self.resolved[cell["profile"]]
-                        cell["_method"] = m.resolved
-                        ck = (cell["_system"], cell["_profile"], m.resolved)
-                        if ck not in code_cache:
-                            code_cache[ck] = {
-                                "method": plugins.source_hash(m.cls),
-                                "system": plugins.source_hash(plugins.system_class(ck[0])),
-                                "profile": keys.file_hash(plugins.get_profile(ck[1])),
-                                "core": keys.core_hash(),
-                            }
-                        cell["code"] = code_cache[ck]
-                        cell["cell_id"] = keys.cell_id(cell)
-                        cell["key"] = keys.content_key(cell, cell["code"])
-                        if cell["cell_id"] not in seen:
-                            seen.add(cell["cell_id"])
-                            out.append(cell)
+        for point, m, mp in self.combos():
+            params = json.loads(json.dumps({**m.cls.parameters, **mp}, default=_nojson))
+            for seed in self.seeds:
+                cell = {
+                    "study": self.name,
+                    **{k: point.get(k) for k in AXES},
+                    "noise": float(point.get("noise", 0.0)),
+                    "Ts": float(point["Ts"]),
+                    "seed": seed,
+                    "method": m.cls.name,
+                    "method_spec": m.spec,
+                    "method_label": m.label,
+                    "method_color": m.color,
+                    "method_marker": m.marker,
+                    "method_params": params,
+                }
+                cell["evaluate"] = _eval_points(self.evaluate, cell["Ts"], cell["N"])
+                cell["_system"] = self.resolved[cell["system"]]
+                cell["_profile"] = self.resolved[cell["profile"]]
+                cell["_method"] = m.resolved
+                cell["code"] = keys.code_hashes(cell["_method"], cell["_system"], cell["_profile"])
+                cell["cell_id"] = keys.cell_id(cell)
+                cell["key"] = keys.content_key(cell, cell["code"])
+                if cell["cell_id"] not in seen:
+                    seen.add(cell["cell_id"])
+                    out.append(cell)
         return out
 
 
@@ -223,7 +230,7 @@ def parse_study(data: dict, path: Path) -> Study:
     if not isinstance(description, str):
         fail("description", description, "must be a string")
 
-    axes, covered = [], set()
+    axes, covered, shared = [], set(), {}
     for key, value in data.items():
         if key in TOP_KEYS:
             continue
@@ -232,6 +239,9 @@ def parse_study(data: dict, path: Path) -> Study:
         except ValueError as exc:
             raise StudyError(f"{path}: {exc}") from None
         names = tuple(ALIASES.get(n, n) for n in names)
+        if len(names) == 1 and names[0] not in AXES:
+            shared[key] = value  # a method parameter for every method that has it (checked below)
+            continue
         for n in names:
             if n not in AXES:
                 fail(key, value, f"unknown key {n!r}; known: {sorted(TOP_KEYS | set(AXES) | set(ALIASES))}")
@@ -256,8 +266,8 @@ def parse_study(data: dict, path: Path) -> Study:
                 if n in ("system", "profile") and v not in resolved:
                     resolved[v] = resolve_spec(v, base_dir)
                     try:
-                        (plugins.system_class if n == "system" else plugins.get_profile)(resolved[v])
-                    except Exception as exc:
+                        plugins.resolve(n, resolved[v])
+                    except Exception as exc:  # noqa: BLE001 - a path plugin may raise anything
                         fail(n + "s", v, f"unknown {n}: {exc}")
 
     seeds = data.get("seeds", [0])
@@ -275,18 +285,15 @@ def parse_study(data: dict, path: Path) -> Study:
 
     base = _parse_base(data.get("base"), axes, mode, fail)
     evaluate = _parse_evaluate(data.get("evaluate"), fail)
-    methods = _parse_methods(data.get("methods"), base_dir, "E" in covered, fail)
+    methods = _parse_methods(data.get("methods"), base_dir, fail, shared)
     study = Study(name, path, description, mode, axes, base, seeds, methods, evaluate, resolved)
     # methods validate their hyperparameters in __init__ (no work there): try every combination
     for m in methods:
-        e_values = [None] + sorted({p.get("E") for p in study.points()} - {None})
-        for mp in grid.product(m.axes) if m.axes else [{}]:
-            for E in e_values if "E" in m.cls.parameters else [None]:
-                params = {**mp, **({"E": E} if E is not None else {})}
-                try:
-                    m.cls(**params)
-                except Exception as exc:
-                    fail(f"methods.{m.spec}", params, f"rejected by the method: {exc}")
+        for params in m.points(mode == "ablation"):
+            try:
+                m.cls(**params)
+            except Exception as exc:  # noqa: BLE001 - a method's validation may raise anything
+                fail(f"methods.{m.spec}", params, f"rejected by the method: {exc}")
     return study
 
 
@@ -345,7 +352,10 @@ def _parse_evaluate(ev, fail) -> list[dict]:
     return grid.product(axes)
 
 
-def _parse_methods(methods, base_dir, study_has_E, fail) -> list[MethodEntry]:
+def _parse_methods(methods, base_dir, fail, shared: dict) -> list[MethodEntry]:
+    """The [[methods]] blocks. ``shared``: top-level keys that are not study axes; each must be a
+    parameter of at least one method and becomes a grid axis of every method that has it (unless the
+    method's block gives it)."""
     if methods is None:
         fail("methods", None, "required key is missing")
     if not isinstance(methods, list) or not methods:
@@ -362,12 +372,14 @@ def _parse_methods(methods, base_dir, study_has_E, fail) -> list[MethodEntry]:
             cls = plugins.method_class(resolved)
         except Exception as exc:
             fail(f"methods[{i}].name", spec, f"unknown method: {exc}")
-        label = entry.get("label", getattr(cls, "name", spec))
-        if not isinstance(label, str):
-            fail(f"methods[{i}].label", label, "must be a string")
+        style = {"label": cls.label or cls.name, "color": cls.color, "marker": cls.marker}
+        for key in style:
+            style[key] = entry.get(key, style[key])
+            if style[key] is not None and not (isinstance(style[key], str) and style[key]):
+                fail(f"methods[{i}].{key}", style[key], "must be a non-empty string")
         axes, covered = [], set()
         for key, value in entry.items():
-            if key in ("name", "label"):
+            if key in ("name", *STYLE):
                 continue
             try:
                 names, points = grid.parse_axis(key, value)
@@ -380,11 +392,16 @@ def _parse_methods(methods, base_dir, study_has_E, fail) -> list[MethodEntry]:
                         value,
                         f"unknown parameter {n!r} of method {cls.name!r}; known: {sorted(cls.parameters)}",
                     )
-                if n == "E" and study_has_E:
-                    fail(f"methods[{i}].{key}", value, "E is a study axis here; give it at the top level only")
                 if n in covered:
                     fail(f"methods[{i}].{key}", value, f"parameter {n!r} given twice")
                 covered.add(n)
             axes.append((names, points))
-        out.append(MethodEntry(spec, resolved, cls, label, axes))
+        for key, value in shared.items():
+            if key in cls.parameters and key not in covered:
+                axes.append(grid.parse_axis(key, value))
+        out.append(MethodEntry(spec, resolved, cls, style["label"], axes, style["color"], style["marker"]))
+    for key, value in shared.items():
+        if not any(key in m.cls.parameters for m in out):
+            known = sorted(TOP_KEYS | set(AXES) | set(ALIASES))
+            fail(key, value, f"unknown key {key!r}: not a study key ({known}) nor a parameter of a listed method")
     return out

@@ -12,7 +12,7 @@ arange(omega_i, omega_f, omega_s) (omega_s = 0: the single value omega_i), W bou
 
 Solvers (parameter ``solver``):
 - ``varpro`` (default): exact convex inner solve for (A, lambda) given W, L-BFGS-B over W
-  (:mod:`iocbench.ttd_varpro`);
+  (``varpro.py`` here);
 - ``ipopt``: the paper's joint Ipopt NLP over (W, A, lambda[, nu]) with L1 slacks
   (:mod:`iocbench.ttd_ipopt`); ``ipopt_form="projected"`` (default: nu eliminated by the KKT
   structure's orthonormal projection, same minimisers, well scaled on unstable systems) or
@@ -33,8 +33,9 @@ import time
 import numpy as np
 
 from iocbench import trig
-from iocbench.method import Method, Problem
-from iocbench.ttd_varpro import QP_SOLVERS, TTDSetup, fit_varpro
+from iocbench.method import Method
+from iocbench.methods.ttd_ioc.varpro import QP_SOLVERS, TTDSetup, fit_varpro
+from iocbench.problem import Problem
 
 SOLVERS = ("varpro", "ipopt")
 BETA_SCALES = ("relative", "absolute")
@@ -45,6 +46,7 @@ class TTDIOC(Method):
     """Time-varying weights as trigonometric basis functions in a KKT-residual IOC (the paper's method)."""
 
     name = "ttd-ioc"
+    label, color, marker = "TTD-IOC", "tab:blue", "o"
     parameters = {
         "E": 2,
         "solver": "varpro",
@@ -168,7 +170,7 @@ class TTDIOC(Method):
         starts = self.starts()
         joint = None
         if p["solver"] == "ipopt":
-            from iocbench.ttd_ipopt import JointData
+            from iocbench.methods.ttd_ioc.ipopt import JointData
 
             joint = JointData.from_problem(problem, setup, p["ipopt_form"])
         per_beta, best_k, best_e = [], 0, np.inf
@@ -233,7 +235,7 @@ class TTDIOC(Method):
                 for r in runs
             ]
             return best.W, A, best.inner.lam, best.inner.objective, diag
-        from iocbench.ttd_ipopt import fit_joint
+        from iocbench.methods.ttd_ioc.ipopt import fit_joint
 
         best, runs = fit_joint(problem, setup, joint, starts, lw, bool(p["nonneg"]), lo, hi, int(p["max_iter"]))
         diag = [

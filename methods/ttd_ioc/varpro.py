@@ -26,7 +26,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from iocbench import trig
-from iocbench.quiet import silenced_stdout
+from iocbench.methods.ttd_ioc.quiet import silenced_stdout
 
 QP_SOLVERS = ("qpoases", "proxqp", "highs", "osqp")
 _QP_CACHE: dict = {}

@@ -27,7 +27,7 @@ import casadi as ca
 import numpy as np
 
 from iocbench import trig
-from iocbench.ttd_varpro import TTDSetup
+from iocbench.methods.ttd_ioc.varpro import TTDSetup
 
 FORMS = ("projected", "multipliers")
 IPOPT_OPTIONS = {

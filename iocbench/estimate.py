@@ -1,0 +1,198 @@
+"""The estimate file format (``iocbench-estimate/1``, JSON): write, read and rebuild a fitted method.
+
+Fields: format, method (registry name), method_class (``module:Class`` or ``/path/file.py:Class``),
+parameters, system (``System.describe()``, with the defining file and its sha256 for a system
+loaded by path), weight_names, normalization, extension, t (training instants [s]), theta
+(Theta_hat there, (len(t), q)), model (the method's ``get_state()``), diagnostics, provenance.
+
+Loading runs no code from the file: the method and the system are taken from the registry by name,
+or, for a plugin loaded by path, from the ``.py`` file the estimate names (which must define a
+subclass of the method / system base class). Any other class path is refused.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import warnings
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from iocbench import plugins
+from iocbench.atomic import write_text_atomic
+from iocbench.method import Method
+from iocbench.problem import Normalization
+
+FORMAT = "iocbench-estimate/1"
+REQUIRED = ("method", "parameters", "system", "weight_names", "normalization", "t", "theta", "model", "diagnostics")
+
+
+class EstimateError(ValueError):
+    """An estimate file that cannot be read or trusted; the message names the file and the field."""
+
+
+def jsonable(obj):
+    """``obj`` with numpy arrays/scalars and tuples turned into JSON types (dict keys as str)."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
+
+
+def _box_nulls(desc: dict) -> dict:
+    """Unbounded input-box entries as null (standard JSON has no Infinity); see :func:`system_from_description`."""
+    out = dict(desc)
+    for key in ("u_low", "u_high"):
+        if key in out and out[key] is not None:
+            out[key] = [None if v is None or not np.isfinite(v) else v for v in out[key]]
+    return out
+
+
+def _file_sha256(path) -> str | None:
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return None
+
+
+def _system_record(method: Method) -> dict:
+    desc = _box_nulls(jsonable(method.system_))
+    spec = desc.get("class_spec") or ""
+    where = spec.rpartition(":")[0]
+    if where.endswith(".py") and "file_sha256" not in desc:
+        desc["file_sha256"] = _file_sha256(where)
+    return desc
+
+
+def to_dict(method: Method) -> dict:
+    """A fitted method as the JSON-able estimate dict."""
+    if not hasattr(method, "diagnostics_"):
+        raise RuntimeError(f"method {method.name!r} is not fitted")
+    return {
+        "format": FORMAT,
+        "method": method.name,
+        "method_class": plugins.plugin_spec(type(method)),
+        "parameters": jsonable(method.params),
+        "system": _system_record(method),
+        "weight_names": list(method.weight_names_),
+        "normalization": asdict(method.normalization_),
+        "extension": method.extension,
+        "t": method.theta_t_.tolist(),
+        "theta": method.theta_.tolist(),
+        "model": jsonable(method.get_state()),
+        "diagnostics": jsonable(method.diagnostics_),
+        "provenance": jsonable(getattr(method, "provenance_", None)),
+    }
+
+
+def check_finite(method: Method) -> None:
+    """ValueError naming the method unless Theta_hat and the objective are finite (a failed fit)."""
+    theta = np.asarray(getattr(method, "theta_", np.nan), dtype=float)
+    obj = (getattr(method, "diagnostics_", {}) or {}).get("objective")
+    if theta.size == 0 or not np.all(np.isfinite(theta)):
+        raise ValueError(f"method {method.name!r} returned a non-finite Theta_hat: the fit failed")
+    if isinstance(obj, (int, float)) and not math.isfinite(obj):
+        raise ValueError(f"method {method.name!r} returned a non-finite objective ({obj}): the fit failed")
+
+
+def save(method: Method, path) -> Path:
+    """Write the estimate atomically (strict JSON: no NaN or Infinity); returns the path."""
+    text = json.dumps(to_dict(method), indent=1, allow_nan=False)
+    return write_text_atomic(path, text)
+
+
+def _method_class(d: dict, source: str) -> type:
+    name, spec = d.get("method"), d.get("method_class")
+    if isinstance(name, str) and name in plugins.index("method"):
+        return plugins.method_class(name)
+    if isinstance(spec, str) and spec.rpartition(":")[0].endswith(".py"):
+        return plugins.method_class(spec)  # a path plugin the file names explicitly; checked to be a Method
+    raise EstimateError(
+        f"{source}: method {name!r} is not registered and {spec!r} is not a path/to/file.py:Class plugin; "
+        "refusing to import it"
+    )
+
+
+def from_dict(d: dict, source: str = "estimate") -> Method:
+    """Rebuild a fitted method from :func:`to_dict` output. EstimateError naming the field when it is malformed."""
+    if not isinstance(d, dict) or d.get("format") != FORMAT:
+        got = d.get("format") if isinstance(d, dict) else type(d).__name__
+        raise EstimateError(f"{source}: not an iocbench estimate (format={got!r}, expected {FORMAT!r})")
+    missing = [k for k in REQUIRED if k not in d]
+    if missing:
+        raise EstimateError(f"{source}: missing field(s) {missing}")
+    if not isinstance(d["parameters"], dict) or not isinstance(d["model"], dict):
+        raise EstimateError(f"{source}: fields 'parameters' and 'model' must be JSON objects")
+    cls = _method_class(d, source)
+    try:
+        est = cls(**d["parameters"])
+        est.set_state(d["model"])
+        est.weight_names_ = tuple(str(w) for w in d["weight_names"])
+        est.system_ = d["system"]
+        est.normalization_ = Normalization(**d["normalization"])
+        est.theta_t_ = np.asarray(d["t"], dtype=float).reshape(-1)
+        est.theta_ = np.asarray(d["theta"], dtype=float)
+    except (TypeError, ValueError, KeyError, IndexError) as exc:
+        raise EstimateError(f"{source}: invalid estimate content: {type(exc).__name__}: {exc}") from None
+    if est.theta_.shape != (est.theta_t_.size, len(est.weight_names_)):
+        raise EstimateError(
+            f"{source}: field 'theta' has shape {est.theta_.shape}, "
+            f"expected ({est.theta_t_.size}, {len(est.weight_names_)})"
+        )
+    est.diagnostics_ = d["diagnostics"]
+    est.provenance_ = d.get("provenance")
+    return est
+
+
+def load(path) -> Method:
+    """Load an estimate JSON written by ``iocbench fit`` / :func:`save`."""
+    path = Path(path)
+    try:
+        d = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise EstimateError(f"{path}: cannot read estimate: {exc}") from None
+    return from_dict(d, str(path))
+
+
+def system_from_description(desc: dict, source: str = "estimate"):
+    """Rebuild the configured system of an estimate from its ``System.describe()`` record.
+
+    The class is the registered system of that name, or the ``.py`` file named in ``class_spec``
+    (a warning if its sha256 differs from the one stored); parameters, input boxes and discretisation
+    are restored. EstimateError when the class cannot be found (pass the system explicitly then).
+    """
+    if not isinstance(desc, dict):
+        raise EstimateError(f"{source}: field 'system' must be a JSON object")
+    name, spec = desc.get("name"), str(desc.get("class_spec") or "")
+    where = spec.rpartition(":")[0]
+    try:
+        if where.endswith(".py"):
+            stored, now = desc.get("file_sha256"), _file_sha256(where)
+            if stored and now and stored != now:
+                warnings.warn(f"{where} changed since the estimate was made (sha256 differs)", stacklevel=2)
+            cls = plugins.system_class(spec)
+        elif isinstance(name, str) and name in plugins.index("system"):
+            cls = plugins.system_class(name)
+        else:
+            raise EstimateError(f"system {name!r} is not registered and has no file path")
+    except ValueError as exc:
+        raise EstimateError(
+            f"{source}: the estimate's system cannot be rebuilt ({exc}); give the system explicitly"
+        ) from None
+    kwargs = dict(desc.get("parameters", {}))
+    kwargs.update({k: desc[k] for k in ("u_low", "u_high", "discretization") if k in desc})
+    for key, free in (("u_low", -np.inf), ("u_high", np.inf)):  # null = unbounded entry
+        if kwargs.get(key) is not None:
+            kwargs[key] = [free if v is None else v for v in kwargs[key]]
+    try:
+        return cls(**kwargs)
+    except (TypeError, ValueError) as exc:
+        raise EstimateError(f"{source}: the estimate's system parameters are invalid: {exc}") from None

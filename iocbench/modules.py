@@ -1,0 +1,148 @@
+"""The project source a piece of code depends on: the static import closure of a module or file.
+
+Used for the content keys of study cells: a cell's result is reused only if none of the files its
+code can import changed. The closure follows every ``import`` and ``from ... import`` statement,
+including those inside functions, restricted to project modules (``iocbench.*``, the plugin's own
+top-level package, and for a plugin loaded by path the sibling files next to it). It reads the
+source and never imports third-party code; locating a project module may import its parent package.
+"""
+
+from __future__ import annotations
+
+import ast
+import hashlib
+import importlib.util
+from functools import cache
+from pathlib import Path
+
+PROJECT = "iocbench"
+#: third-party packages whose versions change the numbers (they are part of every cell's key)
+NUMERIC_PACKAGES = ("casadi", "numpy", "scipy", "filterpy", "pandas")
+
+
+def _top_level(tree: ast.Module):
+    """Statements that run on import: module level, inside if/try/with blocks but not in functions."""
+    todo = list(tree.body)
+    while todo:
+        node = todo.pop()
+        yield node
+        if isinstance(node, (ast.If, ast.Try, ast.With)):
+            todo.extend(ast.iter_child_nodes(node))
+
+
+def _imports(path: Path, modname: str, is_pkg: bool, top_only: bool = False) -> set[str]:
+    """Dotted names imported in the file (anywhere, or only at import time with ``top_only``);
+    relative imports resolved; ``from a import b`` yields both ``a`` and ``a.b`` (b may be a module)."""
+    tree = ast.parse(path.read_bytes(), filename=str(path))
+    package = modname if is_pkg else modname.rpartition(".")[0]
+    out = set()
+    for node in _top_level(tree) if top_only else ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                parts = package.split(".")
+                base = ".".join(parts[: len(parts) - node.level + 1])
+                mod = f"{base}.{node.module}" if node.module else base
+            else:
+                mod = node.module or ""
+            out.add(mod)
+            out.update(f"{mod}.{alias.name}" for alias in node.names if alias.name != "*")
+    return {m for m in out if m}
+
+
+def _locate(modname: str) -> tuple[Path, bool] | None:
+    try:
+        spec = importlib.util.find_spec(modname)
+    except (ImportError, ValueError, AttributeError):
+        return None
+    if spec is None or not spec.origin or not spec.origin.endswith(".py"):
+        return None
+    return Path(spec.origin).resolve(), spec.submodule_search_locations is not None
+
+
+@cache
+def closure(modname: str, roots: tuple[str, ...] = (PROJECT,)) -> frozenset[tuple[str, Path]]:
+    """(module name, file) of ``modname`` and every project module it imports, transitively.
+
+    ``roots``: top-level package names that count as project code.
+    """
+    seen: dict[str, Path] = {}
+    full: set[str] = set()
+    todo = [(modname, False)]
+    while todo:
+        name, as_parent = todo.pop()
+        if name.split(".")[0] not in roots or name in full or (as_parent and name in seen):
+            continue
+        found = _locate(name)
+        if found is None:
+            continue
+        path, is_pkg = found
+        seen[name] = path
+        if not as_parent:
+            full.add(name)
+        # a package's __init__ runs before its submodules: follow what it imports at import time
+        todo.extend((m, False) for m in _imports(path, name, is_pkg, top_only=as_parent))
+        parent = name.rpartition(".")[0]
+        if parent:
+            todo.append((parent, True))
+    return frozenset(seen.items())
+
+
+def file_closure(path: Path) -> frozenset[tuple[str, Path]]:
+    """Closure of a plugin file loaded by path: the file, sibling files it imports, and project modules."""
+    path = Path(path).resolve()
+    seen: dict[str, Path] = {}
+    todo: list[tuple[str, Path]] = [(path.stem, path)]
+    project: set[str] = set()
+    while todo:
+        name, file = todo.pop()
+        if str(file) in {str(p) for p in seen.values()}:
+            continue
+        seen[f"{file.parent.name}/{file.name}"] = file
+        for mod in _imports(file, name, False):
+            top = mod.split(".")[0]
+            sibling = path.parent / f"{top}.py"
+            if top == PROJECT:
+                project.add(mod)
+            elif sibling.is_file():
+                todo.append((top, sibling))
+    out = set(seen.items())
+    for mod in project:
+        out |= closure(mod)
+    return frozenset(out)
+
+
+def digest(files) -> str:
+    """sha256 (24 hex) over the (name, content) of the files, in name order."""
+    h = hashlib.sha256()
+    for name, path in sorted(files, key=lambda item: item[0]):
+        h.update(name.encode() + b"\0")
+        try:
+            h.update(Path(path).read_bytes())
+        except OSError:
+            h.update(b"<missing>")
+        h.update(b"\0")
+    return h.hexdigest()[:24]
+
+
+@cache
+def package_versions() -> dict[str, str | None]:
+    """Installed versions of :data:`NUMERIC_PACKAGES` (None when absent)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {}
+    for name in NUMERIC_PACKAGES:
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def spec_closure(where: str) -> frozenset[tuple[str, Path]]:
+    """Closure of a plugin given as ``module:Name`` or ``/path/file.py:Name``."""
+    module = where.rpartition(":")[0] if ":" in where else where
+    if module.endswith(".py"):
+        return file_closure(Path(module))
+    return closure(module, tuple(sorted({PROJECT, module.split(".")[0]})))

@@ -1,0 +1,1 @@
+"""Registered weight profiles, one file per family; found by discovery (``iocbench.plugins``)."""
