@@ -1,9 +1,9 @@
-"""Synthetic demonstrations by Bellman segments (DESIGN.md protocol step 1).
+"""Synthetic demonstrations by Bellman segments (docs/design.md, "Protocol", step 1).
 
 For each demo: x0 ~ Uniform(system.x0_low, x0_high); solve the forward problem over N + tail steps
 with a free terminal state and Theta(t_k), t_k = t0 + k Ts; keep the first N steps. By Bellman's
 principle the kept segment is optimal for the shortest-path problem with its own endpoints
-(paper eq. timedependentshortestpathopti). Deterministic in ``seed``; observation noise uses an
+(paper eq. (6)). Deterministic in ``seed``; observation noise uses an
 independent stream, so the noise-free trajectories do not depend on ``noise``.
 """
 

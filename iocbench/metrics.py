@@ -1,6 +1,6 @@
 """Scores of an estimate.
 
-validation_error: paper eq. validationerror. For each demo d, forward-solve the shortest-path problem
+validation_error: paper eq. (9). For each demo d, forward-solve the shortest-path problem
 with Theta_hat at the demo's stage times and its endpoints (x_d(0), x_d(N)), then
     e_v = 1/D sum_d sqrt( 1/N sum_{k=0}^{N-1} ||x_hat_d(k) - x_d(k)||^2 + ||u_hat_d(k) - u_d(k)||^2 ),
 in the units of the states and inputs. A failed forward solve scores inf (and is counted).
@@ -36,7 +36,7 @@ def validation_report(system, demos, theta_fn, solver: str = "auto") -> dict:
 
 
 def validation_error(system, demos, theta_fn, solver: str = "auto") -> float:
-    """Paper eq. validationerror (see module docstring)."""
+    """Paper eq. (9) (see module docstring)."""
     return validation_report(system, demos, theta_fn, solver)["error"]
 
 

@@ -1,4 +1,4 @@
-"""Forward optimal control: the shortest-path problem (paper eq. timedependentshortestpathopti).
+"""Forward optimal control: the shortest-path problem (paper eq. (6)).
 
     min_{X, U} sum_{i=0}^{N-1} Theta_i . phi(x_i, u_i)
     s.t. x_{i+1} = f(x_i, u_i), g(x_i, u_i) <= 0, x_0 = x0, x_N = xN   (x_N free if terminal="free")

@@ -1,5 +1,5 @@
-"""Trigonometric time features of TTD-IOC (paper eqs. tfeaturedependentcostfunctionparametermodel,
-tblrfeaturedecomp) and the linear map from the free entries of A to Theta at the data.
+"""Trigonometric time features of TTD-IOC (paper eqs. (10)-(13))
+and the linear map from the free entries of A to Theta at the data.
 
     Omega(W, t) = [1, cos(w_1 t), sin(w_1 t), ..., cos(w_E t), sin(w_E t)]   (1, 2E+1)
     Theta(t)    = Omega(W, t) A,   A (2E+1, q)
@@ -7,7 +7,7 @@ tblrfeaturedecomp) and the linear map from the free entries of A to Theta at the
 The scale of Theta is fixed as in the paper, ``A(:, norm) = v_alpha = [value, 0, ..., 0]``: the
 normalised weight is the constant ``value``. The free entries z of A are the other q-1 columns,
 stacked column by column (z[c*(2E+1) + r] = A[r, free_cols[c]]), so p = (2E+1)(q-1).
-The lasso of paper eq. tblrshortestpathoptiregularized acts on rows 1..2E (0-based) of every free
+The lasso of paper eq. (14) acts on rows 1..2E (0-based) of every free
 column: :func:`lasso_mask`.
 
 Pure functions; times in seconds, frequencies in rad/s.

@@ -1,4 +1,4 @@
-"""spIOC (Menner et al. 2019; paper eq. shortestpathoptiioc): one constant weight vector theta (q,).
+"""spIOC (Menner et al. 2019; paper eq. (4)): one constant weight vector theta (q,).
 
     min_{theta, nu_d, lambda_d}  sum_d || sum_i J_i^T theta + J_N^T nu_d + G_d^T lambda_d ||^2
     s.t. lambda >= 0 on constraints active at the data, lambda = 0 on inactive ones,
@@ -20,7 +20,7 @@ from iocbench.method import Method, check_bool
 
 
 class SpIOC(Method):
-    """Constant weights by the spIOC least squares (paper eq. shortestpathoptiioc)."""
+    """Constant weights by the spIOC least squares (paper eq. (4))."""
 
     name = "spioc"
     label, color, marker = "spIOC", "tab:orange", "s"

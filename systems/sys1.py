@@ -1,4 +1,4 @@
-"""sys1: three stacked masses, spring-damper chain (paper eq. multilayerspringdampersystemdyn).
+"""sys1: three stacked masses, spring-damper chain (paper eq. (15)).
 
 States [x1, x1dot, x2, x2dot, x3, x3dot] (m, m/s), inputs [f1, f2, f3] (N).
 The paper's second line reads ``k1 x1 + d1 x1dot``; a physical chain has ``k2 x1 + d2 x1dot``.

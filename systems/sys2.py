@@ -1,4 +1,4 @@
-"""sys2: two inverted pendulums coupled by a spring-damper at height a (paper eq. doublependulumdyn).
+"""sys2: two inverted pendulums coupled by a spring-damper at height a (paper eq. (16)).
 
 States [phi1, phi1dot, phi2, phi2dot] (rad, rad/s), inputs [tau1, tau2] (N m).
 F = k a (sin phi2 - sin phi1) + d a (cos phi2 phi2dot - cos phi1 phi1dot);

@@ -66,6 +66,7 @@ def _row(**kw):
             base.get("system", "sys1"), base["method"], base["E"], base.pop("_A", None), base.pop("_W", None)
         )
     base.pop("_A", None), base.pop("_W", None)
+    base["param_E"] = base.pop("E")  # a method parameter, as the study runner stores it
     return base
 
 

@@ -4,12 +4,12 @@ import numpy as np
 import pandas as pd
 from report_fixtures import fabricated_frames
 
-from iocbench.report import figures as F
+from iocbench.report.figures.beyond import fig_noise
 
 
 def test_noise_figure_has_a_panel_per_training_size_and_a_median_line_per_method():
     df = fabricated_frames(True)["noise"]
-    fig = F.fig_noise(df)
+    fig = fig_noise(df)
     axes = fig.axes
     assert [ax.get_title() for ax in axes] == ["sys1, theta_m1, D_train = 5", "sys1, theta_m1, D_train = 20"]
     assert [t.get_text() for t in axes[0].get_xticklabels()] == ["0", "0.001", "0.01"]
@@ -21,7 +21,7 @@ def test_noise_figure_has_a_panel_per_training_size_and_a_median_line_per_method
 
 
 def test_figures_of_missing_results_say_so():
-    fig = F.fig_noise(pd.DataFrame())
+    fig = fig_noise(pd.DataFrame())
     assert "no" in " ".join(t.get_text() for ax in fig.axes for t in ax.texts).lower()
 
 

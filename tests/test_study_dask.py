@@ -1,4 +1,4 @@
-"""Acceptance of issue 4 on Dask: a real scheduler and two workers started as separate processes on
+"""The study runner on Dask: a real scheduler and two workers started as separate processes on
 127.0.0.1 (``python -m dask scheduler`` / ``python -m dask worker``, with nannies as users run them).
 Same table as serial; isolation holds inside Dask tasks; killing a worker mid-run still completes."""
 

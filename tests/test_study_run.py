@@ -1,4 +1,4 @@
-"""Acceptance of issue 4 (local): serial == 2 workers, rerun from scratch identical, SIGKILL + resume,
+"""The study runner on the local backend: serial == 2 workers, rerun from scratch identical, SIGKILL + resume,
 misbehaving methods isolated (raise -> failed, hang -> timeout, self-SIGKILL -> failed)."""
 
 import json

@@ -1,4 +1,4 @@
-"""TTD-IOC (methods/ttd_ioc.py, iocbench/trig.py, ttd_varpro.py, ttd_ipopt.py): issue 3 acceptance.
+"""TTD-IOC (methods/ttd_ioc/, iocbench/trig.py): recovery, solvers, boxes, noise.
 
 sys1 (and sys2), Ts = 0.1 s, N = 60, 10 training demos (seed 1) and 5 validation demos (seed 2).
 The Ipopt solver runs from one start near the truth, W0 = (1.5, 2.5) (omega grid 1.5..2.5 step 1),

@@ -7,7 +7,7 @@
 
 ``--param`` values are typed: JSON first (1, 2.5, true, null, [1, 2], "text"), then Python
 literals (True, None, (1, 2)), else the bare string. ``score`` prints the validation error (paper
-eq. validationerror) and, when the data file carries the true weights, the weight-recovery error.
+eq. (9)) and, when the data file carries the true weights, the weight-recovery error.
 Exit codes: 0 ok; 1 the fit failed or a forward solve of ``score`` failed (validation error inf);
 2 bad input (one line naming it); 3 the method skips this problem (its reason is printed).
 """

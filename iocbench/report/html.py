@@ -19,8 +19,11 @@ import numpy as np
 import pandas as pd
 
 from iocbench import plugins
+from iocbench.atomic import write_text_atomic
 from iocbench.report import claims as claims_mod
 from iocbench.report import figures as F
+from iocbench.report.registry import Context, get_figure
+from iocbench.report.rows import ok_rows
 
 CSS = """
 body{font-family:sans-serif;max-width:1180px;margin:2em auto;padding:0 1em;color:#222;line-height:1.45}
@@ -42,16 +45,17 @@ def _table(df: pd.DataFrame, **kw) -> str:
     return df.to_html(index=False, border=0, float_format=lambda x: f"{x:.3g}", escape=True, **kw)
 
 
-def claims_html(table: pd.DataFrame) -> str:
+def claims_html(table: pd.DataFrame, row_class: str = "claim", table_id: str = "claims") -> str:
+    """The claims as an HTML table; the summary uses row class ``claim``, sections another."""
     rows = []
     for _, r in table.iterrows():
         cls = r["verdict"].replace(" ", "-")
         rows.append(
-            f'<tr class="claim {cls}"><td>{html.escape(r["claim"])}</td><td>{html.escape(r["measured"])}'
+            f'<tr class="{row_class} {cls}"><td>{html.escape(r["claim"])}</td><td>{html.escape(r["measured"])}'
             f'</td><td><b>{html.escape(r["verdict"])}</b></td><td class="small">{html.escape(r["basis"])}</td></tr>'
         )
     return (
-        '<table id="claims"><thead><tr><th>claim (paper)</th><th>measured</th><th>verdict</th>'
+        f'<table id="{table_id}"><thead><tr><th>claim (paper)</th><th>measured</th><th>verdict</th>'
         "<th>how it is judged</th></tr></thead><tbody>" + "".join(rows) + "</tbody></table>"
     )
 
@@ -79,7 +83,7 @@ def summary_table(
 ) -> pd.DataFrame:
     """Median and seed count of the metrics per group (ok rows of the training point only), with a
     distribution-free interval for the median test error (:func:`median_ci`)."""
-    ok = df[(df["status"] == "ok") & (df["evaluated_on"] == "test")]
+    ok = ok_rows(df, "eval" if {"eval_Ts", "eval_N"} & set(by) else "test")
     if ok.empty:
         return pd.DataFrame()
     g = ok.groupby(by)
@@ -108,7 +112,9 @@ def status_table(frames: dict) -> pd.DataFrame:
 def cost_parameter_table(df: pd.DataFrame, profile: str = "theta_m1") -> pd.DataFrame:
     """Paper Table 'Cost parameters' next to the recovered weights (mean of Theta_hat over the training
     instants, median over seeds) per method, for ``profile``."""
-    ok = df[(df["status"] == "ok") & (df["evaluated_on"] == "test") & (df["profile"] == profile)]
+    ok = ok_rows(df)
+    ok = ok[ok["profile"] == profile] if not ok.empty else ok
+    styles = Context({"_": df}).styles
     rows = []
     for system in sorted(ok["system"].unique()):
         sysobj = plugins.get_system(system)
@@ -119,7 +125,7 @@ def cost_parameter_table(df: pd.DataFrame, profile: str = "theta_m1") -> pd.Data
         }
         for j, w in enumerate(sysobj.weight_names):
             row = {"system": system, "weight": w, "paper": profile if w == sysobj.varying else sysobj.weights[w]}
-            row.update({f"{F.LABELS.get(m, m)} (mean over t)": v[j] for m, v in est.items()})
+            row.update({f"{styles[m].label} (mean over t)": v[j] for m, v in est.items()})
             rows.append(row)
     return pd.DataFrame(rows)
 
@@ -178,11 +184,23 @@ from the cell's data parameters, so all methods of a cell see the same demonstra
 the training demonstrations through the shared KKT structure (terminal multiplier projected out,
 lambda &ge; 0 for constraints active at the data); the validation demonstrations are used for model selection
 (TTD-IOC's beta line search); <b>test</b> demonstrations, which no selection sees, give the held-out error.
-Errors are the paper's validation error e_v (eq. validationerror: forward-solve the shortest-path problem with
+Errors are the paper's validation error e_v (eq. (9): forward-solve the shortest-path problem with
 the estimated Theta(t) from each demonstration's endpoints, RMS of state and input deviations). Weight errors
 are max |Theta_hat - Theta| over the test instants relative to max |Theta|. The scale of Theta is fixed by
 one weight (x1 / phi1 at its true value), the paper's A(:,1) = v_alpha. Ts/N transfer rows re-evaluate the
 estimate trained at Ts = 0.1 s, N = 60 on new demonstrations at the other Ts or N.</p>"""
+
+
+def _figure_specs(study) -> list[str]:
+    from iocbench.study.spec import resolve_spec
+
+    return [resolve_spec(f, study.path.parent) for f in study.report.get("figures", [])]
+
+
+def _claim_specs(study) -> list[str]:
+    from iocbench.study.spec import resolve_spec
+
+    return [resolve_spec(c, study.path.parent) for c in study.report.get("claims", [])]
 
 
 def build_report(
@@ -191,70 +209,43 @@ def build_report(
     perf: dict | None = None,
     extra_provenance: dict | None = None,
     title: str = "iocbench: reproduction of TTD-IOC (L4DC 2023)",
+    studies: list | None = None,
 ) -> Path:
-    """Write the report to ``out`` (an .html path); figures go to ``out.parent / 'figures'``."""
+    """Write the report to ``out`` (an .html path); figures go to ``out.parent / 'figures'``.
+
+    ``frames``: {role: result rows}; ``studies``: the studies whose ``[report]`` tables lay out the
+    sections (default: the quick reproduction's). Each section draws its figures, decides its claims
+    and shows its result table, all by name from the study file.
+    """
+    from iocbench.report.reproduce import report_studies
+
     out = Path(out)
+    studies = report_studies("quick") if studies is None else studies
     figdir = out.parent / "figures"
-    figs = []
-
-    def add(fig, stem, caption):
-        png = F.save(fig, figdir / stem)[1]
-        figs.append((stem, caption, png))
-
-    compare = frames.get("compare", pd.DataFrame())
-    add(
-        F.fig_compare(compare),
-        "compare",
-        "Held-out error of every method on sys1 and sys2 for theta_m1..m3 "
-        "(paper fig. 'Comparison between the validation errors'; log scale; dots are seeds, bars medians).",
-    )
-    add(
-        F.fig_compare(compare, metric="val_error"),
-        "compare_val",
-        "The same on the validation demonstrations (which TTD-IOC's beta line search uses, as in the paper).",
-    )
-    add(
-        F.fig_sliding_window(frames.get("sliding")),
-        "sliding_window",
-        "Sliding-window Kalman estimate as "
-        "the nonlinearity of the profile grows (paper fig. 'the effect of increasing nonlinearity').",
-    )
-    add(
-        F.fig_E(frames.get("E")),
-        "effect_E",
-        "Effect of the number of frequencies E when the truth has 2 (paper fig. 'The effect of varying E').",
-    )
-    add(
-        F.fig_transfer(frames.get("transfer"), "Ts"),
-        "transfer_Ts",
-        "Estimates trained at Ts = 0.1 s, N = 60 "
-        "evaluated on new demonstrations at other Ts (paper fig. 'varying in Ts').",
-    )
-    add(
-        F.fig_transfer(frames.get("transfer"), "N"),
-        "transfer_N",
-        "The same for other horizons N (paper fig. 'varying in N').",
-    )
-    for system in ("sys1", "sys2"):
-        add(
-            F.fig_theta(compare, system),
-            f"theta_{system}",
-            f"Estimated vs true time-varying weight on {system} "
-            "(seed 0; per-step and windowed estimates extended as each method states).",
-        )
-    add(F.fig_fit_time(compare), "fit_time", "Fit wall time of every method on the same cells.")
-    add(
-        F.fig_noise(frames.get("noise")),
-        "noise",
-        "Beyond the paper: every method under Gaussian observation "
-        "noise on the recorded states and inputs (training, validation and test demos alike, so the error "
-        "has a floor near the noise level), for several numbers of training demonstrations.",
-    )
+    ctx = Context(frames)
+    sections, all_claims = [], []
+    for study in studies:
+        rep = study.report
+        role = rep["role"]
+        rows = frames.get(role, pd.DataFrame())
+        sctx = Context(frames, role, ctx.styles)
+        figs = []
+        for spec in _figure_specs(study):
+            entry = get_figure(spec)
+            drawn = entry.fn(rows, sctx)
+            for suffix, fig in drawn.items() if isinstance(drawn, dict) else [("", drawn)]:
+                stem = f"{entry.name}_{suffix}" if suffix else entry.name
+                figs.append((stem, f"{entry.caption} {suffix}".strip(), F.save(fig, figdir / stem)[1]))
+        claims = claims_mod.evaluate(_claim_specs(study), sctx)
+        all_claims += claims
+        table = summary_table(rows, [b for b in rep.get("table", []) if b in rows.columns]) if not rows.empty else None
+        sections.append((study, figs, claims, table))
     perf = perf or {}
+    perf_figs = []
     for stem, (fig, caption) in perf.get("figures", {}).items():
-        add(fig, stem, caption)
+        perf_figs.append((stem, caption, F.save(fig, figdir / stem)[1]))
 
-    claims = claims_mod.paper_claims(frames)
+    claims = claims_mod.claims_table(all_claims)
     methods_t, systems_t = registry_tables()
     parts = [
         f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
@@ -263,36 +254,36 @@ def build_report(
         "below is computed from those results.</p>",
         "<h2 id='claims-section'>The paper's claims, checked</h2>",
         claims_html(claims),
-        "<h2>Figures</h2>",
     ]
-    for stem, caption, png in figs:
+    for study, figs, sclaims, table in sections:
+        rep = study.report
         parts.append(
-            f"<figure id='fig-{stem}'>{_img(png, caption)}<figcaption>{html.escape(caption)} "
-            f"<span class='small'>(figures/{stem}.svg)</span></figcaption></figure>"
+            f"<h2 id='study-{html.escape(rep['role'])}'>{html.escape(rep.get('title') or study.description)}</h2>"
         )
-    parts.append("<h2>Cost parameters (paper Table) and recovered weights</h2>")
-    if not compare.empty:
-        parts.append(_table(cost_parameter_table(compare)))
-    parts.append("<h2>Result tables</h2>")
-    for role, by in (
-        ("compare", ["system", "profile", "method"]),
-        ("E", ["method", "E"]),
-        ("sliding", ["method", "profile"]),
-        ("solvers", ["system", "profile", "method", "param_solver"]),
-        ("noise", ["D_train", "noise", "method"]),
-    ):
-        df = frames.get(role)
-        if df is not None and not df.empty:
-            by = [b for b in by if b in df.columns]
-            parts += [f"<h3>{role}</h3>", _table(summary_table(df, by))]
-    tr = frames.get("transfer")
-    if tr is not None and not tr.empty:
-        ok = tr[(tr["status"] == "ok")]
-        t = ok.groupby(["profile", "method", "eval_Ts", "eval_N"])["eval_error"].median().reset_index()
-        parts += ["<h3>transfer (error on new demonstrations at eval Ts / N)</h3>", _table(t)]
-    parts += ["<h3>Cell status</h3>", _table(status_table(frames))]
-    if perf.get("html"):
-        parts += ["<h2>Performance</h2>", perf["html"]]
+        parts.append(
+            f"<p class='small'>study <code>{html.escape(study.name)}</code>: {html.escape(study.description)}</p>"
+        )
+        if sclaims:
+            parts.append(claims_html(claims_mod.claims_table(sclaims), "section-claim", f"claims-{rep['role']}"))
+        for stem, caption, png in figs:
+            parts.append(
+                f"<figure id='fig-{stem}'>{_img(png, caption)}<figcaption>{html.escape(caption)} "
+                f"<span class='small'>(figures/{stem}.svg)</span></figcaption></figure>"
+            )
+        if table is not None and not table.empty:
+            parts.append(_table(table))
+        if rep["role"] == "compare" and not frames.get("compare", pd.DataFrame()).empty:
+            parts += [
+                "<h3>Cost parameters (paper Table 1) and recovered weights</h3>",
+                _table(cost_parameter_table(frames["compare"])),
+            ]
+    parts += ["<h2>Cell status</h2>", _table(status_table(frames))]
+    if perf.get("html") or perf_figs:
+        parts += ["<h2>Performance</h2>", perf.get("html", "")]
+        for stem, caption, png in perf_figs:
+            parts.append(
+                f"<figure id='fig-{stem}'>{_img(png, caption)}<figcaption>{html.escape(caption)}</figcaption></figure>"
+            )
     parts += [
         "<h2>Methods</h2>",
         _table(methods_t),
@@ -305,7 +296,5 @@ def build_report(
         "</body></html>",
     ]
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text("\n".join(parts), encoding="utf-8")
-    tmp.replace(out)
+    write_text_atomic(out, "\n".join(parts))
     return out

@@ -1,4 +1,4 @@
-"""A cell as a pure function of its parameters (DESIGN.md "Protocol").
+"""A cell as a pure function of its parameters (docs/design.md, "Protocol").
 
 ``run_cell(cell) -> rows``: generate train/val/test demonstrations (seeds derived from the data
 parameters and the role, see :mod:`iocbench.study.keys`), build the Problem, instantiate the method,
@@ -6,7 +6,7 @@ parameters and the role, see :mod:`iocbench.study.keys`), build the Problem, ins
 evaluation point (``"eval"``: the estimate re-scored on NEW demonstrations of D_test demos at that
 Ts/N). Every row carries all parameters, the cell metrics and the eval metrics of its point:
 
-    val_error, test_error     paper eq. validationerror on the validation / test demos (state & input units)
+    val_error, test_error     paper eq. (9) on the validation / test demos (state & input units)
     weight_error_max/_rms     |Theta_hat - Theta| at the test demos' stage times, relative to max |Theta|
     eval_error, eval_weight_error_max/_rms   the same on that row's evaluation demos
     fit_wall_s [s], iterations, objective, method_status (from method.diagnostics_)

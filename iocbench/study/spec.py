@@ -50,7 +50,7 @@ SHIPPED_DIR = Path(__file__).resolve().parent.parent / "studies"
 AXES = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test", "noise")
 ALIASES = {"systems": "system", "profiles": "profile"}
 REQUIRED = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test")
-TOP_KEYS = {"name", "description", "mode", "seeds", "methods", "evaluate", "base"}
+TOP_KEYS = {"name", "description", "mode", "seeds", "methods", "evaluate", "base", "report"}
 MODES = ("grid", "ablation")
 #: display keys of a method block (not parameters)
 STYLE = ("label", "color", "marker")
@@ -126,6 +126,7 @@ class Study:
     methods: list[MethodEntry]
     evaluate: list[dict]  # [{"Ts": v|None, "N": v|None}, ...]
     resolved: dict = field(default_factory=dict)  # system/profile spec -> loadable spec
+    report: dict = field(default_factory=dict)  # the [report] table (see REPORT_KEYS), {} if none
 
     def points(self) -> list[dict]:
         return grid.ablation(self.axes, self.base) if self.mode == "ablation" else grid.product(self.axes)
@@ -286,7 +287,8 @@ def parse_study(data: dict, path: Path) -> Study:
     base = _parse_base(data.get("base"), axes, mode, fail)
     evaluate = _parse_evaluate(data.get("evaluate"), fail)
     methods = _parse_methods(data.get("methods"), base_dir, fail, shared)
-    study = Study(name, path, description, mode, axes, base, seeds, methods, evaluate, resolved)
+    report = _parse_report(data.get("report"), name, fail)
+    study = Study(name, path, description, mode, axes, base, seeds, methods, evaluate, resolved, report)
     # methods validate their hyperparameters in __init__ (no work there): try every combination
     for m in methods:
         for params in m.points(mode == "ablation"):
@@ -295,6 +297,36 @@ def parse_study(data: dict, path: Path) -> Study:
             except Exception as exc:  # noqa: BLE001 - a method's validation may raise anything
                 fail(f"methods.{m.spec}", params, f"rejected by the method: {exc}")
     return study
+
+
+#: keys of a study's [report] table: its section in the report (names only; the report resolves them)
+REPORT_KEYS = {
+    "role": "name other studies' claims and figures use for these rows (default: the study name)",
+    "order": "position of the section in the report (number, default 100)",
+    "title": "section title (default: the description)",
+    "figures": "figure names (registered, or path/to/file.py:function) drawn from these rows",
+    "claims": "claim names (registered, or path/to/file.py:function) these rows decide",
+    "table": "columns the section's result table groups by",
+}
+
+
+def _parse_report(report, name: str, fail) -> dict:
+    if report is None:
+        return {}
+    if not isinstance(report, dict):
+        fail("report", report, "must be a table")
+    for key, value in report.items():
+        if key not in REPORT_KEYS:
+            fail(f"report.{key}", value, f"unknown key; known: {sorted(REPORT_KEYS)}")
+        if key in ("figures", "claims", "table") and not (
+            isinstance(value, list) and all(isinstance(v, str) and v for v in value)
+        ):
+            fail(f"report.{key}", value, "must be a list of names")
+        if key in ("role", "title") and not (isinstance(value, str) and value):
+            fail(f"report.{key}", value, "must be a non-empty string")
+        if key == "order" and not _is_num(value):
+            fail(f"report.{key}", value, "must be a number")
+    return {"role": name, "order": 100, "figures": [], "claims": [], "table": [], **report}
 
 
 def _parse_base(base, axes, mode, fail) -> dict:

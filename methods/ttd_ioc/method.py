@@ -1,11 +1,11 @@
-"""TTD-IOC (the paper's Algorithm TTD-IOC, eq. tblrshortestpathoptiregularized).
+"""TTD-IOC (the paper's Algorithm 1 (TTD-IOC), eq. (14)).
 
-Theta(t) = Omega(W, t) A (eqs. tfeaturedependentcostfunctionparametermodel, tblrfeaturedecomp), E
+Theta(t) = Omega(W, t) A (eqs. (10) and (13)), E
 frequencies W [rad/s], A (2E+1, q) with the normalised weight's column fixed to v_alpha =
 [value, 0, ..., 0], lasso on the non-constant rows of the other columns (the paper's
 A(2:2E+1, 2:q)), optional Theta(t) >= 0 at the training instants (paper remark on convexity).
 Line search over beta = beta_i, beta_i + beta_s, ..., <= beta_f, selected by the validation error
-(paper eq. validationerror) on ``problem.val``; a single beta (beta_s = 0 or beta_f = beta_i) needs
+(paper eq. (9)) on ``problem.val``; a single beta (beta_s = 0 or beta_f = beta_i) needs
 no validation data. Grid of initial frequencies: every w_1 < ... < w_E from
 arange(omega_i, omega_f, omega_s) (omega_s = 0: the single value omega_i), W bounded to
 [omega_min, omega_max].
@@ -21,7 +21,7 @@ Solvers (parameter ``solver``):
 beta convention (``beta_scale``): ``"absolute"`` is the paper's raw beta on
 ||r||^2 + beta |A_L|_1. ``"relative"`` (default) multiplies beta by ||b||^2 / value, with b the
 projected residual of the normalised weight alone, i.e. the objective is
-||r||^2/||b||^2 + beta |A_L|_1 / value: invariant to the residual's scale (DESIGN.md: the same raw
+||r||^2/||b||^2 + beta |A_L|_1 / value: invariant to the residual's scale (docs/design.md: the same raw
 beta biases sys1 and wipes out sys2, whose residuals are ~1e3 smaller). On sys1, relative beta
 shifts the amplitudes by roughly 0.8 beta relative.
 """
@@ -135,7 +135,7 @@ class TTDIOC(Method):
             raise ValueError(f"ttd-ioc: parameter nonneg={p['nonneg']!r} must be true or false")
 
     def betas(self) -> np.ndarray:
-        """The line search beta_i, beta_i + beta_s, ..., <= beta_f (Algorithm TTD-IOC)."""
+        """The line search beta_i, beta_i + beta_s, ..., <= beta_f (Algorithm 1 (TTD-IOC))."""
         p = self.params
         if p["beta_s"] == 0 or p["beta_f"] == p["beta_i"]:
             return np.array([float(p["beta_i"])])
@@ -191,7 +191,7 @@ class TTDIOC(Method):
             if len(betas) > 1:
                 e = problem.validation_error(lambda t, W=W, A=A: trig.omega(W, t) @ A)
                 entry["val_error"] = float(e)
-                if e <= best_e:  # Algorithm TTD-IOC: e_beta <= e_bar
+                if e <= best_e:  # Algorithm 1 (TTD-IOC): e_beta <= e_bar
                     best_k, best_e = k, e
             per_beta.append(entry)
         chosen = per_beta[best_k]
@@ -257,6 +257,17 @@ class TTDIOC(Method):
         if not hasattr(self, "A_"):
             raise RuntimeError("ttd-ioc is not fitted")
         return trig.omega(self.frequencies_, np.asarray(t, dtype=float).reshape(-1)) @ self.A_
+
+    @classmethod
+    def quantities(cls, model: dict) -> dict:
+        """``relative_pair_norms``: per weight (column of A), the norms of its E (cos, sin) coefficient
+        pairs relative to the largest, ascending ((q, E) nested lists); an unused frequency has ~0."""
+        A = np.asarray(model["A"], dtype=float)
+        E = (A.shape[0] - 1) // 2
+        pairs = np.hypot(A[1::2][:E], A[2::2][:E])  # (E, q)
+        top = pairs.max(axis=0, initial=0.0)
+        rel = np.sort(pairs / np.where(top > 0, top, 1.0), axis=0)
+        return {"relative_pair_norms": rel.T.tolist()}
 
     def get_state(self) -> dict:
         return {

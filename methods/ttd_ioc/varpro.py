@@ -1,4 +1,4 @@
-"""TTD-IOC by variable projection (paper eq. tblrshortestpathoptiregularized, solved in two levels).
+"""TTD-IOC by variable projection (paper eq. (14), solved in two levels).
 
 For fixed frequencies W the problem in (z, lambda) is convex (z: free entries of A, see
 :mod:`iocbench.trig`; nu is projected out by the KKT structure, lambda >= 0 on constraints active at

@@ -1,7 +1,7 @@
 """A user IOC method defined outside ``methods/`` (loaded as tests/plugins/tiny_method.py:TinyLSQ).
 
 Constant weights by plain (ridge-regularised) least squares over the projected KKT residual
-(paper eq. shortestpathoptiioc without bounds): the active-constraint multipliers are free of sign.
+(paper eq. (4) without bounds): the active-constraint multipliers are free of sign.
 """
 
 import time

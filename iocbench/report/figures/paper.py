@@ -1,0 +1,238 @@
+"""The paper's figures, drawn from the rows of the study that reproduces each (all methods of the
+study, each in its own style). Figure numbers are those printed in the paper."""
+
+from __future__ import annotations
+
+import json
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from iocbench import plugins
+from iocbench.report.figures import ERR, context, empty, positive, where
+from iocbench.report.registry import figure
+from iocbench.report.rows import ok_rows
+from iocbench.report.style import ordered
+
+
+def _order(profile: str) -> float:
+    """The ``order`` of a profile (the nonlin family: k of 3 + 1.5 sin(k t)), else its trailing digits."""
+    try:
+        order = getattr(plugins.profile_object(profile), "order", None)
+    except ValueError:
+        order = None
+    if order is None:
+        digits = "".join(ch for ch in str(profile)[::-1] if ch.isdigit())[::-1]
+        order = float(digits) if digits else float("nan")
+    return float(order)
+
+
+@figure(
+    "sliding_window",
+    "Validation error as the nonlinearity of the profile grows (paper Fig. 1, "
+    "'the effect of increasing nonlinearity'); dots are seeds, lines medians.",
+)
+def fig_sliding_window(df, ctx=None) -> plt.Figure:
+    """Validation error of every method against the order k of the profile 3 + 1.5 sin(k t)."""
+    ctx = context(df, ctx)
+    df = ok_rows(df)
+    if df.empty:
+        return empty("sliding window")
+    fig, ax = plt.subplots(figsize=(5, 3.4))
+    df = df.assign(order=df["profile"].map(_order))
+    for method in ordered(ctx.styles, df["method"]):
+        g, st = df[df["method"] == method], ctx.style(method)
+        ax.scatter(g["order"], positive(g["val_error"]), s=14, alpha=0.5, color=st.color, marker=st.marker)
+        med = g.groupby("order")["val_error"].median()
+        ax.plot(med.index, positive(med.values), "-", color=st.color, marker=st.marker, label=f"{st.label} (median)")
+    ax.set_yscale("log")
+    ax.set_xlabel("order k of the profile 3 + 1.5 sin(k t)")
+    ax.set_ylabel(ERR)
+    ax.set_title(f"Effect of the nonlinearity of Theta(t) ({where(df.drop(columns='profile'))})")
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    return fig
+
+
+def _compare(df, ctx, metric) -> plt.Figure:
+    ctx = context(df, ctx)
+    df = ok_rows(df)
+    if df.empty:
+        return empty("comparison")
+    systems = sorted(df["system"].unique())
+    fig, axes = plt.subplots(1, len(systems), figsize=(5.2 * len(systems), 3.6), squeeze=False)
+    methods = ordered(ctx.styles, df["method"])
+    for ax, system in zip(axes[0], systems):
+        g = df[df["system"] == system]
+        profiles = sorted(g["profile"].unique())
+        width = 0.8 / max(len(methods), 1)
+        for k, method in enumerate(methods):
+            st = ctx.style(method)
+            for i, profile in enumerate(profiles):
+                vals = g[(g["profile"] == profile) & (g["method"] == method)][metric]
+                if vals.empty:
+                    continue
+                x = i + (k - (len(methods) - 1) / 2) * width
+                ax.scatter(np.full(len(vals), x), positive(vals), s=12, alpha=0.5, color=st.color, marker=st.marker)
+                ax.plot(
+                    [x - width / 2.5, x + width / 2.5],
+                    positive([vals.median()] * 2),
+                    "-",
+                    color=st.color,
+                    lw=2.5,
+                    label=st.label if i == 0 else None,
+                )
+        ax.set_xticks(range(len(profiles)), profiles)
+        ax.set_yscale("log")
+        ax.set_xlabel("true profile of the time-varying weight")
+        ax.set_ylabel(("held-out test" if metric == "test_error" else "validation") + " error e_v")
+        ax.set_title(system)
+        ax.grid(True, axis="y", which="both", alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+@figure(
+    "compare",
+    "Held-out error of every method for each system and profile (paper Fig. 3, "
+    "'Comparison between the validation errors'; log scale; dots are seeds, bars medians).",
+)
+def fig_compare(df, ctx=None, metric="test_error") -> plt.Figure:
+    """Per system and profile, every method's error (``metric``: test_error or val_error)."""
+    return _compare(df, ctx, metric)
+
+
+@figure(
+    "compare_val",
+    "The same on the validation demonstrations (which model selection, such as "
+    "TTD-IOC's beta line search, uses, as in the paper).",
+)
+def fig_compare_val(df, ctx=None) -> plt.Figure:
+    return _compare(df, ctx, "val_error")
+
+
+def fig_param_effect(df, ctx, param: str, what: str) -> plt.Figure:
+    """Error against a method parameter for the methods that vary it; other methods as median lines."""
+    ctx = context(df, ctx)
+    df = ok_rows(df)
+    col = f"param_{param}"
+    if df.empty or col not in df:
+        return empty(f"varying {param}")
+    fig, ax = plt.subplots(figsize=(5, 3.4))
+    varied = [m for m in ordered(ctx.styles, df["method"]) if df[df["method"] == m][col].nunique() > 1]
+    for method in varied:
+        g, st = df[df["method"] == method], ctx.style(method)
+        x = g[col].astype(float)
+        ax.scatter(x, positive(g["test_error"]), s=14, alpha=0.5, color=st.color, marker=st.marker)
+        med = g.assign(x=x).groupby("x")["test_error"].median()
+        ax.plot(med.index, positive(med.values), "-", marker=st.marker, color=st.color, label=f"{st.label} (median)")
+        ax.set_xticks(sorted(x.unique()))
+    for method in ordered(ctx.styles, set(df["method"]) - set(varied)):
+        st = ctx.style(method)
+        ax.axhline(
+            positive(df[df["method"] == method]["test_error"].median()),
+            color=st.color,
+            ls="--",
+            label=f"{st.label} (median)",
+        )
+    ax.set_yscale("log")
+    ax.margins(y=0.15)
+    ax.set_xlabel(what)
+    ax.set_ylabel("held-out test error e_v")
+    ax.set_title(f"Effect of {param} ({where(df)})")
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    return fig
+
+
+@figure(
+    "effect_E",
+    "Effect of the number of frequencies E of the trigonometric model (paper Fig. 4, "
+    "'The effect of varying E'); methods without E as median lines.",
+)
+def fig_E(df, ctx=None) -> plt.Figure:
+    return fig_param_effect(df, ctx, "E", "number of frequencies E")
+
+
+def fig_transfer(df, axis: str, ctx=None) -> plt.Figure:
+    """Estimates trained at one (Ts, N) scored on new demonstrations at other Ts (or N)."""
+    ctx = context(df, ctx)
+    col = {"Ts": "eval_Ts", "N": "eval_N"}[axis]
+    other = {"Ts": "eval_N", "N": "eval_Ts"}[axis]
+    df = ok_rows(df, evaluated_on="eval")
+    if not df.empty:
+        df = df[df[other] == df[other.replace("eval_", "")]]  # vary only this axis
+    if df.empty:
+        return empty(f"varying {axis}")
+    profiles = sorted(df["profile"].unique())
+    fig, axes = plt.subplots(1, len(profiles), figsize=(4.2 * len(profiles), 3.4), squeeze=False, sharey=True)
+    for ax, profile in zip(axes[0], profiles):
+        g = df[df["profile"] == profile]
+        for method in ordered(ctx.styles, g["method"]):
+            gm, st = g[g["method"] == method], ctx.style(method)
+            med = gm.groupby(col)["eval_error"].median()
+            ax.scatter(gm[col], positive(gm["eval_error"]), s=12, alpha=0.4, color=st.color, marker=st.marker)
+            ax.plot(med.index, positive(med.values), marker=st.marker, color=st.color, label=st.label)
+        ax.set_yscale("log")
+        ax.set_xlabel("sampling time Ts [s]" if axis == "Ts" else "horizon N [steps]")
+        ax.set_title(where(g))
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].set_ylabel("error e_v on new demos")
+    axes[0][0].legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+@figure(
+    "transfer_Ts",
+    "Estimates trained at one sampling time evaluated on new demonstrations at other "
+    "Ts (paper Fig. 5, 'varying in Ts').",
+)
+def fig_transfer_Ts(df, ctx=None) -> plt.Figure:
+    return fig_transfer(df, "Ts", ctx)
+
+
+@figure("transfer_N", "The same for other horizons N (paper Fig. 6, 'varying in N').")
+def fig_transfer_N(df, ctx=None) -> plt.Figure:
+    return fig_transfer(df, "N", ctx)
+
+
+def fig_theta(df, system: str, ctx=None) -> plt.Figure:
+    """Estimated vs true time-varying weight, per profile and method (first seed): the estimate's stored
+    Theta_hat at its training instants against the true Theta(t)."""
+    ctx = context(df, ctx)
+    df = ok_rows(df)
+    df = df[df["system"] == system] if not df.empty else df
+    if df.empty:
+        return empty(f"Theta(t) on {system}")
+    sysobj = plugins.get_system(system)
+    profiles = sorted(df["profile"].unique())
+    fig, axes = plt.subplots(1, len(profiles), figsize=(4.2 * len(profiles), 3.4), squeeze=False)
+    j = sysobj.weight_names.index(sysobj.varying)
+    for ax, profile in zip(axes[0], profiles):
+        g = df[df["profile"] == profile].sort_values("seed")
+        Ts, N = float(g["Ts"].iloc[0]), int(g["N"].iloc[0])
+        t = np.linspace(0, Ts * (N - 1), 300)
+        ax.plot(t, sysobj.true_theta(plugins.get_profile(profile), t)[:, j], "k-", lw=2.5, label="true")
+        for method in ordered(ctx.styles, g["method"]):
+            st = ctx.style(method)
+            est = json.loads(g[g["method"] == method]["estimate"].iloc[0])
+            ax.plot(est["t"], np.asarray(est["theta"])[:, j], "--", color=st.color, label=st.label)
+        ax.set_xlabel("time t [s]")
+        ax.set_title(f"{system}, {profile}")
+        ax.grid(True, alpha=0.3)
+    axes[0][0].set_ylabel(f"weight theta_{sysobj.varying}(t)")
+    axes[0][0].legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+@figure(
+    "theta",
+    "Estimated vs true time-varying weight per system (seed 0; per-step and windowed "
+    "estimates extended as each method states).",
+)
+def fig_theta_all(df, ctx=None) -> dict:
+    rows = ok_rows(df)
+    return {s: fig_theta(df, s, ctx) for s in sorted(rows["system"].unique())} if not rows.empty else {}
