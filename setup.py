@@ -1,0 +1,16 @@
+"""Package list for setuptools, found from the folders (pyproject.toml holds everything else).
+
+``methods/``, ``systems/`` and ``systems/profiles/`` live at the top of the repository and install as
+``iocbench.methods`` / ``iocbench.systems``: their subpackages (a plugin may be a package) are found
+here, so adding a plugin package never edits a list.
+"""
+
+from setuptools import find_packages, setup
+
+MAPPED = {"iocbench.methods": "methods", "iocbench.systems": "systems"}
+
+packages = [p for p in find_packages(include=["iocbench", "iocbench.*"])]
+for name, folder in MAPPED.items():
+    packages += [name] + [f"{name}.{sub}" for sub in find_packages(folder)]
+
+setup(packages=sorted(set(packages)), package_dir={"iocbench": "iocbench", **MAPPED})
