@@ -121,8 +121,10 @@ def _method_class(d: dict, source: str) -> type:
     )
 
 
-def from_dict(d: dict, source: str = "estimate") -> Method:
-    """Rebuild a fitted method from :func:`to_dict` output. EstimateError naming the field when it is malformed."""
+def from_dict(d: dict, source: str = "estimate", cls: type | None = None) -> Method:
+    """Rebuild a fitted method from :func:`to_dict` output. EstimateError naming the field when it is
+    malformed. ``cls``: the method class to rebuild with (the caller vouches for it), instead of the
+    registered or path plugin the estimate names."""
     if not isinstance(d, dict) or d.get("format") != FORMAT:
         got = d.get("format") if isinstance(d, dict) else type(d).__name__
         raise EstimateError(f"{source}: not an iocbench estimate (format={got!r}, expected {FORMAT!r})")
@@ -131,7 +133,7 @@ def from_dict(d: dict, source: str = "estimate") -> Method:
         raise EstimateError(f"{source}: missing field(s) {missing}")
     if not isinstance(d["parameters"], dict) or not isinstance(d["model"], dict):
         raise EstimateError(f"{source}: fields 'parameters' and 'model' must be JSON objects")
-    cls = _method_class(d, source)
+    cls = cls or _method_class(d, source)
     try:
         est = cls(**d["parameters"])
         est.set_state(d["model"])

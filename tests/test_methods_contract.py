@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from iocbench import load_estimate, save_estimate
-from iocbench.estimate import to_dict
+from iocbench.checks import check_method
 from iocbench.generate import generate_demos
 from iocbench.method import Method
 from iocbench.plugins import get_profile, get_system, method_class, methods
@@ -23,30 +23,10 @@ BASELINES = ["spioc", "per-step-kkt", "sliding-window-kf"]
 T_ANY = np.array([3.7, -1.0, 0.0, 0.05, 1.234, 1.9, 2.5, 100.0])  # unsorted, outside the span too
 
 
-@pytest.fixture(scope="module")
-def tiny():
-    system = get_system("spring1")
-    demos = generate_demos(system, get_profile("nonlin1"), 0.1, 20, 5, seed=7)
-    return Problem.build(system, demos.subset(slice(0, 3)), demos.subset(slice(3, 5)))
-
-
-@pytest.fixture(scope="module")
-def fitted(tiny):
-    cache = {}
-
-    def get(spec):
-        if spec not in cache:
-            cls = method_class(spec)
-            est = cls()
-            skip, reason = est.skip(tiny)
-            assert not skip, f"{spec} skips the tiny contract problem: {reason}"
-            x = tiny.train.x.copy()
-            assert est.fit(tiny) is est
-            np.testing.assert_array_equal(tiny.train.x, x)  # fit does not modify the data
-            cache[spec] = est
-        return cache[spec]
-
-    return get
+@pytest.mark.parametrize("spec", SPECS)
+def test_check_method_passes(spec):
+    """The public contract check, as plugin authors run it."""
+    check_method(method_class(spec))
 
 
 def test_discovery_includes_baselines_and_path_plugin():
@@ -55,79 +35,58 @@ def test_discovery_includes_baselines_and_path_plugin():
     assert issubclass(cls, Method) and cls.name == "tiny-lsq" and "tiny-lsq" not in methods()
 
 
-@pytest.mark.parametrize("spec", SPECS)
-def test_class_attributes(spec):
-    cls = method_class(spec)
-    assert isinstance(cls.name, str) and cls.name
-    assert isinstance(cls.parameters, dict)
-    assert isinstance(cls.extension, str) and cls.extension
-    bad = getattr(cls, "invalid_parameters", None)
-    assert isinstance(bad, list) and bad and all(isinstance(b, dict) and b for b in bad), (
-        f"{spec}: define invalid_parameters, a non-empty list of rejected settings"
-    )
-    assert set().union(*bad) <= set(cls.parameters)
+class _Broken(Method):
+    """A valid constant-weight method that each test below breaks in one way."""
+
+    name = "broken"
+    parameters = {"ridge": 0.0}
+    extension = "constant"
+    invalid_parameters = [{"ridge": -1.0}]
+
+    def _validate(self, p):
+        if p["ridge"] < 0:
+            raise ValueError(f"broken: parameter ridge={p['ridge']!r} must be >= 0")
+
+    def fit(self, problem):
+        import time
+
+        start = time.perf_counter()
+        self.c_ = np.full(problem.system.q, problem.normalization.value)
+        return self._finish(problem, start)
+
+    def theta(self, t):
+        return np.tile(self.c_, (np.asarray(t).size, 1))
+
+    def get_state(self):
+        return {"c": self.c_.tolist()}
+
+    def set_state(self, state):
+        self.c_ = np.asarray(state["c"], float)
 
 
-@pytest.mark.parametrize("spec", SPECS)
-def test_rejected_hyperparameters(spec):
-    cls = method_class(spec)
-    for bad in cls.invalid_parameters:
-        with pytest.raises(ValueError) as info:
-            cls(**bad)
-        for key, value in bad.items():
-            msg = str(info.value)
-            assert key in msg and (repr(value) in msg or str(value) in msg), (bad, msg)
-    with pytest.raises(ValueError, match="no_such_parameter"):
-        cls(no_such_parameter=1)
+def _variant(**attrs):
+    return type("Variant", (_Broken,), attrs)
 
 
-@pytest.mark.parametrize("spec", SPECS)
-def test_skip_returns_pair(spec, tiny):
-    skip = method_class(spec)().skip(tiny)
-    assert isinstance(skip, tuple) and len(skip) == 2
-    assert isinstance(skip[0], (bool, np.bool_)) and isinstance(skip[1], str)
+BROKEN = {
+    "no invalid_parameters": (_variant(invalid_parameters=[]), "invalid_parameters"),
+    "accepts an invalid setting": (_variant(_validate=lambda self, p: None), "must be rejected"),
+    "fit returns None": (_variant(fit=lambda self, problem: (_Broken.fit(self, problem), None)[1]), "return self"),
+    "wrong theta shape": (_variant(theta=lambda self, t: np.zeros((np.asarray(t).size, 1))), "shape"),
+    "no round trip": (
+        _variant(set_state=lambda self, state: setattr(self, "c_", np.zeros_like(state["c"]))),
+        "rebuilt",
+    ),
+    "not JSON-able parameters": (_variant(parameters={"ridge": 0.0, "f": object()}), "JSON"),
+}
 
 
-@pytest.mark.parametrize("spec", SPECS)
-def test_fit_and_theta_shape(spec, tiny, fitted):
-    est = fitted(spec)
-    q = tiny.system.q
-    assert est.theta_.shape == (est.theta_t_.size, q)
-    np.testing.assert_array_equal(est.theta_t_, tiny.train.t[0, :-1])
-    for key in ("status", "iterations", "objective", "wall_s"):
-        assert key in est.diagnostics_
-    th = est.theta(T_ANY)
-    assert th.shape == (T_ANY.size, q) and np.all(np.isfinite(th))
-    assert est.theta([]).shape == (0, q)
-    np.testing.assert_array_equal(est.theta(est.theta_t_), est.theta_)
-    j = tiny.norm_index
-    np.testing.assert_allclose(th[:, j], tiny.normalization.value, rtol=1e-9)
-
-
-@pytest.mark.parametrize("spec", SPECS)
-def test_json_round_trip(spec, fitted, tmp_path):
-    est = fitted(spec)
-    path = tmp_path / "estimate.json"
-    save_estimate(est, path)
-    back = load_estimate(path)
-    assert type(back).__name__ == type(est).__name__ and back.params == est.params
-    np.testing.assert_array_equal(back.theta(T_ANY), est.theta(T_ANY))
-    np.testing.assert_array_equal(back.theta(est.theta_t_), est.theta_)
-    d = to_dict(back)
-    for key in (
-        "method",
-        "parameters",
-        "system",
-        "weight_names",
-        "normalization",
-        "t",
-        "theta",
-        "model",
-        "diagnostics",
-        "extension",
-    ):
-        assert key in d
-    assert d["theta"] == to_dict(est)["theta"]
+@pytest.mark.parametrize("case", sorted(BROKEN))
+def test_check_method_rejects_a_broken_contract(case):
+    cls, words = BROKEN[case]
+    check_method(_Broken)  # the unbroken base passes
+    with pytest.raises(AssertionError, match=words):
+        check_method(cls)
 
 
 @pytest.fixture(scope="module")

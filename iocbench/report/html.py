@@ -217,7 +217,7 @@ def build_report(
     sections (default: the quick reproduction's). Each section draws its figures, decides its claims
     and shows its result table, all by name from the study file.
     """
-    from iocbench.report.reproduce import report_studies
+    from iocbench.report.studies import report_studies
 
     out = Path(out)
     studies = report_studies("quick") if studies is None else studies

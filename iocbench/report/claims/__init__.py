@@ -47,7 +47,7 @@ def paper_claims(frames: dict, specs: dict | None = None) -> pd.DataFrame:
     """The claims table of ``frames`` ({role: rows}): one row per claim with the measured numbers and
     a verdict. ``specs``: {role: [claim names]} (default: those the reproduction's study files list)."""
     from iocbench.report.registry import Context
-    from iocbench.report.reproduce import claim_specs
+    from iocbench.report.studies import claim_specs
 
     ctx = Context(frames)
     specs = claim_specs("quick") if specs is None else specs

@@ -1,0 +1,142 @@
+"""``check_method(cls)``: the method contract as executable checks (like scikit-learn's
+``check_estimator``). The contract tests run it over every discovered method; plugin authors call it
+on their own class. Each failed check raises AssertionError naming the method and the broken rule.
+
+Tiny default problem: spring1, Ts = 0.1 s, N = 20, 3 training and 2 validation demonstrations of the
+profile nonlin1 (seed 7), noise-free.
+"""
+
+from __future__ import annotations
+
+import json
+from functools import cache
+
+import numpy as np
+
+from iocbench import estimate, plugins
+from iocbench.generate import generate_demos
+from iocbench.method import Method
+from iocbench.problem import Problem
+
+#: times at which theta(t) must be defined: unsorted, outside the training span too [s]
+T_ANY = np.array([3.7, -1.0, 0.0, 0.05, 1.234, 1.9, 2.5, 100.0])
+
+
+@cache
+def tiny_problem() -> Problem:
+    system = plugins.get_system("spring1")
+    demos = generate_demos(system, plugins.get_profile("nonlin1"), 0.1, 20, 5, seed=7)
+    return Problem.build(system, demos.subset(slice(0, 3)), demos.subset(slice(3, 5)))
+
+
+def _fail(cls, what: str):
+    raise AssertionError(f"check_method({getattr(cls, 'name', cls)!r}): {what}")
+
+
+def check_class(cls) -> None:
+    """Class attributes: a subclass of Method with name, parameters, extension, style, invalid_parameters."""
+    if not (isinstance(cls, type) and issubclass(cls, Method)):
+        _fail(cls, f"{cls!r} is not a subclass of iocbench.method.Method")
+    if not (isinstance(cls.name, str) and cls.name):
+        _fail(cls, "name must be a non-empty string")
+    if not isinstance(cls.parameters, dict):
+        _fail(cls, "parameters must be a dict of defaults")
+    try:
+        json.dumps(cls.parameters)
+    except TypeError as exc:
+        _fail(cls, f"parameters must be JSON-able (study grids and estimates store them): {exc}")
+    if not (isinstance(cls.extension, str) and cls.extension):
+        _fail(cls, "extension must say how theta(t) is defined away from the training instants")
+    for key in ("label", "color", "marker"):
+        value = getattr(cls, key, None)
+        if value is not None and not (isinstance(value, str) and value):
+            _fail(cls, f"{key} must be None or a non-empty string, got {value!r}")
+    bad = getattr(cls, "invalid_parameters", None)
+    if not (isinstance(bad, list) and bad and all(isinstance(b, dict) and b for b in bad)):
+        _fail(cls, "define invalid_parameters, a non-empty list of settings the constructor rejects")
+    extra = set().union(*bad) - set(cls.parameters)
+    if extra:
+        _fail(cls, f"invalid_parameters name unknown parameters {sorted(extra)}")
+
+
+def check_validation(cls) -> None:
+    """Defaults are valid; every invalid setting and an unknown parameter raise ValueError naming them."""
+    try:
+        cls()
+    except Exception as exc:  # noqa: BLE001 - reported as a contract failure
+        _fail(cls, f"the default parameters are rejected: {exc}")
+    for bad in cls.invalid_parameters:
+        try:
+            cls(**bad)
+        except ValueError as exc:
+            msg = str(exc)
+            for key, value in bad.items():
+                if key not in msg or (repr(value) not in msg and str(value) not in msg):
+                    _fail(cls, f"rejecting {bad} must name {key} and its value; the message was {msg!r}")
+        else:
+            _fail(cls, f"{bad} must be rejected with a ValueError")
+    try:
+        cls(no_such_parameter=1)
+    except ValueError as exc:
+        if "no_such_parameter" not in str(exc):
+            _fail(cls, f"an unknown parameter must be named in the error, got {exc!r}")
+    else:
+        _fail(cls, "an unknown parameter must be rejected with a ValueError")
+
+
+def check_fit(cls, problem: Problem | None = None) -> Method:
+    """fit returns self, leaves the data alone and sets the fitted state; theta(t) has the contract's
+    shape and values; the normalised weight is kept. Returns the fitted method."""
+    problem = problem or tiny_problem()
+    est = cls()
+    skip = est.skip(problem)
+    if not (isinstance(skip, tuple) and len(skip) == 2 and isinstance(skip[1], str)):
+        _fail(cls, f"skip(problem) must return (bool, reason), got {skip!r}")
+    if skip[0]:
+        _fail(cls, f"skips the contract's tiny problem: {skip[1]}")
+    x = problem.train.x.copy()
+    if est.fit(problem) is not est:
+        _fail(cls, "fit must return self")
+    if not np.array_equal(problem.train.x, x):
+        _fail(cls, "fit modified the training data")
+    q = problem.system.q
+    for attr in ("theta_t_", "theta_", "diagnostics_"):
+        if not hasattr(est, attr):
+            _fail(cls, f"fit must set {attr} (call self._finish(problem, start, ...))")
+    for key in ("status", "iterations", "objective", "wall_s"):
+        if key not in est.diagnostics_:
+            _fail(cls, f"diagnostics_ lacks {key!r}")
+    if est.theta_.shape != (est.theta_t_.size, q):
+        _fail(cls, f"theta_ has shape {est.theta_.shape}, expected ({est.theta_t_.size}, {q})")
+    th = np.asarray(est.theta(T_ANY))
+    if th.shape != (T_ANY.size, q) or not np.all(np.isfinite(th)):
+        _fail(cls, f"theta(t) must be finite with shape (len(t), q) = ({T_ANY.size}, {q}) at any t")
+    if np.asarray(est.theta([])).shape != (0, q):
+        _fail(cls, "theta([]) must have shape (0, q)")
+    if not np.array_equal(est.theta(est.theta_t_), est.theta_):
+        _fail(cls, "theta(theta_t_) must equal theta_")
+    j, v = problem.norm_index, problem.normalization.value
+    if not np.allclose(th[:, j], v, rtol=1e-9):
+        _fail(cls, f"the normalised weight {problem.normalization.weight!r} must stay at {v}")
+    return est
+
+
+def check_round_trip(cls, est: Method) -> None:
+    """The estimate survives JSON: same class, parameters and theta(t) everywhere."""
+    try:
+        text = json.dumps(estimate.to_dict(est), allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        _fail(cls, f"the estimate is not strict JSON (get_state / diagnostics): {exc}")
+    back = estimate.from_dict(json.loads(text), cls=cls)
+    if type(back).__name__ != type(est).__name__ or back.params != est.params:
+        _fail(cls, "the estimate does not rebuild the same class and parameters")
+    if not np.array_equal(back.theta(T_ANY), est.theta(T_ANY)):
+        _fail(cls, "theta(t) of the rebuilt estimate differs (get_state / set_state)")
+
+
+def check_method(cls, problem: Problem | None = None) -> None:
+    """Run every contract check on the method class ``cls`` (a class or a plugin spec string)."""
+    cls = plugins.method_class(cls) if isinstance(cls, str) else cls
+    check_class(cls)
+    check_validation(cls)
+    check_round_trip(cls, check_fit(cls, problem))

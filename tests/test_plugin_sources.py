@@ -1,0 +1,130 @@
+"""A method is found from each of its three sources (a file in methods/, a path, an entry point);
+each appears in `iocbench methods`, runs in a study, passes check_method and gets its own colour."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import iocbench
+
+HERE = Path(__file__).resolve().parent
+DIST = HERE / "plugins" / "entrypoint_dist"
+TINY = HERE / "plugins" / "tiny_method.py"
+METHODS_DIR = Path(iocbench.__file__).resolve().parent.parent / "methods"
+
+
+def _env(**extra):
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(DIST), env.get("PYTHONPATH", "")])
+    env.update(extra)
+    return env
+
+
+def _iocbench(*args, cwd, env=None):
+    return subprocess.run(
+        [sys.executable, "-m", "iocbench.cli", *args], capture_output=True, text=True, cwd=cwd, env=env or _env()
+    )
+
+
+@pytest.fixture
+def folder_plugin():
+    """tiny_method.py copied into methods/ as a new file (removed afterwards)."""
+    target = METHODS_DIR / "zz_folder_plugin.py"
+    text = (
+        TINY.read_text().replace('name = "tiny-lsq"', 'name = "folder-lsq"').replace("class TinyLSQ", "class FolderLSQ")
+    )
+    target.write_text(text)
+    yield "folder-lsq"
+    target.unlink()
+
+
+STUDY = """
+name = "three_sources"
+systems = ["spring1", "ep-mass"]
+profiles = ["constant", "ep_wave"]
+Ts = 0.1
+N = 20
+D_train = 3
+D_val = 2
+D_test = 2
+methods = ["spioc", "folder-lsq", "ep-constant", "{tiny}:TinyLSQ"]
+"""
+
+
+@pytest.mark.slow
+def test_method_from_each_source_lists_runs_checks_and_has_its_own_colour(tmp_path, folder_plugin):
+    listing = _iocbench("methods", "--json", cwd=tmp_path)
+    assert listing.returncode == 0, listing.stderr
+    names = {m["name"] for m in json.loads(listing.stdout)}
+    assert {"folder-lsq", "ep-constant"} <= names and "tiny-lsq" not in names
+    for cmd in (["systems"], ["profiles"]):
+        out = _iocbench(*cmd, cwd=tmp_path)
+        assert out.returncode == 0 and ("ep-mass" in out.stdout or "ep_wave" in out.stdout), out.stderr
+
+    study = tmp_path / "three.toml"
+    study.write_text(STUDY.format(tiny=TINY))
+    run = _iocbench("run", str(study), "--workers", "0", "--results", str(tmp_path / "runs"), cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    code = f"""
+import json, sys
+from iocbench.study import load_study, study_results
+from iocbench.checks import check_method
+from iocbench.report.figures.paper import fig_compare
+from iocbench.report.registry import Context
+df = study_results(load_study({str(study)!r}), {str(tmp_path / "runs")!r})
+for spec in ("folder-lsq", "ep-constant", {str(TINY) + ":TinyLSQ"!r}):
+    check_method(spec)
+ctx = Context({{"compare": df}}, "compare")
+fig = fig_compare(df, ctx)
+colours = {{m: ctx.style(m).color for m in df["method"].unique()}}
+lines = [ln for ax in fig.axes for ln in ax.get_lines() if not ln.get_label().startswith("_")]
+drawn = {{ln.get_label(): ln.get_color() for ln in lines}}
+status, methods = sorted(set(df["status"])), sorted(df["method"].unique())
+print(json.dumps({{"status": status, "methods": methods, "colours": colours, "drawn": drawn}}))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, env=_env())
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got["status"] == ["ok"]
+    assert got["methods"] == sorted(["spioc", "folder-lsq", "ep-constant", "tiny-lsq"])
+    assert len(set(got["colours"].values())) == 4  # one colour per method
+    assert set(got["drawn"].values()) == set(got["colours"].values())
+
+
+def test_entry_point_plugins_resolve_in_process(monkeypatch):
+    """The plugin index reads entry points of installed distributions (here: a dist-info on sys.path)."""
+    from iocbench import plugins
+
+    monkeypatch.syspath_prepend(str(DIST))
+    for fn in (plugins.index, plugins._load_registered):
+        fn.cache_clear()
+    try:
+        assert plugins.index("method")["ep-constant"] == "ep_plugins:EPConstant"
+        assert plugins.method_class("ep-constant").name == "ep-constant"
+        assert plugins.get_system("ep-mass").n == 2
+        assert plugins.get_profile("ep_wave")(0.0) == 2.5
+    finally:
+        for fn in (plugins.index, plugins._load_registered):
+            fn.cache_clear()
+
+
+def test_a_wrong_kind_from_an_entry_point_is_refused(tmp_path, monkeypatch):
+    from iocbench import plugins
+
+    dist = tmp_path / "bad-0.1.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: bad\nVersion: 0.1\n")
+    (dist / "entry_points.txt").write_text("[iocbench.methods]\nnot-a-method = os:getcwd\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    for fn in (plugins.index, plugins._load_registered):
+        fn.cache_clear()
+    try:
+        with pytest.raises(plugins.PluginError, match="not a method plugin"):
+            plugins.method_class("not-a-method")
+    finally:
+        for fn in (plugins.index, plugins._load_registered):
+            fn.cache_clear()
