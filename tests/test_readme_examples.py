@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from iocbench import load_estimate
+from iocbench.checks import check_method
 from iocbench.cli import main
 from iocbench.generate import generate_demos
 from iocbench.plugins import get_profile, get_system, method_class
@@ -79,3 +80,16 @@ def test_method_example(workdir):
     cls = method_class(str(workdir / "my_method.py") + ":RidgeConstant")
     with pytest.raises(ValueError, match=r"ridge=-1\.0"):
         cls(ridge=-1.0)
+    check_method(cls)  # the README's own example passes the public contract check
+
+
+def test_profile_example_is_a_profile():
+    """The README's profile block defines a Profile that a system can use."""
+    blocks = BLOCK.findall(README.read_text())
+    code = next(c for lang, c in blocks if lang == "python" and "@profile(" in c)
+    namespace = {}
+    exec(compile(code, "README profile example", "exec"), namespace)
+    wave = namespace["my_wave"]
+    assert wave.name == "my_wave" and wave.formula == "2 + 0.5 cos(t)"
+    theta = get_system("sys1").true_theta(wave, [0.0, np.pi])
+    np.testing.assert_allclose(theta[:, get_system("sys1").weight_names.index("f3")], [2.5, 1.5])

@@ -56,7 +56,7 @@ def scaling_table(df: pd.DataFrame) -> pd.DataFrame:
     ok = _ok(df)
     if ok.empty:
         return pd.DataFrame()
-    t = ok[["method", "N", "D_train", "E", "fit_wall_s"]].copy()
+    t = ok[["method", "N", "D_train", "param_E", "fit_wall_s"]].rename(columns={"param_E": "E"})
     t["N*D"] = t["N"] * t["D_train"]
     return t
 
