@@ -21,6 +21,7 @@ import scipy.sparse.linalg as spla
 
 from iocbench.discretize import discrete_function, symbols
 
+#: Ipopt settings every NLP of the suite uses (tight tolerances, silent); see :func:`ipopt_options`
 IPOPT_OPTIONS = {
     "ipopt.tol": 1e-12,
     "ipopt.acceptable_tol": 1e-9,
@@ -29,6 +30,11 @@ IPOPT_OPTIONS = {
     "ipopt.sb": "yes",
     "print_time": False,
 }
+
+
+def ipopt_options(max_iter: int | None = None) -> dict:
+    """CasADi ``nlpsol`` options for Ipopt: :data:`IPOPT_OPTIONS`, with ``max_iter`` if given."""
+    return {**IPOPT_OPTIONS, **({"ipopt.max_iter": int(max_iter)} if max_iter is not None else {})}
 
 
 @dataclass

@@ -158,6 +158,7 @@ def test_parse_value():
     assert parse_method_params(["a=1", "b = x=y"]) == {"a": 1, "b": "x=y"}
 
 
+@pytest.mark.slow
 def test_path_method_and_path_system_in_new_processes(tmp_path):
     """A method and a system given by file path: fit and score in separate processes; the estimate
     stores the system file's path and hash, so score needs no --system while the file exists."""

@@ -17,6 +17,8 @@ from iocbench.report.reproduce import REFERENCE_ROOT, study_names
 from iocbench.study import Store, load_study
 from iocbench.study.cell import run_cell
 
+pytestmark = pytest.mark.slow  # separate processes / real solves: the full-suite run covers them
+
 METRICS = ("val_error", "test_error", "weight_error_max")
 PICKS = [
     ("compare", "spioc", "sys2"),

@@ -1,3 +1,5 @@
+import pytest
+
 """The HTML report opens from disk in headless Chromium: no console errors, no failed requests,
 every image loaded, one claims row per claim; a full-page screenshot is saved as a test artifact.
 
@@ -12,6 +14,8 @@ from report_fixtures import fabricated_frames
 
 from iocbench.report.claims import paper_claims
 from iocbench.report.html import build_report
+
+pytestmark = pytest.mark.slow  # separate processes / real solves: the full-suite run covers them
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 ARTIFACTS = Path(os.environ.get("IOCBENCH_ARTIFACTS", Path(__file__).resolve().parent.parent / "test-artifacts"))

@@ -18,6 +18,8 @@ from iocbench.study.runner import run_study
 from iocbench.study.spec import load_study
 from iocbench.study.store import Store, comparable, study_results
 
+pytestmark = pytest.mark.slow  # separate processes / real solves: the full-suite run covers them
+
 PLUGINS = Path(__file__).parent / "plugins"
 TINY = plugins.load_object(f"{PLUGINS / 'tiny_studies.py'}:TINY")
 MISBEHAVE = plugins.load_object(f"{PLUGINS / 'tiny_studies.py'}:MISBEHAVE")

@@ -51,11 +51,13 @@ def local_run(tiny, tmp_path_factory):
     return study_results(tiny, root)
 
 
+@pytest.mark.slow
 def test_two_local_workers_equal_serial(local_run, reference):
     assert set(local_run["prov_backend"]) == {"local"} and local_run["prov_pid"].nunique() == 2
     pd.testing.assert_frame_equal(comparable(local_run), reference, check_exact=True)
 
 
+@pytest.mark.slow
 def test_second_run_from_scratch_identical_metrics(tiny, local_run, tmp_path):
     run_study(tiny, workers=2, root=tmp_path, progress=False)
     again = study_results(tiny, tmp_path)
@@ -82,6 +84,7 @@ def _cli(study_path, root, *extra, env=None, log=None):
     )
 
 
+@pytest.mark.slow
 def test_sigkill_midway_then_resume(tiny, reference, tmp_path):
     root, markers = tmp_path / "runs", tmp_path / "markers"
     env = {**os.environ, "IOCBENCH_TEST_MARKERS": str(markers)}
@@ -113,6 +116,7 @@ def test_sigkill_midway_then_resume(tiny, reference, tmp_path):
     assert not list(store.cells_dir.glob("*.parquet.tmp"))
 
 
+@pytest.mark.slow
 def test_misbehaving_methods_are_isolated(tmp_path):
     path = tmp_path / "misbehave.toml"
     path.write_text(MISBEHAVE)

@@ -125,7 +125,11 @@ def test_qp_path_equals_least_squares_when_nothing_binds():
 # -- acceptance: exact recovery of theta_m1 -----------------------------------------------
 @pytest.mark.parametrize(
     "solver, extra",
-    [("varpro", {}), ("ipopt", NEAR), ("ipopt", {**NEAR, "ipopt_form": "multipliers"})],
+    [
+        ("varpro", {}),
+        pytest.param("ipopt", NEAR, marks=pytest.mark.slow),
+        pytest.param("ipopt", {**NEAR, "ipopt_form": "multipliers"}, marks=pytest.mark.slow),
+    ],
     ids=["varpro", "ipopt-projected", "ipopt-multipliers"],
 )
 def test_recovers_theta_m1_exactly(solver, extra):
@@ -140,6 +144,7 @@ def test_recovers_theta_m1_exactly(solver, extra):
     assert est.A_.shape == (5, prob.system.q)
 
 
+@pytest.mark.slow
 def test_solvers_reach_the_same_lasso_optimum():
     prob = problem()
     kw = dict(E=2, beta_i=0.01, beta_f=0.01, **NEAR)
@@ -151,6 +156,7 @@ def test_solvers_reach_the_same_lasso_optimum():
     assert 1e-4 < max_weight_error(vp, prob, "theta_m1") < 0.05
 
 
+@pytest.mark.slow
 def test_input_boxes_active_at_some_steps():
     prob = problem(u_low=[-0.4] * 3, u_high=[0.4] * 3)
     active = prob.kkt.active
@@ -184,6 +190,7 @@ def test_validation_error_below_constant_weights(system_name, profile):
 
 
 # -- noise, line search, contract ---------------------------------------------------------
+@pytest.mark.slow
 def test_noisy_theta_m1_beats_constant_weights_on_held_out_demos():
     """sigma = 1e-2: the beta line search (selected on the validation demos) keeps the lasso from
     fitting the noise; scored on 5 further held-out demos (seed 3) against spIOC.
@@ -199,6 +206,7 @@ def test_noisy_theta_m1_beats_constant_weights_on_held_out_demos():
     assert max_weight_error(est, prob, "theta_m1") < 0.25
 
 
+@pytest.mark.slow
 def test_beta_line_search_selects_by_validation_error():
     prob = problem("sys1", "theta_m1")
     est = TTD(beta_i=0.0, beta_f=0.02, beta_s=0.01).fit(prob)

@@ -8,9 +8,9 @@ lines, as ``sha256sum -c`` reads them).
 from __future__ import annotations
 
 import hashlib
-import os
 from pathlib import Path
 
+from iocbench.atomic import atomic_path, write_text_atomic
 from iocbench.report.reproduce import study_names
 from iocbench.study import load_study, study_results
 
@@ -32,12 +32,11 @@ def save_reference(profile: str, ref_root: Path, root=None) -> Path:
             raise ValueError(f"study {name!r} has no results for the current code; run it first")
         out = ref_root / name / "table.parquet"
         out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = out.with_name(".table.parquet.tmp")
-        df.to_parquet(tmp, index=False)
-        os.replace(tmp, out)
+        with atomic_path(out) as tmp:
+            df.to_parquet(tmp, index=False)
         lines.append(f"{sha256(out)}  {out.relative_to(ref_root).as_posix()}")
     manifest = ref_root / MANIFEST
-    manifest.write_text("\n".join(lines) + "\n")
+    write_text_atomic(manifest, "\n".join(lines) + "\n")
     return manifest
 
 
@@ -101,5 +100,5 @@ def update_readme(readme: Path, block: str) -> bool:
     start, end = text.find(README_MARKERS[0]), text.find(README_MARKERS[1])
     if start < 0 or end < start:
         return False
-    readme.write_text(text[:start] + block + text[end + len(README_MARKERS[1]) :])
+    write_text_atomic(readme, text[:start] + block + text[end + len(README_MARKERS[1]) :])
     return True

@@ -28,15 +28,9 @@ import numpy as np
 
 from iocbench import trig
 from iocbench.methods.ttd_ioc.varpro import TTDSetup
+from iocbench.ocp import ipopt_options
 
 FORMS = ("projected", "multipliers")
-IPOPT_OPTIONS = {
-    "ipopt.tol": 1e-12,
-    "ipopt.acceptable_tol": 1e-9,
-    "ipopt.print_level": 0,
-    "ipopt.sb": "yes",
-    "print_time": False,
-}
 _NLP_CACHE: dict = {}
 
 
@@ -124,7 +118,7 @@ def joint_solver(E, q, T, rows, na, nnu, nl, nonneg, max_iter):
     key = (E, q, T, rows, na, nnu, nl, bool(nonneg), int(max_iter))
     if key not in _NLP_CACHE:
         nlp, nx, ng = _build(E, q, T, rows, na, nnu, nl, nonneg)
-        opts = {**IPOPT_OPTIONS, "ipopt.max_iter": int(max_iter)}
+        opts = ipopt_options(max_iter)
         _NLP_CACHE[key] = (ca.nlpsol("ttd_joint", "ipopt", nlp, opts), nx, ng)
     return _NLP_CACHE[key]
 
