@@ -52,12 +52,12 @@ def _reproduce(args) -> int:
     path, runs = reproduce_runs(
         args.profile,
         args.out,
-        args.workers,
-        args.scheduler,
-        args.cell_timeout,
-        args.retry_failed,
-        args.force,
         args.results,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        cell_timeout=args.cell_timeout,
+        retry_failed=args.retry_failed,
+        force=args.force,
     )
     print(f"report: {path}", file=sys.stderr)
     return failed_exit_code(*runs.values())

@@ -59,21 +59,11 @@ def build(profile: str = "quick", out=DEFAULT_OUT, root=None, extra_provenance=N
     return build_report(frames, Path(out), perf=perf, extra_provenance=extra, studies=studies)
 
 
-def reproduce_runs(
-    profile: str = "quick",
-    out=DEFAULT_OUT,
-    workers=None,
-    scheduler=None,
-    cell_timeout=None,
-    retry_failed=False,
-    force=False,
-    root=None,
-    progress=True,
-) -> tuple[Path, dict]:
-    """Run every study of ``profile`` (resuming), then write the report; returns
-    (report path, {role: run summary})."""
+def reproduce_runs(profile: str = "quick", out=DEFAULT_OUT, root=None, **run) -> tuple[Path, dict]:
+    """Run every study of ``profile`` (resuming; ``run``: the keyword arguments of :func:`run_all`),
+    then write the report; returns (report path, {role: run summary})."""
     t0 = time.perf_counter()
-    runs = run_all(profile, workers, scheduler, cell_timeout, retry_failed, force, root, progress)
+    runs = run_all(profile, root=root, **run)
     wall = time.perf_counter() - t0
     path = build(
         profile, out, root, {"reproduction wall time [s] (this invocation, incl. resumed cells)": f"{wall:.0f}"}
@@ -81,16 +71,6 @@ def reproduce_runs(
     return path, runs
 
 
-def reproduce(
-    profile: str = "quick",
-    out=DEFAULT_OUT,
-    workers=None,
-    scheduler=None,
-    cell_timeout=None,
-    retry_failed=False,
-    force=False,
-    root=None,
-    progress=True,
-) -> Path:
+def reproduce(profile: str = "quick", out=DEFAULT_OUT, root=None, **run) -> Path:
     """Run every study of ``profile`` (resuming), then write the report; returns its path."""
-    return reproduce_runs(profile, out, workers, scheduler, cell_timeout, retry_failed, force, root, progress)[0]
+    return reproduce_runs(profile, out, root, **run)[0]
