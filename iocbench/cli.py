@@ -2,24 +2,53 @@
 
 Subcommands live in ``iocbench/commands/*.py``, each with ``register(subparsers)``; they are found by
 discovery, so adding a command never edits this file.
+
+Every expected error (bad input, a missing or unwritable file, a full disk, a plugin that fails to
+import, running out of memory) ends the command with one line on stderr naming the culprit and a
+non-zero status; ``--debug`` (or ``IOCBENCH_DEBUG=1``) shows the traceback instead. Ctrl-C ends with
+status 130, SIGTERM with 143 (worker processes are killed either way).
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
+import os
 import pkgutil
+import signal
 import sys
 
 import iocbench
 from iocbench import commands
 
+EXIT_USER = 2
+EXIT_FAILED = 1
+EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
+#: errno values that are the machine's fault, not the input's (exit 1 rather than 2)
+_ENVIRONMENT = {errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EROFS}
+
+
+class Terminated(BaseException):
+    """Raised in the main thread by SIGTERM so that cleanup (killing workers) runs."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line; the usage is in --help
+        self.exit(EXIT_USER, f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
+
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="iocbench", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="iocbench", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"iocbench {iocbench.__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    parser.add_argument(
+        "--debug", action="store_true", help="show tracebacks of errors (also IOCBENCH_DEBUG=1; any position)"
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda i: i.name):
+        if info.name.startswith("_"):  # helpers, not commands
+            continue
         importlib.import_module(f"iocbench.commands.{info.name}").register(sub)
     return parser
 
@@ -28,20 +57,76 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
     print(f"iocbench: warning: {message}", file=sys.stderr)
 
 
+def describe_error(exc: BaseException) -> tuple[str, int] | None:
+    """(one-line message, exit status) of an expected error; None for a bug (shown with its traceback)."""
+    if isinstance(exc, OSError):
+        where = exc.filename if exc.filename is not None else ""
+        what = exc.strerror or str(exc)
+        line = f"{where}: {what}" if where else what
+        if exc.errno in _ENVIRONMENT:
+            return line, EXIT_FAILED
+        return line, EXIT_USER
+    if isinstance(exc, MemoryError):
+        return f"out of memory ({exc or 'an allocation failed'}); reduce the data or grid size", EXIT_FAILED
+    if isinstance(exc, RecursionError):
+        return f"input nested too deeply ({exc})", EXIT_USER
+    if isinstance(exc, ValueError):  # DataError, StudyError, EstimateError, PluginError, UnicodeDecodeError
+        return str(exc).strip().replace("\n", " "), EXIT_USER
+    arrow = sys.modules.get("pyarrow")
+    if arrow is not None and isinstance(exc, arrow.lib.ArrowException):
+        return f"cannot store the table: {type(exc).__name__}: {exc}".replace("\n", " "), EXIT_FAILED
+    return None
+
+
+def _debug_requested(argv: list[str]) -> tuple[bool, list[str]]:
+    env = os.environ.get("IOCBENCH_DEBUG", "").strip().lower() not in ("", "0", "false", "no")
+    return env or "--debug" in argv, [a for a in argv if a != "--debug"]
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
 def main(argv=None) -> int:
     import warnings
 
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug, argv = _debug_requested(argv)
     warnings.showwarning = _one_line_warning
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
-        return 2
+        return EXIT_USER
+    name = f"iocbench {args.command}"
+    main_thread = __import__("threading").current_thread() is __import__("threading").main_thread()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if main_thread else None
     try:
         return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError) as exc:  # user errors: one clear line, no traceback
-        print(f"iocbench {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+    except KeyboardInterrupt:
+        if debug:
+            raise
+        print(f"{name}: interrupted; finished work is kept (a study run resumes)", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Terminated:
+        print(f"{name}: terminated (SIGTERM); finished work is kept (a study run resumes)", file=sys.stderr)
+        return EXIT_TERMINATED
+    except BrokenPipeError:  # `iocbench ... | head`: the reader left; say nothing more
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return 141
+    except Exception as exc:  # noqa: BLE001 - expected errors become one line; bugs keep their traceback
+        found = describe_error(exc)
+        if debug or found is None:
+            raise
+        print(f"{name}: error: {found[0]}", file=sys.stderr)
+        return found[1]
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -18,13 +18,13 @@ from __future__ import annotations
 
 import csv
 import io
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
+from iocbench import limits
+from iocbench.atomic import atomic_path
 from iocbench.data import Demonstrations
 
 REQUIRED_KEYS = ("x", "u", "t", "state_names", "input_names", "Ts")
@@ -82,6 +82,9 @@ def validate_demos(demos: Demonstrations, source="<demonstrations>", system=None
     if u.shape[1] < 1:
         _fail(source, "u", f"zero steps (shape {u.shape})")
     N = u.shape[1]
+    too_big = limits.check_points(D, N)
+    if too_big:
+        _fail(source, "x", too_big)
     want = {"x": (D, N + 1, len(sn)), "u": (D, N, len(un)), "t": (D, N + 1)}
     for key, arr in (("x", x), ("u", u), ("t", t)):
         if arr.shape != want[key]:
@@ -146,17 +149,13 @@ def validate_demos(demos: Demonstrations, source="<demonstrations>", system=None
 
 # ---- atomic writing -------------------------------------------------------------------------------
 def _atomic_write(path: Path, write, binary: bool):
-    """Write via a temporary file in the same directory, then os.replace (never a partial file)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"newline": ""})) as fh:
+    """Write via :func:`iocbench.atomic.atomic_path` (never a partial file, umask respected). The
+    directory must exist: a typo in ``--out`` is an error, not a new directory tree."""
+    if not path.parent.is_dir():
+        raise DataError(f"{path}: directory {str(path.parent)!r} does not exist")
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb" if binary else "w", **({} if binary else {"newline": "", "encoding": "utf-8"})) as fh:
             write(fh)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _suffix(path: Path) -> str:
@@ -186,13 +185,39 @@ def save_npz(demos: Demonstrations, path) -> Path:
     return path
 
 
+def _npy_header(source, data, key) -> tuple[tuple, np.dtype]:
+    """(shape, dtype) an NPZ member claims, read from its .npy header before anything is allocated."""
+    try:
+        info = data.zip.getinfo(f"{key}.npy")
+        with data.zip.open(info) as fh:
+            version = np.lib.format.read_magic(fh)
+            if version == (1, 0):
+                shape, _, dtype = np.lib.format.read_array_header_1_0(fh)
+            elif version == (2, 0):
+                shape, _, dtype = np.lib.format.read_array_header_2_0(fh)
+            else:
+                _fail(source, key, f"unsupported .npy format version {version}")
+            offset = fh.tell()
+    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile) as exc:
+        _fail(source, key, f"corrupt entry ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})")
+    why = limits.check_array(tuple(shape), dtype.itemsize, limits.array_budget())
+    if why:
+        _fail(source, key, why)
+    if not dtype.hasobject and int(np.prod(shape, dtype=object)) * dtype.itemsize > info.file_size - offset:
+        _fail(source, key, f"header claims shape {tuple(shape)} of {dtype} but the entry holds fewer bytes (truncated)")
+    return tuple(shape), dtype
+
+
 def _npz_array(source, data, key, kinds):
+    _npy_header(source, data, key)
     try:
         arr = data[key]
     except ValueError as exc:  # object arrays need pickle, which is refused
         _fail(source, key, f"unreadable ({exc})")
     except (OSError, EOFError, zipfile.BadZipFile, KeyError) as exc:
         _fail(source, key, f"corrupt entry ({exc})")
+    except MemoryError:
+        _fail(source, key, "too large to load (out of memory)")
     if arr.dtype.kind not in kinds:
         _fail(source, key, f"has dtype {arr.dtype}, expected {'strings' if kinds == 'US' else 'numbers'}")
     return arr
@@ -212,6 +237,14 @@ def load_npz(path, system=None) -> Demonstrations:
         raise DataError(f"{path}: no such file")
     if path.stat().st_size == 0:
         raise DataError(f"{path}: empty file")
+    try:
+        with open(path, "rb") as fh:
+            magic = fh.read(4)
+    except OSError as exc:
+        raise DataError(f"{path}: unreadable ({exc.strerror or exc})") from None
+    if magic != b"PK\x03\x04":  # not a zip: never hand a bare .npy (or anything else) to np.load
+        what = "a single .npy array?" if magic == b"\x93NUM" else "not a zip archive of .npy arrays"
+        raise DataError(f"{path}: not a readable NPZ file ({what})")
     try:
         data = np.load(path, allow_pickle=False)
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
@@ -279,11 +312,17 @@ def load_csv(path, system=None, Ts: float | None = None) -> Demonstrations:
     path = Path(path)
     if not path.is_file():
         raise DataError(f"{path}: no such file")
+    size, budget = path.stat().st_size, limits.array_budget() // 4
+    if size > budget:
+        raise DataError(f"{path}: {size} bytes exceeds the limit {budget} bytes for a CSV file")
     try:
         text = path.read_text(encoding="utf-8-sig")  # tolerate a BOM (spreadsheets)
     except (OSError, UnicodeDecodeError) as exc:
         raise DataError(f"{path}: unreadable ({exc})") from None
-    rows = list(csv.reader(io.StringIO(text)))
+    try:
+        rows = list(csv.reader(io.StringIO(text)))
+    except csv.Error as exc:
+        raise DataError(f"{path}: not a readable CSV file ({exc})") from None
     if not rows or not any(c.strip() for c in rows[0]):
         raise DataError(f"{path}: empty file (no header)")
     header = rows[0]

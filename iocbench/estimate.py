@@ -109,12 +109,38 @@ def save(method: Method, path) -> Path:
     return write_text_atomic(path, text)
 
 
+def _defines_class(spec: str) -> bool:
+    """Whether the ``file.py:Class`` of ``spec`` defines a top-level class ``Class`` with a base
+    class, read from the source without running it (so an estimate naming an arbitrary ``.py`` file,
+    e.g. a module with side effects on import, is refused before anything is imported)."""
+    import ast
+
+    where, _, attr = spec.rpartition(":")
+    try:
+        tree = ast.parse(Path(where).expanduser().read_bytes(), filename=where)
+    except (OSError, SyntaxError, ValueError, RecursionError, MemoryError):
+        return False
+    return any(isinstance(n, ast.ClassDef) and n.name == attr and n.bases for n in tree.body)
+
+
+def _path_spec(spec) -> bool:
+    return isinstance(spec, str) and spec.rpartition(":")[0].endswith(".py")
+
+
 def _method_class(d: dict, source: str) -> type:
     name, spec = d.get("method"), d.get("method_class")
     if isinstance(name, str) and name in plugins.index("method"):
         return plugins.method_class(name)
-    if isinstance(spec, str) and spec.rpartition(":")[0].endswith(".py"):
-        return plugins.method_class(spec)  # a path plugin the file names explicitly; checked to be a Method
+    if _path_spec(spec):
+        if not _defines_class(spec):
+            raise EstimateError(
+                f"{source}: field 'method_class': {spec!r} does not name a class defined in that file; "
+                "refusing to import it"
+            )
+        try:  # a path plugin the file names explicitly (its code runs); checked to be a Method
+            return plugins.method_class(spec)
+        except ValueError as exc:
+            raise EstimateError(f"{source}: field 'method_class': {exc}") from None
     raise EstimateError(
         f"{source}: method {name!r} is not registered and {spec!r} is not a path/to/file.py:Class plugin; "
         "refusing to import it"
@@ -140,8 +166,11 @@ def from_dict(d: dict, source: str = "estimate") -> Method:
         est.normalization_ = Normalization(**d["normalization"])
         est.theta_t_ = np.asarray(d["t"], dtype=float).reshape(-1)
         est.theta_ = np.asarray(d["theta"], dtype=float)
-    except (TypeError, ValueError, KeyError, IndexError) as exc:
+    except (TypeError, ValueError, KeyError, IndexError, AttributeError) as exc:
         raise EstimateError(f"{source}: invalid estimate content: {type(exc).__name__}: {exc}") from None
+    for key, arr in (("t", est.theta_t_), ("theta", est.theta_)):
+        if not np.all(np.isfinite(arr)):
+            raise EstimateError(f"{source}: field {key!r} has non-finite values")
     if est.theta_.shape != (est.theta_t_.size, len(est.weight_names_)):
         raise EstimateError(
             f"{source}: field 'theta' has shape {est.theta_.shape}, "
@@ -154,11 +183,24 @@ def from_dict(d: dict, source: str = "estimate") -> Method:
 
 def load(path) -> Method:
     """Load an estimate JSON written by ``iocbench fit`` / :func:`save`."""
+    from iocbench import limits
+
     path = Path(path)
+
+    def no_constant(name):  # strict JSON: NaN and Infinity are not values an estimate may hold
+        raise ValueError(f"non-finite constant {name} (estimates are strict JSON)")
+
     try:
-        d = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise EstimateError(f"{path}: cannot read estimate: {exc}") from None
+        size, budget = path.stat().st_size, limits.array_budget() // 4
+        if size > budget:
+            raise EstimateError(f"{path}: {size} bytes exceeds the limit {budget} bytes for an estimate")
+        d = json.loads(path.read_text(encoding="utf-8"), parse_constant=no_constant)
+    except OSError as exc:
+        raise EstimateError(f"{path}: cannot read estimate: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, ValueError, RecursionError) as exc:  # JSONDecodeError is a ValueError
+        if isinstance(exc, EstimateError):
+            raise
+        raise EstimateError(f"{path}: cannot read estimate: {type(exc).__name__}: {exc}") from None
     return from_dict(d, str(path))
 
 
@@ -174,6 +216,8 @@ def system_from_description(desc: dict, source: str = "estimate"):
     name, spec = desc.get("name"), str(desc.get("class_spec") or "")
     where = spec.rpartition(":")[0]
     try:
+        if where.endswith(".py") and not _defines_class(spec):
+            raise EstimateError(f"{spec!r} does not name a class defined in that file; refusing to import it")
         if where.endswith(".py"):
             stored, now = desc.get("file_sha256"), _file_sha256(where)
             if stored and now and stored != now:
@@ -187,10 +231,14 @@ def system_from_description(desc: dict, source: str = "estimate"):
         raise EstimateError(
             f"{source}: the estimate's system cannot be rebuilt ({exc}); give the system explicitly"
         ) from None
+    if not isinstance(desc.get("parameters", {}), dict):
+        raise EstimateError(f"{source}: field 'system.parameters' must be a JSON object")
     kwargs = dict(desc.get("parameters", {}))
     kwargs.update({k: desc[k] for k in ("u_low", "u_high", "discretization") if k in desc})
     for key, free in (("u_low", -np.inf), ("u_high", np.inf)):  # null = unbounded entry
         if kwargs.get(key) is not None:
+            if not isinstance(kwargs[key], list):
+                raise EstimateError(f"{source}: field 'system.{key}' must be a list")
             kwargs[key] = [free if v is None else v for v in kwargs[key]]
     try:
         return cls(**kwargs)

@@ -30,6 +30,7 @@ from filterpy.kalman import KalmanFilter
 
 from iocbench.data import Demonstrations, step_times
 from iocbench.kkt import build_kkt
+from iocbench.limits import MAX_WINDOW
 from iocbench.method import Method, check_bool
 
 
@@ -93,6 +94,7 @@ class SlidingWindowKF(Method):
         {"r_meas": 0.0},
         {"p0": -2.0},
         {"smoother": "yes"},
+        {"window": 10**12},
     ]
 
     def _validate(self, p: dict) -> None:
@@ -102,6 +104,8 @@ class SlidingWindowKF(Method):
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise ValueError(f"method {self.name!r}: parameter {key}={v!r} must be an integer >= 1")
+            if v > MAX_WINDOW:
+                raise ValueError(f"method {self.name!r}: parameter {key}={v!r} exceeds the limit {MAX_WINDOW}")
         for key, strict in (("q_process", False), ("r_meas", True), ("p0", True)):
             v = p[key]
             ok = (

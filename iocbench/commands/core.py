@@ -10,6 +10,9 @@ import math
 import sys
 from pathlib import Path
 
+from iocbench import limits
+from iocbench.commands import _args
+
 
 def register(sub) -> None:
     p = sub.add_parser("systems", help="list registered systems with parameters, weights and units")
@@ -23,11 +26,22 @@ def register(sub) -> None:
     p = sub.add_parser("demos", help="generate synthetic demonstrations (Bellman segments) to .npz/.csv")
     p.add_argument("--system", required=True, help="registered name or path/to/file.py:ClassName")
     p.add_argument("--profile", default="constant", help="registered name or path/to/file.py:function")
-    p.add_argument("--Ts", type=float, default=0.1, help="sampling time [s] (default 0.1)")
-    p.add_argument("--N", type=int, default=60, help="steps per demonstration (default 60)")
-    p.add_argument("--count", type=int, default=10, help="number of demonstrations (default 10)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--noise", type=float, default=0.0, help="std of Gaussian observation noise (default 0)")
+    p.add_argument(
+        "--Ts", type=_args.real(0, limits.MAX_TS, lo_open=True), default=0.1, help="sampling time [s] (default 0.1)"
+    )
+    p.add_argument(
+        "--N", type=_args.integer(2, limits.MAX_N), default=60, help="steps per demonstration, >= 2 (default 60)"
+    )
+    p.add_argument(
+        "--count", type=_args.integer(1, limits.MAX_D), default=10, help="number of demonstrations (default 10)"
+    )
+    p.add_argument("--seed", type=_args.integer(0, limits.MAX_SEED), default=0, help="random seed >= 0 (default 0)")
+    p.add_argument(
+        "--noise",
+        type=_args.real(0, limits.MAX_NOISE),
+        default=0.0,
+        help="std of Gaussian observation noise (default 0)",
+    )
     p.add_argument(
         "--param",
         action="append",
@@ -42,7 +56,12 @@ def register(sub) -> None:
     p.add_argument("input", help="input .npz or .csv")
     p.add_argument("output", help="output .npz or .csv")
     p.add_argument("--system", default=None, help="check names against this system (name or file.py:Class)")
-    p.add_argument("--Ts", type=float, default=None, help="sampling time [s] of a CSV input (default: inferred)")
+    p.add_argument(
+        "--Ts",
+        type=_args.real(0, limits.MAX_TS, lo_open=True),
+        default=None,
+        help="sampling time [s] of a CSV input (default: inferred)",
+    )
     p.set_defaults(func=cmd_convert)
 
 
@@ -114,12 +133,16 @@ def parse_params(items: list[str]) -> dict:
         try:
             if key == "discretization":
                 params[key] = value.strip()
-            elif key in ("u_low", "u_high"):
+            elif key in ("u_low", "u_high"):  # +-inf: an unbounded entry
                 params[key] = [float(v) for v in value.split(",")]
+                if any(math.isnan(v) for v in params[key]):
+                    raise ValueError
             else:
                 params[key] = float(value)
+                if not math.isfinite(params[key]):
+                    raise ValueError
         except ValueError:
-            raise ValueError(f"--param {item!r}: {value!r} is not a number") from None
+            raise ValueError(f"--param {item!r}: {value!r} is not a finite number") from None
     return params
 
 
@@ -129,7 +152,12 @@ def cmd_demos(args) -> int:
     from iocbench.plugins import get_profile, get_system
 
     out = Path(args.out)
-    _suffix(out)  # reject the file type before any work
+    _suffix(out)  # reject the file type and a missing directory before any work
+    if not out.parent.is_dir():
+        raise ValueError(f"--out {args.out!r}: directory {str(out.parent)!r} does not exist")
+    too_big = limits.check_points(args.count, args.N)
+    if too_big:
+        raise ValueError(f"--count {args.count} --N {args.N}: {too_big}")
     system = get_system(args.system, **parse_params(args.param))
     profile = get_profile(args.profile)
     if profile is not None and not callable(profile):
@@ -154,6 +182,8 @@ def cmd_convert(args) -> int:
 
     src, dst = Path(args.input), Path(args.output)
     _suffix(dst)
+    if not dst.parent.is_dir():
+        raise ValueError(f"{args.output!r}: directory {str(dst.parent)!r} does not exist")
     system = get_system(args.system) if args.system else None
     demos = load_demos(src, system=system, Ts=args.Ts)
     save_demos(demos, dst)

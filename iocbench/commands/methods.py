@@ -8,8 +8,10 @@
 ``--param`` values are typed: JSON first (1, 2.5, true, null, [1, 2], "text"), then Python
 literals (True, None, (1, 2)), else the bare string. ``score`` prints the validation error (paper
 eq. validationerror) and, when the data file carries the true weights, the weight-recovery error.
-Exit codes: 0 ok; 1 the fit failed or a forward solve of ``score`` failed (validation error inf);
-2 bad input (one line naming it); 3 the method skips this problem (its reason is printed).
+Exit codes: 0 ok; 1 the fit failed (the method raised, or returned a non-finite Theta_hat or objective;
+no estimate is written, an old ``--out`` file is left untouched) or a forward solve of ``score``
+failed (validation error inf); 2 bad input (one line naming it); 3 the method skips this problem
+(its reason is printed). Training data need N >= 2 steps.
 """
 
 from __future__ import annotations
@@ -76,7 +78,7 @@ def parse_value(text: str):
     text = text.strip()
     try:
         return json.loads(text)
-    except json.JSONDecodeError:
+    except (ValueError, RecursionError):  # JSONDecodeError, or an integer of more than 4300 digits
         pass
     try:
         return ast.literal_eval(text)
@@ -140,6 +142,8 @@ def cmd_methods(args) -> int:
 def cmd_fit(args) -> int:
     from pathlib import Path
 
+    from numpy.linalg import LinAlgError
+
     from iocbench.demofiles import load_demos
     from iocbench.plugins import method_class
     from iocbench.problem import Normalization, Problem
@@ -147,9 +151,15 @@ def cmd_fit(args) -> int:
     out = Path(args.out)
     if out.suffix.lower() != ".json":
         raise ValueError(f"--out {args.out!r}: the estimate is written as .json")
+    if not out.parent.is_dir():
+        raise ValueError(f"--out {args.out!r}: directory {str(out.parent)!r} does not exist")
+    if out.is_dir():
+        raise ValueError(f"--out {args.out!r}: is a directory")
     method = method_class(args.method)(**parse_method_params(args.param))
     system = _system(args.system, args.system_param)
     train = load_demos(args.data, system)
+    if train.N < 2:
+        raise ValueError(f"--data {args.data!r}: N={train.N} steps per demonstration; fitting needs N >= 2")
     val = load_demos(args.val, system) if args.val else None
     norm = Normalization.parse(args.normalize) if args.normalize else None
     problem = Problem.build(system, train, val, norm)
@@ -157,22 +167,34 @@ def cmd_fit(args) -> int:
     if skip:
         print(f"iocbench fit: method {method.name!r} skips this problem: {reason}", file=sys.stderr)
         return 3
-    try:
-        method.fit(problem)
-    except RuntimeError as exc:  # a solver failure: one line, no estimate
-        print(f"iocbench fit: method {method.name!r} failed: {exc}", file=sys.stderr)
-        return 1
     from iocbench.estimate import check_finite, save
 
-    check_finite(method)
+    try:
+        method.fit(problem)
+    except (RuntimeError, ValueError, ArithmeticError, LinAlgError) as exc:  # a failed fit: one line, no estimate
+        print(f"iocbench fit: method {method.name!r} failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
+    try:
+        check_finite(method)
+    except ValueError as exc:
+        print(f"iocbench fit: {exc}; no estimate written", file=sys.stderr)
+        return 1
+    val_error = problem.validation_error(method.theta) if val is not None else None
+    if val_error is not None and not math.isfinite(val_error):
+        print(
+            f"iocbench fit: method {method.name!r} failed: validation error {val_error} on {args.val} "
+            "(a forward solve with the estimate failed); no estimate written",
+            file=sys.stderr,
+        )
+        return 1
     save(method, out)
     diag = method.diagnostics_
     line = (
         f"wrote {out}: {method.name} on {system.name}, {train.D} demos, N={train.N}, "
         f"status {diag.get('status')}, {diag.get('wall_s', float('nan')):.3g} s"
     )
-    if val is not None:
-        line += f", validation error {problem.validation_error(method.theta):.6g}"
+    if val_error is not None:
+        line += f", validation error {val_error:.6g}"
     print(line)
     return 0
 
@@ -186,6 +208,19 @@ def score(est, system, demos) -> dict:
         raise ValueError(
             f"estimate weights {list(est.weight_names_)} do not match system "
             f"{system.name!r}: {list(system.weight_names)}"
+        )
+    import numpy as np
+
+    t_all = np.unique(demos.t[:, :-1].ravel())
+    try:
+        theta = np.asarray(est.theta(t_all), dtype=float)
+    except (ValueError, TypeError, IndexError, KeyError, AttributeError) as exc:
+        raise ValueError(f"method {est.name!r}: the estimate's model cannot be evaluated: {exc}") from None
+    if theta.shape != (t_all.size, system.q):
+        raise ValueError(f"method {est.name!r}: the estimate gives Theta_hat of shape {theta.shape}, expected {(t_all.size, system.q)}")
+    if not np.all(np.isfinite(theta)):
+        raise FloatingPointError(
+            f"method {est.name!r}: the estimate gives a non-finite Theta_hat at the data's times (a failed fit)"
         )
     rep = validation_report(system, demos, est.theta)
     result = {"validation_error": rep["error"], "failed": rep["failed"], "weight_error": None}
@@ -201,9 +236,13 @@ def cmd_score(args) -> int:
     from iocbench.estimate import system_from_description
 
     est = load_estimate(args.estimate)
-    system = _system(args.system, args.system_param) if args.system else system_from_description(est.system_)
+    system = _system(args.system, args.system_param) if args.system else system_from_description(est.system_, args.estimate)
     demos = load_demos(args.data, system)
-    res = score(est, system, demos)
+    try:
+        res = score(est, system, demos)
+    except FloatingPointError as exc:
+        print(f"iocbench score: {exc}", file=sys.stderr)
+        return 1
     if args.json:
         print(json.dumps({"method": est.name, "system": system.name, "demos": demos.D, **res}))
         return 0

@@ -42,7 +42,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from iocbench import plugins
+from iocbench import limits, plugins
 from iocbench.study import grid, keys
 
 SHIPPED_DIR = Path(__file__).resolve().parent.parent / "studies"
@@ -69,18 +69,36 @@ def _is_num(v) -> bool:
 
 
 def check_value(name: str, v) -> str | None:
-    """Why ``v`` is impossible for parameter ``name`` (None if fine). Names are resolved elsewhere."""
+    """Why ``v`` is impossible for parameter ``name`` (None if fine). Names are resolved elsewhere.
+    Upper bounds are those of :mod:`iocbench.limits`."""
     if name in ("system", "profile"):
         return None if isinstance(v, str) and v else "must be a non-empty string"
     if name == "Ts":
-        return None if _is_num(v) and v > 0 else "must be a number > 0 [s]"
+        if not (_is_num(v) and v > 0):
+            return "must be a number > 0 [s]"
+        return limits.check_real(v, 0, limits.MAX_TS, lo_open=True)
     if name == "N":
-        return None if _is_int(v) and v >= 2 else "must be an integer >= 2"
+        if not (_is_int(v) and v >= 2):
+            return "must be an integer >= 2"
+        return limits.check_int(v, 2, limits.MAX_N)
     if name in ("D_train", "D_val", "D_test"):
-        return None if _is_int(v) and v >= 1 else "must be an integer >= 1"
+        if not (_is_int(v) and v >= 1):
+            return "must be an integer >= 1"
+        return limits.check_int(v, 1, limits.MAX_D)
     if name == "noise":
-        return None if _is_num(v) and v >= 0 else "must be a finite number >= 0"
+        if not (_is_num(v) and v >= 0):
+            return "must be a finite number >= 0"
+        return limits.check_real(v, 0, limits.MAX_NOISE)
     return "is not a study parameter"
+
+
+def check_grid_size(axes: list, n_seeds: int) -> str | None:
+    """Why the grid is too large to expand (None if fine): the product of the axis lengths and the
+    seeds, before any cell is built."""
+    n = n_seeds
+    for _, points in axes:
+        n *= len(points)
+    return None if n <= limits.MAX_CELLS else f"the grid has {n} points, exceeding the limit {limits.MAX_CELLS}"
 
 
 def resolve_spec(spec: str, base_dir: Path) -> str:
@@ -274,18 +292,31 @@ def parse_study(data: dict, path: Path) -> Study:
     if _is_int(seeds):
         if seeds < 1:
             fail("seeds", seeds, "a count of seeds must be >= 1")
+        if seeds > limits.MAX_SEEDS:
+            fail("seeds", seeds, f"a count of seeds exceeds the limit {limits.MAX_SEEDS}")
         seeds = list(range(seeds))
     if not isinstance(seeds, list) or not seeds:
         fail("seeds", seeds, "must be a count >= 1 or a non-empty list of integers >= 0")
+    if len(seeds) > limits.MAX_SEEDS:
+        fail("seeds", len(seeds), f"the number of seeds exceeds the limit {limits.MAX_SEEDS}")
     for s in seeds:
         if not _is_int(s) or s < 0:
             fail("seeds", s, "seeds must be integers >= 0")
+        if s > limits.MAX_SEED:
+            fail("seeds", s, f"a seed exceeds the limit {limits.MAX_SEED}")
+    too_big = check_grid_size(axes, len(seeds))
+    if too_big:
+        fail("(grid)", None, too_big)
     if len(set(seeds)) != len(seeds):
         fail("seeds", seeds, "duplicate seeds")
 
     base = _parse_base(data.get("base"), axes, mode, fail)
     evaluate = _parse_evaluate(data.get("evaluate"), fail)
     methods = _parse_methods(data.get("methods"), base_dir, fail, shared)
+    method_points = sum(math.prod(len(points) for _, points in m.axes) for m in methods)
+    too_big = check_grid_size(axes + [((), [()] * method_points)], len(seeds))
+    if too_big:
+        fail("methods", None, too_big + " (study axes x seeds x method parameter grids)")
     study = Study(name, path, description, mode, axes, base, seeds, methods, evaluate, resolved)
     # methods validate their hyperparameters in __init__ (no work there): try every combination
     for m in methods:

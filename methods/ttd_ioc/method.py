@@ -85,6 +85,10 @@ class TTDIOC(Method):
         {"ipopt_form": "full"},
         {"nonneg": "yes"},
         {"max_iter": 0},
+        {"E": 1_000_000_000},
+        {"E": 65},
+        {"E": 10, "omega_s": 0.001},
+        {"beta_f": 1.0, "beta_s": 1e-9},
     ]
 
     # -- hyperparameters --------------------------------------------------------------
@@ -133,6 +137,31 @@ class TTDIOC(Method):
             )
         if not isinstance(p["nonneg"], (bool, np.bool_)):
             raise ValueError(f"ttd-ioc: parameter nonneg={p['nonneg']!r} must be true or false")
+        self._validate_sizes(p)
+
+    @staticmethod
+    def _validate_sizes(p: dict) -> None:
+        """Upper bounds (:mod:`iocbench.limits`) before any work: every increasing E-tuple of the start
+        grid is fitted, so E and the grid decide the work combinatorially."""
+        from iocbench import limits
+
+        if p["E"] > limits.MAX_E:
+            raise ValueError(f"ttd-ioc: parameter E={p['E']!r} exceeds the limit {limits.MAX_E}")
+        if p["max_iter"] > 10**7:
+            raise ValueError(f"ttd-ioc: parameter max_iter={p['max_iter']!r} exceeds the limit {10**7}")
+        grid = limits.grid_size(p["omega_i"], p["omega_f"], p["omega_s"])
+        why = limits.check_starts(int(p["E"]), grid)
+        if why:
+            raise ValueError(
+                f"ttd-ioc: parameters E={p['E']!r}, omega_i={p['omega_i']!r}, omega_f={p['omega_f']!r}, "
+                f"omega_s={p['omega_s']!r}: {why}"
+            )
+        n_beta = limits.grid_size(p["beta_i"], p["beta_f"], p["beta_s"])
+        if n_beta > limits.MAX_BETAS:
+            raise ValueError(
+                f"ttd-ioc: parameters beta_i={p['beta_i']!r}, beta_f={p['beta_f']!r}, beta_s={p['beta_s']!r} give "
+                f"{n_beta} line-search points, exceeding the limit {limits.MAX_BETAS}"
+            )
 
     def betas(self) -> np.ndarray:
         """The line search beta_i, beta_i + beta_s, ..., <= beta_f (Algorithm TTD-IOC)."""
