@@ -217,7 +217,10 @@ def score(est, system, demos) -> dict:
     except (ValueError, TypeError, IndexError, KeyError, AttributeError) as exc:
         raise ValueError(f"method {est.name!r}: the estimate's model cannot be evaluated: {exc}") from None
     if theta.shape != (t_all.size, system.q):
-        raise ValueError(f"method {est.name!r}: the estimate gives Theta_hat of shape {theta.shape}, expected {(t_all.size, system.q)}")
+        raise ValueError(
+            f"method {est.name!r}: the estimate gives Theta_hat of shape {theta.shape}, "
+            f"expected {(t_all.size, system.q)}"
+        )
     if not np.all(np.isfinite(theta)):
         raise FloatingPointError(
             f"method {est.name!r}: the estimate gives a non-finite Theta_hat at the data's times (a failed fit)"
@@ -236,7 +239,10 @@ def cmd_score(args) -> int:
     from iocbench.estimate import system_from_description
 
     est = load_estimate(args.estimate)
-    system = _system(args.system, args.system_param) if args.system else system_from_description(est.system_, args.estimate)
+    if args.system:
+        system = _system(args.system, args.system_param)
+    else:
+        system = system_from_description(est.system_, args.estimate)
     demos = load_demos(args.data, system)
     try:
         res = score(est, system, demos)

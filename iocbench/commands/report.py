@@ -1,8 +1,62 @@
-"""``iocbench reproduce`` (run every paper study, then the report) and ``iocbench report``."""
+"""``iocbench reproduce`` (run every paper study, then the report) and ``iocbench report``.
+
+The report and its figures are built in a hidden staging directory next to ``--out`` and moved into
+place only when complete, so a failed build (a full disk, a bad path) leaves no partial HTML, no
+``*.tmp`` and no empty ``figures/`` directory behind; an old report stays as it was.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import os
+import shutil
 import sys
+import tempfile
+from pathlib import Path
+
+
+def _check_out(out) -> list[Path]:
+    """ValueError naming ``--out`` unless a report can be written there; the missing directories."""
+    out = Path(out)
+    if out.suffix.lower() not in (".html", ".htm"):
+        raise ValueError(f"--out {str(out)!r}: the report is written as .html")
+    if out.is_dir():
+        raise ValueError(f"--out {str(out)!r}: is a directory")
+    created = []
+    parent = out.parent
+    while not parent.exists():
+        created.append(parent)
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ValueError(f"--out {str(out)!r}: {str(parent)!r} is not a directory")
+    return created
+
+
+@contextlib.contextmanager
+def staged_report(out):
+    """Yield a path to build the report at; on success move it and its ``figures/`` next to ``out``.
+
+    ``out``'s directory is created if missing (the default ``reports/output`` is git-ignored) and
+    removed again if the build fails and it was created here.
+    """
+    out = Path(out)
+    created = _check_out(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.stage."))
+    try:
+        yield stage / out.name
+        figs = stage / "figures"
+        if figs.is_dir() and any(figs.iterdir()):
+            (out.parent / "figures").mkdir(exist_ok=True)
+            for f in sorted(figs.iterdir()):
+                os.replace(f, out.parent / "figures" / f.name)
+        os.replace(stage / out.name, out)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+        if not out.exists():
+            for d in created:  # innermost first
+                with contextlib.suppress(OSError):
+                    d.rmdir()
 
 
 def _common(p):
@@ -46,28 +100,30 @@ def register(sub):
 
 
 def _reproduce(args) -> int:
-    from iocbench.commands.studies import failed_exit_code
-    from iocbench.report.reproduce import reproduce_runs
+    import time
 
-    path, runs = reproduce_runs(
-        args.profile,
-        args.out,
-        args.workers,
-        args.scheduler,
-        args.cell_timeout,
-        args.retry_failed,
-        args.force,
-        args.results,
+    from iocbench.commands.studies import failed_exit_code
+    from iocbench.report.reproduce import build, run_all
+
+    _check_out(args.out)  # before any cell runs
+    t0 = time.perf_counter()
+    runs = run_all(
+        args.profile, args.workers, args.scheduler, args.cell_timeout, args.retry_failed, args.force, args.results
     )
-    print(f"report: {path}", file=sys.stderr)
+    extra = {"reproduction wall time [s] (this invocation, incl. resumed cells)": f"{time.perf_counter() - t0:.0f}"}
+    with staged_report(args.out) as staged:
+        build(args.profile, staged, args.results, extra)
+    print(f"report: {args.out}", file=sys.stderr)
     return failed_exit_code(*runs.values())
 
 
 def _report(args) -> int:
     from iocbench.report.reproduce import REFERENCE_ROOT, build
 
+    _check_out(args.out)
     if args.reference:
-        path = build("quick", args.out, args.results or REFERENCE_ROOT, reference=True)
+        with staged_report(args.out) as staged:
+            build("quick", staged, args.results or REFERENCE_ROOT, reference=True)
     else:
         from iocbench.report.reproduce import load_frames
 
@@ -80,8 +136,9 @@ def _report(args) -> int:
                 "reference results.",
                 file=sys.stderr,
             )
-        path = build(args.profile, args.out, args.results)
-    print(f"report: {path}", file=sys.stderr)
+        with staged_report(args.out) as staged:
+            build(args.profile, staged, args.results)
+    print(f"report: {args.out}", file=sys.stderr)
     return 0
 
 

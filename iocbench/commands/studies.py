@@ -6,11 +6,18 @@
     iocbench studies
 
 STUDY is a shipped study name (``iocbench studies``) or a path to a TOML file.
+
+What runs code: ``run`` imports the plugins a study names by path (``file.py:Class``: their code
+runs). ``results`` and ``studies`` never import path plugins; ``run --dry-run`` does only because
+expanding a grid needs the methods' default parameters (its help says so).
 """
 
 from __future__ import annotations
 
 import sys
+from pathlib import Path
+
+from iocbench import limits
 
 SHOW = [
     "cell",
@@ -37,9 +44,11 @@ def register(sub) -> None:
     p = sub.add_parser(
         "run",
         help="run a study (resumes: only cells without a stored result)",
-        description="Run the cells of a study that have no stored result. Exit status: "
-        "0 every cell ok or skipped, 2 bad input, 3 some cells failed or "
-        "timed out (their rows and reasons are stored).",
+        description="Run the cells of a study that have no stored result. Plugins the study names by "
+        "path (file.py:Class) are imported: their code runs. Several runners may share one store "
+        "(each cell is computed once). Exit status: 0 every cell ok or skipped, 1 a full disk or "
+        "similar, 2 bad input, 3 some cells failed or timed out (their rows and reasons are "
+        "stored), 130 interrupted (Ctrl-C; finished cells are kept).",
     )
     p.add_argument("study", help="shipped study name or path/to/study.toml")
     g = p.add_mutually_exclusive_group()
@@ -60,29 +69,86 @@ def register(sub) -> None:
     )
     p.add_argument("--retry-failed", action="store_true", help="also rerun cells stored as failed/timeout")
     p.add_argument("--force", action="store_true", help="rerun every cell")
-    p.add_argument("--dry-run", action="store_true", help="print the expanded grid and its size; run nothing")
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="print the expanded grid and its size; run no cell (path plugins are still imported: "
+        "their default parameters define the grid)",
+    )
     p.add_argument("--results", metavar="DIR", default=None, help="results root (default results/runs)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("results", help="table of a study's stored results")
+    p = sub.add_parser(
+        "results",
+        help="table of a study's stored results",
+        description="Table of a study's stored results. Runs no plugin code: plugins a study names by "
+        "path are not imported (then stale rows cannot be told apart and every stored row is shown, "
+        "unless --import-plugins).",
+    )
     p.add_argument("study", help="shipped study name or path/to/study.toml")
     p.add_argument("--csv", metavar="PATH", help="write the full table (all columns) as CSV")
     p.add_argument("--all", action="store_true", help="include stale rows (old code or removed cells)")
     p.add_argument("--compact", action="store_true", help="merge the per-cell files into one table.parquet")
     p.add_argument("--results", metavar="DIR", default=None, help="results root (default results/runs)")
+    p.add_argument(
+        "--import-plugins",
+        action="store_true",
+        help="import the study's path plugins (their code runs) to tell current rows from stale ones",
+    )
     p.set_defaults(func=cmd_results)
 
-    p = sub.add_parser("studies", help="list the shipped studies with their grid sizes")
+    p = sub.add_parser(
+        "studies",
+        help="list the shipped studies with their grid sizes (imports no path plugin)",
+    )
     p.set_defaults(func=cmd_studies)
+
+
+def read_study_file(spec) -> tuple[Path, dict]:
+    """(path, TOML data) of a study, decoded strictly (StudyError naming the file otherwise)."""
+    import tomllib
+
+    from iocbench.study.spec import StudyError, find_study
+
+    path = find_study(spec)
+    data = path.read_bytes()
+    if len(data) > limits.array_budget() // 4:
+        raise StudyError(f"{path}: {len(data)} bytes is too large for a study file")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise StudyError(f"{path}: not valid UTF-8 (byte {exc.start}: {exc.reason})") from None
+    try:
+        return path, tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
+        raise StudyError(f"{path}: not valid TOML: {exc}") from None
+
+
+def path_plugins(data) -> list[str]:
+    """Every ``file.py:Name`` plugin spec a study's TOML data names (whatever the key)."""
+    if isinstance(data, dict):
+        return [s for v in data.values() for s in path_plugins(v)]
+    if isinstance(data, list):
+        return [s for v in data for s in path_plugins(v)]
+    if isinstance(data, str) and data.rpartition(":")[0].endswith(".py"):
+        return [data]
+    return []
+
+
+def load(spec):
+    """The validated study (imports its plugins); the file is checked to be UTF-8 TOML first."""
+    from iocbench.study.spec import load_study
+
+    read_study_file(spec)
+    return load_study(spec)
 
 
 def cmd_run(args) -> int:
     from iocbench.study.runner import plan, run_study
-    from iocbench.study.spec import load_study
     from iocbench.study.store import Store
 
-    study = load_study(args.study)
+    study = load(args.study)
     if args.dry_run:
         import pandas as pd
 
@@ -142,30 +208,68 @@ def failed_exit_code(*summaries) -> int:
     return 0
 
 
+def _stored_rows_without_plugins(args, path: Path, data: dict, named: list[str]):
+    """(study name, every stored row, number of cells or None) without importing path plugins."""
+    import re
+
+    from iocbench.study.spec import StudyError
+    from iocbench.study.store import Store
+
+    name = data.get("name")
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_-]+", name):
+        raise StudyError(f"{path}: key 'name': value {name!r}: required; letters, digits, '_' and '-' only")
+    print(
+        f"iocbench results: {path} names path plugins {sorted(set(named))}; not imported (their code would "
+        "run), so every stored row is shown, stale ones included (--import-plugins to tell them apart)",
+        file=sys.stderr,
+    )
+    store = Store(name, args.results)
+    if args.compact:
+        print(f"compacted into {store.compact()}", file=sys.stderr)
+    df = store.load()
+    if len(df):
+        df = df.sort_values(["cell_id", "row"], kind="stable").reset_index(drop=True)
+    return name, store, df, None
+
+
 def cmd_results(args) -> int:
     import pandas as pd
 
-    from iocbench.study.spec import load_study
+    from iocbench.atomic import atomic_path
     from iocbench.study.store import Store, study_results
 
-    study = load_study(args.study)
-    if args.compact:
-        print(f"compacted into {Store(study.name, args.results).compact()}", file=sys.stderr)
-    df = study_results(study, args.results, all_rows=args.all)
-    if args.csv:
-        df.to_csv(args.csv, index=False)
+    csv = Path(args.csv) if args.csv else None
+    if csv is not None and not csv.parent.is_dir():
+        raise ValueError(f"--csv {args.csv!r}: directory {str(csv.parent)!r} does not exist")
+    if csv is not None and csv.is_dir():
+        raise ValueError(f"--csv {args.csv!r}: is a directory")
+    path, data = read_study_file(args.study)
+    named = path_plugins(data)
+    if named and not args.import_plugins:
+        name, store, df, n_cells = _stored_rows_without_plugins(args, path, data, named)
+    else:
+        study = load(args.study)
+        name, store = study.name, Store(study.name, args.results)
+        if args.compact:
+            print(f"compacted into {store.compact()}", file=sys.stderr)
+        df = study_results(study, args.results, all_rows=args.all)
+        n_cells = len(study.cells())
+    if csv is not None:
+        with atomic_path(csv) as tmp:
+            df.to_csv(tmp, index=False)
         print(f"wrote {len(df)} rows to {args.csv}", file=sys.stderr)
     if df.empty:
-        print(f"{study.name}: no stored results under {Store(study.name, args.results).dir}")
+        print(f"{name}: no stored results under {store.dir}")
         return 0
     with pd.option_context("display.max_rows", None, "display.width", 250, "display.precision", 4):
         varied = [c for c in df.columns if c.startswith("param_") and df[c].astype(str).nunique() > 1]
         shown = [c for c in SHOW if c in df.columns]
-        shown[shown.index("method_label") + 1 : shown.index("method_label") + 1] = varied
+        if "method_label" in shown:
+            shown[shown.index("method_label") + 1 : shown.index("method_label") + 1] = varied
         print(df[shown].to_string(index=False))
     counts = df.drop_duplicates("key")["status"].value_counts().to_dict()
-    n_cells = len(study.cells())
-    print(f"{study.name}: {df['key'].nunique()} of {n_cells} cells stored, {len(df)} rows; {counts}")
+    of = f" of {n_cells}" if n_cells is not None else ""
+    print(f"{name}: {df['key'].nunique()}{of} cells stored, {len(df)} rows; {counts}")
     return 0
 
 
@@ -174,6 +278,11 @@ def cmd_studies(args) -> int:
 
     for name, path in shipped().items():
         try:
+            _, data = read_study_file(path)
+            named = path_plugins(data)
+            if named:  # never import plugins to list studies
+                print(f"{name:24s}      ? cells  names path plugins {sorted(set(named))} (not imported)")
+                continue
             study = load_study(path)
             print(f"{name:24s} {len(study.cells()):6d} cells  {study.mode:8s} {study.description}")
         except StudyError as exc:

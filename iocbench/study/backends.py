@@ -7,6 +7,10 @@
 - :func:`dask`: an existing Dask distributed scheduler; each task runs its cell in a persistent
   child process of the Dask worker with the same timeout and kill
   (:func:`~iocbench.study.isolate.run_isolated`); a task whose Dask worker dies is rescheduled by Dask.
+
+``cells`` may be a lazy iterable: the local backend takes the next cell only when a worker is free
+and the Dask backend keeps about two tasks per Dask thread in flight, so a runner claims (locks) cells
+as it goes and concurrent runners share the work.
 """
 
 from __future__ import annotations
@@ -14,11 +18,12 @@ from __future__ import annotations
 import time
 import traceback
 import uuid
-from collections import deque
 from multiprocessing.connection import wait
 
 from iocbench.study.cell import execute_cell, failure_rows
 from iocbench.study.isolate import Worker, run_isolated
+
+_END = object()
 
 
 def serial(cells, timeout=None):
@@ -29,18 +34,24 @@ def serial(cells, timeout=None):
 def local(cells, workers: int, timeout: float | None = None):
     if workers < 1:
         raise ValueError(f"--workers {workers}: the local backend needs at least 1 worker")
-    pending, idle, busy = deque(cells), [], []
+    source, nxt, idle, busy = iter(cells), None, [], []
     try:
-        while pending or busy:
-            while pending and len(busy) < workers:
+        while True:
+            while len(busy) < workers:
+                if nxt is None:
+                    nxt = next(source, _END)
+                if nxt is _END:
+                    break
                 w = idle.pop() if idle else Worker()
                 try:
-                    w.submit(pending[0], timeout)
+                    w.submit(nxt, timeout)
                 except (BrokenPipeError, OSError):
                     w.close(kill=True)
                     continue
-                pending.popleft()
+                nxt = None
                 busy.append(w)
+            if not busy:
+                break
             deadlines = [w.deadline for w in busy if w.deadline is not None]
             wait_s = max(0.0, min(deadlines) - time.monotonic()) + 0.01 if deadlines else None
             wait([x for w in busy for x in w.waitables()], timeout=wait_s)
@@ -68,13 +79,23 @@ def dask(cells, scheduler: str, timeout: float | None = None):
     except (OSError, TimeoutError) as exc:
         raise ValueError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
     try:
-        futures = {}
-        for cell in cells:
-            fut = client.submit(
-                run_isolated, cell, timeout, pure=False, key=f"iocbench-cell-{cell['key']}-{uuid.uuid4().hex[:8]}"
-            )
+        futures, source, done = {}, iter(cells), as_completed()
+
+        def submit_next() -> bool:
+            cell = next(source, None)
+            if cell is None:
+                return False
+            key = f"iocbench-cell-{cell['key']}-{uuid.uuid4().hex[:8]}"
+            fut = client.submit(run_isolated, cell, timeout, pure=False, key=key)
             futures[fut] = cell
-        for fut in as_completed(futures):
+            done.add(fut)
+            return True
+
+        window = max(2, 2 * sum(client.nthreads().values()))
+        for _ in range(window):
+            if not submit_next():
+                break
+        for fut in done:
             cell = futures.pop(fut)
             try:
                 rows = fut.result()
@@ -84,5 +105,6 @@ def dask(cells, scheduler: str, timeout: float | None = None):
                 )
             fut.release()
             yield cell, rows
+            submit_next()
     finally:
         client.close()

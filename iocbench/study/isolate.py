@@ -19,6 +19,7 @@ import time
 from multiprocessing.connection import Connection, wait
 
 from iocbench.study.cell import _now, execute_cell, failure_rows
+from iocbench.study.worker import PARENT_ENV
 
 # One BLAS/OpenMP thread per cell process unless the user's environment says otherwise: cells are
 # the unit of parallelism (multi-threaded OpenBLAS on few cores slows small fits down a lot).
@@ -95,7 +96,7 @@ class Worker:
             [sys.executable, "-m", "iocbench.study.worker", str(p2c_r), str(c2p_w)],
             pass_fds=(p2c_r, c2p_w),
             stdin=subprocess.DEVNULL,
-            env={**THREAD_ENV, **os.environ},
+            env={**THREAD_ENV, **os.environ, PARENT_ENV: str(os.getpid())},
         )
         os.close(p2c_r)
         os.close(c2p_w)

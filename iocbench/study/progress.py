@@ -54,6 +54,8 @@ class Progress:
 
     def summary(self) -> str:
         parts = ", ".join(f"{s} {self.counts[s]}" for s in ("ok", "skipped", "failed", "timeout"))
+        if self.counts["elsewhere"]:
+            parts += f", elsewhere {self.counts['elsewhere']} (taken by another runner)"
         return f"{self.label}: {self.done} cells in {_hms(time.monotonic() - self.t0)} ({parts})"
 
     def finish(self, extra: str = "") -> None:

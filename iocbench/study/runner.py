@@ -4,6 +4,10 @@ Resume rule: a cell is run when its content key has no stored result; a stored `
 ``timeout`` result is rerun only with ``retry_failed``; ``force`` reruns everything. ``ok`` and
 ``skipped`` (a deterministic outcome of ``method.skip``) are final for that key. A failure is never
 stored as ``ok``.
+
+Several runners may work on one store at once: a cell is handed to the backend only once this runner
+holds its lock and its stored file is unchanged since planning (:meth:`Store.lock`), so every cell is
+computed once; cells another runner has taken are counted as ``elsewhere``.
 """
 
 from __future__ import annotations
@@ -11,6 +15,7 @@ from __future__ import annotations
 import os
 import sys
 
+from iocbench import limits
 from iocbench.study import backends
 from iocbench.study.progress import Progress
 from iocbench.study.store import Store
@@ -39,6 +44,8 @@ def choose_backend(workers: int | None, scheduler: str | None) -> tuple[str, int
         workers = os.cpu_count() or 1
     if workers < 0:
         raise ValueError(f"--workers {workers}: must be >= 0 (0 = serial)")
+    if workers > limits.MAX_WORKERS:
+        raise ValueError(f"--workers {workers}: exceeds the limit {limits.MAX_WORKERS}")
     return ("serial" if workers == 0 else "local"), workers
 
 
@@ -55,8 +62,10 @@ def run_study(
 ) -> dict:
     """Run the cells of ``study`` that need it; returns {"total", "run", "counts", "store"}."""
     stream = stream if stream is not None else sys.stderr
-    if cell_timeout is not None and not cell_timeout > 0:
-        raise ValueError(f"--cell-timeout {cell_timeout!r}: must be > 0 seconds")
+    if cell_timeout is not None:
+        why = limits.check_real(cell_timeout, 0, limits.MAX_TIMEOUT, lo_open=True)
+        if why:
+            raise ValueError(f"--cell-timeout {cell_timeout!r}: {why} [s]")
     backend, workers = choose_backend(workers, scheduler)
     store = Store(study.name, root)
     cells, todo, _ = plan(study, store, retry_failed, force)
@@ -66,13 +75,16 @@ def run_study(
             "and a crashing cell stops the run",
             file=stream,
         )
-    if backend == "serial":
-        gen = backends.serial(todo)
-    elif backend == "local":
-        gen = backends.local(todo, min(workers, max(len(todo), 1)), cell_timeout)
-    else:
-        gen = backends.dask(todo, scheduler, cell_timeout)
+    held: dict = {}
+    stamps = {c["key"]: store.stamp(c["key"]) for c in todo}
     bar = Progress(len(todo), f"{study.name} ({backend})", stream, enabled=progress)
+    claimed = _claim(todo, store, stamps, held, bar)
+    if backend == "serial":
+        gen = backends.serial(claimed)
+    elif backend == "local":
+        gen = backends.local(claimed, min(workers, max(len(todo), 1)), cell_timeout)
+    else:
+        gen = backends.dask(claimed, scheduler, cell_timeout)
     if progress:
         print(
             f"{study.name}: {len(cells)} cells, {len(cells) - len(todo)} already stored, "
@@ -80,10 +92,32 @@ def run_study(
             file=stream,
             flush=True,
         )
-    for cell, rows in gen:
-        for r in rows:
-            r["prov_backend"] = backend
-        store.write(cell["key"], rows)
-        bar.update(rows[0]["status"])
+    try:
+        for cell, rows in gen:
+            for r in rows:
+                r["prov_backend"] = backend
+            store.write(cell["key"], rows)
+            held.pop(cell["key"]).release()
+            bar.update(rows[0]["status"])
+    finally:
+        gen.close()  # kills the workers of an interrupted run
+        for lock in held.values():
+            lock.release()
     bar.finish(f"; results in {store.dir}")
     return {"total": len(cells), "run": len(todo), "counts": dict(bar.counts), "store": store.dir}
+
+
+def _claim(todo, store: Store, stamps: dict, held: dict, bar: Progress):
+    """The cells of ``todo`` this runner gets to compute, claimed lazily (when a worker is free)."""
+    for cell in todo:
+        key = cell["key"]
+        lock = store.lock(key)
+        if lock is None:  # another runner is computing it
+            bar.update("elsewhere")
+            continue
+        if store.stamp(key) != stamps[key]:  # another runner stored it since we planned
+            lock.release()
+            bar.update("elsewhere")
+            continue
+        held[key] = lock
+        yield cell
