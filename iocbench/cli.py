@@ -21,6 +21,7 @@ import sys
 
 import iocbench
 from iocbench import commands
+from iocbench.commands._args import check_bounds
 
 EXIT_USER = 2
 EXIT_FAILED = 1
@@ -102,6 +103,7 @@ def main(argv=None) -> int:
     main_thread = __import__("threading").current_thread() is __import__("threading").main_thread()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if main_thread else None
     try:
+        check_bounds(args)
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
         if debug:

@@ -1,40 +1,29 @@
-"""argparse value types with the bounds of :mod:`iocbench.limits`: a bad flag is one line naming it."""
+"""Bounded numeric flags (the limits of :mod:`iocbench.limits`): a bad value is one line naming the flag.
+
+argparse parses the number (``--N abc`` is its usual usage error); the bounds are checked right after
+parsing, before the command does any work, so a command called from Python returns status 2 for them.
+"""
 
 from __future__ import annotations
-
-import argparse
-import math
 
 from iocbench import limits
 
 
-def integer(lo: int, hi: int):
-    """An argparse ``type`` accepting integers in [lo, hi]."""
+def add_bounded(p, flag: str, kind: type, lo, hi, lo_open: bool = False, **kwargs) -> None:
+    """``p.add_argument(flag, type=kind, **kwargs)`` plus a bound check lo (<) <= value <= hi."""
+    p.add_argument(flag, type=kind, **kwargs)
+    dest = kwargs.get("dest") or flag.lstrip("-").replace("-", "_")
+    bounds = list(p.get_default("_bounds") or [])
+    bounds.append((dest, flag, kind, lo, hi, lo_open))
+    p.set_defaults(_bounds=bounds)
 
-    def parse(text: str) -> int:
-        try:
-            value = int(text.strip())
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-        why = limits.check_int(value, lo, hi)
+
+def check_bounds(args) -> None:
+    """ValueError naming the flag and value of the first out-of-bounds flag of ``args``."""
+    for dest, flag, kind, lo, hi, lo_open in getattr(args, "_bounds", None) or []:
+        value = getattr(args, dest, None)
+        if value is None:
+            continue
+        why = limits.check_int(value, lo, hi) if kind is int else limits.check_real(value, lo, hi, lo_open)
         if why:
-            raise argparse.ArgumentTypeError(why)
-        return value
-
-    return parse
-
-
-def real(lo: float, hi: float = math.inf, lo_open: bool = False):
-    """An argparse ``type`` accepting finite numbers with lo (<) <= v <= hi."""
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text.strip())
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        why = limits.check_real(value, lo, hi, lo_open)
-        if why:
-            raise argparse.ArgumentTypeError(why)
-        return value
-
-    return parse
+            raise ValueError(f"{flag} {value!r}: {why}")

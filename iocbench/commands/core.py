@@ -26,21 +26,12 @@ def register(sub) -> None:
     p = sub.add_parser("demos", help="generate synthetic demonstrations (Bellman segments) to .npz/.csv")
     p.add_argument("--system", required=True, help="registered name or path/to/file.py:ClassName")
     p.add_argument("--profile", default="constant", help="registered name or path/to/file.py:function")
-    p.add_argument(
-        "--Ts", type=_args.real(0, limits.MAX_TS, lo_open=True), default=0.1, help="sampling time [s] (default 0.1)"
-    )
-    p.add_argument(
-        "--N", type=_args.integer(2, limits.MAX_N), default=60, help="steps per demonstration, >= 2 (default 60)"
-    )
-    p.add_argument(
-        "--count", type=_args.integer(1, limits.MAX_D), default=10, help="number of demonstrations (default 10)"
-    )
-    p.add_argument("--seed", type=_args.integer(0, limits.MAX_SEED), default=0, help="random seed >= 0 (default 0)")
-    p.add_argument(
-        "--noise",
-        type=_args.real(0, limits.MAX_NOISE),
-        default=0.0,
-        help="std of Gaussian observation noise (default 0)",
+    _args.add_bounded(p, "--Ts", float, 0, limits.MAX_TS, True, default=0.1, help="sampling time [s] (default 0.1)")
+    _args.add_bounded(p, "--N", int, 2, limits.MAX_N, default=60, help="steps per demonstration, >= 2 (default 60)")
+    _args.add_bounded(p, "--count", int, 1, limits.MAX_D, default=10, help="number of demonstrations (default 10)")
+    _args.add_bounded(p, "--seed", int, 0, limits.MAX_SEED, default=0, help="random seed >= 0 (default 0)")
+    _args.add_bounded(
+        p, "--noise", float, 0, limits.MAX_NOISE, default=0.0, help="std of Gaussian observation noise (default 0)"
     )
     p.add_argument(
         "--param",
@@ -56,11 +47,8 @@ def register(sub) -> None:
     p.add_argument("input", help="input .npz or .csv")
     p.add_argument("output", help="output .npz or .csv")
     p.add_argument("--system", default=None, help="check names against this system (name or file.py:Class)")
-    p.add_argument(
-        "--Ts",
-        type=_args.real(0, limits.MAX_TS, lo_open=True),
-        default=None,
-        help="sampling time [s] of a CSV input (default: inferred)",
+    _args.add_bounded(
+        p, "--Ts", float, 0, limits.MAX_TS, True, default=None, help="Ts [s] of a CSV input (default inferred)"
     )
     p.set_defaults(func=cmd_convert)
 

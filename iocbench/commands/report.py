@@ -14,6 +14,9 @@ import sys
 import tempfile
 from pathlib import Path
 
+from iocbench import limits
+from iocbench.commands import _args
+
 
 def _check_out(out) -> list[Path]:
     """ValueError naming ``--out`` unless a report can be written there; the missing directories."""
@@ -68,9 +71,11 @@ def _common(p):
 def register(sub):
     p = sub.add_parser("reproduce", help="run every paper study (resuming) and write the HTML report")
     _common(p)
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (0 = serial)")
+    _args.add_bounded(p, "--workers", int, 0, limits.MAX_WORKERS, default=None, help="local workers (0 = serial)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
-    p.add_argument("--cell-timeout", type=float, default=None, help="seconds before a cell is killed")
+    _args.add_bounded(
+        p, "--cell-timeout", float, 0, limits.MAX_TIMEOUT, True, default=None, help="seconds before a cell is killed"
+    )
     p.add_argument("--retry-failed", action="store_true")
     p.add_argument("--force", action="store_true")
     p.set_defaults(func=_reproduce)

@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 from iocbench import limits
+from iocbench.commands import _args
 
 SHOW = [
     "cell",
@@ -52,17 +53,24 @@ def register(sub) -> None:
     )
     p.add_argument("study", help="shipped study name or path/to/study.toml")
     g = p.add_mutually_exclusive_group()
-    g.add_argument(
+    _args.add_bounded(
+        g,
         "--workers",
-        type=int,
+        int,
+        0,
+        limits.MAX_WORKERS,
         default=None,
         help="local worker processes (default: all cores); 0 = serial in this process "
         "(debugging: no timeout, a crash stops the run)",
     )
     g.add_argument("--scheduler", metavar="ADDR", help="run on a Dask distributed scheduler, tcp://HOST:PORT")
-    p.add_argument(
+    _args.add_bounded(
+        p,
         "--cell-timeout",
-        type=float,
+        float,
+        0,
+        limits.MAX_TIMEOUT,
+        True,
         default=None,
         metavar="S",
         help="kill a cell's process after S seconds (recorded as 'timeout'); default: none",
