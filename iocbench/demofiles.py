@@ -234,7 +234,7 @@ def load_npz(path, system=None) -> Demonstrations:
     """Read and validate an NPZ demonstration file (see module docstring)."""
     path = Path(path)
     if not path.is_file():
-        raise DataError(f"{path}: no such file")
+        raise DataError(f"{path}: {'is a directory' if path.is_dir() else 'no such file'}")
     if path.stat().st_size == 0:
         raise DataError(f"{path}: empty file")
     try:
@@ -311,7 +311,7 @@ def load_csv(path, system=None, Ts: float | None = None) -> Demonstrations:
     """Read and validate a tidy CSV demonstration file; Ts [s] explicit or inferred from t."""
     path = Path(path)
     if not path.is_file():
-        raise DataError(f"{path}: no such file")
+        raise DataError(f"{path}: {'is a directory' if path.is_dir() else 'no such file'}")
     size, budget = path.stat().st_size, limits.array_budget() // 4
     if size > budget:
         raise DataError(f"{path}: {size} bytes exceeds the limit {budget} bytes for a CSV file")

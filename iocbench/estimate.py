@@ -24,6 +24,7 @@ import numpy as np
 from iocbench import plugins
 from iocbench.atomic import write_text_atomic
 from iocbench.method import Method
+from iocbench.pluginsource import defines
 from iocbench.problem import Normalization
 
 FORMAT = "iocbench-estimate/1"
@@ -110,17 +111,10 @@ def save(method: Method, path) -> Path:
 
 
 def _defines_class(spec: str) -> bool:
-    """Whether the ``file.py:Class`` of ``spec`` defines a top-level class ``Class`` with a base
-    class, read from the source without running it (so an estimate naming an arbitrary ``.py`` file,
-    e.g. a module with side effects on import, is refused before anything is imported)."""
-    import ast
-
-    where, _, attr = spec.rpartition(":")
-    try:
-        tree = ast.parse(Path(where).expanduser().read_bytes(), filename=where)
-    except (OSError, SyntaxError, ValueError, RecursionError, MemoryError):
-        return False
-    return any(isinstance(n, ast.ClassDef) and n.name == attr and n.bases for n in tree.body)
+    """Whether ``file.py:Class`` defines that class, read from the source without running it (so an
+    estimate naming an arbitrary ``.py`` file, e.g. a module with side effects on import, is refused
+    before anything is imported)."""
+    return defines(spec, classes_only=True)
 
 
 def _path_spec(spec) -> bool:

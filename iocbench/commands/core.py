@@ -110,14 +110,14 @@ def cmd_profiles(args) -> int:
 
 
 # ---- demos --------------------------------------------------------------------------------------
-def parse_params(items: list[str]) -> dict:
+def parse_params(items: list[str], flag: str = "--param") -> dict:
     """``KEY=VALUE`` strings -> system keyword arguments (floats; lists for u_low/u_high)."""
     params = {}
     for item in items:
         key, sep, value = item.partition("=")
         key = key.strip()
         if not sep or not key:
-            raise ValueError(f"--param {item!r}: expected KEY=VALUE")
+            raise ValueError(f"{flag} {item!r}: expected KEY=VALUE")
         try:
             if key == "discretization":
                 params[key] = value.strip()
@@ -130,7 +130,7 @@ def parse_params(items: list[str]) -> dict:
                 if not math.isfinite(params[key]):
                     raise ValueError
         except ValueError:
-            raise ValueError(f"--param {item!r}: {value!r} is not a finite number") from None
+            raise ValueError(f"{flag} {item!r}: {value!r} is not a finite number") from None
     return params
 
 

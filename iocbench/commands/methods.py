@@ -102,7 +102,7 @@ def _system(spec: str, items: list[str]):
     from iocbench.commands.core import parse_params
     from iocbench.plugins import get_system
 
-    return get_system(spec, **parse_params(items))
+    return get_system(spec, **parse_params(items, "--system-param"))
 
 
 # ---- methods ------------------------------------------------------------------------------------

@@ -144,11 +144,28 @@ def path_plugins(data) -> list[str]:
     return []
 
 
+def check_path_plugins(path: Path, named: list[str]) -> None:
+    """StudyError unless every ``file.py:Name`` the study names exists and defines ``Name`` (read from
+    the source, before anything is imported: a spec naming some other Python file runs none of it)."""
+    from iocbench.pluginsource import defines
+    from iocbench.study.spec import StudyError, resolve_spec
+
+    for spec in named:
+        resolved = resolve_spec(spec, path.parent)
+        where = resolved.rpartition(":")[0]
+        if not Path(where).is_file():
+            raise StudyError(f"{path}: plugin {spec!r}: file {where!r} does not exist")
+        if not defines(resolved):
+            raise StudyError(f"{path}: plugin {spec!r}: {where!r} defines no top-level {resolved.rpartition(':')[2]!r}")
+
+
 def load(spec):
-    """The validated study (imports its plugins); the file is checked to be UTF-8 TOML first."""
+    """The validated study (imports its plugins); the file is checked to be UTF-8 TOML first, and its
+    path plugins to define what it names."""
     from iocbench.study.spec import load_study
 
-    read_study_file(spec)
+    path, data = read_study_file(spec)
+    check_path_plugins(path.resolve(), path_plugins(data))
     return load_study(spec)
 
 

@@ -1,0 +1,525 @@
+"""The bad-input corpus: broken NPZ, CSV, TOML and estimate files, hostile plugins and bad CLI flags.
+
+Each :class:`Case` is one ``iocbench`` command run in a directory holding the good files of
+:func:`good_files` plus the case's own files. ``tests/test_bad_inputs.py`` checks for every case: the
+exit status, one line on stderr naming the culprit, no traceback, and no file created or changed.
+Cases are generated where that is natural (every required NPZ key removed, every numeric flag given
+nan / inf / -1 / a huge value, every required estimate field removed).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import zipfile
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+PLUGINS = Path(__file__).resolve().parent / "plugins"
+
+
+@dataclass
+class Case:
+    id: str
+    argv: list[str]
+    culprit: tuple[str, ...]  # each must appear in the one error line
+    files: dict[str, bytes] = field(default_factory=dict)
+    code: int = 2
+
+
+# ---- the good files every case starts from ----------------------------------------------------
+@cache
+def good() -> dict:
+    """Arrays of a valid sys1 demonstration file, a valid CSV text and a valid estimate dict."""
+    from iocbench.demofiles import save_csv
+    from iocbench.estimate import to_dict
+    from iocbench.generate import generate_demos
+    from iocbench.plugins import get_profile, get_system, method_class
+    from iocbench.problem import Problem
+
+    system = get_system("sys1")
+    demos = generate_demos(system, get_profile("theta_m1"), 0.1, 12, 3, 0)
+    val = generate_demos(system, get_profile("theta_m1"), 0.1, 12, 2, 1)
+    arrays = {
+        "x": demos.x,
+        "u": demos.u,
+        "t": demos.t,
+        "state_names": np.array(demos.state_names),
+        "input_names": np.array(demos.input_names),
+        "Ts": np.array(0.1),
+        "theta": demos.theta,
+        "weight_names": np.array(demos.weight_names),
+    }
+    method = method_class("spioc")().fit(Problem.build(system, demos, val))
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        csv_text = save_csv(demos, Path(d) / "g.csv").read_text()
+    return {"arrays": arrays, "csv": csv_text, "estimate": to_dict(method)}
+
+
+def npz_bytes(arrays: dict) -> bytes:
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    return buf.getvalue()
+
+
+def good_files() -> dict[str, bytes]:
+    g = good()
+    return {
+        "train.npz": npz_bytes(g["arrays"]),
+        "train.csv": g["csv"].encode(),
+        "est.json": json.dumps(g["estimate"]).encode(),
+        "evil.py": b"open('PWNED', 'w').write('imported')\n",  # creates a file if ever imported
+    }
+
+
+# ---- NPZ ----------------------------------------------------------------------------------------
+def _npz(**changes) -> bytes:
+    arrays = dict(good()["arrays"])
+    for k, v in changes.items():
+        if v is None:
+            arrays.pop(k)
+        else:
+            arrays[k] = v
+    return npz_bytes(arrays)
+
+
+def _huge_header_npz() -> bytes:
+    """An NPZ whose x.npy header claims a (2^20, 2^20, 30) float64 array (240 TiB), with 8 bytes of data."""
+    arrays = dict(good()["arrays"])
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as zf:
+        for k, v in arrays.items():
+            if k == "x":
+                b = io.BytesIO()
+                np.lib.format.write_array_header_1_0(
+                    b, {"descr": "<f8", "fortran_order": False, "shape": (2**20, 2**20, 30)}
+                )
+                zf.writestr("x.npy", b.getvalue() + b"\0" * 8)
+            else:
+                b = io.BytesIO()
+                np.save(b, v)
+                zf.writestr(f"{k}.npy", b.getvalue())
+    return buf.getvalue()
+
+
+def _truncated_npz() -> bytes:
+    """x.npy claims its true shape but holds only half of the data."""
+    arrays = dict(good()["arrays"])
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as zf:
+        for k, v in arrays.items():
+            b = io.BytesIO()
+            np.save(b, v)
+            data = b.getvalue()
+            zf.writestr(f"{k}.npy", data[: len(data) // 2] if k == "x" else data)
+    return buf.getvalue()
+
+
+def npz_cases() -> list[Case]:
+    g = good()["arrays"]
+    x, u, t = g["x"], g["u"], g["t"]
+    fit = ["fit", "--method", "spioc", "--system", "sys1", "--data", "bad.npz", "--out", "out.json"]
+    variants: dict[str, tuple[bytes, tuple]] = {}
+    for key in ("x", "u", "t", "state_names", "input_names", "Ts"):
+        variants[f"missing-{key}"] = (_npz(**{key: None}), (repr(key), "missing"))
+    for key in ("theta", "weight_names"):
+        variants[f"only-one-of-theta-{key}"] = (_npz(**{key: None}), ("theta and weight_names",))
+    for key, arr in (("x", x), ("u", u), ("t", t)):
+        variants[f"{key}-strings"] = (_npz(**{key: arr.astype(str)}), (repr(key), "dtype"))
+        variants[f"{key}-ndim"] = (_npz(**{key: arr.reshape(-1)}), (repr(key), "dimensions"))
+        bad = arr.copy()
+        bad.flat[1] = np.nan
+        variants[f"{key}-nan"] = (_npz(**{key: bad}), (repr(key),))
+        bad = arr.copy()
+        bad.flat[2] = np.inf
+        variants[f"{key}-inf"] = (_npz(**{key: bad}), (repr(key),))
+    variants["x-one-demo-short"] = (_npz(x=x[:, :-2]), ("'x'", "shape"))
+    variants["u-wrong-m"] = (_npz(u=u[:, :, :2]), ("'u'", "shape"))
+    variants["t-wrong-length"] = (_npz(t=t[:, :-1]), ("'t'", "shape"))
+    variants["t-decreasing"] = (_npz(t=t[:, ::-1].copy()), ("'t'", "increasing"))
+    variants["t-steps-vs-Ts"] = (_npz(Ts=np.array(0.2)), ("'t'", "Ts"))
+    for name, ts in (("zero", 0.0), ("neg", -1.0), ("nan", np.nan), ("inf", np.inf)):
+        variants[f"Ts-{name}"] = (_npz(Ts=np.array(ts)), ("'Ts'",))
+    variants["Ts-vector"] = (_npz(Ts=np.array([0.1, 0.1])), ("'Ts'", "scalar"))
+    variants["Ts-string"] = (_npz(Ts=np.array("0.1")), ("'Ts'", "dtype"))
+    variants["state-names-numbers"] = (_npz(state_names=np.arange(6)), ("'state_names'",))
+    variants["state-names-duplicate"] = (_npz(state_names=np.array(["a"] * 6)), ("'state_names'", "duplicate"))
+    variants["state-names-empty-string"] = (_npz(state_names=np.array(["", *g["state_names"][1:]])), ("state_names",))
+    variants["state-names-2d"] = (_npz(state_names=g["state_names"].reshape(2, 3)), ("'state_names'", "1-D"))
+    variants["input-names-mismatch-system"] = (
+        _npz(input_names=np.array(["a", "b", "c"])),
+        ("'input_names'", "sys1"),
+    )
+    variants["weight-names-mismatch-system"] = (
+        _npz(weight_names=np.array([f"w{i}" for i in range(g["theta"].shape[2])])),
+        ("'weight_names'", "sys1"),
+    )
+    variants["theta-wrong-shape"] = (_npz(theta=g["theta"][:, :-1]), ("'theta'", "shape"))
+    bad = g["theta"].copy()
+    bad[0, 0, 0] = np.nan
+    variants["theta-nan"] = (_npz(theta=bad), ("'theta'", "non-finite"))
+    variants["extra-key"] = (_npz(extra=np.zeros(2)), ("'extra'", "unexpected"))
+    variants["object-array"] = (_npz(x=np.array([object()] * 3, dtype=object)), ("'x'",))
+    variants["zero-demos"] = (_npz(x=x[:0], u=u[:0], t=t[:0], theta=g["theta"][:0]), ("'x'", "zero"))
+    variants["N-equals-1"] = (
+        _npz(x=x[:, :2], u=u[:, :1], t=t[:, :2], theta=g["theta"][:, :1]),
+        ("--data", "N=1", "N >= 2"),
+    )
+    variants["header-claims-240-TiB"] = (_huge_header_npz(), ("'x'", "exceeding the limit"))
+    variants["truncated-member"] = (_truncated_npz(), ("'x'",))
+    buf = io.BytesIO()
+    np.save(buf, x)
+    variants["bare-npy"] = (buf.getvalue(), ("bad.npz", "single .npy"))
+    variants["garbage"] = (b"\x00\x01garbage" * 10, ("bad.npz", "NPZ"))
+    variants["empty-file"] = (b"", ("bad.npz", "empty"))
+    zb = io.BytesIO()
+    with zipfile.ZipFile(zb, "w") as zf:
+        zf.writestr("x.npy", b"this is not npy data")
+    variants["zip-of-junk"] = (zb.getvalue(), ("bad.npz",))
+    cases = [Case(f"npz-{k}", fit, ("bad.npz", *c), {"bad.npz": b}) for k, (b, c) in variants.items()]
+    cases.append(Case("npz-convert-garbage", ["convert", "bad.npz", "out.csv"], ("bad.npz",), {"bad.npz": b"junk"}))
+    cases.append(
+        Case(
+            "npz-score-data-nan",
+            ["score", "--estimate", "est.json", "--data", "bad.npz"],
+            ("bad.npz", "'x'"),
+            {"bad.npz": variants["x-nan"][0]},
+        )
+    )
+    cases.append(Case("npz-data-missing", fit[:-4] + ["--data", "nosuch.npz", "--out", "o.json"], ("nosuch.npz",)))
+    cases.append(
+        Case(
+            "npz-data-is-directory",
+            fit[:-4] + ["--data", "adir.npz", "--out", "o.json"],
+            ("adir.npz",),
+            {"adir.npz": None},
+        )
+    )
+    return cases
+
+
+# ---- CSV ----------------------------------------------------------------------------------------
+def csv_cases() -> list[Case]:
+    text = good()["csv"]
+    lines = text.splitlines()
+    header, body = lines[0], lines[1:]
+    fit = ["fit", "--method", "spioc", "--system", "sys1", "--data", "bad.csv", "--out", "out.json"]
+    conv = ["convert", "bad.csv", "out.npz"]
+
+    def csv(rows):
+        return ("\n".join(rows) + "\n").encode()
+
+    cols = header.split(",")
+    first = body[0].split(",")
+    v = {
+        "header-not-demo-k-t": (csv(["a,b,c" + header[len("demo,k,t") :], *body]), ("'header'",)),
+        "duplicate-column": (csv([",".join([*cols[:-1], cols[3]]), *body]), ("'header'", "duplicate")),
+        "empty-column-name": (csv([",".join([*cols[:-1], ""]), *body]), ("'header'",)),
+        "no-rows": (csv([header]), ("'demo'", "zero")),
+        "empty": (b"", ("bad.csv", "empty")),
+        "demo-not-int": (csv([header, ",".join(["x", *first[1:]]), *body[1:]]), ("'demo'", "'x'")),
+        "k-not-int": (csv([header, ",".join([first[0], "zero", *first[2:]]), *body[1:]]), ("'k'",)),
+        "k-gap": (csv([header, body[0], *body[2:]]), ("'k'",)),
+        "value-not-number": (csv([header, ",".join([*first[:4], "abc", *first[5:]]), *body[1:]]), ("abc",)),
+        "value-nan": (csv([header, ",".join([*first[:4], "nan", *first[5:]]), *body[1:]]), ("nan", "not finite")),
+        "value-inf": (csv([header, ",".join([*first[:4], "inf", *first[5:]]), *body[1:]]), ("inf", "not finite")),
+        "too-few-fields": (csv([header, ",".join(first[:-1]), *body[1:]]), ("'row'", "fields")),
+        "ragged-demos": (csv([header, *body[:-1]]), ("'k'",)),
+        "single-row-demo": (csv([header, body[0]]), ("'k'", "single row")),
+        "not-contiguous": (csv([header, *body[:3], *body[13:16], *body[3:13], *body[16:]]), ("'demo'",)),
+        "invalid-utf8": (b"demo,k,t\xff\xfe\n", ("bad.csv",)),
+        "nul-byte": (csv([header, body[0] + "\0", *body[1:]]), ("bad.csv",)),
+        "input-on-last-row": (
+            csv([header, *[r if i != 12 else r + "1.0" for i, r in enumerate(body)]]),
+            ("bad.csv",),
+        ),
+        "names-mismatch-system": (csv([header.replace("x1", "q1"), *body]), ("'header'", "sys1")),
+        "t-not-increasing": (
+            csv([header, *[",".join([*r.split(",")[:2], "0.0", *r.split(",")[3:]]) for r in body]]),
+            ("'t'",),
+        ),
+    }
+    cases = [Case(f"csv-fit-{k}", fit, ("bad.csv", *c), {"bad.csv": b}) for k, (b, c) in v.items()]
+    for k in ("header-not-demo-k-t", "value-nan", "invalid-utf8"):
+        b, c = v[k]
+        cases.append(Case(f"csv-convert-{k}", conv, ("bad.csv", *c), {"bad.csv": b}))
+    cases.append(Case("csv-convert-Ts-in-npz", ["convert", "train.npz", "o.csv", "--Ts", "0.1"], ("train.npz", "'Ts'")))
+    return cases
+
+
+# ---- TOML study files -----------------------------------------------------------------------
+BASE_STUDY = {
+    "name": '"s"',
+    "systems": '["spring1"]',
+    "profiles": '["constant"]',
+    "Ts": "0.1",
+    "N": "10",
+    "D_train": "2",
+    "D_val": "1",
+    "D_test": "1",
+    "methods": '["spioc"]',
+}
+
+
+def study_text(**changes) -> bytes:
+    keys = {**BASE_STUDY, **changes}
+    return "".join(f"{k} = {v}\n" for k, v in keys.items() if v is not None).encode()
+
+
+def toml_cases() -> list[Case]:
+    dry = ["run", "study.toml", "--dry-run", "--results", "runs"]
+    v: dict[str, tuple[bytes, tuple]] = {
+        "invalid-utf8": (b'name = "s\xff"\n', ("study.toml", "UTF-8")),
+        "not-toml": (b"name = = 1\n", ("study.toml", "TOML")),
+        "name-missing": (study_text(name=None), ("'name'",)),
+        "name-slash": (study_text(name='"../x"'), ("'name'", "../x")),
+        "mode-bad": (study_text(mode='"random"'), ("'mode'", "random")),
+        "methods-missing": (study_text(methods=None), ("'methods'",)),
+        "methods-empty": (study_text(methods="[]"), ("'methods'",)),
+        "unknown-key": (study_text(colour='"red"'), ("colour",)),
+        "N-empty-list": (study_text(N="[]"), ("'N'", "empty")),
+        "base-in-grid-mode": (study_text() + b"[base]\nN = 10\n", ("'base'",)),
+        "evaluate-bad-key": (study_text(evaluate="{ D = [1] }"), ("evaluate",)),
+        "unknown-system": (study_text(systems='["nosuch"]'), ("'systems'", "nosuch")),
+        "unknown-profile": (study_text(profiles='["nosuch"]'), ("'profiles'", "nosuch")),
+        "unknown-method": (study_text(methods='["nosuch"]'), ("nosuch",)),
+        "missing-plugin-file": (study_text(methods='["nofile.py:X"]'), ("nofile.py",)),
+        "plugin-no-such-class": (
+            study_text(methods=f'["{PLUGINS / "misbehave.py"}:NoSuchClass"]'),
+            ("NoSuchClass",),
+        ),
+        "method-unknown-parameter": (study_text(methods=None) + b'[[methods]]\nname = "ttd-ioc"\nfoo = 1\n', ("foo",)),
+        "ttd-E-1e9": (
+            study_text(methods=None) + b'[[methods]]\nname = "ttd-ioc"\nE = 1000000000\n',
+            ("E=1000000000", "limit"),
+        ),
+        "ttd-starts-explode": (
+            study_text(methods=None) + b'[[methods]]\nname = "ttd-ioc"\nE = 12\nomega_s = 0.01\n',
+            ("frequency starts", "limit"),
+        ),
+        "sliding-window-huge": (
+            study_text(methods=None) + b'[[methods]]\nname = "sliding-window-kf"\nwindow = 10000000\n',
+            ("window=10000000", "limit"),
+        ),
+        "grid-too-big": (
+            study_text(N="[" + ",".join(str(n) for n in range(2, 1002)) + "]", seeds="2000"),
+            ("limit",),
+        ),
+    }
+    for key, values in {
+        "Ts": ["0", "-1.0", "nan", "inf", "1e300", '"fast"'],
+        "N": ["1", "0", "1000000000", "2.5", '"ten"'],
+        "D_train": ["0", "-1", "1000000000", "true"],
+        "D_test": ["0", "100000000000"],
+        "noise": ["-1.0", "inf", "nan", "1e300"],
+        "seeds": ["0", "-1", "1000000000", "[-1]", "[1, 1]", '"a"', "[18446744073709551615]", "[]"],
+    }.items():
+        for value in values:
+            culprit = (f"'{key}'",) if key != "seeds" else ("'seeds'",)
+            v[f"{key}={value}"] = (study_text(**{key: value}), culprit)
+    cases = [Case(f"toml-{k}", dry, ("study.toml", *c), {"study.toml": b}) for k, (b, c) in v.items()]
+    cases.append(
+        Case(
+            "toml-plugin-raises-on-import",
+            dry,
+            ("study.toml", "raising.py", "plugin import fails"),
+            {"study.toml": study_text(methods='["raising.py:M"]'), "raising.py": RAISING},
+        )
+    )
+    cases.append(
+        Case(
+            "toml-system-plugin-evil-not-a-system",
+            dry,
+            ("study.toml", "evil.py"),
+            {"study.toml": study_text(systems='["evil.py:Evil"]')},
+        )
+    )
+    for k in ("invalid-utf8", "not-toml", "N=1", "Ts=nan"):
+        b, c = v[k]
+        cases.append(Case(f"toml-results-{k}", ["results", "study.toml", "--results", "runs"], c, {"study.toml": b}))
+    cases.append(
+        Case(
+            "toml-results-csv-missing-dir",
+            ["results", "tiny", "--results", "runs", "--csv", "nodir/x.csv"],
+            ("--csv", "nodir"),
+        )
+    )
+    return cases
+
+
+# ---- estimate JSON ------------------------------------------------------------------------------
+def _est(**changes) -> bytes:
+    d = json.loads(json.dumps(good()["estimate"]))
+    for k, val in changes.items():
+        if val is None:
+            d.pop(k)
+        else:
+            d[k] = val
+    return json.dumps(d).encode()
+
+
+def estimate_cases() -> list[Case]:
+    e = good()["estimate"]
+    score = ["score", "--estimate", "bad.json", "--data", "train.npz"]
+    v: dict[str, tuple[bytes, tuple]] = {
+        "exploit-subprocess-run": (
+            _est(method="subprocess:run", method_class="subprocess:run", parameters={"args": ["touch", "X"]}),
+            ("subprocess:run", "refusing"),
+        ),
+        "exploit-os-system": (
+            _est(system={"class": "os.system", "name": "touch X", "class_spec": "os:system"}),
+            ("bad.json", "touch X"),
+        ),
+        "method-class-dotted": (_est(method="x", method_class="os.path:join"), ("os.path:join", "refusing")),
+        "method-class-evil-file": (_est(method="x", method_class="evil.py:Evil"), ("evil.py:Evil", "refusing")),
+        "system-class-evil-file": (
+            _est(system={**e["system"], "name": "x", "class_spec": "evil.py:Evil"}),
+            ("evil.py:Evil", "refusing"),
+        ),
+        "method-class-missing-file": (_est(method="x", method_class="nofile.py:X"), ("nofile.py:X",)),
+        "not-json": (b"{not json", ("bad.json",)),
+        "a-list": (b"[1, 2]", ("bad.json", "not an iocbench estimate")),
+        "wrong-format": (_est(format="other/1"), ("bad.json", "other/1")),
+        "theta-nan": (_est(theta=[[float("nan")] * len(e["theta"][0])] * len(e["theta"])), ("bad.json", "NaN")),
+        "model-infinity": (_est(model={"const": [float("inf")] * 9}), ("bad.json", "Infinity")),
+        "theta-shape": (_est(theta=e["theta"][:-1]), ("bad.json", "'theta'", "shape")),
+        "theta-strings": (_est(theta=[["a"]]), ("bad.json",)),
+        "parameters-not-object": (_est(parameters=[1]), ("bad.json", "'parameters'")),
+        "unknown-parameter": (_est(parameters={"nosuch": 1}), ("bad.json", "nosuch")),
+        "normalization-junk": (_est(normalization={"a": 1}), ("bad.json",)),
+        "system-not-object": (_est(system="sys1"), ("bad.json", "'system'")),
+        "system-parameters-junk": (_est(system={**e["system"], "parameters": 5}), ("bad.json", "system.parameters")),
+        "weight-names-mismatch": (_est(weight_names=[f"w{i}" for i in range(len(e["weight_names"]))]), ("weights",)),
+        "deeply-nested": (b'{"format": ' + b"[" * 100000 + b"]" * 100000 + b"}", ("bad.json",)),
+        "invalid-utf8": (b'{"format": "\xff"}', ("bad.json",)),
+        "empty": (b"", ("bad.json",)),
+    }
+    for key in ("method", "parameters", "system", "weight_names", "normalization", "t", "theta", "model"):
+        v[f"missing-{key}"] = (_est(**{key: None}), ("bad.json", key))
+    cases = [Case(f"est-{k}", score, c, {"bad.json": b}) for k, (b, c) in v.items()]
+    cases.append(Case("est-missing-file", ["score", "--estimate", "nosuch.json", "--data", "train.npz"], ("nosuch",)))
+    return cases
+
+
+# ---- plugins named on the command line --------------------------------------------------------
+RAISING = b"raise RuntimeError('plugin import fails')\n\n\nclass M(object):\n    pass\n\n\ndef f(t):\n    return t\n"
+
+
+def plugin_cases() -> list[Case]:
+    demos = ["demos", "--N", "5", "--count", "1", "--out", "o.npz"]
+    raising = RAISING
+    syntax = b"def broken(:\n"
+    notsys = b"class NotASystem:\n    name = 'x'\n"
+    v = {
+        "system-file-missing": (["--system", "nofile.py:X"], {}, ("nofile.py",)),
+        "system-raises-on-import": (["--system", "raising.py:X"], {"raising.py": raising}, ("raising.py", "fails")),
+        "system-syntax-error": (["--system", "syntax.py:X"], {"syntax.py": syntax}, ("syntax.py", "SyntaxError")),
+        "system-not-a-system": (["--system", "notsys.py:NotASystem"], {"notsys.py": notsys}, ("NotASystem",)),
+        "system-no-such-attr": (["--system", "notsys.py:Other"], {"notsys.py": notsys}, ("Other",)),
+        "system-dotted-not-a-system": (["--system", "os.path:join"], {}, ("os.path:join",)),
+        "system-unknown-module": (["--system", "no_such_module_xyz:X"], {}, ("no_such_module_xyz",)),
+        "system-unknown-name": (["--system", "nosuch"], {}, ("nosuch",)),
+        "profile-unknown": (["--system", "sys1", "--profile", "nosuch"], {}, ("nosuch",)),
+        "profile-raises": (["--system", "sys1", "--profile", "raising.py:f"], {"raising.py": raising}, ("raising.py",)),
+    }
+    cases = [Case(f"plugin-demos-{k}", [*demos, *a], c, f) for k, (a, f, c) in v.items()]
+    fit = ["fit", "--system", "sys1", "--data", "train.npz", "--out", "o.json"]
+    for k, (spec, files, culprit) in {
+        "method-unknown": ("nosuch", {}, ("nosuch",)),
+        "method-file-missing": ("nofile.py:M", {}, ("nofile.py",)),
+        "method-raises-on-import": ("raising.py:M", {"raising.py": raising}, ("raising.py",)),
+        "method-not-a-method": ("notsys.py:NotASystem", {"notsys.py": notsys}, ("NotASystem",)),
+        "method-dotted-function": ("subprocess:run", {}, ("subprocess:run",)),
+    }.items():
+        cases.append(Case(f"plugin-fit-{k}", [*fit, "--method", spec], culprit, files))
+    return cases
+
+
+# ---- CLI flags ----------------------------------------------------------------------------------
+BAD_NUMBERS = ("nan", "inf", "-1", "1e300")
+
+
+def flag_cases() -> list[Case]:
+    cases = []
+    demos = ["demos", "--system", "sys1", "--out", "o.npz"]
+    for flag, extra in (("--Ts", ("0",)), ("--noise", ()), ("--N", ("1", "0", "1000000000", "2.5", "abc"))):
+        for value in (*BAD_NUMBERS, *extra):
+            cases.append(
+                Case(f"flag-demos{flag}={value}", [*demos, flag, value], (flag, value if value != "1e300" else ""))
+            )
+    for flag, extra in (("--count", ("0", "1000000000")), ("--seed", ("-5", str(2**64)))):
+        for value in ("-1", "abc", "1.5", *extra):
+            cases.append(Case(f"flag-demos{flag}={value}", [*demos, flag, value], (flag,)))
+    cases.append(Case("flag-demos-count-times-N", [*demos, "--count", "100000", "--N", "100000"], ("--count", "limit")))
+    cases.append(Case("flag-demos-param-nan", [*demos, "--param", "k1=nan"], ("--param", "k1=nan")))
+    cases.append(Case("flag-demos-param-inf", [*demos, "--param", "k1=inf"], ("--param", "k1=inf")))
+    cases.append(Case("flag-demos-param-no-eq", [*demos, "--param", "k1"], ("--param", "k1")))
+    cases.append(Case("flag-demos-out-suffix", ["demos", "--system", "sys1", "--out", "o.txt"], ("o.txt",)))
+    cases.append(Case("flag-demos-out-no-dir", ["demos", "--system", "sys1", "--out", "nodir/o.npz"], ("nodir",)))
+    fit = ["fit", "--system", "sys1", "--data", "train.npz", "--out", "o.json"]
+    for method, key, values in (
+        ("ttd-ioc", "E", ("nan", "Infinity", "-1", "0", "1000000000", "1e9", '"two"', "65")),
+        ("ttd-ioc", "omega_s", ("-1", "NaN")),
+        ("ttd-ioc", "beta_i", ("-0.1", "NaN")),
+        ("ttd-ioc", "max_iter", ("0", "100000000000")),
+        ("sliding-window-kf", "window", ("0", "-1", "100000000000", "2.5")),
+        ("spioc", "nosuch", ("1",)),
+    ):
+        for value in values:
+            cases.append(
+                Case(
+                    f"flag-fit-{method}-{key}={value}", [*fit, "--method", method, "--param", f"{key}={value}"], (key,)
+                )
+            )
+    cases.append(
+        Case(
+            "flag-fit-ttd-starts",
+            [*fit, "--method", "ttd-ioc", "--param", "E=12", "--param", "omega_s=0.01"],
+            ("frequency starts", "limit"),
+        )
+    )
+    base = ["fit", "--method", "spioc", "--system", "sys1", "--data", "train.npz"]
+    cases += [
+        Case("flag-fit-out-suffix", [*base, "--out", "o.txt"], ("--out", "o.txt")),
+        Case("flag-fit-out-no-dir", [*base, "--out", "nodir/o.json"], ("--out", "nodir")),
+        Case("flag-fit-out-is-dir", [*base, "--out", "adir.json"], ("--out", "adir.json"), {"adir.json": None}),
+        Case("flag-fit-normalize-junk", [*base, "--out", "o.json", "--normalize", "junk"], ("junk",)),
+        Case("flag-fit-normalize-unknown", [*base, "--out", "o.json", "--normalize", "zz=1"], ("zz",)),
+        Case("flag-fit-val-missing", [*base, "--out", "o.json", "--val", "nosuch.npz"], ("nosuch.npz",)),
+        Case(
+            "flag-fit-system-param",
+            [*base, "--out", "o.json", "--system-param", "k1=abc"],
+            ("--system-param", "k1=abc"),
+        ),
+        Case("flag-convert-out-suffix", ["convert", "train.npz", "o.txt"], ("o.txt",)),
+        Case("flag-convert-Ts-nan", ["convert", "train.csv", "o.npz", "--Ts", "nan"], ("--Ts", "nan")),
+        Case("flag-convert-Ts-neg", ["convert", "train.csv", "o.npz", "--Ts", "-1"], ("--Ts",)),
+    ]
+    run = ["run", "tiny", "--results", "runs"]
+    for flag, values in (("--workers", ("-1", "100000", "abc")), ("--cell-timeout", ("0", "-1", "nan", "inf"))):
+        for value in values:
+            cases.append(Case(f"flag-run{flag}={value}", [*run, flag, value], (flag,)))
+    cases.append(Case("flag-run-unknown-study", ["run", "nosuch_study", "--dry-run"], ("nosuch_study",)))
+    cases.append(Case("flag-run-workers-and-scheduler", [*run, "--workers", "1", "--scheduler", "x"], ("--scheduler",)))
+    for value in ("nan", "-1"):
+        cases.append(
+            Case(f"flag-reproduce-cell-timeout={value}", ["reproduce", "--cell-timeout", value], ("--cell-timeout",))
+        )
+    cases.append(Case("flag-report-out-suffix", ["report", "--out", "r.txt"], ("--out", "r.txt")))
+    cases.append(Case("flag-report-out-under-file", ["report", "--out", "train.npz/r.html"], ("--out", "train.npz")))
+    cases.append(Case("flag-unknown-command", ["nosuch-command"], ("nosuch-command",)))
+    cases.append(Case("flag-unknown-option", ["systems", "--nosuch"], ("--nosuch",)))
+    return cases
+
+
+def all_cases() -> list[Case]:
+    cases = npz_cases() + csv_cases() + toml_cases() + estimate_cases() + plugin_cases() + flag_cases()
+    ids = [c.id for c in cases]
+    dup = sorted({i for i in ids if ids.count(i) > 1})
+    assert not dup, dup
+    return cases
