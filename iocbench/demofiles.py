@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 import zipfile
 from pathlib import Path
 
@@ -156,6 +157,8 @@ def _atomic_write(path: Path, write, binary: bool):
     with atomic_path(path) as tmp:
         with open(tmp, "wb" if binary else "w", **({} if binary else {"newline": "", "encoding": "utf-8"})) as fh:
             write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
 
 
 def _suffix(path: Path) -> str:

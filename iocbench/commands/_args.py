@@ -6,7 +6,20 @@ parsing, before the command does any work, so a command called from Python retur
 
 from __future__ import annotations
 
+import contextlib
+
 from iocbench import limits
+
+
+@contextlib.contextmanager
+def writing(path):
+    """Re-raise an OSError without a file name (``ENOSPC`` from a write) as one naming ``path``."""
+    try:
+        yield
+    except OSError as exc:
+        if exc.filename is None and exc.errno is not None:
+            raise OSError(exc.errno, f"{exc.strerror or exc} (writing)", str(path)) from None
+        raise
 
 
 def add_bounded(p, flag: str, kind: type, lo, hi, lo_open: bool = False, **kwargs) -> None:

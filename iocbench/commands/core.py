@@ -155,7 +155,8 @@ def cmd_demos(args) -> int:
     except RuntimeError as exc:
         print(f"iocbench demos: error: {exc}", file=sys.stderr)
         return 1
-    save_demos(demos, out)
+    with _args.writing(out):
+        save_demos(demos, out)
     print(
         f"wrote {out}: {demos.D} demos of {system.name}, N={demos.N}, Ts={demos.Ts:g} s, "
         f"profile {args.profile}, seed {args.seed}, noise {args.noise:g}"
@@ -174,7 +175,8 @@ def cmd_convert(args) -> int:
         raise ValueError(f"{args.output!r}: directory {str(dst.parent)!r} does not exist")
     system = get_system(args.system) if args.system else None
     demos = load_demos(src, system=system, Ts=args.Ts)
-    save_demos(demos, dst)
+    with _args.writing(dst):
+        save_demos(demos, dst)
     note = ""
     if demos.theta is not None and dst.suffix.lower() == ".csv":
         note = " (true weights theta are not part of the CSV schema and were dropped)"

@@ -187,7 +187,10 @@ def cmd_fit(args) -> int:
             file=sys.stderr,
         )
         return 1
-    save(method, out)
+    from iocbench.commands._args import writing
+
+    with writing(out):
+        save(method, out)
     diag = method.diagnostics_
     line = (
         f"wrote {out}: {method.name} on {system.name}, {train.D} demos, N={train.N}, "

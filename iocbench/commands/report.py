@@ -47,7 +47,8 @@ def staged_report(out):
     out.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.stage."))
     try:
-        yield stage / out.name
+        with _args.writing(out):
+            yield stage / out.name
         figs = stage / "figures"
         if figs.is_dir() and any(figs.iterdir()):
             (out.parent / "figures").mkdir(exist_ok=True)

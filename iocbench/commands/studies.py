@@ -250,11 +250,22 @@ def _stored_rows_without_plugins(args, path: Path, data: dict, named: list[str])
     )
     store = Store(name, args.results)
     if args.compact:
-        print(f"compacted into {store.compact()}", file=sys.stderr)
+        with _args.writing(store.table_path):
+            print(f"compacted into {store.compact()}", file=sys.stderr)
     df = store.load()
     if len(df):
         df = df.sort_values(["cell_id", "row"], kind="stable").reset_index(drop=True)
     return name, store, df, None
+
+
+def fsync_file(path) -> None:
+    import os
+
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def cmd_results(args) -> int:
@@ -276,12 +287,14 @@ def cmd_results(args) -> int:
         study = load(args.study)
         name, store = study.name, Store(study.name, args.results)
         if args.compact:
-            print(f"compacted into {store.compact()}", file=sys.stderr)
+            with _args.writing(store.table_path):
+                print(f"compacted into {store.compact()}", file=sys.stderr)
         df = study_results(study, args.results, all_rows=args.all)
         n_cells = len(study.cells())
     if csv is not None:
-        with atomic_path(csv) as tmp:
+        with _args.writing(csv), atomic_path(csv) as tmp:
             df.to_csv(tmp, index=False)
+            fsync_file(tmp)
         print(f"wrote {len(df)} rows to {args.csv}", file=sys.stderr)
     if df.empty:
         print(f"{name}: no stored results under {store.dir}")

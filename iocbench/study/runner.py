@@ -96,7 +96,12 @@ def run_study(
         for cell, rows in gen:
             for r in rows:
                 r["prov_backend"] = backend
-            store.write(cell["key"], rows)
+            try:
+                store.write(cell["key"], rows)
+            except OSError as exc:  # a full disk: name the cell file
+                if exc.filename is None and exc.errno is not None:
+                    raise OSError(exc.errno, exc.strerror, str(store.cell_path(cell["key"]))) from None
+                raise
             held.pop(cell["key"]).release()
             bar.update(rows[0]["status"])
     finally:
