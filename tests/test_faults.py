@@ -108,7 +108,7 @@ def test_killed_runner_leaves_no_worker(tmp_path, how):
     if how == "SIGKILL":
         assert proc.returncode == -signal.SIGKILL
         return
-    assert "Traceback" not in err
+    assert "Traceback" not in err, err
     lines = _err_lines(err)
     assert len(lines) == 1, err
     if how == "SIGINT":

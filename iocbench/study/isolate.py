@@ -86,7 +86,7 @@ class _Duplex:
 
 class Worker:
     """A persistent cell process (``python -m iocbench.study.worker``) fed over two pipes; at most
-    one cell at a time. A fresh interpreter (not fork/forkserver): nothing of the parent (its
+    one cell at a time; in its own process group, and it dies with the thread that started it. A fresh interpreter (not fork/forkserver): nothing of the parent (its
     ``__main__``, threads, caches) leaks in, and it works inside daemonic processes too."""
 
     def __init__(self):
@@ -97,6 +97,10 @@ class Worker:
             pass_fds=(p2c_r, c2p_w),
             stdin=subprocess.DEVNULL,
             env={**THREAD_ENV, **os.environ, PARENT_ENV: str(os.getpid())},
+            # its own process group: a terminal's Ctrl-C goes to the runner only (even while the worker
+            # is still starting up), which then kills its workers; kills of the runner are handled by
+            # the worker itself (iocbench.study.worker: it dies with its parent)
+            process_group=0,
         )
         os.close(p2c_r)
         os.close(c2p_w)
