@@ -426,3 +426,10 @@ def test_outputs_follow_the_umask(data, monkeypatch, capsys, mask, mode):
     files = [data / n for n in ("e.json", "n.csv", "c.npz", "t.csv", "rep/r.html")]
     files += [root / "tiny" / "table.parquet", *(data / "rep" / "figures").iterdir()]
     assert {oct(f.stat().st_mode & 0o777) for f in files} == {oct(mode)}
+
+
+def test_parent_gone_check():
+    from iocbench.study.parentdeath import parent_gone
+
+    assert not parent_gone(os.getppid()) and not parent_gone(None)
+    assert parent_gone(os.getppid() + 1)

@@ -19,7 +19,7 @@ import time
 from multiprocessing.connection import Connection, wait
 
 from iocbench.study.cell import _now, execute_cell, failure_rows
-from iocbench.study.worker import PARENT_ENV
+from iocbench.study.parentdeath import PARENT_ENV
 
 # One BLAS/OpenMP thread per cell process unless the user's environment says otherwise: cells are
 # the unit of parallelism (multi-threaded OpenBLAS on few cores slows small fits down a lot).
@@ -86,7 +86,8 @@ class _Duplex:
 
 class Worker:
     """A persistent cell process (``python -m iocbench.study.worker``) fed over two pipes; at most
-    one cell at a time; in its own process group, and it dies with the thread that started it. A fresh interpreter (not fork/forkserver): nothing of the parent (its
+    one cell at a time; in its own process group, and it dies with the thread that started it. A
+    fresh interpreter (not fork/forkserver): nothing of the parent (its
     ``__main__``, threads, caches) leaks in, and it works inside daemonic processes too."""
 
     def __init__(self):
