@@ -32,8 +32,10 @@ class ConstantLSQ(Method):
         markers = os.environ.get("IOCBENCH_TEST_MARKERS")
         if markers:
             os.makedirs(markers, exist_ok=True)
-            with open(os.path.join(markers, f"{uuid.uuid4().hex}.json"), "w") as f:
+            name = os.path.join(markers, uuid.uuid4().hex)
+            with open(f"{name}.tmp", "w") as f:  # renamed when complete: a killed worker leaves no half marker
                 json.dump({"seed": str(problem.train.meta["seed"]), "params": self.params}, f)
+            os.replace(f"{name}.tmp", f"{name}.json")
         if self.params["sleep"]:
             time.sleep(self.params["sleep"])
         q, k = problem.system.q, problem.norm_index
