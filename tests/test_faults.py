@@ -433,3 +433,50 @@ def test_parent_gone_check():
 
     assert not parent_gone(os.getppid()) and not parent_gone(None)
     assert parent_gone(os.getppid() + 1)
+
+
+@pytest.mark.slow
+def test_killed_dask_worker_leaves_no_cell_process(tmp_path):
+    """A real Dask worker (2 threads, with its nanny) running two hanging cells: SIGKILL of the Dask
+    worker process kills both cell processes it started (one per worker thread)."""
+    from distributed import Client
+
+    study = tmp_path / "hang.toml"
+    study.write_text(
+        TINY.replace('name = "tiny-test"', 'name = "hang"').replace(
+            f'name = "{PLUGINS / "lsq.py"}:ConstantLSQ"\nsleep = 0.15', f'name = "{PLUGINS / "misbehave.py"}:Hangs"'
+        )
+    )
+    sched_file, procs = tmp_path / "scheduler.json", []
+
+    def dask(*args):
+        log = open(tmp_path / f"dask{len(procs)}.log", "w")
+        procs.append(subprocess.Popen([sys.executable, "-m", "dask", *args], stdout=log, stderr=log, cwd=tmp_path))
+
+    dask("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard", "--scheduler-file", str(sched_file))
+    client = runner = None
+    try:
+        _until(lambda: sched_file.is_file() and sched_file.read_text().strip(), "the scheduler started")
+        address = json.loads(sched_file.read_text())["address"]
+        dask("worker", address, "--nthreads", "2", "--no-dashboard", "--local-directory", str(tmp_path / "w"))
+        client = Client(address, timeout="30s")
+        client.wait_for_workers(1, timeout=60)
+        (worker_pid,) = client.run(os.getpid).values()
+        runner = _cli("run", study, "--scheduler", address, "--results", tmp_path / "runs", "--quiet")
+        cells = _until(lambda: len(_workers_of(worker_pid)) == 2 and _workers_of(worker_pid), "two cell processes")
+        os.kill(worker_pid, signal.SIGKILL)
+        assert _survivors(cells) == [], "cell processes outlived their Dask worker"
+    finally:
+        if runner is not None:
+            runner.kill()
+            runner.wait(30)
+        if client is not None:
+            client.close()
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(15)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
