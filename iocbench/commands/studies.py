@@ -90,9 +90,10 @@ def register(sub) -> None:
     p = sub.add_parser(
         "results",
         help="table of a study's stored results",
-        description="Table of a study's stored results. Runs no plugin code: plugins a study names by "
-        "path are not imported (then stale rows cannot be told apart and every stored row is shown, "
-        "unless --import-plugins).",
+        description="Table of a study's stored results. Imports no plugin the study names by path "
+        "(file.py:Class), so none of their code runs; for such a study stale rows cannot be told apart "
+        "and every stored row is shown, unless --import-plugins. Registered plugins (the package's own "
+        "and installed entry points) are imported to expand the grid.",
     )
     p.add_argument("study", help="shipped study name or path/to/study.toml")
     p.add_argument("--csv", metavar="PATH", help="write the full table (all columns) as CSV")
