@@ -61,7 +61,9 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 def describe_error(exc: BaseException) -> tuple[str, int] | None:
     """(one-line message, exit status) of an expected error; None for a bug (shown with its traceback)."""
     if isinstance(exc, OSError):
-        where = exc.filename if exc.filename is not None else ""
+        # a rename names the temporary file first and the target second: show the target
+        where = exc.filename2 if getattr(exc, "filename2", None) is not None else exc.filename
+        where = "" if where is None else where
         what = exc.strerror or str(exc)
         line = f"{where}: {what}" if where else what
         if exc.errno in _ENVIRONMENT:

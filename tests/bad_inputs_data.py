@@ -460,6 +460,9 @@ def flag_cases() -> list[Case]:
     cases.append(Case("flag-demos-param-inf", [*demos, "--param", "k1=inf"], ("--param", "k1=inf")))
     cases.append(Case("flag-demos-param-no-eq", [*demos, "--param", "k1"], ("--param", "k1")))
     cases.append(Case("flag-demos-out-suffix", ["demos", "--system", "sys1", "--out", "o.txt"], ("o.txt",)))
+    out_dir = ("directory",)
+    cases.append(Case("flag-demos-out-is-dir", [*demos[:-1], "d.npz"], ("d.npz", *out_dir), {"d.npz": None}))
+    cases.append(Case("flag-convert-out-is-dir", ["convert", "train.npz", "d.csv"], ("d.csv", *out_dir), {"d.csv": None}))
     cases.append(Case("flag-demos-out-no-dir", ["demos", "--system", "sys1", "--out", "nodir/o.npz"], ("nodir",)))
     fit = ["fit", "--system", "sys1", "--data", "train.npz", "--out", "o.json"]
     for method, key, values in (

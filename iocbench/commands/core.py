@@ -143,6 +143,8 @@ def cmd_demos(args) -> int:
     _suffix(out)  # reject the file type and a missing directory before any work
     if not out.parent.is_dir():
         raise ValueError(f"--out {args.out!r}: directory {str(out.parent)!r} does not exist")
+    if out.is_dir():
+        raise ValueError(f"--out {args.out!r}: is a directory")
     too_big = limits.check_points(args.count, args.N)
     if too_big:
         raise ValueError(f"--count {args.count} --N {args.N}: {too_big}")
@@ -173,6 +175,8 @@ def cmd_convert(args) -> int:
     _suffix(dst)
     if not dst.parent.is_dir():
         raise ValueError(f"{args.output!r}: directory {str(dst.parent)!r} does not exist")
+    if dst.is_dir():
+        raise ValueError(f"{args.output!r}: is a directory")
     system = get_system(args.system) if args.system else None
     demos = load_demos(src, system=system, Ts=args.Ts)
     with _args.writing(dst):
