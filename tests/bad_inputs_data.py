@@ -462,7 +462,8 @@ def flag_cases() -> list[Case]:
     cases.append(Case("flag-demos-out-suffix", ["demos", "--system", "sys1", "--out", "o.txt"], ("o.txt",)))
     out_dir = ("directory",)
     cases.append(Case("flag-demos-out-is-dir", [*demos[:-1], "d.npz"], ("d.npz", *out_dir), {"d.npz": None}))
-    cases.append(Case("flag-convert-out-is-dir", ["convert", "train.npz", "d.csv"], ("d.csv", *out_dir), {"d.csv": None}))
+    conv = ["convert", "train.npz", "d.csv"]
+    cases.append(Case("flag-convert-out-is-dir", conv, ("d.csv", *out_dir), {"d.csv": None}))
     cases.append(Case("flag-demos-out-no-dir", ["demos", "--system", "sys1", "--out", "nodir/o.npz"], ("nodir",)))
     fit = ["fit", "--system", "sys1", "--data", "train.npz", "--out", "o.json"]
     for method, key, values in (
