@@ -18,6 +18,7 @@ LAYERS = {
     "iocbench.profile": 1,
     "iocbench.method": 1,
     "iocbench.pluginspec": 1,
+    "iocbench.pluginsource": 1,
     "iocbench.provenance": 1,
     "iocbench.atomic": 1,
     "iocbench.discretize": 2,

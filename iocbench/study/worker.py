@@ -1,5 +1,6 @@
 """``python -m iocbench.study.worker RFD WFD``: a persistent cell worker on two inherited pipe fds
-(see :class:`iocbench.study.isolate.Worker`)."""
+(see :class:`iocbench.study.isolate.Worker`). It dies with the thread that started it
+(:mod:`iocbench.study.parentdeath`), armed before anything heavy is imported."""
 
 from __future__ import annotations
 
@@ -7,6 +8,10 @@ import sys
 
 
 def main(argv: list[str]) -> int:
+    from iocbench.study.parentdeath import arm
+
+    if not arm():
+        return 1
     from iocbench.study.isolate import _Duplex, worker_main
 
     worker_main(_Duplex(int(argv[0]), int(argv[1])))

@@ -1,0 +1,42 @@
+"""Bounded numeric flags (the limits of :mod:`iocbench.limits`): a bad value is one line naming the flag.
+
+argparse parses the number (``--N abc`` is its usual usage error); the bounds are checked right after
+parsing, before the command does any work, so a command called from Python returns status 2 for them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+
+from iocbench import limits
+
+
+@contextlib.contextmanager
+def writing(path):
+    """Re-raise an OSError without a file name (``ENOSPC`` from a write) as one naming ``path``."""
+    try:
+        yield
+    except OSError as exc:
+        if exc.filename is None and exc.errno is not None:
+            raise OSError(exc.errno, f"{exc.strerror or exc} (writing)", str(path)) from None
+        raise
+
+
+def add_bounded(p, flag: str, kind: type, lo, hi, lo_open: bool = False, **kwargs) -> None:
+    """``p.add_argument(flag, type=kind, **kwargs)`` plus a bound check lo (<) <= value <= hi."""
+    p.add_argument(flag, type=kind, **kwargs)
+    dest = kwargs.get("dest") or flag.lstrip("-").replace("-", "_")
+    bounds = list(p.get_default("_bounds") or [])
+    bounds.append((dest, flag, kind, lo, hi, lo_open))
+    p.set_defaults(_bounds=bounds)
+
+
+def check_bounds(args) -> None:
+    """ValueError naming the flag and value of the first out-of-bounds flag of ``args``."""
+    for dest, flag, kind, lo, hi, lo_open in getattr(args, "_bounds", None) or []:
+        value = getattr(args, dest, None)
+        if value is None:
+            continue
+        why = limits.check_int(value, lo, hi) if kind is int else limits.check_real(value, lo, hi, lo_open)
+        if why:
+            raise ValueError(f"{flag} {value!r}: {why}")
