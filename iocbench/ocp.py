@@ -88,6 +88,7 @@ class IpoptSolver:
         self.lbg = np.r_[np.zeros(n_eq), np.full(self.P * N, -np.inf)]
         self.ubg = np.zeros(n_eq + self.P * N)
         nlp = {"x": w, "p": ca.vertcat(x0, xN, ca.vec(Th)), "f": cost, "g": ca.vertcat(*cons)}
+        self.nlp = nlp  # the symbolic NLP, kept for parametric sensitivities (methods/bilevel)
         self.solver = ca.nlpsol("spp", "ipopt", nlp, IPOPT_OPTIONS)
 
     def solve(self, x0, xN, theta, guess: OCPSolution | None = None) -> OCPSolution:
@@ -162,6 +163,13 @@ class LQSolver:
             self._factor, self._factor_key = spla.splu(K), key
         return self._factor
 
+    def kkt_factor(self, theta):
+        """The (cached) sparse LU factor of the KKT matrix [[H(Theta), C^T], [C, 0]] at theta (N, q).
+
+        Unknowns [w; nu], w = [x_0, u_0, ..., x_{N-1}, u_{N-1}, x_N]; for parametric sensitivities.
+        """
+        return self._factorize(np.ascontiguousarray(theta, dtype=float).reshape(self.N, self.system.q))
+
     def solve(self, x0, xN, theta, guess=None) -> OCPSolution:
         n, m, N = self.system.n, self.system.m, self.N
         theta = np.ascontiguousarray(theta, dtype=float).reshape(N, self.system.q)
@@ -197,11 +205,13 @@ def lq_solver(system, N, Ts, terminal="fixed") -> LQSolver | None:
         return None
 
 
-def solve_shortest_path(system, Ts, x0, xN, theta, solver="auto", terminal="fixed") -> OCPSolution:
+def solve_shortest_path(
+    system, Ts, x0, xN, theta, solver="auto", terminal="fixed", guess: OCPSolution | None = None
+) -> OCPSolution:
     """Solve the shortest-path problem; theta (N, q) at the stage times.
 
     solver: "ipopt", "lq" or "auto" (LQ when applicable and its solution satisfies the constraints,
-    else Ipopt warm-started from it).
+    else Ipopt warm-started from it, or from ``guess``, a previous solution, when given).
     """
     theta = np.asarray(theta, dtype=float)
     N = theta.shape[0]
@@ -216,5 +226,6 @@ def solve_shortest_path(system, Ts, x0, xN, theta, solver="auto", terminal="fixe
             sol = lq.solve(x0, xN, theta)
             if sol.ok or solver == "lq":
                 return sol
-            guess = sol if np.all(np.isfinite(sol.X)) else None
+            if guess is None:
+                guess = sol if np.all(np.isfinite(sol.X)) else None
     return ipopt_solver(system, N, Ts, terminal).solve(x0, xN, theta, guess)

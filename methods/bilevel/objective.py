@@ -1,0 +1,164 @@
+"""The bilevel trajectory-matching objective, its Gauss-Newton gradient and normal matrix.
+
+Parameters x = [p (P model parameters), e_1, ..., e_D] with e_d = (x0_d, xN_d) (2n) when the
+endpoints are estimated (absent when fixed to the recorded x_d(0), x_d(N)). For demo d the forward
+problem (iocbench.ocp, terminal fixed, as the validation error solves it) gives the predicted
+(X_hat_d, U_hat_d)(p, e_d); the objective is
+
+    F(x) = 1/(D N) sum_d [ sum_{k=1}^{N-1} ||x_hat_dk - x_dk||^2 + sum_{k=0}^{N-1} ||u_hat_dk - u_dk||^2
+                           + rho (||x0_d - x_d0||^2 + ||xN_d - x_dN||^2) ]
+         + kappa / (T q) sum_{i=1}^{T} ||(Theta_p(t_i) - Theta_0(t_i)) / v||^2
+
+with the recorded (possibly noisy) x_dk, u_dk in their SI units; rho the endpoint prior weight
+(rho = 1: the endpoints are observations with the same Gaussian noise as every other sample, so F
+is the negative log-likelihood up to scale; with fixed endpoints the rho terms vanish); kappa >= 0
+the proximal weight towards the initial estimate Theta_0 at the T distinct training instants t_i,
+relative to the normalisation value v. F = ||r(x)||^2 for the stacked residual r; the Jacobian is
+exact (:mod:`.sensitivity`), so g = J^T r and M = J^T J are the exact gradient / 2 and the
+Gauss-Newton Hessian / 2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .model import WeightModel
+from .sensitivity import differentiate, forward
+
+
+@dataclass
+class Evaluation:
+    """cost F, ok (every forward solve succeeded), status (first failure), solutions per demo."""
+
+    cost: float
+    ok: bool
+    status: str
+    solutions: list = field(default_factory=list)
+
+
+class TrajectoryObjective:
+    """F(x) of the module docstring for recorded demos (Demonstrations) and a WeightModel."""
+
+    def __init__(self, system, demos, model: WeightModel, estimate_endpoints: bool, rho: float, kappa: float, theta0):
+        self.system, self.demos, self.model = system, demos, model
+        self.estimate_endpoints, self.rho, self.kappa = bool(estimate_endpoints), float(rho), float(kappa)
+        self.t = demos.t[:, :-1]  # (D, N) stage times [s]
+        self.t_unique = np.unique(self.t.ravel())
+        self.theta0 = np.asarray(theta0, dtype=float)  # (T, q) at t_unique
+        self.scale = 1.0 / np.sqrt(demos.D * demos.N)
+        self.guess: list = [None] * demos.D  # Ipopt warm starts: the last linearised solutions
+
+    # -- parameter vector ----------------------------------------------------------------
+    @property
+    def n_endpoint(self) -> int:
+        return 2 * self.system.n if self.estimate_endpoints else 0
+
+    @property
+    def size(self) -> int:
+        return self.model.size + self.demos.D * self.n_endpoint
+
+    def initial(self, p0) -> np.ndarray:
+        """x0 of the search: p0 and the recorded endpoints."""
+        if not self.estimate_endpoints:
+            return np.asarray(p0, float).copy()
+        ends = np.concatenate([self.demos.x[:, 0], self.demos.x[:, -1]], axis=1).ravel()
+        return np.r_[np.asarray(p0, float), ends]
+
+    def endpoints(self, x):
+        """(x0 (D, n), xN (D, n)) at x."""
+        if not self.estimate_endpoints:
+            return self.demos.x[:, 0], self.demos.x[:, -1]
+        n = self.system.n
+        e = np.asarray(x[self.model.size :]).reshape(self.demos.D, 2, n)
+        return e[:, 0], e[:, 1]
+
+    # -- residual ------------------------------------------------------------------------
+    def _demo_residual(self, d, X, U, x0, xN):
+        dm = self.demos
+        parts = [(X[1:-1] - dm.x[d, 1:-1]).ravel(), (U - dm.u[d]).ravel()]
+        if self.estimate_endpoints:
+            sr = np.sqrt(self.rho)
+            parts += [sr * (x0 - dm.x[d, 0]), sr * (xN - dm.x[d, -1])]
+        return self.scale * np.concatenate(parts)
+
+    def _prox_residual(self, p):
+        if self.kappa == 0:
+            return np.zeros(0)
+        T, q = self.theta0.shape
+        c = np.sqrt(self.kappa / (T * q)) / self.model.value
+        return c * (self.model.theta(p, self.t_unique) - self.theta0).ravel()
+
+    def evaluate(self, x) -> Evaluation:
+        """Forward-solve every demo at x; cost inf and ok False when one fails."""
+        p = np.asarray(x[: self.model.size])
+        x0s, xNs = self.endpoints(x)
+        cost, sols = 0.0, []
+        for d in range(self.demos.D):
+            theta = self.model.theta(p, self.t[d])
+            sol = forward(self.system, self.demos.Ts, x0s[d], xNs[d], theta, self.guess[d])
+            if not sol.ok:
+                return Evaluation(np.inf, False, f"demo {d}: {sol.status}", sols)
+            sols.append(sol)
+            r = self._demo_residual(d, sol.X, sol.U, x0s[d], xNs[d])
+            cost += float(r @ r)
+        rp = self._prox_residual(p)
+        return Evaluation(cost + float(rp @ rp), True, "ok", sols)
+
+    def _demo_jacobian(self, d, p, x0, xN, sol):
+        """(r_d, J_d, cols): demo d's residual, its exact Jacobian and the columns of x it covers."""
+        P, ne, n = self.model.size, self.n_endpoint, self.system.n
+        theta, dtheta = self.model.theta(p, self.t[d]), self.model.jacobian(p, self.t[d])
+        tr = differentiate(self.system, self.demos.Ts, sol, x0, xN, theta, dtheta)
+        J = np.vstack([tr.dX[1:-1].reshape(-1, P + 2 * n), tr.dU.reshape(-1, P + 2 * n)])
+        if ne:
+            prior = np.zeros((ne, P + 2 * n))
+            prior[:, P:] = np.sqrt(self.rho) * np.eye(ne)
+            J, cols = np.vstack([J, prior]), np.r_[np.arange(P), P + d * ne + np.arange(ne)]
+        else:
+            J, cols = J[:, :P], np.arange(P)
+        return self._demo_residual(d, sol.X, sol.U, x0, xN), self.scale * J, cols
+
+    def _prox_jacobian(self, p) -> np.ndarray:
+        T, q = self.theta0.shape
+        c = np.sqrt(self.kappa / (T * q)) / self.model.value
+        return c * self.model.jacobian(p, self.t_unique).reshape(T * q, self.model.size)
+
+    def linearize(self, x, ev: Evaluation):
+        """g = J^T r (size,), M = J^T J (size, size) at x with the solutions of ``ev`` = evaluate(x).
+
+        Also makes these solutions the warm starts of later forward solves.
+        """
+        P = self.model.size
+        p, (x0s, xNs) = np.asarray(x[:P]), self.endpoints(x)
+        g, M = np.zeros(self.size), np.zeros((self.size, self.size))
+        for d, sol in enumerate(ev.solutions):
+            r, J, cols = self._demo_jacobian(d, p, x0s[d], xNs[d], sol)
+            g[cols] += J.T @ r
+            M[np.ix_(cols, cols)] += J.T @ J
+            self.guess[d] = sol
+        if self.kappa:
+            rp, Jp = self._prox_residual(p), self._prox_jacobian(p)
+            g[:P] += Jp.T @ rp
+            M[:P, :P] += Jp.T @ Jp
+        return g, M
+
+    def residual_and_jacobian(self, x):
+        """The stacked r(x) (F = ||r||^2) and the dense J(x) (for tests). RuntimeError if a solve fails."""
+        ev = self.evaluate(x)
+        if not ev.ok:
+            raise RuntimeError(ev.status)
+        P = self.model.size
+        p, (x0s, xNs) = np.asarray(x[:P]), self.endpoints(x)
+        rs, Js = [], []
+        for d, sol in enumerate(ev.solutions):
+            r, J, cols = self._demo_jacobian(d, p, x0s[d], xNs[d], sol)
+            full = np.zeros((r.size, self.size))
+            full[:, cols] = J
+            rs.append(r)
+            Js.append(full)
+        if self.kappa:
+            rs.append(self._prox_residual(p))
+            Js.append(np.hstack([self._prox_jacobian(p), np.zeros((rs[-1].size, self.size - P))]))
+        return np.concatenate(rs), np.vstack(Js)
