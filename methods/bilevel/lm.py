@@ -12,8 +12,9 @@ update, Madsen, Nielsen and Tingleff, "Methods for non-linear least squares prob
 step whose forward solve fails is rejected the same way, so the iterate is always the best point
 found; after ``max_fail`` consecutive failures the search stops there and says so.
 
-Stops when the relative cost decrease of an accepted step and the relative step are both below
-``tol``, when a step is below tol * (||x|| + tol), or after ``max_iter`` iterations.
+Stops when the relative cost decrease of an accepted step is below ``tol``, when a step is below
+tol * (||x|| + tol), when F <= ``cost_floor`` (exact data fitted to rounding: the caller passes
+tol^2 times the mean square of the data), or after ``max_iter`` iterations.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ def levenberg_marquardt(
     max_iter: int = 100,
     tol: float = 1e-10,
     max_fail: int = 8,
+    cost_floor: float = 0.0,
 ) -> LMResult:
     """Minimise F. evaluate(x) -> object with .cost, .ok, .status; linearize(x, ev) -> (g, M)."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
@@ -58,8 +60,8 @@ def levenberg_marquardt(
     it = 0
     while it < max_iter:
         it += 1
-        if not np.any(g):
-            status, converged = "zero gradient", True
+        if not np.any(g) or F <= cost_floor:
+            status, converged = "zero gradient" if F > cost_floor else "cost below the exact-data floor", True
             break
         diag = np.maximum(np.diag(M), 1e-12 * max(np.diag(M).max(), 1e-300))
         try:
@@ -84,7 +86,7 @@ def levenberg_marquardt(
         pred = -(2 * g @ s + s @ M @ s)
         if evn.ok and evn.cost < F and pred > 0:
             rho = (F - evn.cost) / pred
-            small = F - evn.cost <= tol * F and np.linalg.norm(s) <= np.sqrt(tol) * (np.linalg.norm(x) + np.sqrt(tol))
+            small = F - evn.cost <= tol * F
             x, F, ev = xn, evn.cost, evn
             g, M = linearize(x, ev)
             mu *= max(1 / 3, 1 - (2 * rho - 1) ** 3)

@@ -223,6 +223,7 @@ class Bilevel(Method):
                 feasible if p["nonneg"] and model.kind == "trig" else None,
                 int(p["max_iter"]),
                 float(p["tol"]),
+                cost_floor=float(p["tol"]) ** 2 * objective.data_square(),
             )
             x = res.x
             run = {

@@ -74,6 +74,11 @@ class TrajectoryObjective:
         e = np.asarray(x[self.model.size :]).reshape(self.demos.D, 2, n)
         return e[:, 0], e[:, 1]
 
+    def data_square(self) -> float:
+        """Mean square of the recorded samples, on the scale of F: 1/(D N) sum ||x_dk||^2 + ||u_dk||^2."""
+        dm = self.demos
+        return float((np.sum(dm.x[:, :-1] ** 2) + np.sum(dm.u**2)) / (dm.D * dm.N))
+
     # -- residual ------------------------------------------------------------------------
     def _demo_residual(self, d, X, U, x0, xN):
         dm = self.demos
