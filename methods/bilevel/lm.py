@@ -1,16 +1,22 @@
-"""Projected Levenberg-Marquardt for F(x) = ||r(x)||^2 with an exact Jacobian.
+"""Constrained Levenberg-Marquardt for F(x) = ||r(x)||^2 with an exact Jacobian.
 
-Each iteration solves (M + mu diag(M)) h = -g (Marquardt scaling; g = J^T r, M = J^T J), projects
-x + h onto the box [lo, hi]; a step that leaves ``feasible`` (e.g. Theta >= 0) is rejected like a
-step that increases F, so the damping grows and the step shortens until it stays feasible. The
+Each iteration takes the Levenberg-Marquardt step of the Gauss-Newton model (Marquardt scaling;
+g = J^T r, M = J^T J, D = diag(M)):
+
+    h = argmin_h  g^T h + 1/2 h^T (M + mu D) h   s.t.  lo <= x + h <= hi,  c(x) + G(x) h >= 0,
+
+with c(x) >= 0 the linearised inequality constraints (here Theta >= 0 at the training instants,
+``constraints(x) -> (c, G)``). The unconstrained step is used when it satisfies both; otherwise
+the QP is solved by qpOASES (the suite's dense QP builder, iocbench.ttd_varpro.qp_solver). The
 step is accepted when the gain ratio
 
-    rho = (F(x) - F(x + s)) / (-(2 g^T s + s^T M s))
+    rho = (F(x) - F(x + h)) / (-(2 g^T h + h^T M h))
 
-is positive (mu *= max(1/3, 1 - (2 rho - 1)^3)), else rejected (mu *= nu, nu *= 2; Nielsen's
-update, Madsen, Nielsen and Tingleff, "Methods for non-linear least squares problems", 2004). A
-step whose forward solve fails is rejected the same way, so the iterate is always the best point
-found; after ``max_fail`` consecutive failures the search stops there and says so.
+is positive and c(x + h) >= -1e-9 (mu *= max(1/3, 1 - (2 rho - 1)^3)), else rejected (mu *= nu,
+nu *= 2; Nielsen's update, Madsen, Nielsen and Tingleff, "Methods for non-linear least squares
+problems", 2004). A step whose forward solve fails is rejected the same way, so the iterate is
+always the best point found; after ``max_fail`` consecutive failures the search stops there and
+says so.
 
 Stops when the relative cost decrease of an accepted step is below ``tol``, when a step is below
 tol * (||x|| + tol), when F <= ``cost_floor`` (exact data fitted to rounding: the caller passes
@@ -23,6 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+FEAS_TOL = 1e-9
+
 
 @dataclass
 class LMResult:
@@ -33,6 +41,30 @@ class LMResult:
     evaluations: int
     failed_solves: int
     converged: bool
+    qp_steps: int = 0
+
+
+def constrained_step(M, g, mu, x, lo, hi, constraints=None):
+    """The damped step h (or None when the QP fails) of the module docstring, and whether a QP ran."""
+    diag = np.maximum(np.diag(M), 1e-12 * max(np.diag(M).max(), 1e-300))
+    H = M + mu * np.diag(diag)
+    try:
+        h = np.linalg.solve(H, -g)
+    except np.linalg.LinAlgError:
+        h = None
+    c, G = constraints(x) if constraints is not None else (np.zeros(0), np.zeros((0, x.size)))
+    inside = h is not None and np.all(x + h >= lo) and np.all(x + h <= hi) and np.all(c + G @ h >= 0)
+    if inside:
+        return h, False
+    from iocbench.quiet import silenced_stdout
+    from iocbench.ttd_varpro import qp_solver
+
+    with silenced_stdout():
+        solver = qp_solver("qpoases", x.size, c.size)
+    res = solver(h=H, g=g, a=G, lba=-c, uba=np.full(c.size, np.inf), lbx=lo - x, ubx=hi - x)
+    if not solver.stats().get("success", False):
+        return None, True
+    return np.asarray(res["x"]).ravel(), True
 
 
 def levenberg_marquardt(
@@ -41,13 +73,14 @@ def levenberg_marquardt(
     x0,
     lo,
     hi,
-    feasible=None,
+    constraints=None,
     max_iter: int = 100,
     tol: float = 1e-10,
     max_fail: int = 8,
     cost_floor: float = 0.0,
 ) -> LMResult:
-    """Minimise F. evaluate(x) -> object with .cost, .ok, .status; linearize(x, ev) -> (g, M)."""
+    """Minimise F. evaluate(x) -> object with .cost, .ok, .status; linearize(x, ev) -> (g, M);
+    constraints(x) -> (c (k,), G (k, size)) or None."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     x = np.clip(np.asarray(x0, float), lo, hi)
     ev = evaluate(x)
@@ -55,26 +88,23 @@ def levenberg_marquardt(
         return LMResult(x, np.inf, f"forward solve failed at the initial point ({ev.status})", 0, 1, 1, False)
     g, M = linearize(x, ev)
     F, mu, nu = ev.cost, 1e-3, 2.0
-    n_eval, n_fail, consecutive, status, converged = 1, 0, 0, "maximum iterations reached", False
-    n_infeasible = 0
+    n_eval, n_fail, n_qp, consecutive, status, converged = 1, 0, 0, 0, "maximum iterations reached", False
     it = 0
     while it < max_iter:
         it += 1
         if not np.any(g) or F <= cost_floor:
             status, converged = "zero gradient" if F > cost_floor else "cost below the exact-data floor", True
             break
-        diag = np.maximum(np.diag(M), 1e-12 * max(np.diag(M).max(), 1e-300))
-        try:
-            h = np.linalg.solve(M + mu * np.diag(diag), -g)
-        except np.linalg.LinAlgError:
-            mu, nu = mu * nu, nu * 2
-            continue
-        xn = np.clip(x + h, lo, hi)
-        if feasible is not None and not feasible(xn):  # leaves Theta >= 0: reject, shorter step
-            n_infeasible += 1
+        h, used_qp = constrained_step(M, g, mu, x, lo, hi, constraints)
+        n_qp += used_qp
+        feasible = h is not None
+        if feasible:
+            xn = np.clip(x + h, lo, hi)
+            feasible = constraints is None or constraints(xn)[0].min(initial=0.0) >= -FEAS_TOL
+        if not feasible:
             mu, nu = mu * nu, nu * 2
             if mu > 1e20:
-                status = "stopped at the Theta >= 0 boundary (every shorter step leaves it)"
+                status = "stopped: no feasible step (Theta >= 0) at any damping"
                 break
             continue
         s = xn - x
@@ -108,4 +138,4 @@ def levenberg_marquardt(
             if mu > 1e20:
                 status, converged = "no further decrease (damping limit)", True
                 break
-    return LMResult(x, F, status, it, n_eval, n_fail, converged)
+    return LMResult(x, F, status, it, n_eval, n_fail, converged, n_qp)

@@ -208,8 +208,9 @@ class Bilevel(Method):
         if p["nonneg"] and model.theta(p0, t).min() < 0:  # an explicit start with Theta < 0
             p0, lifted = model.lift(p0, t, 0.1 * model.value), True
 
-        def feasible(x):
-            return model.theta(x[:P], t).min() >= 0.0
+        def constraints(x):  # Theta >= 0 at the training instants, linearised (trig; constant: box)
+            c, G = model.nonneg_rows(x[:P], t)
+            return c, np.hstack([G, np.zeros((G.shape[0], x.size - P))])
 
         x, runs, best = objective.initial(p0), [], None
         for kappa in grid:
@@ -220,7 +221,7 @@ class Bilevel(Method):
                 x,
                 lo,
                 hi,
-                feasible if p["nonneg"] and model.kind == "trig" else None,
+                constraints if p["nonneg"] and model.kind == "trig" else None,
                 int(p["max_iter"]),
                 float(p["tol"]),
                 cost_floor=float(p["tol"]) ** 2 * objective.data_square(),

@@ -79,6 +79,12 @@ class WeightModel:
         basis, _ = trig.basis_map(W, t[None, :], self.q, self.norm_index, self.value)  # (1, T, q, pz)
         return np.concatenate([dW.transpose(1, 2, 0), basis[0]], axis=2)
 
+    def nonneg_rows(self, p, t):
+        """Theta >= 0 at t (T,) for the free weights, scaled by 1/value: c (T (q-1),), G = dc/dp (T (q-1), P)."""
+        c = self.theta(p, t)[:, self.free] / self.value
+        G = self.jacobian(p, t)[:, self.free, :] / self.value
+        return c.ravel(), G.reshape(-1, self.size)
+
     def lift(self, p, t, margin: float) -> np.ndarray:
         """Project a start into Theta >= 0 at t (T,): raise each weight whose minimum over t is below
         ``margin`` by a constant (trig: its row-0 entry of A; constant: clip) so that the minimum is margin."""
