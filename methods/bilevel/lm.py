@@ -12,15 +12,16 @@ step is accepted when the gain ratio
 
     rho = (F(x) - F(x + h)) / (-(2 g^T h + h^T M h))
 
-is positive and c(x + h) >= -1e-9 (mu *= max(1/3, 1 - (2 rho - 1)^3)), else rejected (mu *= nu,
-nu *= 2; Nielsen's update, Madsen, Nielsen and Tingleff, "Methods for non-linear least squares
-problems", 2004). A step whose forward solve fails is rejected the same way, so the iterate is
-always the best point found; after ``max_fail`` consecutive failures the search stops there and
-says so.
+is positive (mu *= max(1/3, 1 - (2 rho - 1)^3)), else rejected (mu *= nu, nu *= 2; Nielsen's
+update, Madsen, Nielsen and Tingleff, "Methods for non-linear least squares problems", 2004). A
+step with c(x + h) < -1e-9 (the constraints are nonlinear in the frequencies) is halved until
+c >= -1e-9, at most 12 times, else rejected. A step whose forward solve fails is rejected, so the
+iterate is always the best point found; after ``max_fail`` consecutive failures the search stops
+there and says so.
 
 Stops when the relative cost decrease of an accepted step is below ``tol``, when a step is below
-tol * (||x|| + tol), when F <= ``cost_floor`` (exact data fitted to rounding: the caller passes
-tol^2 times the mean square of the data), or after ``max_iter`` iterations.
+1e-12 (||x|| + 1e-12), when F <= ``cost_floor`` (exact data fitted to rounding: the caller passes
+1e-20 times the mean square of the data), or after ``max_iter`` iterations.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 FEAS_TOL = 1e-9
+XTOL = 1e-12
 
 
 @dataclass
@@ -98,9 +100,13 @@ def levenberg_marquardt(
         h, used_qp = constrained_step(M, g, mu, x, lo, hi, constraints)
         n_qp += used_qp
         feasible = h is not None
-        if feasible:
-            xn = np.clip(x + h, lo, hi)
-            feasible = constraints is None or constraints(xn)[0].min(initial=0.0) >= -FEAS_TOL
+        if feasible:  # the linearisation can miss the curvature in W: halve back into c >= 0
+            for _ in range(12):
+                xn = np.clip(x + h, lo, hi)
+                feasible = constraints is None or constraints(xn)[0].min(initial=0.0) >= -FEAS_TOL
+                if feasible:
+                    break
+                h = 0.5 * h
         if not feasible:
             mu, nu = mu * nu, nu * 2
             if mu > 1e20:
@@ -108,7 +114,7 @@ def levenberg_marquardt(
                 break
             continue
         s = xn - x
-        if np.linalg.norm(s) <= tol * (np.linalg.norm(x) + tol):
+        if np.linalg.norm(s) <= XTOL * (np.linalg.norm(x) + XTOL):
             status, converged = "step below tol", True
             break
         evn = evaluate(xn)

@@ -15,6 +15,7 @@ from .objective import TrajectoryObjective
 MODELS = ("trig", "constant")
 ENDPOINTS = ("estimated", "fixed")
 INIT_METHODS = ("ttd-ioc", "spioc")
+EXACT_FLOOR = 1e-20  # F below this times the data's mean square: exact data fitted to rounding
 
 
 class Bilevel(Method):
@@ -61,7 +62,7 @@ class Bilevel(Method):
         "omega_min": 0.05,
         "omega_max": 5.0,
         "max_iter": 100,
-        "tol": 1e-10,
+        "tol": 1e-8,
     }
     extension = "the fitted model: Omega(W, t) A (trig) or a constant vector, defined for all t"
     invalid_parameters = [
@@ -224,7 +225,7 @@ class Bilevel(Method):
                 constraints if p["nonneg"] and model.kind == "trig" else None,
                 int(p["max_iter"]),
                 float(p["tol"]),
-                cost_floor=float(p["tol"]) ** 2 * objective.data_square(),
+                cost_floor=EXACT_FLOOR * objective.data_square(),
             )
             x = res.x
             run = {

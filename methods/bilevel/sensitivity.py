@@ -98,25 +98,19 @@ def _lq_derivatives(lq, sol, theta, dtheta):
     return _split_w(dsol[: N * (n + m) + n], n, m, N)
 
 
-def nlp_functions(solver) -> ca.Function:
-    """(w, s, y) -> (hess_ww L, J_g, grad_w f, d grad_w L / ds, dg/ds, g) of the solver's NLP (cached)."""
+def nlp_functions(solver):
+    """Cached CasADi functions of the solver's NLP: first (w, s) -> (J_g, grad_w f, g), second
+    (w, s, y) -> (hess_ww L, d grad_w L / ds) with L = f + y^T g."""
     key = id(solver)
     if key not in _NLP_DERIVS:
         nlp = solver.nlp
         w, s, f, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
         y = ca.SX.sym("y", g.shape[0])
-        L = f + ca.dot(y, g)
-        gradL = ca.gradient(L, w)
-        outs = [
-            ca.jacobian(gradL, w),
-            ca.jacobian(g, w),
-            ca.gradient(f, w),
-            ca.jacobian(gradL, s),
-            ca.jacobian(g, s),
-            g,
-        ]
-        _NLP_DERIVS[key] = (solver, ca.Function("nlp_derivs", [w, s, y], outs))
-    return _NLP_DERIVS[key][1]
+        gradL = ca.gradient(f + ca.dot(y, g), w)
+        first = ca.Function("nlp_first", [w, s], [ca.jacobian(g, w), ca.gradient(f, w), g, ca.jacobian(g, s)])
+        second = ca.Function("nlp_second", [w, s, y], [ca.jacobian(gradL, w), ca.jacobian(gradL, s)])
+        _NLP_DERIVS[key] = (solver, first, second)
+    return _NLP_DERIVS[key][1:]
 
 
 def _nlp_derivatives(solver, sol, x0, xN, theta, dtheta):
@@ -125,10 +119,10 @@ def _nlp_derivatives(solver, sol, x0, xN, theta, dtheta):
     P = dtheta.shape[2]
     w = np.r_[sol.X.ravel(), sol.U.ravel()]
     s = np.r_[np.asarray(x0, float), np.asarray(xN, float), theta.ravel()]
-    fn = nlp_functions(solver)
+    first, second = nlp_functions(solver)
     ng = solver.n_eq + solver.P * N
     # g_A: every equality, and the inequalities active at the solution
-    _, Jg, gf, _, _, g = (o.sparse() for o in fn(w, s, np.zeros(ng)))
+    Jg, gf, g, gs = (o.sparse() for o in first(w, s))
     active = np.ones(ng, bool)
     active[solver.n_eq :] = np.asarray(g.todense()).ravel()[solver.n_eq :] >= -ACTIVE_TOL
     rows = np.flatnonzero(active)
@@ -136,7 +130,7 @@ def _nlp_derivatives(solver, sol, x0, xN, theta, dtheta):
     # multipliers: grad f + J_A^T y_A = 0 in the least-squares sense (exact at a KKT point)
     y = np.zeros(ng)
     y[rows] = spla.splu((JA @ JA.T).tocsc()).solve(-(JA @ np.asarray(gf.todense()).ravel()))
-    H, _, _, Ls, gs, _ = (o.sparse() for o in fn(w, s, y))
+    H, Ls = (o.sparse() for o in second(w, s, y))
     gsA = gs.tocsr()[np.flatnonzero(active)]
     K = sp.bmat([[H, JA.T], [JA, None]]).tocsc()
     # dF/ds columns: Theta part chained through dtheta, then x0, xN
