@@ -29,10 +29,11 @@ PROX_GRID = [1e-2, 1e-3, 3e-4, 1e-4]
 _CACHE: dict = {}
 
 
-def problem(system_name="sys1", profile="theta_m1", D=10, with_val=True):
-    key = (system_name, profile, D, with_val)
+def problem(system_name="sys1", profile="theta_m1", D=10, with_val=True, boxes=None):
+    key = (system_name, profile, D, with_val, boxes)
     if key not in _CACHE:
-        system, prof = get_system(system_name), get_profile(profile)
+        box = {} if boxes is None else {"u_low": [-boxes] * 3, "u_high": [boxes] * 3}
+        system, prof = get_system(system_name, **box), get_profile(profile)
         train = generate_demos(system, prof, 0.1, 60, D, seed=1)
         val = generate_demos(system, prof, 0.1, 60, 5, seed=2) if with_val else None
         _CACHE[key] = Problem.build(system, train, val)
@@ -69,12 +70,12 @@ def test_model_jacobians_match_finite_differences():
         np.testing.assert_allclose(J, fd, atol=1e-8)
 
 
-def _objective(system_name, endpoints, kappa=0.0):
+def _objective(system_name, endpoints, kappa=0.0, boxes=None):
     """Trajectory objective on 2 demos at a trig point away from the truth (W = 2.1, 2.9)."""
     from iocbench.methods.bilevel.model import WeightModel
     from iocbench.methods.bilevel.objective import TrajectoryObjective
 
-    prob = problem(system_name, D=2, with_val=False)
+    prob = problem(system_name, D=2, with_val=False, boxes=boxes)
     s = prob.system
     W, A = true_trig(s)
     A[2, 1] = 0.3  # a sine term on a second weight
@@ -90,14 +91,27 @@ def _objective(system_name, endpoints, kappa=0.0):
 
 
 @pytest.mark.parametrize(
-    "system_name, endpoints, kappa",
-    [("sys1", "estimated", 1e-3), ("sys1", "fixed", 0.0), ("sys2", "estimated", 1e-3), ("sys2", "fixed", 0.0)],
+    "system_name, endpoints, kappa, boxes",
+    [
+        ("sys1", "estimated", 1e-3, None),
+        ("sys1", "fixed", 0.0, None),
+        ("sys2", "estimated", 1e-3, None),
+        ("sys2", "fixed", 0.0, None),
+        ("sys1", "estimated", 0.0, 0.4),
+    ],
+    ids=["sys1-estimated", "sys1-fixed", "sys2-estimated", "sys2-fixed", "sys1-input-boxes"],
 )
-def test_jacobian_matches_central_finite_differences(system_name, endpoints, kappa):
+def test_jacobian_matches_central_finite_differences(system_name, endpoints, kappa, boxes):
     """Every column of the exact Jacobian (model parameters W, A and the endpoints) against central
     finite differences of the residual (forward solves at x +- h e_c), relative 1e-5 per column.
-    Measured: largest column error 4e-8 (sys1, LQ path) and 2e-8 (sys2, Ipopt path)."""
-    obj, x = _objective(system_name, endpoints, kappa)
+    sys1 runs the LQ path, sys2 the Ipopt path; sys1 with input boxes +-0.4 runs Ipopt with
+    active inequality constraints at some steps. Measured: largest column error 4e-8 (sys1),
+    2e-8 (sys2), 3e-8 (input boxes)."""
+    obj, x = _objective(system_name, endpoints, kappa, boxes)
+    if boxes is not None:
+        sols = obj.evaluate(x).solutions
+        assert all(sol.solver == "ipopt" for sol in sols)
+        assert all(np.sum(np.abs(sol.U) > boxes - 1e-8) > 0 for sol in sols)  # active at some steps
     r, J = obj.residual_and_jacobian(x)
     assert J.shape == (r.size, x.size)
     F = obj.evaluate(x).cost

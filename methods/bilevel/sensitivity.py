@@ -84,7 +84,7 @@ def lq_rhs(lq, sol: OCPSolution, theta, dtheta) -> np.ndarray:
     hz = np.einsum("jab,ib->ija", lq.H, Z) + lq.l[None]  # (N, q, nz): dF_w,i / dTheta_ij
     G = np.einsum("ija,ijp->iap", hz, dtheta)  # (N, nz, P)
     P = dtheta.shape[2]
-    nw, neq = N * nz + n, lq._C.shape[0]
+    nw, neq = N * nz + n, n * (N + 2)  # x_0 = x0, N dynamics blocks, x_N = xN
     rhs = np.zeros((nw + neq, P + 2 * n))
     rhs[: N * nz, :P] = -G.reshape(N * nz, P)
     rhs[nw : nw + n, P : P + n] = np.eye(n)  # x_0 - x0 = 0: -dF/dx0 = +I
