@@ -9,10 +9,10 @@ bilevel start. Measured (this file, 2-core VM): clean-test prediction error TTD-
 error 0.19 / 0.14, 0.12 / 0.17, 0.13 / 0.13, 0.17 / 0.23, 0.12 / 0.08.
 """
 
+import json
+
 import numpy as np
 import pytest
-import test_methods_contract as contract
-from test_methods_contract import fitted, noisy, tiny  # noqa: F401  (fixtures of the contract checks)
 
 from iocbench import trig
 from iocbench.generate import generate_demos
@@ -244,7 +244,8 @@ def test_noisy_sys1_beats_ttd_ioc_on_clean_test_trajectories():
 
 
 # -- search control, failures -------------------------------------------------------------------
-def test_prox_search_needs_validation_data(tiny):  # noqa: F811
+def test_prox_search_needs_validation_data():
+    tiny = _tiny()
     no_val = Problem(tiny.system, tiny.train, tiny.kkt, tiny.normalization, None)
     est = Bilevel(prox_grid=[1e-3, 0.0])
     assert est.skip(no_val)[0]
@@ -292,20 +293,60 @@ def test_failed_forward_solves_fall_back_to_the_best_point(monkeypatch):
     np.testing.assert_allclose(est.get_state()["A"], A2)
 
 
-# -- the method contract (tests/test_methods_contract.py) with this plugin loaded -------------------
-def test_contract_class_attributes_and_rejected_parameters():
+# -- the method contract with this plugin loaded ---------------------------------------------------
+def _tiny():
+    """The contract's tiny problem: spring1, N = 20, 3 training and 2 validation demos (nonlin1, seed 7)."""
+    system = get_system("spring1")
+    demos = generate_demos(system, get_profile("nonlin1"), 0.1, 20, 5, seed=7)
+    return Problem.build(system, demos.subset(slice(0, 3)), demos.subset(slice(3, 5)))
+
+
+def test_method_contract(tmp_path):
+    """The suite's contract checks on this plugin: the public ``iocbench.checks.check_method`` where it
+    exists, else the checks of tests/test_methods_contract.py called with this spec (discovery does
+    not list package plugins yet, so that file's own parametrisation does not reach it)."""
+    try:
+        from iocbench.checks import check_method
+    except ImportError:
+        check_method = None
+    if check_method is not None:
+        check_method(SPEC)
+        return
+    import test_methods_contract as contract
+
+    tiny = _tiny()
+    cache = {}
+
+    def fitted(spec):
+        if spec not in cache:
+            est = method_class(spec)()
+            x = tiny.train.x.copy()
+            assert est.fit(tiny) is est
+            np.testing.assert_array_equal(tiny.train.x, x)
+            cache[spec] = est
+        return cache[spec]
+
     contract.test_class_attributes(SPEC)
     contract.test_rejected_hyperparameters(SPEC)
-
-
-def test_contract_fit_theta_json(tiny, fitted, tmp_path):  # noqa: F811
     contract.test_skip_returns_pair(SPEC, tiny)
     contract.test_fit_and_theta_shape(SPEC, tiny, fitted)
     contract.test_json_round_trip(SPEC, fitted, tmp_path)
+    d = fitted(SPEC).to_dict()
+    json.dumps(d, allow_nan=False)  # strict JSON
 
 
-def test_contract_noisy_estimate(noisy):  # noqa: F811
-    contract.test_noisy_theta_m1_returns_an_estimate(SPEC, noisy)
+def test_noisy_theta_m1_returns_an_estimate():
+    """As the contract asks of every baseline: sigma = 1e-2 on sys1 / theta_m1 (15 demos, seed 1, 10 for
+    training): status ok, finite and non-negative Theta."""
+    s = get_system("sys1")
+    demos = generate_demos(s, get_profile("theta_m1"), 0.1, 60, 15, seed=1, noise=1e-2)
+    prob = Problem.build(s, demos.subset(slice(0, 10)), demos.subset(slice(10, 15)))
+    est = Bilevel()
+    assert est.skip(prob) == (False, "")
+    est.fit(prob)
+    assert est.diagnostics_["status"] == "ok", est.diagnostics_
+    th = est.theta(prob.val.t[0, :-1])
+    assert th.shape == (60, s.q) and np.all(np.isfinite(th)) and np.all(th >= 0)
 
 
 def test_rejected_hyperparameters_name_parameter_and_value():
@@ -314,3 +355,18 @@ def test_rejected_hyperparameters_name_parameter_and_value():
             Bilevel(**bad)
         for key, value in bad.items():
             assert key in str(info.value) and repr(value) in str(info.value), (bad, str(info.value))
+
+
+def test_failed_start_estimate_is_strict_json(monkeypatch, tmp_path):
+    """A fit whose every forward solve fails still writes a strict-JSON estimate (no inf / nan)."""
+    from iocbench.methods.bilevel import objective as objective_module
+
+    def failing(system, Ts, x0, xN, theta, guess=None):
+        N = theta.shape[0]
+        return OCPSolution(np.full((N + 1, system.n), np.nan), np.full((N, system.m), np.nan), "failed", 0, "x")
+
+    monkeypatch.setattr(objective_module, "forward", failing)
+    tiny = _tiny()
+    est = Bilevel(prox_grid=[0.0, 1e-3]).fit(tiny)
+    assert est.diagnostics_["status"].startswith("forward solve failed at the initial point")
+    json.dumps(est.to_dict(), allow_nan=False)

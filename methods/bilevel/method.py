@@ -18,6 +18,11 @@ INIT_METHODS = ("ttd-ioc", "spioc")
 EXACT_FLOOR = 1e-20  # F below this times the data's mean square: exact data fitted to rounding
 
 
+def _finite_or_none(v):
+    """v as a float, or None when not finite (estimates are strict JSON)."""
+    return float(v) if np.isfinite(v) else None
+
+
 class Bilevel(Method):
     """Bilevel IOC: fit the weights so that the optimal trajectories match the recorded ones.
 
@@ -230,7 +235,7 @@ class Bilevel(Method):
             x = res.x
             run = {
                 "prox": kappa,
-                "cost": res.cost,
+                "cost": _finite_or_none(res.cost),
                 "status": res.status,
                 "converged": res.converged,
                 "iterations": res.iterations,
@@ -240,8 +245,9 @@ class Bilevel(Method):
                 "val_error": None,
             }
             if len(grid) > 1:
-                run["val_error"] = float(problem.validation_error(lambda tt, q=x[:P]: model.theta(q, tt)))
-                if best is None or run["val_error"] < runs[best]["val_error"]:
+                e = float(problem.validation_error(lambda tt, q=x[:P]: model.theta(q, tt)))
+                run["val_error"] = _finite_or_none(e)
+                if np.isfinite(e) and (best is None or e < runs[best]["val_error"]):
                     best = len(runs)
             runs.append(run)
             runs[-1]["x"] = x.copy()
@@ -256,7 +262,7 @@ class Bilevel(Method):
             self.endpoints_ = np.stack(self.endpoints_, axis=1)  # (D, 2, n)
         self.runs_ = runs
         status = "ok" if chosen["converged"] else chosen["status"]
-        if len(grid) > 1 and not np.isfinite(chosen["val_error"]):
+        if len(grid) > 1 and chosen["val_error"] is None:
             status = "every validation forward solve failed"
         return self._finish(
             problem,
