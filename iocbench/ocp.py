@@ -88,7 +88,7 @@ class IpoptSolver:
         self.lbg = np.r_[np.zeros(n_eq), np.full(self.P * N, -np.inf)]
         self.ubg = np.zeros(n_eq + self.P * N)
         nlp = {"x": w, "p": ca.vertcat(x0, xN, ca.vec(Th)), "f": cost, "g": ca.vertcat(*cons)}
-        self.nlp = nlp  # the symbolic NLP, kept for parametric sensitivities (methods/bilevel)
+        self.nlp = nlp  # the symbolic NLP, kept for parametric sensitivities of the solution
         self.solver = ca.nlpsol("spp", "ipopt", nlp, IPOPT_OPTIONS)
 
     def solve(self, x0, xN, theta, guess: OCPSolution | None = None) -> OCPSolution:

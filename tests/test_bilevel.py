@@ -93,13 +93,12 @@ def _objective(system_name, endpoints, kappa=0.0, boxes=None):
 @pytest.mark.parametrize(
     "system_name, endpoints, kappa, boxes",
     [
-        ("sys1", "estimated", 1e-3, None),
-        ("sys1", "fixed", 0.0, None),
-        ("sys2", "estimated", 1e-3, None),
-        ("sys2", "fixed", 0.0, None),
-        ("sys1", "estimated", 0.0, 0.4),
+        pytest.param("sys1", "estimated", 1e-3, None, id="sys1-estimated"),
+        pytest.param("sys1", "fixed", 0.0, None, id="sys1-fixed"),
+        pytest.param("sys2", "estimated", 1e-3, None, id="sys2-estimated"),
+        pytest.param("sys2", "fixed", 0.0, None, id="sys2-fixed"),
+        pytest.param("sys1", "estimated", 0.0, 0.4, id="sys1-input-boxes", marks=pytest.mark.slow),
     ],
-    ids=["sys1-estimated", "sys1-fixed", "sys2-estimated", "sys2-fixed", "sys1-input-boxes"],
 )
 def test_jacobian_matches_central_finite_differences(system_name, endpoints, kappa, boxes):
     """Every column of the exact Jacobian (model parameters W, A and the endpoints) against central

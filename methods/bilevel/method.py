@@ -49,7 +49,8 @@ class Bilevel(Method):
     Start (``init``): a fit of ``"ttd-ioc"`` or ``"spioc"`` (with ``init_params``) on the same
     problem, or explicit values {"frequencies": (E,), "A": (2E+1, q)} or {"theta": (q,)}.
     ``prox_grid``: the prox weights tried, each warm-started from the previous one (largest first);
-    with more than one the validation error (paper eq. validationerror) on ``problem.val`` selects.
+    with more than one, the validation error of iocbench.metrics (forward solves from the recorded
+    endpoints, state/input RMSE) on ``problem.val`` selects.
 
     Fitted: ``p_`` (P,), ``prox_``, ``endpoints_`` (D, 2, n) or None, ``runs_`` (one per prox).
     """
@@ -67,7 +68,7 @@ class Bilevel(Method):
         "omega_min": 0.05,
         "omega_max": 5.0,
         "max_iter": 100,
-        "tol": 1e-8,
+        "tol": 1e-6,
     }
     extension = "the fitted model: Omega(W, t) A (trig) or a constant vector, defined for all t"
     invalid_parameters = [
