@@ -222,7 +222,7 @@ def test_noisy_sys1_beats_ttd_ioc_on_clean_test_trajectories():
     endpoints, prox selected on the noisy validation demos from PROX_GRID) predicts the clean test
     trajectories better than TTD-IOC in >= 4 of 5 seeds, with a max weight error at most 1.5 times
     TTD-IOC's in every seed. Measured: better in 5 of 5 (ratios 0.30-0.51), weight-error ratio
-    <= 1.39."""
+    <= 1.40."""
     s, prof = get_system("sys1"), get_profile("theta_m1")
     better, rows = 0, []
     for seed in range(5):

@@ -41,8 +41,10 @@ class Bilevel(Method):
 
     Model (``model``): ``"trig"`` Theta(t) = Omega(W, t) A (TTD-IOC's basis, E frequencies W
     [rad/s] in [omega_min, omega_max], A (2E+1, q)); ``"constant"`` theta (q,). The normalised weight
-    is fixed at its value. Theta >= 0 at the training instants (``nonneg``) is kept by projection
-    (constant weights, box) and by halving steps that leave it (trig).
+    is fixed at its value. Theta >= 0 at the training instants (``nonneg``) holds at every iterate:
+    box bounds (constant weights) or linearised constraints in each Levenberg-Marquardt step (a QP
+    when the plain step leaves them), with steps halved back when the frequencies' curvature makes
+    Theta < 0 (trig). An explicit start with Theta < 0 is first lifted (constant row of A).
 
     Gradients and Gauss-Newton matrices are exact: implicit differentiation of the forward problem's
     KKT system (``sensitivity.py``). Solver: projected Levenberg-Marquardt (``lm.py``).
