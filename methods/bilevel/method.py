@@ -256,6 +256,10 @@ class Bilevel(Method):
             runs[-1]["x"] = x.copy()
         chosen = runs[best or 0] if len(grid) > 1 else runs[0]
         self.model_, self.p_ = model, np.asarray(chosen["p"], float)
+        if model.kind == "trig":  # frequencies ascending (Theta unchanged), as TTD-IOC reports them
+            from iocbench import trig
+
+            self.p_ = model.pack(*trig.sort_frequencies(*model.split(self.p_)))
         self.prox_ = chosen["prox"]
         xs = chosen.pop("x")
         for r in runs:
