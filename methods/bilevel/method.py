@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from iocbench.method import Method, Problem
+from iocbench.method import Method
+
+if TYPE_CHECKING:  # annotations only: the Problem type moves modules in the plugin restructure
+    from iocbench.method import Problem
 
 from .lm import levenberg_marquardt
 from .model import WeightModel
