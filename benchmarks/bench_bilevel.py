@@ -6,9 +6,15 @@ iteration), start: TTD-IOC with its beta line search (0, 0.01, 0.02) fitted insi
 estimated endpoints, one prox weight 3e-4 (the value the validation search picks on most sys1
 seeds; the search itself multiplies the time by the grid size).
 - ``BilevelFit.time_fit``: the whole fit (TTD-IOC start included) after one untimed warm-up fit.
+- ``BilevelNoise.track_*``: the noisy comparison of tests/test_bilevel.py (sys1, noise 1e-2, training
+  seed s, validation seed 100 + s, 5 clean test demos seed 200 + s, prox selected from
+  1e-2, 1e-3, 3e-4, 1e-4 on the validation demos): per seed, the bilevel / TTD-IOC ratios of the
+  clean-test prediction error and of the max weight error.
 """
 
 from . import SEED_TRAIN, SEED_VAL, TS, fit_or_skip, method_or_skip, system
+
+SPEC = "iocbench.methods.bilevel:Bilevel"  # until discovery finds package plugins by name
 
 N, D, D_VAL, NOISE = 60, 10, 5, 1e-2
 PARAMS = {
@@ -17,6 +23,14 @@ PARAMS = {
     "endpoints": "estimated",
     "prox_grid": [3e-4],
 }
+
+
+def _name() -> str:
+    try:
+        method_or_skip("bilevel")
+        return "bilevel"
+    except NotImplementedError:
+        return SPEC
 
 
 def _problem(system_name):
@@ -39,14 +53,60 @@ class BilevelFit:
     warmup_time = 0
 
     def setup(self, system_name):
-        name = "bilevel"
-        try:
-            method_or_skip(name)
-        except NotImplementedError:
-            name = "iocbench.methods.bilevel:Bilevel"  # until discovery finds package plugins
-        self.method = method_or_skip(name, **PARAMS)
+        self.method = method_or_skip(_name(), **PARAMS)
         self.problem = _problem(system_name)
         fit_or_skip(self.method, self.problem)
 
     def time_fit(self, system_name):
         self.method.fit(self.problem)
+
+
+class BilevelNoise:
+    params = ([0, 1, 2, 3, 4],)
+    param_names = ["seed"]
+    timeout = 1800
+
+    def setup_cache(self):
+        """{seed: {"prediction": ratio, "weight": ratio}} of bilevel over TTD-IOC, or a skip reason."""
+        from iocbench import plugins
+        from iocbench.generate import generate_demos
+        from iocbench.method import Problem
+        from iocbench.metrics import validation_error, weight_error
+
+        beta = PARAMS["init_params"]
+        try:
+            method_or_skip("ttd-ioc", **beta)
+            method_or_skip(_name())
+        except NotImplementedError as exc:
+            return str(exc)
+        ttd_cls, bl_cls = plugins.method_class("ttd-ioc"), plugins.method_class(_name())
+        s, prof = system("sys1"), plugins.get_profile("theta_m1")
+        out = {}
+        for seed in self.params[0]:
+            train = generate_demos(s, prof, TS, N, D, seed=seed, noise=NOISE)
+            val = generate_demos(s, prof, TS, N, D_VAL, seed=100 + seed, noise=NOISE)
+            test = generate_demos(s, prof, TS, N, 5, seed=200 + seed, noise=0.0)
+            problem = Problem.build(s, train, val)
+            ttd = ttd_cls(**beta).fit(problem)
+            est = bl_cls(init_params=beta, prox_grid=[1e-2, 1e-3, 3e-4, 1e-4]).fit(problem)
+            t, true = train.t[0, :-1], train.theta[0]
+            out[seed] = {
+                "prediction": validation_error(s, test, est.theta) / validation_error(s, test, ttd.theta),
+                "weight": weight_error(est.theta(t), true)["max"] / weight_error(ttd.theta(t), true)["max"],
+            }
+        return out
+
+    def setup(self, cache, seed):
+        if isinstance(cache, str):
+            raise NotImplementedError(cache)
+        self.scores = cache[seed]
+
+    def track_prediction_ratio(self, cache, seed):
+        return self.scores["prediction"]
+
+    track_prediction_ratio.unit = "bilevel / TTD-IOC clean-test error"
+
+    def track_weight_error_ratio(self, cache, seed):
+        return self.scores["weight"]
+
+    track_weight_error_ratio.unit = "bilevel / TTD-IOC max weight error"
