@@ -53,7 +53,10 @@ class Bilevel(Method):
     Gradients and Gauss-Newton matrices are exact: implicit differentiation of the forward problem's
     KKT system (``sensitivity.py``). Solver: projected Levenberg-Marquardt (``lm.py``).
     Start (``init``): a fit of ``"ttd-ioc"`` or ``"spioc"`` (with ``init_params``) on the same
-    problem, or explicit values {"frequencies": (E,), "A": (2E+1, q)} or {"theta": (q,)}.
+    problem, or explicit values {"frequencies": (E,), "A": (2E+1, q)} or {"theta": (q,)}. A constant
+    start with the trig model begins at W = 1, ..., E rad/s with zero amplitudes; trajectory matching
+    alone does not find the frequencies from there (sys1 / theta_m1 from spIOC: W drifts to 0.05 and
+    0.08 rad/s, weight error 2.7), so use TTD-IOC's start (its grid of frequency starts) for trig.
     ``prox_grid``: the prox weights tried, each warm-started from the previous one (largest first);
     with more than one, the validation error of iocbench.metrics (forward solves from the recorded
     endpoints, state/input RMSE) on ``problem.val`` selects.
