@@ -28,6 +28,7 @@ LAYERS = {
     "iocbench.generate": 2,
     "iocbench.kkt": 2,
     "iocbench.lstsq": 2,
+    "iocbench.qp": 2,
     "iocbench.trig": 2,
     "iocbench.metrics": 2,
     "iocbench.problem": 2,

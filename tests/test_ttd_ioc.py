@@ -253,9 +253,9 @@ def test_rejected_hyperparameters_name_parameter_and_value(bad):
 
 def test_fit_prints_nothing_to_stdout(capsys):
     """qpOASES' licence banner (printed whenever a CasADi qpOASES solver is built) is swallowed."""
-    from iocbench.methods.ttd_ioc import varpro as ttd_varpro
+    from iocbench import qp
 
-    ttd_varpro._QP_CACHE.clear()
+    qp._QP_CACHE.clear()
     TTD(beta_i=0.01, beta_f=0.01).fit(problem())
-    assert len(ttd_varpro._QP_CACHE) > 0
+    assert len(qp._QP_CACHE) > 0
     assert capsys.readouterr().out == ""

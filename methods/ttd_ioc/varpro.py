@@ -21,55 +21,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import casadi as ca
 import numpy as np
 from scipy.optimize import minimize
 
 from iocbench import trig
-from iocbench.methods.ttd_ioc.quiet import silenced_stdout
-
-QP_SOLVERS = ("qpoases", "proxqp", "highs", "osqp")
-_QP_CACHE: dict = {}
-
-
-def qp_solver(name: str, n: int, m: int) -> ca.Function:
-    """Dense conic solver for n variables and m linear constraints, cached per (name, n, m)."""
-    key = (name, n, m)
-    if key not in _QP_CACHE:
-        opts = {"error_on_fail": False}
-        if name == "qpoases":
-            opts.update(
-                {
-                    "printLevel": "none",
-                    "hessian_type": "semidef",
-                    "sparse": False,
-                    "enableRegularisation": True,
-                    "terminationTolerance": 1e-12,
-                    "nWSR": 100000,
-                }
-            )
-        elif name == "proxqp":
-            opts.update({"proxqp": {"eps_abs": 1e-11, "eps_rel": 0.0, "max_iter": 100000, "verbose": False}})
-        elif name == "highs":
-            opts.update(
-                {
-                    "highs": {
-                        "output_flag": False,
-                        "primal_feasibility_tolerance": 1e-10,
-                        "dual_feasibility_tolerance": 1e-10,
-                    }
-                }
-            )
-        elif name == "osqp":
-            opts.update(
-                {"osqp": {"verbose": False, "eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 200000, "polish": True}}
-            )
-        else:
-            raise ValueError(f"qp_solver={name!r}: choose one of {QP_SOLVERS}")
-        sp = {"h": ca.Sparsity.dense(n, n), "a": ca.Sparsity.dense(m, n)}
-        with silenced_stdout():  # qpOASES prints its licence banner here
-            _QP_CACHE[key] = ca.conic("ttd_qp", name, sp, opts)
-    return _QP_CACHE[key]
+from iocbench.qp import QP_SOLVERS, qp_solver  # noqa: F401 - QP_SOLVERS re-exported for the method
 
 
 @dataclass(eq=False)
