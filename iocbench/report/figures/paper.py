@@ -9,7 +9,20 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from iocbench import plugins
-from iocbench.report.figures import ERR, context, empty, positive, where
+from iocbench.report.figures import (
+    ERR,
+    TEST_ERR,
+    context,
+    dodge,
+    empty,
+    legend_outside,
+    log_limits,
+    pad_xlim,
+    positive,
+    subplots,
+    weight_unit,
+    where,
+)
 from iocbench.report.registry import figure
 from iocbench.report.rows import ok_rows
 from iocbench.report.style import ordered
@@ -38,19 +51,24 @@ def fig_sliding_window(df, ctx=None) -> plt.Figure:
     df = ok_rows(df)
     if df.empty:
         return empty("sliding window")
-    fig, ax = plt.subplots(figsize=(5, 3.4))
+    fig, (ax,) = subplots(1)
     df = df.assign(order=df["profile"].map(_order))
-    for method in ordered(ctx.styles, df["method"]):
-        g, st = df[df["method"] == method], ctx.style(method)
-        ax.scatter(g["order"], positive(g["val_error"]), s=14, alpha=0.5, color=st.color, marker=st.marker)
+    methods = ordered(ctx.styles, df["method"])
+    for k, method in enumerate(methods):
+        g, st, tr = df[df["method"] == method], ctx.style(method), dodge(ax, k, len(methods))
+        ax.scatter(g["order"], positive(g["val_error"]), s=14, alpha=0.45, color=st.color, marker=st.marker,
+                   transform=tr, linewidths=0)  # fmt: skip
         med = g.groupby("order")["val_error"].median()
-        ax.plot(med.index, positive(med.values), "-", color=st.color, marker=st.marker, label=f"{st.label} (median)")
+        ax.plot(med.index, positive(med.values), "-", color=st.color, marker=st.marker, label=f"{st.label} (median)",
+                transform=tr, markerfacecolor="white")  # fmt: skip
     ax.set_yscale("log")
-    ax.set_xlabel("order k of the profile 3 + 1.5 sin(k t)")
+    log_limits(ax, df["val_error"])
+    ax.set_xticks(sorted(df["order"].dropna().unique()))
+    pad_xlim(ax, df["order"])
+    ax.set_xlabel("order k of the profile 3 + 1.5 sin(k t) [rad/s]")
     ax.set_ylabel(ERR)
-    ax.set_title(f"Effect of the nonlinearity of Theta(t) ({where(df.drop(columns='profile'))})")
-    ax.legend(fontsize=8)
-    ax.grid(True, which="both", alpha=0.3)
+    ax.set_title(f"Nonlinearity of Theta(t) ({where(df.drop(columns='profile'))})")
+    legend_outside(fig, [ax])
     return fig
 
 
@@ -60,9 +78,9 @@ def _compare(df, ctx, metric) -> plt.Figure:
     if df.empty:
         return empty("comparison")
     systems = sorted(df["system"].unique())
-    fig, axes = plt.subplots(1, len(systems), figsize=(5.2 * len(systems), 3.6), squeeze=False)
+    fig, axes = subplots(len(systems), sharey=True)
     methods = ordered(ctx.styles, df["method"])
-    for ax, system in zip(axes[0], systems):
+    for ax, system in zip(axes, systems):
         g = df[df["system"] == system]
         profiles = sorted(g["profile"].unique())
         width = 0.8 / max(len(methods), 1)
@@ -73,23 +91,26 @@ def _compare(df, ctx, metric) -> plt.Figure:
                 if vals.empty:
                     continue
                 x = i + (k - (len(methods) - 1) / 2) * width
-                ax.scatter(np.full(len(vals), x), positive(vals), s=12, alpha=0.5, color=st.color, marker=st.marker)
+                ax.scatter(np.full(len(vals), x), positive(vals), s=14, alpha=0.6, color=st.color, marker=st.marker,
+                           linewidths=0, label=st.label if i == 0 else None)  # fmt: skip
                 ax.plot(
                     [x - width / 2.5, x + width / 2.5],
                     positive([vals.median()] * 2),
                     "-",
                     color=st.color,
                     lw=2.5,
-                    label=st.label if i == 0 else None,
                 )
         ax.set_xticks(range(len(profiles)), profiles)
+        ax.set_xlim(-0.5, len(profiles) - 0.5)
         ax.set_yscale("log")
         ax.set_xlabel("true profile of the time-varying weight")
-        ax.set_ylabel(("held-out test" if metric == "test_error" else "validation") + " error e_v")
         ax.set_title(system)
-        ax.grid(True, axis="y", which="both", alpha=0.3)
-    axes[0][0].legend(fontsize=8)
-    fig.tight_layout()
+        ax.grid(False, axis="x")
+        for i in range(1, len(profiles)):
+            ax.axvline(i - 0.5, color="0.85", lw=0.8)
+    log_limits(axes[0], df[metric])
+    axes[0].set_ylabel(TEST_ERR if metric == "test_error" else ERR)
+    legend_outside(fig, axes, title="method (bar: median)")
     return fig
 
 
@@ -119,30 +140,29 @@ def fig_param_effect(df, ctx, param: str, what: str) -> plt.Figure:
     col = f"param_{param}"
     if df.empty or col not in df:
         return empty(f"varying {param}")
-    fig, ax = plt.subplots(figsize=(5, 3.4))
+    fig, (ax,) = subplots(1)
     varied = [m for m in ordered(ctx.styles, df["method"]) if df[df["method"] == m][col].nunique() > 1]
-    for method in varied:
-        g, st = df[df["method"] == method], ctx.style(method)
+    for k, method in enumerate(varied):
+        g, st, tr = df[df["method"] == method], ctx.style(method), dodge(ax, k, len(varied))
         x = g[col].astype(float)
-        ax.scatter(x, positive(g["test_error"]), s=14, alpha=0.5, color=st.color, marker=st.marker)
+        ax.scatter(x, positive(g["test_error"]), s=14, alpha=0.45, color=st.color, marker=st.marker, transform=tr,
+                   linewidths=0)  # fmt: skip
         med = g.assign(x=x).groupby("x")["test_error"].median()
-        ax.plot(med.index, positive(med.values), "-", marker=st.marker, color=st.color, label=f"{st.label} (median)")
+        ax.plot(med.index, positive(med.values), "-", marker=st.marker, color=st.color, label=f"{st.label} (median)",
+                transform=tr)  # fmt: skip
         ax.set_xticks(sorted(x.unique()))
+    pad_xlim(ax, df[col].astype(float))
+    refs = []
     for method in ordered(ctx.styles, set(df["method"]) - set(varied)):
         st = ctx.style(method)
-        ax.axhline(
-            positive(df[df["method"] == method]["test_error"].median()),
-            color=st.color,
-            ls="--",
-            label=f"{st.label} (median)",
-        )
+        refs.append(positive(df[df["method"] == method]["test_error"].median()))
+        ax.axhline(refs[-1], color=st.color, ls="--", label=f"{st.label} (median, no {param})")
     ax.set_yscale("log")
-    ax.margins(y=0.15)
+    log_limits(ax, np.r_[df["test_error"].to_numpy(float), refs], pad=1.0)  # reference lines inside, not on the edge
     ax.set_xlabel(what)
-    ax.set_ylabel("held-out test error e_v")
+    ax.set_ylabel(TEST_ERR)
     ax.set_title(f"Effect of {param} ({where(df)})")
-    ax.legend(fontsize=8)
-    ax.grid(True, which="both", alpha=0.3)
+    legend_outside(fig, [ax])
     return fig
 
 
@@ -166,21 +186,26 @@ def fig_transfer(df, axis: str, ctx=None) -> plt.Figure:
     if df.empty:
         return empty(f"varying {axis}")
     profiles = sorted(df["profile"].unique())
-    fig, axes = plt.subplots(1, len(profiles), figsize=(4.2 * len(profiles), 3.4), squeeze=False, sharey=True)
-    for ax, profile in zip(axes[0], profiles):
+    fig, axes = subplots(len(profiles), sharey=True)
+    train = float(df["Ts" if axis == "Ts" else "N"].iloc[0])
+    for ax, profile in zip(axes, profiles):
         g = df[df["profile"] == profile]
-        for method in ordered(ctx.styles, g["method"]):
-            gm, st = g[g["method"] == method], ctx.style(method)
+        methods = ordered(ctx.styles, g["method"])
+        for k, method in enumerate(methods):
+            gm, st, tr = g[g["method"] == method], ctx.style(method), dodge(ax, k, len(methods))
             med = gm.groupby(col)["eval_error"].median()
-            ax.scatter(gm[col], positive(gm["eval_error"]), s=12, alpha=0.4, color=st.color, marker=st.marker)
-            ax.plot(med.index, positive(med.values), marker=st.marker, color=st.color, label=st.label)
-        ax.set_yscale("log")
+            ax.scatter(gm[col], positive(gm["eval_error"]), s=14, alpha=0.4, color=st.color, marker=st.marker,
+                       transform=tr, linewidths=0)  # fmt: skip
+            ax.plot(med.index, positive(med.values), marker=st.marker, color=st.color, label=st.label, transform=tr)
+        ax.axvline(train, color="0.5", ls=":", lw=1)
+        ax.set_xticks(sorted(g[col].unique()))
+        pad_xlim(ax, np.r_[g[col].to_numpy(float), train])
         ax.set_xlabel("sampling time Ts [s]" if axis == "Ts" else "horizon N [steps]")
         ax.set_title(where(g))
-        ax.grid(True, which="both", alpha=0.3)
-    axes[0][0].set_ylabel("error e_v on new demos")
-    axes[0][0].legend(fontsize=8)
-    fig.tight_layout()
+    axes[0].set_yscale("log")
+    log_limits(axes[0], df["eval_error"])
+    axes[0].set_ylabel("error e_v on new demonstrations\n(RMS state/input deviation)")
+    legend_outside(fig, axes, title=f"method (dotted: trained at {axis} = {train:g}{' s' if axis == 'Ts' else ''})")
     return fig
 
 
@@ -208,23 +233,25 @@ def fig_theta(df, system: str, ctx=None) -> plt.Figure:
         return empty(f"Theta(t) on {system}")
     sysobj = plugins.get_system(system)
     profiles = sorted(df["profile"].unique())
-    fig, axes = plt.subplots(1, len(profiles), figsize=(4.2 * len(profiles), 3.4), squeeze=False)
+    fig, axes = subplots(len(profiles), sharey=True)
     j = sysobj.weight_names.index(sysobj.varying)
-    for ax, profile in zip(axes[0], profiles):
+    for ax, profile in zip(axes, profiles):
         g = df[df["profile"] == profile].sort_values("seed")
         Ts, N = float(g["Ts"].iloc[0]), int(g["N"].iloc[0])
         t = np.linspace(0, Ts * (N - 1), 300)
-        ax.plot(t, sysobj.true_theta(plugins.get_profile(profile), t)[:, j], "k-", lw=2.5, label="true")
-        for method in ordered(ctx.styles, g["method"]):
+        ax.plot(t, sysobj.true_theta(plugins.get_profile(profile), t)[:, j], "-", color="0.2", lw=3, alpha=0.35,
+                label="true", zorder=1)  # fmt: skip
+        styles = ("--", "-.", ":", (0, (5, 1, 1, 1)))
+        for k, method in enumerate(ordered(ctx.styles, g["method"])):
             st = ctx.style(method)
             est = json.loads(g[g["method"] == method]["estimate"].iloc[0])
-            ax.plot(est["t"], np.asarray(est["theta"])[:, j], "--", color=st.color, label=st.label)
+            ax.plot(est["t"], np.asarray(est["theta"])[:, j], ls=styles[k % len(styles)], color=st.color,
+                    label=st.label, zorder=2 + k)  # fmt: skip
         ax.set_xlabel("time t [s]")
         ax.set_title(f"{system}, {profile}")
-        ax.grid(True, alpha=0.3)
-    axes[0][0].set_ylabel(f"weight theta_{sysobj.varying}(t)")
-    axes[0][0].legend(fontsize=7)
-    fig.tight_layout()
+    unit = weight_unit(sysobj, sysobj.varying)
+    axes[0].set_ylabel(f"weight on {sysobj.varying}² [{unit}]")
+    legend_outside(fig, axes, title="Theta(t) (first seed)")
     return fig
 
 
