@@ -1,7 +1,7 @@
-import pytest
-
-"""The HTML report opens from disk in headless Chromium: no console errors, no failed requests,
-every image loaded, one claims row per claim; a full-page screenshot is saved as a test artifact.
+"""The HTML report opens from disk in headless Chromium as a reader sees it: no console errors, no request
+leaving the file, every image loaded, every table-of-contents link landing on an element, every figure with
+a caption and alt text, one claims row per claim. Full-page screenshots at 1280 px (and one of the first
+screen) go to the test's tmp_path, and to $IOCBENCH_ARTIFACTS when set.
 
 Needs Debian's chromium (/usr/bin/chromium, installed by .ci/run) and Playwright's Python API.
 """
@@ -10,15 +10,15 @@ import os
 import shutil
 from pathlib import Path
 
+import pytest
 from report_fixtures import fabricated_frames
 
 from iocbench.report.claims import paper_claims
 from iocbench.report.html import build_report
 
-pytestmark = pytest.mark.slow  # separate processes / real solves: the full-suite run covers them
+pytestmark = pytest.mark.slow
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-ARTIFACTS = Path(os.environ.get("IOCBENCH_ARTIFACTS", Path(__file__).resolve().parent.parent / "test-artifacts"))
 ARGS = [
     "--headless",
     "--no-sandbox",
@@ -29,45 +29,74 @@ ARGS = [
     "--disable-component-update",
     "--disable-sync",
 ]
+WIDTH = 1280
 
 
-def inspect_in_browser(path: Path, screenshot: Path) -> dict:
+def inspect_in_browser(path: Path, shots: Path, name: str) -> dict:
     from playwright.sync_api import sync_playwright
 
-    errors, failed = [], []
+    errors, failed, outside = [], [], []
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        page = browser.new_page()
+        page = browser.new_page(viewport={"width": WIDTH, "height": 900})
         page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
         page.on("pageerror", lambda e: errors.append(str(e)))
         page.on("requestfailed", lambda r: failed.append(r.url))
+        page.on("request", lambda r: None if r.url.startswith(("file:", "data:")) else outside.append(r.url))
         page.goto(path.resolve().as_uri(), wait_until="load")
-        images = page.eval_on_selector_all("img", "els => els.map(e => [e.complete, e.naturalWidth])")
-        claims = page.eval_on_selector_all("#claims tbody tr", "els => els.length")
-        external = page.eval_on_selector_all(
-            "script[src], link[href], img[src]:not([src^='data:'])", "els => els.length"
-        )
-        screenshot.parent.mkdir(parents=True, exist_ok=True)
-        page.screenshot(path=str(screenshot), full_page=True)
+        got = {
+            "images": page.eval_on_selector_all("img", "els => els.map(e => [e.complete, e.naturalWidth])"),
+            "claims": page.eval_on_selector_all("#claims tbody tr", "els => els.length"),
+            "external": page.eval_on_selector_all(
+                "script, link[href], img[src]:not([src^='data:']), [style*='url(']", "els => els.length"
+            ),
+            "toc": page.eval_on_selector_all(
+                "nav.toc a", "els => els.map(a => [a.getAttribute('href'), !!document.getElementById(a.hash.slice(1))])"
+            ),
+            "figures": page.eval_on_selector_all(
+                "figure",
+                "els => els.map(f => [f.id, !!f.querySelector('figcaption') && f.querySelector('figcaption')"
+                ".textContent.trim().length > 0, (f.querySelector('img')?.alt || '').trim().length > 0])",
+            ),
+            "header": page.inner_text("header.top"),
+            "toc_sticky": page.eval_on_selector("nav.toc", "e => getComputedStyle(e).position"),
+        }
+        shots.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(shots / f"{name}-first-screen.png"))
+        page.screenshot(path=str(shots / f"{name}.png"), full_page=True)
+        page.locator("#study-noise, #study-compare").first.scroll_into_view_if_needed()
+        page.evaluate("document.querySelector('figure').scrollIntoView()")
+        page.screenshot(path=str(shots / f"{name}-figure.png"))
         browser.close()
-    return {"errors": errors, "failed": failed, "images": images, "claims": claims, "external": external}
+    return {**got, "errors": errors, "failed": failed, "outside": outside}
 
 
-def check(report: Path, n_claims: int, name: str):
-    got = inspect_in_browser(report, ARTIFACTS / f"{name}.png")
+def check(report: Path, n_claims: int, name: str, tmp_path: Path):
+    got = inspect_in_browser(report, tmp_path / "shots", name)
+    if os.environ.get("IOCBENCH_ARTIFACTS"):
+        dest = Path(os.environ["IOCBENCH_ARTIFACTS"])
+        dest.mkdir(parents=True, exist_ok=True)
+        for png in (tmp_path / "shots").glob("*.png"):
+            shutil.copyfile(png, dest / png.name)
     assert got["errors"] == [], got["errors"]
-    assert got["failed"] == [], got["failed"]
+    assert got["failed"] == [] and got["outside"] == [], (got["failed"], got["outside"])
     assert got["external"] == 0
     assert len(got["images"]) >= 8
     assert all(done and width > 0 for done, width in got["images"]), got["images"]
     assert got["claims"] == n_claims
-    assert (ARTIFACTS / f"{name}.png").stat().st_size > 10_000
+    assert len(got["toc"]) >= 10 and all(found for _, found in got["toc"]), [h for h, ok in got["toc"] if not ok]
+    assert got["figures"] and all(cap and alt for _, cap, alt in got["figures"]), got["figures"]
+    assert got["toc_sticky"] == "sticky"
+    assert "profile" in got["header"] and "commit" in got["header"] and "holds" in got["header"]
+    assert (tmp_path / "shots" / f"{name}.png").stat().st_size > 10_000
+    return got
 
 
 def test_report_from_fabricated_results_in_chromium(tmp_path):
     frames = fabricated_frames(True)
-    report = build_report(frames, tmp_path / "report.html")
-    check(report, len(paper_claims(frames)), "report-fabricated")
+    report = build_report(frames, tmp_path / "report.html", extra_provenance={"profile": "fabricated"})
+    got = check(report, len(paper_claims(frames)), "report-fabricated", tmp_path)
+    assert "fabricated" in got["header"]
 
 
 def test_reference_report_in_chromium(tmp_path):
@@ -75,4 +104,7 @@ def test_reference_report_in_chromium(tmp_path):
     from iocbench.report.reproduce import REFERENCE_ROOT, build, load_frames
 
     report = build("quick", tmp_path / "report.html", REFERENCE_ROOT, reference=True)
-    check(report, len(paper_claims(load_frames("quick", REFERENCE_ROOT, reference=True))), "report-reference")
+    got = check(
+        report, len(paper_claims(load_frames("quick", REFERENCE_ROOT, reference=True))), "report-reference", tmp_path
+    )
+    assert "quick" in got["header"]

@@ -1,18 +1,25 @@
 """The self-contained HTML report: figures inlined as PNG data URIs, no scripts, no fonts, no network.
 
-``build_report(frames, out, ...)`` takes the result rows of each paper study (roles "compare", "E",
-"transfer", "sliding", optional "solvers"), computes the claims table (:mod:`iocbench.report.claims`),
-draws every figure (:mod:`iocbench.report.figures`, also saved as SVG and PNG beside the report) and
-writes one HTML file.
+``build_report(frames, out, ...)`` takes the result rows of each study (by role), decides the claims
+(:mod:`iocbench.report.claims`), draws every figure (:mod:`iocbench.report.figures`, also saved as SVG and
+PNG beside the report) and renders the jinja2 templates in ``iocbench/report/templates/``: a header
+(profile, commit, date, verdict counts), a sticky table of contents, one section per study in the
+``[report]`` order of the study files (its claims, figures and tables together), then performance,
+methods, systems, protocol and provenance.
+
+Tables show method labels, numbers to 3 significant digits, parameters as key=value, no empty columns,
+and tables longer than :data:`COLLAPSE_ROWS` rows collapsed (``<details>``).
 """
 
 from __future__ import annotations
 
 import base64
 import datetime as _dt
-import html
 import json
+import math
 import platform
+import struct
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -25,41 +32,127 @@ from iocbench.report import figures as F
 from iocbench.report.registry import Context, get_figure
 from iocbench.report.rows import ok_rows
 
-CSS = """
-body{font-family:sans-serif;max-width:1180px;margin:2em auto;padding:0 1em;color:#222;line-height:1.45}
-h1{border-bottom:2px solid #444}h2{margin-top:2em;border-bottom:1px solid #bbb}
-table{border-collapse:collapse;font-size:0.85em;margin:0.6em 0}
-td,th{border:1px solid #ccc;padding:3px 7px;text-align:left}
-th{background:#eee}figure{margin:1em 0}figcaption{font-size:0.9em;color:#444}img{max-width:100%}
-.holds{background:#d9f2d9}.partly{background:#fff2cc}.does-not-hold{background:#f8d7da}.no-data{background:#eee}
-code{background:#f4f4f4;padding:0 3px}.small{font-size:0.85em;color:#555}
-"""
+#: tables with more rows than this are collapsed by default
+COLLAPSE_ROWS = 12
+#: verdicts in the order the header counts them
+VERDICTS = ("holds", "partly", "does not hold", "no data")
+#: readable column names of the result tables
+COLUMN_NAMES = {
+    "method": "method",
+    "system": "system",
+    "profile": "profile",
+    "param_E": "E",
+    "param_solver": "solver",
+    "eval_Ts": "evaluated at Ts [s]",
+    "eval_N": "evaluated at N",
+    "D_train": "training demos",
+    "noise": "noise std",
+    "N": "N [steps]",
+    "Ts": "Ts [s]",
+    "median val_error": "validation error (median)",
+    "median test_error": "test error (median)",
+    "median eval_error": "error at the new Ts / N (median)",
+    "median weight_error_max": "max weight error (median)",
+    "median fit_wall_s": "fit time [s] (median)",
+    "seeds": "seeds",
+}
+INTERVAL = "test_error interval (low, high, coverage)"
 
 
-def _img(path: Path, alt: str) -> str:
-    data = base64.b64encode(path.read_bytes()).decode()
-    return f'<img src="data:image/png;base64,{data}" alt="{html.escape(alt)}">'
+# ---- small formatting helpers ------------------------------------------------------------------
+def fmt_number(x) -> str:
+    """3 significant digits; integers as integers; NaN/None as an en dash."""
+    if x is None or (isinstance(x, float) and math.isnan(x)) or x is pd.NA:
+        return "–"
+    if isinstance(x, (bool, np.bool_)):
+        return "yes" if x else "no"
+    if isinstance(x, (int, np.integer)):
+        return str(int(x))
+    if isinstance(x, (float, np.floating)):
+        if float(x).is_integer() and abs(x) < 1e6:
+            return str(int(x))
+        return f"{float(x):.3g}"
+    return str(x)
 
 
-def _table(df: pd.DataFrame, **kw) -> str:
-    return df.to_html(index=False, border=0, float_format=lambda x: f"{x:.3g}", escape=True, **kw)
+def key_values(params) -> str:
+    """A parameter dict (or its JSON) as ``key=value, key=value``."""
+    if isinstance(params, str):
+        try:
+            params = json.loads(params)
+        except json.JSONDecodeError:
+            return params
+    if not isinstance(params, dict) or not params:
+        return "–" if not params else str(params)
+    return ", ".join(f"{k}={fmt_number(v) if isinstance(v, (int, float)) else v}" for k, v in params.items())
 
 
-def claims_html(table: pd.DataFrame, row_class: str = "claim", table_id: str = "claims") -> str:
-    """The claims as an HTML table; the summary uses row class ``claim``, sections another."""
+def _is_empty(series: pd.Series) -> bool:
+    return series.map(lambda v: v is None or (isinstance(v, float) and math.isnan(v)) or str(v) in ("", "nan")).all()
+
+
+def table_model(
+    df: pd.DataFrame | None,
+    caption: str = "",
+    styles: dict | None = None,
+    heading: str = "",
+    note: str = "",
+    table_id: str = "",
+    collapse: int = COLLAPSE_ROWS,
+) -> dict:
+    """What the ``data_table`` template macro draws: readable columns, formatted cells, no empty columns,
+    method ids shown as their labels, collapsed when longer than ``collapse`` rows."""
+    df = pd.DataFrame() if df is None else df
+    df = df[[c for c in df.columns if not _is_empty(df[c])]] if not df.empty else df
+    if styles and "method" in df:
+        df = df.assign(method=df["method"].map(lambda m: styles[m].label if m in styles else m))
     rows = []
-    for _, r in table.iterrows():
-        cls = r["verdict"].replace(" ", "-")
-        rows.append(
-            f'<tr class="{row_class} {cls}"><td>{html.escape(r["claim"])}</td><td>{html.escape(r["measured"])}'
-            f'</td><td><b>{html.escape(r["verdict"])}</b></td><td class="small">{html.escape(r["basis"])}</td></tr>'
-        )
-    return (
-        f'<table id="{table_id}"><thead><tr><th>claim (paper)</th><th>measured</th><th>verdict</th>'
-        "<th>how it is judged</th></tr></thead><tbody>" + "".join(rows) + "</tbody></table>"
-    )
+    for rec in df.itertuples(index=False):
+        cells = []
+        for v in rec:
+            num = isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+            cells.append({"text": fmt_number(v), "num": num})
+        rows.append(cells)
+    return {
+        "columns": [COLUMN_NAMES.get(c, c) for c in df.columns],
+        "rows": rows,
+        "caption": caption,
+        "collapsed": len(rows) > collapse,
+        "heading": heading,
+        "note": note,
+        "id": table_id,
+    }
 
 
+def _png_size(path: Path) -> tuple[int, int]:
+    with open(path, "rb") as fh:
+        head = fh.read(24)
+    return struct.unpack(">II", head[16:24])
+
+
+#: CSS pixels per PNG pixel: every figure at one scale (the widest, two panels and a legend, fits the page),
+#: so text has the same size in every figure
+DISPLAY_SCALE = 0.7
+
+
+def figure_model(stem: str, caption: str, png: Path, number: str) -> dict:
+    """An inlined figure shown at :data:`DISPLAY_SCALE` of its pixel size."""
+    w, h = _png_size(png)
+    scale = DISPLAY_SCALE
+    alt = caption.split(". ")[0].rstrip(".")
+    return {
+        "id": f"fig-{stem}",
+        "stem": stem,
+        "caption": caption,
+        "alt": f"Figure: {alt}",
+        "src": "data:image/png;base64," + base64.b64encode(png.read_bytes()).decode(),
+        "width": round(w * scale),
+        "height": round(h * scale),
+        "number": number,
+    }
+
+
+# ---- tables computed from the rows --------------------------------------------------------------
 def median_ci(values, level: float = 0.9) -> tuple[float, float, float]:
     """Distribution-free interval for the median from order statistics: (low, high, coverage).
 
@@ -82,17 +175,21 @@ def summary_table(
     df: pd.DataFrame, by: list[str], metrics=("val_error", "test_error", "weight_error_max", "fit_wall_s")
 ) -> pd.DataFrame:
     """Median and seed count of the metrics per group (ok rows of the training point only), with a
-    distribution-free interval for the median test error (:func:`median_ci`)."""
-    ok = ok_rows(df, "eval" if {"eval_Ts", "eval_N"} & set(by) else "test")
+    distribution-free interval for the median test error (:func:`median_ci`) when a group has more
+    than one seed (the interval column is left out when no group has)."""
+    evaluated = "eval" if {"eval_Ts", "eval_N"} & set(by) else "test"
+    ok = ok_rows(df, evaluated)
     if ok.empty:
         return pd.DataFrame()
+    if evaluated == "eval":
+        metrics = ("eval_error",) + tuple(m for m in metrics if m != "val_error" and m != "test_error")
     g = ok.groupby(by)
     out = g[list(metrics)].median().add_prefix("median ")
     out["seeds"] = g.size()
-    if "test_error" in metrics:
+    if "test_error" in metrics and (out["seeds"] > 1).any():
         ci = g["test_error"].apply(lambda v: median_ci(v.dropna()))
-        out["test_error interval (low, high, coverage)"] = [
-            f"{lo:.3g}, {hi:.3g}, {cov:.0%}" if n > 1 else "one seed" for (lo, hi, cov), n in zip(ci, out["seeds"])
+        out[INTERVAL] = [
+            f"{lo:.3g} to {hi:.3g} ({cov:.0%})" if n > 1 else "–" for (lo, hi, cov), n in zip(ci, out["seeds"])
         ]
     return out.reset_index()
 
@@ -104,17 +201,17 @@ def status_table(frames: dict) -> pd.DataFrame:
             continue
         first = df[df["row"] == 0]
         for status, n in first["status"].value_counts().items():
-            reasons = "; ".join(sorted(set(first[first["status"] == status]["reason"].astype(str)) - {""}))[:300]
-            rows.append({"study": role, "status": status, "cells": int(n), "reasons": reasons})
+            reasons = "; ".join(sorted(set(first[first["status"] == status]["reason"].astype(str)) - {"", "nan"}))
+            rows.append({"study": role, "status": status, "cells": int(n), "reasons": reasons[:300]})
     return pd.DataFrame(rows)
 
 
-def cost_parameter_table(df: pd.DataFrame, profile: str = "theta_m1") -> pd.DataFrame:
+def cost_parameter_table(df: pd.DataFrame, profile: str = "theta_m1", styles: dict | None = None) -> pd.DataFrame:
     """Paper Table 'Cost parameters' next to the recovered weights (mean of Theta_hat over the training
     instants, median over seeds) per method, for ``profile``."""
     ok = ok_rows(df)
     ok = ok[ok["profile"] == profile] if not ok.empty else ok
-    styles = Context({"_": df}).styles
+    styles = styles or Context({"_": df}).styles
     rows = []
     for system in sorted(ok["system"].unique()):
         sysobj = plugins.get_system(system)
@@ -124,7 +221,11 @@ def cost_parameter_table(df: pd.DataFrame, profile: str = "theta_m1") -> pd.Data
             for m, gm in g.groupby("method")
         }
         for j, w in enumerate(sysobj.weight_names):
-            row = {"system": system, "weight": w, "paper": profile if w == sysobj.varying else sysobj.weights[w]}
+            row = {
+                "system": system,
+                "weight": f"{w} [{F.weight_unit(sysobj, w)}]",
+                "paper": f"{profile}(t)" if w == sysobj.varying else sysobj.weights[w],
+            }
             row.update({f"{styles[m].label} (mean over t)": v[j] for m, v in est.items()})
             rows.append(row)
     return pd.DataFrame(rows)
@@ -133,10 +234,11 @@ def cost_parameter_table(df: pd.DataFrame, profile: str = "theta_m1") -> pd.Data
 def registry_tables() -> tuple[pd.DataFrame, pd.DataFrame]:
     meths = [
         {
-            "method": name,
-            "parameters": json.dumps(cls.parameters),
-            "extension": cls.extension,
-            "doc": (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else "",
+            "method": getattr(cls, "label", None) or name,
+            "id": name,
+            "model beyond the training instants": cls.extension,
+            "parameters (defaults)": key_values(dict(cls.parameters)),
+            "summary": (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else "",
         }
         for name, cls in sorted(plugins.methods().items())
     ]
@@ -148,10 +250,10 @@ def registry_tables() -> tuple[pd.DataFrame, pd.DataFrame]:
                 "system": name,
                 "states": ", ".join(f"{a} [{u}]" for a, u in zip(s.state_names, s.state_units)),
                 "inputs": ", ".join(f"{a} [{u}]" for a, u in zip(s.input_names, s.input_units)),
-                "parameters": json.dumps(s.params),
-                "weights": json.dumps(s.weights),
-                "varying": s.varying,
-                "x0 range": f"[{list(s.x0_low)}, {list(s.x0_high)}]",
+                "parameters": key_values(s.params),
+                "true weights": key_values(s.weights),
+                "time-varying": s.varying,
+                "x0 range": f"{list(s.x0_low)} .. {list(s.x0_high)}",
             }
         )
     return pd.DataFrame(meths), pd.DataFrame(syss)
@@ -168,7 +270,7 @@ def provenance_table(frames: dict, extra: dict | None = None) -> pd.DataFrame:
             for c in [c for c in df.columns if c.startswith("prov_") and c not in PER_PROCESS]:
                 rows.setdefault(c[5:], set()).update(map(str, df[c].dropna().unique()))
     out = [{"item": k, "value": ", ".join(sorted(v))} for k, v in sorted(rows.items())]
-    out.append({"item": "report generated", "value": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")})
+    out.append({"item": "report generated", "value": _now()})
     out.append(
         {"item": "report machine", "value": f"{platform.node()} {platform.machine()} {platform.python_version()}"}
     )
@@ -177,18 +279,56 @@ def provenance_table(frames: dict, extra: dict | None = None) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-PROTOCOL = """<p>Each grid cell is (system, profile, Ts, N, D_train/D_val/D_test, noise, seed, method,
-method parameters). Demonstrations are Bellman segments: a forward problem over N + N steps with free
-terminal state from x0 ~ U(x0 range), of which the first N steps are kept; times t_i = i Ts. Seeds derive
-from the cell's data parameters, so all methods of a cell see the same demonstrations. Each method fits on
-the training demonstrations through the shared KKT structure (terminal multiplier projected out,
-lambda &ge; 0 for constraints active at the data); the validation demonstrations are used for model selection
-(TTD-IOC's beta line search); <b>test</b> demonstrations, which no selection sees, give the held-out error.
-Errors are the paper's validation error e_v (eq. (9): forward-solve the shortest-path problem with
-the estimated Theta(t) from each demonstration's endpoints, RMS of state and input deviations). Weight errors
-are max |Theta_hat - Theta| over the test instants relative to max |Theta|. The scale of Theta is fixed by
-one weight (x1 / phi1 at its true value), the paper's A(:,1) = v_alpha. Ts/N transfer rows re-evaluate the
-estimate trained at Ts = 0.1 s, N = 60 on new demonstrations at the other Ts or N.</p>"""
+def _now() -> str:
+    return _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+
+
+def verdict_counts(claims: pd.DataFrame) -> dict[str, int]:
+    """{verdict: number of claims} over :data:`VERDICTS` (zeros included)."""
+    got = Counter(claims["verdict"]) if not claims.empty else Counter()
+    return {v: int(got.get(v, 0)) for v in VERDICTS}
+
+
+def verdict_summary(claims: pd.DataFrame) -> str:
+    """One line, e.g. ``7 claims: 6 hold, 1 partly, 0 do not hold, 0 no data``."""
+    c = verdict_counts(claims)
+    return (
+        f"{sum(c.values())} claims: {c['holds']} hold, {c['partly']} partly, "
+        f"{c['does not hold']} do not hold, {c['no data']} no data"
+    )
+
+
+def _commit(frames: dict) -> str:
+    commits, dirty = set(), False
+    for df in frames.values():
+        if df is not None and not df.empty and "prov_git_commit" in df:
+            commits |= {str(c) for c in df["prov_git_commit"].dropna().unique() if str(c)}
+            if "prov_git_dirty" in df:
+                dirty |= bool(df["prov_git_dirty"].fillna(False).astype(bool).any())
+    if not commits:
+        return "unknown"
+    shown = ", ".join(sorted(c[:10] for c in commits))
+    return shown + (" (with uncommitted changes)" if dirty else "")
+
+
+def _claim_rows(table: pd.DataFrame, hrefs: dict | None = None) -> list[dict]:
+    return [
+        {
+            "claim": r["claim"],
+            "measured": r["measured"],
+            "verdict": r["verdict"],
+            "basis": r["basis"],
+            "css": r["verdict"].replace(" ", "-"),
+            "href": (hrefs or {}).get(r["id"]),
+        }
+        for _, r in table.iterrows()
+    ]
+
+
+def claims_html(table: pd.DataFrame, row_class: str = "claim", table_id: str = "claims") -> str:
+    """The claims as an HTML table (the template macro ``claims_table``)."""
+    macro = _env().get_template("macros.html.j2").module.claims_table
+    return str(macro(_claim_rows(table), table_id, row_class))
 
 
 def _figure_specs(study) -> list[str]:
@@ -201,6 +341,61 @@ def _claim_specs(study) -> list[str]:
     from iocbench.study.spec import resolve_spec
 
     return [resolve_spec(c, study.path.parent) for c in study.report.get("claims", [])]
+
+
+def _env():
+    import jinja2
+
+    return jinja2.Environment(
+        loader=jinja2.PackageLoader("iocbench.report", "templates"),
+        autoescape=jinja2.select_autoescape(["html", "j2"], default_for_string=True, default=True),
+        trim_blocks=False,
+        lstrip_blocks=False,
+        undefined=jinja2.StrictUndefined,
+    )
+
+
+def _paper_number(caption: str) -> str | None:
+    """The paper's figure number a caption cites (``paper Fig. 3``), or None."""
+    import re
+
+    m = re.search(r"paper Fig\. (\d+)", caption)
+    return m.group(1) if m else None
+
+
+def _short(caption: str, words: int = 6) -> str:
+    head = caption.split(" (")[0].split(";")[0].split(",")[0].rstrip(".")
+    parts = head.split()
+    return " ".join(parts[:words]) + (" ..." if len(parts) > words else "")
+
+
+def _study_tables(study, rows: pd.DataFrame, frames: dict, styles: dict) -> list[dict]:
+    rep = study.report
+    if rows.empty:
+        return []
+    by = [b for b in rep.get("table", []) if b in rows.columns]
+    table = summary_table(rows, by)
+    one_seed = not table.empty and int(table["seeds"].max()) == 1
+    if one_seed:
+        table = table.drop(columns="seeds")
+    note = (
+        "One seed per cell in this profile: each number is one run, with no interval; the full profile "
+        "gives several seeds and a distribution-free interval for the median."
+        if one_seed
+        else "Interval: distribution-free interval for the median test error from order statistics (coverage in brackets)."
+    )
+    out = [table_model(table, f"Results by {', '.join(COLUMN_NAMES.get(b, b) for b in by)}", styles, "Results", note)]
+    if rep["role"] == "compare" and not frames.get("compare", pd.DataFrame()).empty:
+        out.append(
+            table_model(
+                cost_parameter_table(frames["compare"], styles=styles),
+                "True weights (paper table 'Cost parameters') and the recovered weights, mean of Theta_hat over "
+                "the training instants, theta_m1",
+                styles,
+                "Cost parameters (paper Table 1) and recovered weights",
+            )
+        )
+    return out
 
 
 def build_report(
@@ -223,78 +418,95 @@ def build_report(
     studies = report_studies("quick") if studies is None else studies
     figdir = out.parent / "figures"
     ctx = Context(frames)
-    sections, all_claims = [], []
+    extra = 0  # figures beyond the paper's are numbered A1, A2, ...
+    sections, all_claims, hrefs, toc = [], [], {}, [{"id": "claims-section", "title": "The paper's claims"}]
     for study in studies:
         rep = study.report
         role = rep["role"]
+        sid = f"study-{role}"
         rows = frames.get(role, pd.DataFrame())
         sctx = Context(frames, role, ctx.styles)
-        figs = []
+        section_title = rep.get("title") or study.description
+        drawn_figs = []
         for spec in _figure_specs(study):
             entry = get_figure(spec)
             drawn = entry.fn(rows, sctx)
             for suffix, fig in drawn.items() if isinstance(drawn, dict) else [("", drawn)]:
                 stem = f"{entry.name}_{suffix}" if suffix else entry.name
-                figs.append((stem, f"{entry.caption} {suffix}".strip(), F.save(fig, figdir / stem)[1]))
-        claims = claims_mod.evaluate(_claim_specs(study), sctx)
-        all_claims += claims
-        table = summary_table(rows, [b for b in rep.get("table", []) if b in rows.columns]) if not rows.empty else None
-        sections.append((study, figs, claims, table))
+                caption = f"{entry.caption} ({suffix})" if suffix else entry.caption
+                drawn_figs.append((stem, caption, F.save(fig, figdir / stem)[1]))
+        figs = []
+        for stem, caption, png in drawn_figs:
+            paper = _paper_number(caption)
+            if paper is None:
+                extra += 1
+            figs.append(figure_model(stem, caption, png, f"Fig. {paper}" if paper else f"Figure A{extra}"))
+        sclaims = claims_mod.claims_table(claims_mod.evaluate(_claim_specs(study), sctx))
+        all_claims.append(sclaims)
+        hrefs.update({cid: f"#{sid}" for cid in sclaims["id"]})
+        sections.append(
+            {
+                "id": sid,
+                "role": role,
+                "title": section_title,
+                "study": study.name,
+                "description": study.description,
+                "claims": _claim_rows(sclaims),
+                "figures": figs,
+                "tables": _study_tables(study, rows, frames, ctx.styles),
+            }
+        )
+        toc.append(
+            {
+                "id": sid,
+                "title": section_title,
+                "children": [{"id": f["id"], "title": f"{f['number']}: {_short(f['caption'])}"} for f in figs],
+            }
+        )
     perf = perf or {}
-    perf_figs = []
-    for stem, (fig, caption) in perf.get("figures", {}).items():
-        perf_figs.append((stem, caption, F.save(fig, figdir / stem)[1]))
+    perf_figs = [
+        figure_model(stem, caption, F.save(fig, figdir / stem)[1], f"Figure A{extra + k + 1}")
+        for k, (stem, (fig, caption)) in enumerate(perf.get("figures", {}).items())
+    ]
+    import markupsafe
 
-    claims = claims_mod.claims_table(all_claims)
+    claims = pd.concat(all_claims, ignore_index=True) if all_claims else claims_mod.claims_table([])
+    counts = verdict_counts(claims)
     methods_t, systems_t = registry_tables()
-    parts = [
-        f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-        f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1>",
-        "<p>Generated by <code>iocbench report</code> from stored study results. Every number and verdict "
-        "below is computed from those results.</p>",
-        "<h2 id='claims-section'>The paper's claims, checked</h2>",
-        claims_html(claims),
+    toc += [
+        {"id": "performance", "title": "Performance"},
+        {"id": "methods", "title": "Methods"},
+        {"id": "systems", "title": "Systems"},
+        {"id": "protocol", "title": "Protocol"},
+        {"id": "provenance", "title": "Provenance", "children": [{"id": "cell-status", "title": "Cell status"}]},
     ]
-    for study, figs, sclaims, table in sections:
-        rep = study.report
-        parts.append(
-            f"<h2 id='study-{html.escape(rep['role'])}'>{html.escape(rep.get('title') or study.description)}</h2>"
+    toc = [{"children": [], **item} for item in toc]
+    n_cells = sum(int(df["key"].nunique()) for df in frames.values() if df is not None and not df.empty and "key" in df)
+    header = {
+        "profile": (extra_provenance or {}).get("profile", "-"),
+        "commit": _commit(frames),
+        "date": _now(),
+        "cells": n_cells,
+        "studies": sum(1 for df in frames.values() if df is not None and not df.empty),
+        "verdict_line": verdict_summary(claims).split(":")[0],
+        "verdicts": [{"name": v, "count": counts[v], "css": v.replace(" ", "-")} for v in VERDICTS],
+    }
+    html = (
+        _env()
+        .get_template("report.html.j2")
+        .render(
+            title=title,
+            header=header,
+            toc=toc,
+            claims=_claim_rows(claims, hrefs),
+            sections=sections,
+            performance={"html": markupsafe.Markup(perf.get("html", "")), "figures": perf_figs},
+            methods=table_model(methods_t, "Registered methods"),
+            systems=table_model(systems_t, "Registered systems"),
+            provenance=table_model(provenance_table(frames, extra_provenance), "Provenance", collapse=40),
+            status=table_model(status_table(frames), "Cells by study and status"),
         )
-        parts.append(
-            f"<p class='small'>study <code>{html.escape(study.name)}</code>: {html.escape(study.description)}</p>"
-        )
-        if sclaims:
-            parts.append(claims_html(claims_mod.claims_table(sclaims), "section-claim", f"claims-{rep['role']}"))
-        for stem, caption, png in figs:
-            parts.append(
-                f"<figure id='fig-{stem}'>{_img(png, caption)}<figcaption>{html.escape(caption)} "
-                f"<span class='small'>(figures/{stem}.svg)</span></figcaption></figure>"
-            )
-        if table is not None and not table.empty:
-            parts.append(_table(table))
-        if rep["role"] == "compare" and not frames.get("compare", pd.DataFrame()).empty:
-            parts += [
-                "<h3>Cost parameters (paper Table 1) and recovered weights</h3>",
-                _table(cost_parameter_table(frames["compare"])),
-            ]
-    parts += ["<h2>Cell status</h2>", _table(status_table(frames))]
-    if perf.get("html") or perf_figs:
-        parts += ["<h2>Performance</h2>", perf.get("html", "")]
-        for stem, caption, png in perf_figs:
-            parts.append(
-                f"<figure id='fig-{stem}'>{_img(png, caption)}<figcaption>{html.escape(caption)}</figcaption></figure>"
-            )
-    parts += [
-        "<h2>Methods</h2>",
-        _table(methods_t),
-        "<h2>Systems</h2>",
-        _table(systems_t),
-        "<h2>Protocol</h2>",
-        PROTOCOL,
-        "<h2>Provenance</h2>",
-        _table(provenance_table(frames, extra_provenance)),
-        "</body></html>",
-    ]
+    )
     out.parent.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out, "\n".join(parts))
+    write_text_atomic(out, html)
     return out

@@ -25,8 +25,10 @@ from iocbench.report.registry import Context  # noqa: E402
 
 #: one font size for every text in every figure [pt]
 FONT_SIZE = 9
-#: one panel [inches]; a figure is n panels wide plus the legend column
-PANEL_W, PANEL_H, LEGEND_W = 4.0, 3.0, 1.7
+#: one panel [inches]; a figure is one or two panels wide (more panels wrap into rows) plus the legend column
+PANEL_W, PANEL_H, LEGEND_W = 3.6, 2.8, 1.7
+#: panels per row: every figure is then one of two widths, so the report can show all at one scale
+COLUMNS = 2
 #: PNG resolution; the report shows every PNG at 96/DPI of its pixel size, so text is the same size everywhere
 DPI = 150
 
@@ -58,14 +60,19 @@ FLOOR = 1e-16
 
 
 def size(panels: int = 1, legend: bool = True) -> tuple[float, float]:
-    """Figure size [inches] of ``panels`` side-by-side panels plus, if ``legend``, the legend column."""
-    return (PANEL_W * panels + (LEGEND_W if legend else 0.0), PANEL_H)
+    """Figure size [inches] of ``panels`` panels (COLUMNS per row) plus, if ``legend``, the legend column."""
+    cols, rows = min(panels, COLUMNS), -(-panels // COLUMNS)
+    return (PANEL_W * cols + (LEGEND_W if legend else 0.0), PANEL_H * rows)
 
 
 def subplots(panels: int = 1, legend: bool = True, **kw):
-    """``plt.subplots(1, panels)`` in the shared size family; axes always a flat list."""
-    fig, axes = plt.subplots(1, panels, figsize=size(panels, legend), squeeze=False, **kw)
-    return fig, list(axes[0])
+    """The figure and its ``panels`` axes (a flat list, row by row) in the shared size family."""
+    cols, rows = min(panels, COLUMNS), -(-panels // COLUMNS)
+    fig, axes = plt.subplots(rows, cols, figsize=size(panels, legend), squeeze=False, **kw)
+    flat = list(axes.ravel())
+    for ax in flat[panels:]:  # the unused slot of an odd panel count
+        fig.delaxes(ax)
+    return fig, flat[:panels]
 
 
 def legend_outside(fig, axes, title: str | None = None) -> None:

@@ -1,0 +1,43 @@
+"""The report's HTML is rendered from templates and reads well: header with the verdict counts, a table of
+contents, method labels instead of ids, 3 significant digits, key=value parameters, no empty columns,
+long tables collapsed."""
+
+import re
+
+from report_fixtures import fabricated_frames
+
+from iocbench.report.html import build_report, fmt_number, key_values, table_model, verdict_summary
+
+
+def test_cells_are_readable():
+    assert fmt_number(0.000123456) == "0.000123" and fmt_number(3.0) == "3" and fmt_number(float("nan")) == "–"
+    assert key_values('{"E": 2, "beta": 0.015, "solver": "varpro"}') == "E=2, beta=0.015, solver=varpro"
+    import pandas as pd
+
+    t = table_model(pd.DataFrame({"method": ["ttd-ioc"] * 13, "x": [1.23456] * 13, "empty": [""] * 13}))
+    assert t["columns"] == ["method", "x"] and t["rows"][0][1]["text"] == "1.23" and t["collapsed"]
+
+
+def test_report_header_toc_and_sections(tmp_path):
+    frames = fabricated_frames(True)
+    html = build_report(frames, tmp_path / "r.html", extra_provenance={"profile": "quick"}).read_text()
+    head = html[html.index("<header") : html.index("</header>")]
+    assert "quick" in head and "abc" in head  # profile and the commit of the rows
+    assert re.search(r"\d+ holds", head) and "does not hold" in head
+    toc = re.findall(r'<nav class="toc".*?</nav>', html, re.S)[0]
+    for anchor in re.findall(r'href="#([^"]+)"', toc):
+        assert f'id="{anchor}"' in html, anchor
+    studies = html[html.index('id="study-') : html.index('id="performance"')]
+    assert "ttd-ioc</td>" not in studies and "TTD-IOC</td>" in studies  # labels, not ids, in result tables
+    assert "one seed</td>" not in html
+    assert "<details>" in html  # the long transfer table is collapsed
+    assert "<script" not in html and "http://" not in html and "https://" not in html
+    order = [html.index(f'id="{s}"') for s in ("claims-section", "study-sliding", "study-compare", "performance")]
+    assert order == sorted(order)
+
+
+def test_verdict_summary_counts_every_verdict():
+    import pandas as pd
+
+    claims = pd.DataFrame({"verdict": ["holds", "holds", "partly", "no data"]})
+    assert verdict_summary(claims) == "4 claims: 2 hold, 1 partly, 0 do not hold, 1 no data"
