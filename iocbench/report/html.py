@@ -382,7 +382,8 @@ def _study_tables(study, rows: pd.DataFrame, frames: dict, styles: dict) -> list
         "One seed per cell in this profile: each number is one run, with no interval; the full profile "
         "gives several seeds and a distribution-free interval for the median."
         if one_seed
-        else "Interval: distribution-free interval for the median test error from order statistics (coverage in brackets)."
+        else "Interval: distribution-free interval for the median test error from order statistics "
+        "(coverage in brackets)."
     )
     out = [table_model(table, f"Results by {', '.join(COLUMN_NAMES.get(b, b) for b in by)}", styles, "Results", note)]
     if rep["role"] == "compare" and not frames.get("compare", pd.DataFrame()).empty:
