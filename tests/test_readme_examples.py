@@ -93,3 +93,38 @@ def test_profile_example_is_a_profile():
     assert wave.name == "my_wave" and wave.formula == "2 + 0.5 cos(t)"
     theta = get_system("sys1").true_theta(wave, [0.0, np.pi])
     np.testing.assert_allclose(theta[:, get_system("sys1").weight_names.index("f3")], [2.5, 1.5])
+
+
+def api_example() -> str:
+    """The ```python block of the README's "Python API" section."""
+    text = README.read_text()
+    section = text[text.index("\n## Python API") :]
+    section = section[: section.index("\n## ", 4)]
+    blocks = [code for lang, code in BLOCK.findall(section) if lang == "python"]
+    assert len(blocks) == 1
+    return blocks[0]
+
+
+def test_python_api_example_runs_verbatim(tmp_path, monkeypatch, capsys):
+    import iocbench
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("IOCBENCH_RESULTS", str(tmp_path / "runs"))
+    exec(compile(api_example(), "README.md (Python API)", "exec"), {"__name__": "readme_api"})
+    out = capsys.readouterr().out
+    assert "(10, 61, 6) (10, 60, 3) (10, 60, 9)" in out
+    assert "ttd.json: error on val.npz" in out and "spioc.json: error on val.npz" in out
+    assert "0 stored rows of study tiny" in out
+    assert (tmp_path / "fit.png").stat().st_size > 10_000
+    assert iocbench.load_estimate(tmp_path / "spioc.json").name == "spioc"
+    for name in iocbench.__all__:
+        if name != "__version__":
+            assert getattr(iocbench, name).__doc__, name  # every public function documented
+
+
+def test_python_dash_m_iocbench_is_the_command():
+    import subprocess
+    import sys
+
+    res = subprocess.run([sys.executable, "-m", "iocbench", "--help"], capture_output=True, text=True, check=False)
+    assert res.returncode == 0 and "usage: iocbench" in res.stdout and "reproduce" in res.stdout
