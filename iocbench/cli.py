@@ -40,13 +40,39 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USER, f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
 
 
+USAGE_DESCRIPTION = """\
+iocbench: a reproducible benchmark for inverse optimal control (IOC): learn the time-varying cost
+weights Theta(t) of an optimal controller from its demonstrations, and compare IOC methods (TTD-IOC,
+spIOC, per-step KKT, a sliding-window Kalman filter, or your own) on the same systems and grids.
+Reproduces the figures of Rickenbach, Arcari, Zeilinger, "Time Dependent Inverse Optimal Control
+using Trigonometric Basis Functions" (L4DC 2023) and checks its claims."""
+
+USAGE_EPILOG = """\
+a first session:
+  iocbench reproduce                 # the paper's studies (quick profile, minutes) and the HTML report
+  iocbench systems                   # what can be benchmarked; also: profiles, methods, studies
+  iocbench demos --system sys1 --profile theta_m1 --count 10 --out train.npz
+  iocbench demos --system sys1 --profile theta_m1 --count 5 --seed 1 --out val.npz
+  iocbench fit --method ttd-ioc --param E=2 --system sys1 --data train.npz --val val.npz --out est.json
+  iocbench score --estimate est.json --data val.npz
+  iocbench plot --estimate est.json --data val.npz --out fit.png
+
+`iocbench COMMAND --help` explains a command with examples. From Python: `import iocbench`
+(generate_demos, fit, score, plot_fit, study_results, ...), or `python -m iocbench`."""
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="iocbench", description=__doc__.splitlines()[0])
+    parser = _Parser(
+        prog="iocbench",
+        description=USAGE_DESCRIPTION,
+        epilog=USAGE_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("--version", action="version", version=f"iocbench {iocbench.__version__}")
     parser.add_argument(
         "--debug", action="store_true", help="show tracebacks of errors (also IOCBENCH_DEBUG=1; any position)"
     )
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands", parser_class=_Parser)
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda i: i.name):
         if info.name.startswith("_"):  # helpers, not commands
             continue

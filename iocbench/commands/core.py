@@ -13,17 +13,88 @@ from pathlib import Path
 from iocbench import limits
 from iocbench.commands import _args
 
+#: per subcommand: (one-paragraph description, examples)
+HELP = {
+    "systems": (
+        (
+            "List the registered systems (files in systems/ and plugin packages): for each, its states "
+            "and inputs with units, physical parameters, true cost weights (which one varies in time), "
+            "initial-state range, input box and discretisation. Any system can also be given by path as "
+            "path/to/file.py:ClassName."
+        ),
+        [
+            "iocbench systems",
+            "iocbench systems --json > systems.json",
+        ],
+    ),
+    "profiles": (
+        (
+            "List the registered weight profiles: the true time-varying weight theta(t) [t in s] a "
+            "demonstration generator puts on a system's varying weight (paper: theta_m1..m3; the "
+            "sliding-window family nonlin0..4; constant). Any callable of t can be given by path as "
+            "path/to/file.py:function."
+        ),
+        [
+            "iocbench profiles",
+            "iocbench profiles --json",
+        ],
+    ),
+    "demos": (
+        (
+            "Generate synthetic demonstrations of an optimal controller (Bellman segments: solve N + N "
+            "steps from a random x0 with a free end and keep the first N, which are optimal for their own"
+            " endpoints) and write them to .npz (with the true weights) or .csv. Deterministic in --seed;"
+            " --noise adds Gaussian observation noise to every recorded state and input."
+        ),
+        [
+            "iocbench demos --system sys1 --profile theta_m1 --count 10 --out train.npz",
+            "iocbench demos --system sys1 --profile theta_m1 --count 5 --seed 1 --noise 0.01 --out val.npz",
+            "iocbench demos --system my_pendulum.py:DampedPendulum --param c=0.5 --count 10 --out pend.csv",
+        ],
+    ),
+    "convert": (
+        (
+            "Read a demonstration file, validate it (shapes, finite values, increasing times, names "
+            "against --system) and write it as .npz or .csv. The error names the file and the field that "
+            "is wrong. CSV has no column for the true weights, so converting .npz to .csv drops them."
+        ),
+        [
+            "iocbench convert train.npz train.csv",
+            "iocbench convert recorded.csv recorded.npz --system sys1 --Ts 0.1",
+        ],
+    ),
+}
+
+
+def _texts(name: str) -> dict:
+    """description, examples (epilog) and a formatter that keeps their line breaks, for ``add_parser``."""
+    import argparse
+    import shutil
+    import textwrap
+
+    description, examples = HELP[name]
+    width = min(shutil.get_terminal_size((100, 24)).columns, 100) - 2
+    return {
+        "description": textwrap.fill(description, width),
+        "epilog": "examples:\n" + "\n".join(f"  {line}" for line in examples),
+        "formatter_class": argparse.RawDescriptionHelpFormatter,
+    }
+
 
 def register(sub) -> None:
-    p = sub.add_parser("systems", help="list registered systems with parameters, weights and units")
+    p = sub.add_parser(
+        "systems", help="list registered systems with parameters, weights and units", **_texts("systems")
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=cmd_systems)
 
-    p = sub.add_parser("profiles", help="list registered weight profiles with their formulas")
+    p = sub.add_parser("profiles", help="list registered weight profiles with their formulas", **_texts("profiles"))
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=cmd_profiles)
 
-    p = sub.add_parser("demos", help="generate synthetic demonstrations (Bellman segments) to .npz/.csv")
+    p = sub.add_parser(
+        "demos", help="generate synthetic demonstrations (Bellman segments) to .npz/.csv", **_texts("demos")
+    )
     p.add_argument("--system", required=True, help="registered name or path/to/file.py:ClassName")
     p.add_argument("--profile", default="constant", help="registered name or path/to/file.py:function")
     _args.add_bounded(p, "--Ts", float, 0, limits.MAX_TS, True, default=0.1, help="sampling time [s] (default 0.1)")
@@ -43,7 +114,9 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, help="output file, .npz or .csv")
     p.set_defaults(func=cmd_demos)
 
-    p = sub.add_parser("convert", help="validate a demonstration file and write it as .npz or .csv")
+    p = sub.add_parser(
+        "convert", help="validate a demonstration file and write it as .npz or .csv", **_texts("convert")
+    )
     p.add_argument("input", help="input .npz or .csv")
     p.add_argument("output", help="output .npz or .csv")
     p.add_argument("--system", default=None, help="check names against this system (name or file.py:Class)")

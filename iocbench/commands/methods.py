@@ -21,13 +21,73 @@ import json
 import math
 import sys
 
+#: per subcommand: (one-paragraph description, examples)
+HELP = {
+    "methods": (
+        (
+            "List the registered IOC methods with every hyperparameter and its default, and how each "
+            "extends the estimated weights beyond the training instants. Any parameter can be set with "
+            "`iocbench fit --param` or varied as a grid axis in a study file."
+        ),
+        [
+            "iocbench methods",
+            "iocbench methods --json",
+        ],
+    ),
+    "fit": (
+        (
+            "Fit an IOC method to training demonstrations and write the estimate (JSON: the method, its "
+            "parameters, the system, Theta_hat at the training instants and the method's model, readable "
+            "by `iocbench score`, `plot`, `compare` and iocbench.load_estimate). With --val, methods that"
+            " select a hyperparameter (TTD-IOC's beta line search) use those demonstrations, and the "
+            "validation error is printed. The scale of the weights is fixed by one weight (--normalize)."
+        ),
+        [
+            "iocbench fit --method ttd-ioc --param E=2 --system sys1 --data train.npz --val val.npz --out est.json",
+            "iocbench fit --method spioc --system sys1 --data train.npz --out spioc.json",
+            "iocbench fit --method my_method.py:RidgeConstant --system sys1 --data train.npz --out r.json",
+        ],
+    ),
+    "score": (
+        (
+            "Score an estimate on demonstrations: the error on that data file (the paper's validation "
+            "error e_v, eq. (9): forward-solve the optimal-control problem with the estimated weights "
+            "from each demonstration's endpoints, RMS deviation of states and inputs, in their units) "
+            "and, when the file carries the true weights, the weight error relative to max |Theta|. Exit "
+            "status 1 if a forward solve failed."
+        ),
+        [
+            "iocbench score --estimate est.json --data val.npz",
+            "iocbench score --estimate est.json --data test.npz --json",
+            "iocbench score --estimate pend.json --data pend.npz --system my_pendulum.py:DampedPendulum",
+        ],
+    ),
+}
+
+
+def _texts(name: str) -> dict:
+    """description, examples (epilog) and a formatter that keeps their line breaks, for ``add_parser``."""
+    import argparse
+    import shutil
+    import textwrap
+
+    description, examples = HELP[name]
+    width = min(shutil.get_terminal_size((100, 24)).columns, 100) - 2
+    return {
+        "description": textwrap.fill(description, width),
+        "epilog": "examples:\n" + "\n".join(f"  {line}" for line in examples),
+        "formatter_class": argparse.RawDescriptionHelpFormatter,
+    }
+
 
 def register(sub) -> None:
-    p = sub.add_parser("methods", help="list registered IOC methods with their parameters and defaults")
+    p = sub.add_parser(
+        "methods", help="list registered IOC methods with their parameters and defaults", **_texts("methods")
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=cmd_methods)
 
-    p = sub.add_parser("fit", help="fit an IOC method on demonstrations and write the estimate (JSON)")
+    p = sub.add_parser("fit", help="fit an IOC method on demonstrations and write the estimate (JSON)", **_texts("fit"))
     p.add_argument("--method", required=True, help="registered name or path/to/file.py:ClassName")
     p.add_argument(
         "--param",
@@ -55,7 +115,9 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, help="output estimate .json")
     p.set_defaults(func=cmd_fit)
 
-    p = sub.add_parser("score", help="validation error (and weight error) of an estimate on demonstrations")
+    p = sub.add_parser(
+        "score", help="error (and weight error) of an estimate on a demonstration file", **_texts("score")
+    )
     p.add_argument("--estimate", required=True, help="estimate .json written by `iocbench fit`")
     p.add_argument("--data", required=True, help="demonstrations (.npz or .csv) to score on")
     p.add_argument(
@@ -237,6 +299,8 @@ def score(est, system, demos) -> dict:
 
 
 def cmd_score(args) -> int:
+    from pathlib import Path
+
     from iocbench.demofiles import load_demos
     from iocbench.estimate import load as load_estimate
     from iocbench.estimate import system_from_description
@@ -253,11 +317,12 @@ def cmd_score(args) -> int:
         print(f"iocbench score: {exc}", file=sys.stderr)
         return 1
     if args.json:
-        print(json.dumps({"method": est.name, "system": system.name, "demos": demos.D, **res}))
+        print(json.dumps({"method": est.name, "system": system.name, "data": args.data, "demos": demos.D, **res}))
         return 0
     print(
-        f"{est.name} on {system.name}, {demos.D} demos: validation error "
-        f"{res['validation_error']:.6g}" + (f" ({res['failed']} forward solves failed)" if res["failed"] else "")
+        f"{est.name} on {system.name}, {demos.D} demos: error on {Path(args.data).name} "
+        f"{res['validation_error']:.6g} (e_v, the paper's validation error measure, eq. (9))"
+        + (f"; {res['failed']} forward solves failed" if res["failed"] else "")
     )
     if res["weight_error"] is not None:
         w = res["weight_error"]

@@ -63,24 +63,83 @@ def staged_report(out):
                     d.rmdir()
 
 
+#: per subcommand: (one-paragraph description, examples)
+HELP = {
+    "reproduce": (
+        (
+            "Run every study of the paper reproduction for a profile (quick: minutes on 2 cores; full: "
+            "the paper's grids with several seeds), resuming from stored results, then write the "
+            "self-contained HTML report (figures inlined; opens from disk with no network) and print "
+            "where it is and how many of the paper's claims hold."
+        ),
+        [
+            "iocbench reproduce",
+            "iocbench reproduce --profile full --workers 4 --cell-timeout 900",
+            "iocbench reproduce --results /tmp/rq --out /tmp/rq/report.html",
+        ],
+    ),
+    "report": (
+        (
+            "Write the HTML report from stored results without running anything: the paper's claims with "
+            "their verdicts, every figure, result tables, performance, methods, systems, protocol and "
+            "provenance. Parts without results say 'no data'. --reference builds it from the reference "
+            "results shipped with iocbench (quick profile)."
+        ),
+        [
+            "iocbench report",
+            "iocbench report --reference --out reference.html",
+            "iocbench report --profile full --results /data/runs",
+        ],
+    ),
+    "reference": (
+        (
+            "Store the current results of the paper studies as the committed reference (compacted tables "
+            "and a checksum manifest), copy the README's figures from its report and rewrite the claims "
+            "table in the README between its markers. For maintainers, after `iocbench reproduce`."
+        ),
+        [
+            "iocbench reference --profile quick",
+            "iocbench reference --results /tmp/rq --figures '' --readme ''",
+        ],
+    ),
+}
+
+
+def _texts(name: str) -> dict:
+    """description, examples (epilog) and a formatter that keeps their line breaks, for ``add_parser``."""
+    import argparse
+    import shutil
+    import textwrap
+
+    description, examples = HELP[name]
+    width = min(shutil.get_terminal_size((100, 24)).columns, 100) - 2
+    return {
+        "description": textwrap.fill(description, width),
+        "epilog": "examples:\n" + "\n".join(f"  {line}" for line in examples),
+        "formatter_class": argparse.RawDescriptionHelpFormatter,
+    }
+
+
 def _common(p):
-    p.add_argument("--profile", default="quick", help="quick (minutes) or full (the paper's grids)")
-    p.add_argument("--out", default="reports/output/report.html", help="HTML file to write")
+    p.add_argument("--profile", default="quick", help="quick (minutes, default) or full (the paper's grids)")
+    p.add_argument("--out", default="reports/output/report.html", help="HTML file to write (default %(default)s)")
     p.add_argument("--results", default=None, help="results root (default results/runs or $IOCBENCH_RESULTS)")
 
 
 def register(sub):
-    p = sub.add_parser("reproduce", help="run every paper study (resuming) and write the HTML report")
+    p = sub.add_parser(
+        "reproduce", help="run every paper study (resuming) and write the HTML report", **_texts("reproduce")
+    )
     _common(p)
     _args.add_bounded(p, "--workers", int, 0, limits.MAX_WORKERS, default=None, help="local workers (0 = serial)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
     _args.add_bounded(
         p, "--cell-timeout", float, 0, limits.MAX_TIMEOUT, True, default=None, help="seconds before a cell is killed"
     )
-    p.add_argument("--retry-failed", action="store_true")
-    p.add_argument("--force", action="store_true")
+    p.add_argument("--retry-failed", action="store_true", help="also rerun cells stored as failed or timed out")
+    p.add_argument("--force", action="store_true", help="rerun every cell, even those with a stored result")
     p.set_defaults(func=_reproduce)
-    p = sub.add_parser("report", help="write the HTML report from stored results (runs nothing)")
+    p = sub.add_parser("report", help="write the HTML report from stored results (runs nothing)", **_texts("report"))
     _common(p)
     p.add_argument(
         "--reference",
@@ -88,8 +147,10 @@ def register(sub):
         help="build it from the committed reference results (results/reference/quick)",
     )
     p.set_defaults(func=_report)
-    p = sub.add_parser("reference", help="store the current paper results as the committed reference")
-    p.add_argument("--profile", default="quick")
+    p = sub.add_parser(
+        "reference", help="store the current paper results as the committed reference", **_texts("reference")
+    )
+    p.add_argument("--profile", default="quick", help="profile whose studies are stored (default quick)")
     p.add_argument("--results", default=None, help="results root the studies were run into")
     p.add_argument("--to", default=None, help="reference directory (default results/reference/PROFILE)")
     p.add_argument(

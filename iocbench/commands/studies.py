@@ -41,15 +41,74 @@ SHOW = [
 ]
 
 
+#: per subcommand: (one-paragraph description, examples)
+HELP = {
+    "run": (
+        (
+            "Run the cells of a study (a grid of systems, profiles, Ts, N, data sizes, noise, seeds and "
+            "method parameters) that have no stored result, in parallel worker processes or on a Dask "
+            "cluster; each finished cell is stored at once, so an interrupted run resumes where it "
+            "stopped, and several runners may share one store (each cell is computed once). Plugins the "
+            "study names by path (file.py:Class) are imported: their code runs. Exit status: 0 every cell"
+            " ok or skipped, 1 a full disk or similar, 2 bad input, 3 some cells failed or timed out "
+            "(their rows and reasons are stored), 130 interrupted (Ctrl-C; finished cells are kept)."
+        ),
+        [
+            "iocbench run tiny",
+            "iocbench run paper_compare_quick --workers 2 --cell-timeout 600",
+            "iocbench run my_study.toml --dry-run",
+        ],
+    ),
+    "results": (
+        (
+            "Print the stored results of a study, one row per cell and evaluation: parameters, status, "
+            "validation/test/transfer errors (state/input units), weight error and fit time [s]. --csv "
+            "writes every column; --compact merges the per-cell files into one table.parquet. Imports no "
+            "plugin the study names by path (file.py:Class), so none of their code runs; for such a study"
+            " stale rows cannot be told apart and every stored row is shown, unless --import-plugins. "
+            "Registered plugins (the package's own and installed entry points) are imported to expand the"
+            " grid."
+        ),
+        [
+            "iocbench results paper_compare_quick",
+            "iocbench results tiny --csv tiny.csv",
+            "iocbench results paper_E_quick --compact",
+        ],
+    ),
+    "studies": (
+        (
+            "List the studies shipped with iocbench (iocbench/studies/*.toml) with their number of cells "
+            "and a one-line description. Run one with `iocbench run NAME`; any other TOML file can be run"
+            " by path. Imports no plugin a study names by path."
+        ),
+        [
+            "iocbench studies",
+            "iocbench run tiny --dry-run",
+        ],
+    ),
+}
+
+
+def _texts(name: str) -> dict:
+    """description, examples (epilog) and a formatter that keeps their line breaks, for ``add_parser``."""
+    import argparse
+    import shutil
+    import textwrap
+
+    description, examples = HELP[name]
+    width = min(shutil.get_terminal_size((100, 24)).columns, 100) - 2
+    return {
+        "description": textwrap.fill(description, width),
+        "epilog": "examples:\n" + "\n".join(f"  {line}" for line in examples),
+        "formatter_class": argparse.RawDescriptionHelpFormatter,
+    }
+
+
 def register(sub) -> None:
     p = sub.add_parser(
         "run",
         help="run a study (resumes: only cells without a stored result)",
-        description="Run the cells of a study that have no stored result. Plugins the study names by "
-        "path (file.py:Class) are imported: their code runs. Several runners may share one store "
-        "(each cell is computed once). Exit status: 0 every cell ok or skipped, 1 a full disk or "
-        "similar, 2 bad input, 3 some cells failed or timed out (their rows and reasons are "
-        "stored), 130 interrupted (Ctrl-C; finished cells are kept).",
+        **_texts("run"),
     )
     p.add_argument("study", help="shipped study name or path/to/study.toml")
     g = p.add_mutually_exclusive_group()
@@ -90,10 +149,7 @@ def register(sub) -> None:
     p = sub.add_parser(
         "results",
         help="table of a study's stored results",
-        description="Table of a study's stored results. Imports no plugin the study names by path "
-        "(file.py:Class), so none of their code runs; for such a study stale rows cannot be told apart "
-        "and every stored row is shown, unless --import-plugins. Registered plugins (the package's own "
-        "and installed entry points) are imported to expand the grid.",
+        **_texts("results"),
     )
     p.add_argument("study", help="shipped study name or path/to/study.toml")
     p.add_argument("--csv", metavar="PATH", help="write the full table (all columns) as CSV")
@@ -108,8 +164,7 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_results)
 
     p = sub.add_parser(
-        "studies",
-        help="list the shipped studies with their grid sizes (imports no path plugin)",
+        "studies", help="list the shipped studies with their grid sizes (imports no path plugin)", **_texts("studies")
     )
     p.set_defaults(func=cmd_studies)
 
