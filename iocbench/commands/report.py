@@ -178,19 +178,39 @@ def _reproduce(args) -> int:
         args.profile, args.workers, args.scheduler, args.cell_timeout, args.retry_failed, args.force, args.results
     )
     extra = {"reproduction wall time [s] (this invocation, incl. resumed cells)": f"{time.perf_counter() - t0:.0f}"}
+    summary = {}
     with staged_report(args.out) as staged:
-        build(args.profile, staged, args.results, extra)
-    print(f"report: {args.out}", file=sys.stderr)
+        build(args.profile, staged, args.results, extra, summary=summary, progress=sys.stderr)
+    _where(args.out, summary)
     return failed_exit_code(*runs.values())
 
 
+def _where(path, summary: dict) -> None:
+    """The end-of-run message: where the report is (absolute path and file:// URL) and the verdicts."""
+    from pathlib import Path
+
+    path = Path(path).resolve()
+    print(f"report: {path}\nopen it: {path.as_uri()}", file=sys.stderr)
+    if summary.get("line"):
+        print(f"paper claims: {summary['line']}", file=sys.stderr)
+
+
 def _report(args) -> int:
+    from pathlib import Path
+
     from iocbench.report.reproduce import REFERENCE_ROOT, build
 
     _check_out(args.out)
+    summary = {}
     if args.reference:
+        root = Path(args.results) if args.results else REFERENCE_ROOT
+        if not (root / "MANIFEST.sha256").is_file():
+            raise FileNotFoundError(
+                f"no reference results at {root} (neither a checkout's results/reference/quick nor an "
+                "installed copy); pass --results DIR"
+            )
         with staged_report(args.out) as staged:
-            build("quick", staged, args.results or REFERENCE_ROOT, reference=True)
+            build("quick", staged, root, reference=True, summary=summary, progress=sys.stderr)
     else:
         from iocbench.report.reproduce import load_frames
 
@@ -204,8 +224,8 @@ def _report(args) -> int:
                 file=sys.stderr,
             )
         with staged_report(args.out) as staged:
-            build(args.profile, staged, args.results)
-    print(f"report: {args.out}", file=sys.stderr)
+            build(args.profile, staged, args.results, summary=summary, progress=sys.stderr)
+    _where(args.out, summary)
     return 0
 
 

@@ -406,12 +406,14 @@ def build_report(
     extra_provenance: dict | None = None,
     title: str = "iocbench: reproduction of TTD-IOC (L4DC 2023)",
     studies: list | None = None,
+    summary: dict | None = None,
 ) -> Path:
     """Write the report to ``out`` (an .html path); figures go to ``out.parent / 'figures'``.
 
     ``frames``: {role: result rows}; ``studies``: the studies whose ``[report]`` tables lay out the
     sections (default: the quick reproduction's). Each section draws its figures, decides its claims
-    and shows its result table, all by name from the study file.
+    and shows its result table, all by name from the study file. ``summary``: a dict to fill with
+    {"verdicts": {verdict: count}, "line": one-line summary}.
     """
     from iocbench.report.studies import report_studies
 
@@ -473,6 +475,8 @@ def build_report(
 
     claims = pd.concat(all_claims, ignore_index=True) if all_claims else claims_mod.claims_table([])
     counts = verdict_counts(claims)
+    if summary is not None:
+        summary.update({"verdicts": counts, "line": verdict_summary(claims)})
     methods_t, systems_t = registry_tables()
     toc += [
         {"id": "performance", "title": "Performance"},

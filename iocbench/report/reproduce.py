@@ -47,26 +47,53 @@ def run_all(
     return out
 
 
-def build(profile: str = "quick", out=DEFAULT_OUT, root=None, extra_provenance=None, reference: bool = False) -> Path:
-    """Build the report from stored results (nothing is run); see :func:`load_frames` for ``reference``."""
+def build(
+    profile: str = "quick",
+    out=DEFAULT_OUT,
+    root=None,
+    extra_provenance=None,
+    reference: bool = False,
+    summary: dict | None = None,
+    progress=None,
+) -> Path:
+    """Build the report from stored results (nothing is run); see :func:`load_frames` for ``reference``.
+
+    ``summary``: a dict filled with the verdict counts (see :func:`iocbench.report.html.build_report`);
+    ``progress``: a stream (e.g. sys.stderr) told when the build starts and ends, or None."""
     from iocbench.report.html import build_report
     from iocbench.report.performance import performance_section
 
+    t0 = time.perf_counter()
+    if progress is not None:
+        print("building the report (figures, claims, tables) ...", file=progress, flush=True)
     studies = report_studies(profile)
     frames = load_frames(profile, root, reference)
     perf = performance_section(frames)
     extra = {"profile": profile, **(extra_provenance or {})}
-    return build_report(frames, Path(out), perf=perf, extra_provenance=extra, studies=studies)
+    path = build_report(frames, Path(out), perf=perf, extra_provenance=extra, studies=studies, summary=summary)
+    if progress is not None:
+        print(f"report built in {time.perf_counter() - t0:.0f} s", file=progress, flush=True)
+    return path
 
 
-def reproduce_runs(profile: str = "quick", out=DEFAULT_OUT, root=None, **run) -> tuple[Path, dict]:
+def reproduce_runs(
+    profile: str = "quick", out=DEFAULT_OUT, root=None, summary: dict | None = None, **run
+) -> tuple[Path, dict]:
     """Run every study of ``profile`` (resuming; ``run``: the keyword arguments of :func:`run_all`),
-    then write the report; returns (report path, {role: run summary})."""
+    then write the report; returns (report path, {role: run summary}). ``summary``: filled with the
+    report's verdict counts."""
+    import sys
+
     t0 = time.perf_counter()
     runs = run_all(profile, root=root, **run)
     wall = time.perf_counter() - t0
     path = build(
-        profile, out, root, {"reproduction wall time [s] (this invocation, incl. resumed cells)": f"{wall:.0f}"}
+        profile,
+        out,
+        root,
+        {"reproduction wall time [s] (this invocation, incl. resumed cells)": f"{wall:.0f}"},
+        summary=summary,
+        progress=sys.stderr if run.get("progress", True) else None,
     )
     return path, runs
 

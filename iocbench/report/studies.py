@@ -13,8 +13,18 @@ from iocbench.study import load_study, study_results
 from iocbench.study.spec import shipped
 
 PROFILES = ("quick", "full")
+
+
+def _reference_root() -> Path:
+    """results/reference/quick of the checkout, else the copy an installed package carries (setup.py ships
+    results/reference/ as iocbench/reference/)."""
+    checkout = Path(__file__).resolve().parents[2] / "results" / "reference" / "quick"
+    installed = Path(__file__).resolve().parents[1] / "reference" / "quick"
+    return checkout if checkout.is_dir() or not installed.is_dir() else installed
+
+
 #: committed reference results of the quick profile (compacted study tables + MANIFEST.sha256)
-REFERENCE_ROOT = Path(__file__).resolve().parents[2] / "results" / "reference" / "quick"
+REFERENCE_ROOT = _reference_root()
 
 
 def report_studies(profile: str) -> list:
