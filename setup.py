@@ -9,7 +9,8 @@ here, so adding a plugin package never edits a list. ``results/reference/`` inst
 from setuptools import find_packages, setup
 
 MAPPED = {"iocbench.methods": "methods", "iocbench.systems": "systems"}
-#: the committed reference results ship as package data, so `iocbench report --reference` works installed
+#: the committed reference results ship as package data (their files: pyproject's package-data), so
+#: `iocbench report --reference` works installed
 REFERENCE = {"iocbench.reference": "results/reference"}
 
 packages = [p for p in find_packages(include=["iocbench", "iocbench.*"])]
@@ -19,5 +20,4 @@ for name, folder in MAPPED.items():
 setup(
     packages=sorted(set(packages) | set(REFERENCE)),
     package_dir={"iocbench": "iocbench", **MAPPED, **REFERENCE},
-    package_data={"iocbench.reference": ["*/MANIFEST.sha256", "*/*/table.parquet"]},
 )
