@@ -141,6 +141,7 @@ def fig_param_effect(df, ctx, param: str, what: str) -> plt.Figure:
     if df.empty or col not in df:
         return empty(f"varying {param}")
     fig, (ax,) = subplots(1)
+    ax.set_yscale("log")
     varied = [m for m in ordered(ctx.styles, df["method"]) if df[df["method"] == m][col].nunique() > 1]
     for k, method in enumerate(varied):
         g, st, tr = df[df["method"] == method], ctx.style(method), dodge(ax, k, len(varied))
@@ -157,7 +158,6 @@ def fig_param_effect(df, ctx, param: str, what: str) -> plt.Figure:
         st = ctx.style(method)
         refs.append(positive(df[df["method"] == method]["test_error"].median()))
         ax.axhline(refs[-1], color=st.color, ls="--", label=f"{st.label} (median, no {param})")
-    ax.set_yscale("log")
     log_limits(ax, np.r_[df["test_error"].to_numpy(float), refs], pad=1.0)  # reference lines inside, not on the edge
     ax.set_xlabel(what)
     ax.set_ylabel(TEST_ERR)
