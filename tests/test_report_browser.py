@@ -64,8 +64,10 @@ def inspect_in_browser(path: Path, shots: Path, name: str) -> dict:
         shots.mkdir(parents=True, exist_ok=True)
         page.screenshot(path=str(shots / f"{name}-first-screen.png"))
         page.screenshot(path=str(shots / f"{name}.png"), full_page=True)
-        page.locator("#study-noise, #study-compare").first.scroll_into_view_if_needed()
-        page.evaluate("document.querySelector('figure').scrollIntoView()")
+        # one figure section as a reader sees it: the noise study (beyond the paper), else the first study
+        page.evaluate(
+            "(document.getElementById('study-noise') || document.querySelector('section h2')).scrollIntoView()"
+        )
         page.screenshot(path=str(shots / f"{name}-figure.png"))
         browser.close()
     return {**got, "errors": errors, "failed": failed, "outside": outside}
