@@ -92,13 +92,14 @@ def _compare(df, ctx, metric) -> plt.Figure:
                     continue
                 x = i + (k - (len(methods) - 1) / 2) * width
                 ax.scatter(np.full(len(vals), x), positive(vals), s=14, alpha=0.6, color=st.color, marker=st.marker,
-                           linewidths=0, label=st.label if i == 0 else None)  # fmt: skip
+                           linewidths=0)  # fmt: skip
                 ax.plot(
                     [x - width / 2.5, x + width / 2.5],
                     positive([vals.median()] * 2),
                     "-",
                     color=st.color,
                     lw=2.5,
+                    label=st.label if i == 0 else None,
                 )
         ax.set_xticks(range(len(profiles)), profiles)
         ax.set_xlim(-0.5, len(profiles) - 0.5)
@@ -110,7 +111,11 @@ def _compare(df, ctx, metric) -> plt.Figure:
             ax.axvline(i - 0.5, color="0.85", lw=0.8)
     log_limits(axes[0], df[metric])
     axes[0].set_ylabel(TEST_ERR if metric == "test_error" else ERR)
-    legend_outside(fig, axes, title="method (bar: median)")
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=ctx.style(m).color, marker=ctx.style(m).marker, lw=2.5) for m in methods]
+    fig.legend(handles, [ctx.style(m).label for m in methods], loc="outside right upper",
+               title="method (dots: seeds,\nbar: median)")  # fmt: skip
     return fig
 
 
