@@ -66,7 +66,8 @@ def inspect_in_browser(path: Path, shots: Path, name: str) -> dict:
         page.screenshot(path=str(shots / f"{name}.png"), full_page=True)
         # one figure section as a reader sees it: the noise study (beyond the paper), else the first study
         page.evaluate(
-            "(document.getElementById('study-noise') || document.querySelector('section h2')).scrollIntoView()"
+            "(document.getElementById('study-noise') || document.querySelector('section h2'))"
+            ".scrollIntoView({behavior: 'instant'})"
         )
         page.screenshot(path=str(shots / f"{name}-figure.png"))
         browser.close()
