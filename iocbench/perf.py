@@ -19,9 +19,11 @@ samples), peakmem bytes, track_* in the unit the benchmark declares.
 from __future__ import annotations
 
 import ast
+import fnmatch
 import itertools
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -213,31 +215,74 @@ def scaling_table(df: pd.DataFrame, benchmark: str, size=("N", "D"), by=("system
     return pd.DataFrame(out)
 
 
+def comparisons(df: pd.DataFrame, param: str = "solver") -> list[dict]:
+    """The benchmarks that compare values of ``param``, read from the results (nothing hard-coded).
+
+    A time_* benchmark declares a comparison by having a parameter named ``param``; its first
+    declared value (asv keeps the declaration order) is the reference and the others are compared
+    with it. ``accuracy`` is the track_validation_error benchmark of the same module over the same
+    parameter, if any. Returns [{"benchmark", "param", "reference", "others", "accuracy"}], sorted.
+    """
+    out = []
+    if df.empty or param not in df.columns:
+        return out
+    timed = df[(df["type"] == "time") & df[param].notna()]
+    for name in sorted(timed["benchmark"].unique()):
+        values = list(pd.unique(timed.loc[timed["benchmark"] == name, param]))
+        if len(values) < 2:
+            continue
+        module = name.split(".")[0]
+        acc = df[
+            (df["type"] == "track")
+            & df[param].notna()
+            & df["benchmark"].str.startswith(module + ".")
+            & df["benchmark"].str.endswith(".track_validation_error")
+        ]
+        out.append(
+            {
+                "benchmark": name,
+                "param": param,
+                "reference": values[0],
+                "others": values[1:],
+                "accuracy": acc["benchmark"].iloc[0] if not acc.empty else None,
+            }
+        )
+    return out
+
+
 def speedup_table(
     df: pd.DataFrame,
-    benchmark: str = "bench_ttd.TTDSolvers.time_fit",
+    benchmark: str,
     param: str = "solver",
-    fast: str = "varpro",
-    slow=("ipopt", "ipopt-multipliers"),
-    accuracy: str | None = "bench_ttd.TTDAcceptance.track_validation_error",
+    fast=None,
+    slow=None,
+    accuracy: str | None = "auto",
 ) -> pd.DataFrame:
     """Speed-up of ``fast`` over each ``slow`` value of ``param`` from measured timings.
 
     One row per run (machine, env, commit), combination of the benchmark's other parameters and
     slow value with a successful result for both: ``fast``, ``slow`` (the values of ``param``),
     ``t_fast``, ``t_slow`` (the benchmark's unit, seconds for time_*) and ``speedup`` = t_slow / t_fast.
-    With ``accuracy`` (a track_* benchmark over the same ``param``, e.g. the validation error)
-    also ``err_fast``, ``err_slow`` and ``error_ratio`` = err_fast / err_slow (the issue's
-    "no worse than 1.05x" criterion), NaN where the accuracy run is missing. ``slow`` is one value
-    or a sequence; values without any successful result are left out, and ValueError is raised
-    (naming them) if none has one.
+    ``fast`` defaults to the first declared value of ``param`` and ``slow`` to the others
+    (:func:`comparisons`). With ``accuracy`` (a track_* benchmark over the same ``param``, e.g. the
+    validation error; "auto" = the one :func:`comparisons` finds) also ``err_fast``, ``err_slow``
+    and ``error_ratio`` = err_fast / err_slow, NaN where the accuracy run is missing. ``slow`` is
+    one value or a sequence; values without any successful result are left out, and ValueError is
+    raised (naming them) if none has one.
     """
-    slow = [slow] if isinstance(slow, str) else list(slow)
     sel = df[(df["benchmark"] == benchmark) & (df["status"] == "ok")]
     if sel.empty:
         raise ValueError(f"no successful results for benchmark {benchmark!r}")
     if param not in sel.columns:
         raise ValueError(f"benchmark {benchmark!r} has no parameter {param!r}")
+    declared = next((c for c in comparisons(df, param) if c["benchmark"] == benchmark), None)
+    if fast is None or slow is None or accuracy == "auto":
+        if declared is None:
+            raise ValueError(f"benchmark {benchmark!r} compares fewer than two values of {param!r}")
+        fast = declared["reference"] if fast is None else fast
+        slow = declared["others"] if slow is None else slow
+        accuracy = declared["accuracy"] if accuracy == "auto" else accuracy
+    slow = [slow] if isinstance(slow, str) else [v for v in slow if v != fast]
     others = sorted({k for p in sel["params"] for k in p} - {param})
     keys = ["machine", "env", "commit"] + others
 
@@ -274,6 +319,7 @@ def speedup_table(
             rows.append(
                 {
                     **{k: r[k] for k in keys},
+                    "benchmark": benchmark,
                     "fast": fast,
                     "slow": v,
                     "t_fast": r["t_fast"],
@@ -298,30 +344,196 @@ def _lookup(series, run) -> float:
     return float(series[mask].iloc[0]) if mask.any() else np.nan
 
 
-SCALING_BENCHMARKS = {
-    "KKT assembly": "bench_kkt.KKTAssembly.time_build_kkt",
-    "TTD inner solve": "bench_ttd.TTDInnerSolve.time_inner_solve",
-}
-"""The benchmarks whose cost against N*D the issue asks for (slope target <= 1.2)."""
+def scaling_benchmarks(df: pd.DataFrame, size=("N", "D")) -> dict[str, list[str]]:
+    """{benchmark: its other parameter names} for every time_* benchmark with all ``size``
+    parameters, read from the results: the benchmarks whose cost against N*D is fitted."""
+    out = {}
+    if df.empty or any(c not in df.columns for c in size):
+        return out
+    timed = df[(df["type"] == "time")]
+    for name in sorted(timed["benchmark"].unique()):
+        rows = timed[timed["benchmark"] == name]
+        if rows[list(size)].notna().all(axis=None):
+            out[name] = sorted({k for p in rows["params"] for k in p} - set(size))
+    return out
 
 
 def summary(df: pd.DataFrame) -> dict[str, pd.DataFrame]:
     """The headline tables of the latest run: ``status`` (counts per status and benchmark type),
-    ``speedup`` (:func:`speedup_table`) and ``scaling`` (:func:`scaling_table` of
-    :data:`SCALING_BENCHMARKS`, one row per benchmark and system). Tables whose benchmarks have no
-    successful result are omitted."""
+    ``speedup`` (:func:`speedup_table` of every :func:`comparisons` benchmark), ``scaling``
+    (:func:`scaling_table` of every :func:`scaling_benchmarks` benchmark, grouped by its other
+    parameters) and ``ratios`` (:func:`ratio_table`). Tables without a successful result are omitted."""
     run = latest(df)
     out = {"status": run.groupby(["type", "status"]).size().unstack(fill_value=0)}
-    try:
-        out["speedup"] = speedup_table(run)
-    except ValueError:
-        pass
-    parts = []
-    for label, name in SCALING_BENCHMARKS.items():
+    speed = []
+    for comp in comparisons(run):
         try:
-            parts.append(scaling_table(run, name).assign(benchmark=label))
+            speed.append(speedup_table(run, comp["benchmark"], comp["param"]))
+        except ValueError:
+            continue
+    if speed:
+        out["speedup"] = pd.concat(speed, ignore_index=True)
+    parts = []
+    for name, by in scaling_benchmarks(run).items():
+        try:
+            parts.append(scaling_table(run, name, by=by).assign(benchmark=name))
         except ValueError:
             continue
     if parts:
         out["scaling"] = pd.concat(parts, ignore_index=True)
+    ratios = ratio_table(run)
+    if not ratios.empty:
+        out["ratios"] = ratios
+    return out
+
+
+KEY_BENCHMARKS = (
+    {"label": "TTD-IOC fit, varpro", "benchmark": "bench_ttd.TTDSolvers.time_fit", "params": {"solver": "varpro"}},
+    {
+        "label": "TTD-IOC fit, paper-verbatim Ipopt",
+        "benchmark": "bench_ttd.TTDSolvers.time_fit",
+        "params": {"solver": "ipopt-multipliers"},
+    },
+    {
+        "label": "KKT build (sys1, N=120, D=20)",
+        "benchmark": "bench_kkt.KKTAssembly.time_build_kkt",
+        "params": {"system": "sys1", "N": 120, "D": 20},
+    },
+    {
+        "label": "per-step KKT fit (sys1, N=60, D=10)",
+        "benchmark": "bench_fit.FitMethods.time_fit",
+        "params": {"method": "per-step-kkt", "system": "sys1", "N": 60, "D": 10},
+    },
+    {"label": "bilevel fit", "benchmark": "*bilevel*.time_*", "params": {}},
+    {
+        "label": "bilevel fit",
+        "benchmark": "bench_fit.FitMethods.time_fit",
+        "params": {"method": "bilevel", "system": "sys1", "N": 60, "D": 10},
+    },
+)
+"""The timings whose history the report draws and ``nox -s bench-compare`` checks, as data.
+
+Each entry: ``label``, ``benchmark`` (an asv name or fnmatch pattern of time_* benchmarks) and
+``params`` (values the row must have; when given, all of the benchmark's parameters in declared
+order, so :func:`key_bench_regex` can select exactly that case). Entries sharing a label are
+alternatives, the first with results wins; labels without results are left out."""
+
+
+def _param_text(params: dict) -> str:
+    return ", ".join(f"{k}={v}" for k, v in params.items())
+
+
+def key_rows(df: pd.DataFrame, table=KEY_BENCHMARKS) -> pd.DataFrame:
+    """Rows of ``df`` belonging to the key benchmarks, with a ``label`` column.
+
+    Per label the first entry with at least one successful time_* row is used, and within it one
+    benchmark case (benchmark, params): the one with the most successful rows (then by name), so the
+    history of a label follows a single case."""
+    parts, done = [], set()
+    if df.empty:
+        return df.assign(label=pd.Series(dtype=object))
+    timed = df[df["type"] == "time"]
+    for entry in table:
+        if entry["label"] in done:
+            continue
+        want = entry.get("params", {})
+        mask = timed["benchmark"].map(lambda n, pat=entry["benchmark"]: fnmatch.fnmatchcase(n, pat))
+        mask &= timed["params"].map(lambda p, w=want: all(p.get(k) == v for k, v in w.items()))
+        rows = timed[mask]
+        if not (rows["status"] == "ok").any():
+            continue
+        case = rows["benchmark"] + " | " + rows["params"].map(_param_text)
+        ok = case[rows["status"] == "ok"].value_counts()
+        best = sorted(ok.index, key=lambda c: (-ok[c], c))[0]
+        parts.append(rows[case == best].assign(label=entry["label"]))
+        done.add(entry["label"])
+    if not parts:
+        return df.iloc[0:0].assign(label=pd.Series(dtype=object))
+    return pd.concat(parts, ignore_index=True)
+
+
+def history(df: pd.DataFrame, table=KEY_BENCHMARKS) -> pd.DataFrame:
+    """The key benchmarks over every commit in the results, oldest commit first.
+
+    One row per (label, machine, commit): the result whose benchmark started last (any asv
+    environment). Columns: label, benchmark, params, machine, env, commit, date, value (seconds,
+    NaN unless ok), status, q25, q75."""
+    rows = key_rows(df, table)
+    cols = ["label", "benchmark", "params", "machine", "env", "commit", "date", "value", "status", "q25", "q75"]
+    if rows.empty:
+        return pd.DataFrame(columns=cols)
+    rows = rows.sort_values("started_at").groupby(["label", "machine", "commit"], as_index=False).tail(1)
+    return rows.sort_values(["date", "commit", "label"])[cols].reset_index(drop=True)
+
+
+def ratio_table(df: pd.DataFrame) -> pd.DataFrame:
+    """The latest run's track_* benchmarks in unit "ratio" (e.g. default/one-thread fit time,
+    cold CLI / bare import): benchmark, params, value, status, commit, machine."""
+    run = latest(df)
+    if run.empty:
+        return pd.DataFrame()
+    sel = run[(run["type"] == "track") & (run["unit"] == "ratio")]
+    return sel[["benchmark", "params", "value", "status", "commit", "machine"]].reset_index(drop=True)
+
+
+def _matches(commit, name: str) -> bool:
+    return isinstance(commit, str) and commit.startswith(name)
+
+
+def compare_commits(
+    df: pd.DataFrame, base: str, head: str, factor: float = 1.5, since=None, types=("time",)
+) -> pd.DataFrame:
+    """Benchmark-by-benchmark comparison of two commits, for a regression check.
+
+    ``base``/``head``: full commit hashes or prefixes. ``since``: a UTC Timestamp (or anything
+    pandas.Timestamp takes); only results whose benchmark started at or after it count, i.e. the
+    same run. ``types``: asv benchmark types compared (time_* by default; track_* values such as
+    errors are not timings). One row per (machine, env, benchmark, params) with: base, head (the
+    values, unit of the benchmark), base_status, head_status, ratio = head / base and verdict:
+    "slower" (ratio > factor), "faster" (ratio < 1 / factor), "same", "broken" (ok in base,
+    failed in head), or "n/a" (skipped, missing or failed in base)."""
+    sel = df[df["type"].isin(types)]
+    if since is not None:
+        sel = sel[sel["started_at"] >= pd.Timestamp(since)]
+    sel = sel.assign(case=sel["params"].map(_param_text))
+    keys = ["machine", "env", "benchmark", "case"]
+
+    def side(name):
+        part = sel[sel["commit"].map(lambda c: _matches(c, name))]
+        return part.sort_values("started_at").groupby(keys).tail(1).set_index(keys)[["value", "status"]]
+
+    b, h = side(base), side(head)
+    both = b.join(h, how="outer", lsuffix="_base", rsuffix="_head")
+    out = pd.DataFrame(
+        {
+            "base": both["value_base"],
+            "head": both["value_head"],
+            "base_status": both["status_base"].fillna("missing"),
+            "head_status": both["status_head"].fillna("missing"),
+        }
+    )
+    out["ratio"] = out["head"] / out["base"]
+    ok = (out["base_status"] == "ok") & (out["head_status"] == "ok")
+    verdict = np.where(out["ratio"] > factor, "slower", np.where(out["ratio"] < 1.0 / factor, "faster", "same"))
+    out["verdict"] = np.where(ok, verdict, "n/a")
+    out.loc[(out["base_status"] == "ok") & (out["head_status"] == "failed"), "verdict"] = "broken"
+    return out.reset_index().rename(columns={"case": "params"})
+
+
+def regressions(table: pd.DataFrame) -> pd.DataFrame:
+    """Rows of :func:`compare_commits` that fail the check: "slower" or "broken"."""
+    return table[table["verdict"].isin(["slower", "broken"])]
+
+
+def key_bench_regex(table=KEY_BENCHMARKS) -> list[str]:
+    """``asv run --bench`` regular expressions selecting exactly the key benchmark cases: asv
+    matches ``name(param, ...)`` with the parameters as repr() strings in declared order."""
+    out = []
+    for entry in table:
+        name = entry["benchmark"]
+        plain = re.escape(name) if not any(ch in name for ch in "*?[") else fnmatch.translate(name).removesuffix(r"\Z")
+        params = entry.get("params", {})
+        if params:
+            plain += re.escape("(" + ", ".join(repr(v) for v in params.values()) + ")")
+        out.append("^" + plain + ("$" if params else ""))
     return out

@@ -101,7 +101,7 @@ def test_missing_or_empty_results_directory_is_a_clear_error(tmp_path):
 
 
 def test_speedup_table_is_the_ratio_of_measured_timings(df):
-    table = perf.speedup_table(df)
+    table = perf.speedup_table(df, TTD_FIT)
     commit = perf.latest(df[df["benchmark"] == TTD_FIT])["commit"].iloc[0]
     last = table[table["commit"] == commit].set_index("slow")
     assert sorted(last.index) == ["ipopt", "ipopt-multipliers"] and set(last["fast"]) == {"varpro"}
@@ -189,4 +189,4 @@ def test_summary_and_cli_print_the_headline_tables(capsys):
     assert {"status", "speedup", "scaling"} <= set(tables)
     assert main(["perf", "--results", str(FIXTURE)]) == 0
     out = capsys.readouterr().out
-    assert "== speedup" in out and "KKT assembly" in out
+    assert "== speedup" in out and KKT in out and "ipopt-multipliers" in out

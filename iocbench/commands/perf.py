@@ -1,13 +1,37 @@
-"""``iocbench perf``: print the headline performance tables from asv's JSON results (iocbench.perf)."""
+"""``iocbench perf``: print the headline performance tables from asv's JSON results (iocbench.perf),
+the key benchmarks' history, or a regression check between two commits."""
 
 from __future__ import annotations
 
+import subprocess
+
+EXIT_REGRESSION, EXIT_NO_RESULTS = 1, 2
+
 
 def register(sub) -> None:
-    p = sub.add_parser("perf", help="summarise asv results: failures, TTD speed-up, scaling slopes")
+    p = sub.add_parser("perf", help="summarise asv results: failures, speed-ups, scaling slopes, history, regressions")
     p.add_argument("--results", default=".asv/results", help="asv results directory (default .asv/results)")
     p.add_argument("--strict", action="store_true", help="exit 1 if a benchmark of the latest run failed")
+    p.add_argument("--history", action="store_true", help="print the key benchmarks over every stored commit")
+    p.add_argument(
+        "--compare",
+        nargs=2,
+        metavar=("BASE", "HEAD"),
+        help="compare the time_* results of two commits (git names or hashes); exit 1 if one got slower "
+        "by more than --factor or broke, 2 if either commit has no results",
+    )
+    p.add_argument("--factor", type=float, default=1.5, help="slowdown factor counted as a regression (default 1.5)")
+    p.add_argument(
+        "--since", type=float, default=None, help="with --compare: only results started at or after this Unix time [s]"
+    )
+    p.add_argument("--key-bench-regex", action="store_true", help="print asv --bench regexes of the key benchmarks")
     p.set_defaults(func=cmd_perf)
+
+
+def _commit(name: str) -> str:
+    """Full hash of a git name (HEAD~1, a branch, a hash); the name itself outside a repository."""
+    proc = subprocess.run(["git", "rev-parse", "--verify", f"{name}^{{commit}}"], capture_output=True, text=True)
+    return proc.stdout.strip() if proc.returncode == 0 else name
 
 
 def cmd_perf(args) -> int:
@@ -15,10 +39,19 @@ def cmd_perf(args) -> int:
 
     from iocbench import perf
 
+    if args.key_bench_regex:
+        print("\n".join(perf.key_bench_regex()))
+        return 0
     df = perf.load_results(args.results)
-    tables = perf.summary(df)
-    with pd.option_context("display.width", 160, "display.max_columns", 20, "display.precision", 4):
-        for name, table in tables.items():
+    with pd.option_context("display.width", 200, "display.max_columns", 20, "display.precision", 4):
+        if args.compare:
+            return _compare(perf, df, args)
+        if args.history:
+            hist = perf.history(df)
+            hist["commit"] = hist["commit"].str[:8]
+            print(hist.pivot_table(index="commit", columns="label", values="value", aggfunc="first", sort=False))
+            return 0
+        for name, table in perf.summary(df).items():
             print(f"== {name}")
             print(table.to_string())
             print()
@@ -26,3 +59,23 @@ def cmd_perf(args) -> int:
     for name in sorted(set(failed["benchmark"])):
         print(f"failed: {name}")
     return 1 if args.strict and not failed.empty else 0
+
+
+def _compare(perf, df, args) -> int:
+    import pandas as pd
+
+    base, head = (_commit(n) for n in args.compare)
+    since = None if args.since is None else pd.Timestamp(args.since, unit="s", tz="UTC")
+    table = perf.compare_commits(df, base, head, factor=args.factor, since=since)
+    print(f"== time_* benchmarks, head {head[:8]} / base {base[:8]} (regression: ratio > {args.factor:g} or broken)")
+    if not table.empty:
+        print(table.sort_values("ratio", ascending=False).to_string(index=False))
+    missing = [n for n, c in (("base", base), ("head", head)) if (table[f"{n}_status"] == "missing").all()]
+    if table.empty or missing:
+        print(f"no results of the {' and '.join(missing) or 'two'} commit(s) in {args.results}: nothing compared")
+        return EXIT_NO_RESULTS
+    bad = perf.regressions(table)
+    for _, r in bad.iterrows():
+        print(f"REGRESSION {r['verdict']}: {r['benchmark']}({r['params']}) {r['base']:.4g} -> {r['head']:.4g}")
+    print(f"{len(bad)} regression(s) among {int((table['verdict'] != 'n/a').sum())} compared results")
+    return EXIT_REGRESSION if not bad.empty else 0
