@@ -1,4 +1,4 @@
-"""asv benchmark suite of iocbench (issue 6); run with ``nox -s bench`` or see asv.conf.json.
+"""asv benchmark suite of iocbench; run with ``nox -s bench`` (or see asv.conf.json).
 
 Shared helpers only (no benchmarks here). Every benchmark generates its data in ``setup`` or
 ``setup_cache`` (never timed) with :func:`demos`, and skips by raising ``NotImplementedError`` when a
@@ -128,7 +128,7 @@ def fit_or_skip(method, problem):
 
 
 def accuracy(method, problem, test) -> dict:
-    """Scores of a fitted method: held-out validation error (paper eq. validationerror) on ``test``
+    """Scores of a fitted method: held-out validation error (the paper's e_v) on ``test``
     and the max relative weight error at the training instants (metrics.weight_error)."""
     from iocbench.metrics import validation_error, weight_error
 

@@ -1,8 +1,8 @@
-"""Fitting every method (issue 3) on sys1 and sys2, theta_m1, noise-free, Ts = 0.1 s.
+"""Fitting every method on sys1 and sys2, theta_m1, noise-free, Ts = 0.1 s.
 
 ``FitMethods``: fit time and peak memory over N and D with each method's default parameters (the
 KKT structure is built in setup, and one untimed fit warms any cached solver).
-``MethodAccuracy``: validation error (paper eq. validationerror, on 5 held-out test demos) and the
+``MethodAccuracy``: validation error (the paper's e_v, on 5 held-out test demos) and the
 max relative weight error at the training instants, N = 60, D = 10, so accuracy regressions show
 in the same history as speed. Methods not present in the checkout are skipped.
 """

@@ -1,4 +1,4 @@
-"""Forward shortest-path solves (iocbench.ocp, paper eq. timedependentshortestpathopti).
+"""Forward shortest-path solves (iocbench.ocp, the paper's time-dependent shortest-path problem).
 
 One fixed-endpoint solve per call with the true theta_m1 weights; the solver for (system, N, Ts) is
 built and warmed in setup. ``lq`` is the exact linear-quadratic fast path (sys1 only; sys2 is

@@ -1,4 +1,4 @@
-"""Demonstration generation (iocbench.generate.generate_demos: Bellman segments, DESIGN.md step 1).
+"""Demonstration generation (iocbench.generate.generate_demos: Bellman segments).
 
 sys1 goes through the LQ fast path, sys2 through Ipopt; the forward solver for N + tail steps is
 built in setup by generating one demo first.

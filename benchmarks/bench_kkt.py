@@ -1,4 +1,4 @@
-"""KKT assembly (iocbench.kkt.build_kkt, paper eq. timedependentlagrangian) over N and D.
+"""KKT assembly (iocbench.kkt.build_kkt, the paper's time-dependent Lagrangian) over N and D.
 
 Data: one set of 20 demos of 120 steps per system generated once (setup_cache), cropped to (N, D).
 The local-derivative CasADi Function is built in setup (warm-up call), so the timing is the

@@ -1,5 +1,5 @@
 """One whole study cell (iocbench.study.cell.run_cell): generate train/val/test demos, build the
-KKT structure, fit, score validation, test and weight errors (DESIGN.md "Protocol").
+KKT structure, fit, score validation, test and weight errors (the study protocol).
 
 The cell comes from an inline quick study (so the benchmark does not move when shipped study files
 change): sys1/sys2, theta_m1, Ts = 0.1 s, N = 60, 10/5/5 demos, seed 0, noise-free, each method's
@@ -60,7 +60,7 @@ class StudyCell:
         self._run(self.cell)
 
     def track_test_error(self, method, system_name):
-        """The cell's test error (paper eq. validationerror on its held-out test demos)."""
+        """The cell's test error (the paper's e_v on its held-out test demos)."""
         row = self.rows[0]
         if row["status"] != "ok":
             raise NotImplementedError(f"cell {row['status']}: {row['reason']}")

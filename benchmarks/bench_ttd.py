@@ -1,6 +1,6 @@
 """TTD-IOC (the paper's Algorithm TTD-IOC): variable projection against the paper-faithful Ipopt NLP.
 
-Acceptance case of issues 3 and 6: sys1, theta_m1, Ts = 0.1 s, N = 60, D = 10 training and 5
+Acceptance case: sys1, theta_m1, Ts = 0.1 s, N = 60, D = 10 training and 5
 validation demos, E = 2, the method's defaults otherwise (beta = 0, frequency starts from
 0.5..2.5 step 1, Theta >= 0), noise-free. Solvers: ``varpro``; ``ipopt`` (the joint NLP with nu
 projected out, ttd-ioc's default Ipopt form); ``ipopt-multipliers`` (the joint NLP over
