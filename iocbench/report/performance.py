@@ -4,8 +4,10 @@
   cells (study role "solvers"): fit time, speed-up, validation errors side by side;
 - cost against N, D and E (study role "scaling", one-at-a-time around N = 60, D = 10, E = 2) on log-log
   axes with fitted slopes;
-- the asv history (``.asv/results``, written by ``nox -s bench``) when present, read from asv's JSON
-  (asv's own HTML loads scripts from the internet, so it is not embedded).
+- from asv's JSON (``.asv/results``, written by ``nox -s bench``, ``bench-history``, ``bench-compare``)
+  when present: the history of the key benchmarks (iocbench.perf.KEY_BENCHMARKS) over every stored
+  commit, the latest ratios (track_* benchmarks in unit "ratio", solver speed-ups) and the latest run.
+  asv's own HTML loads scripts from the internet, so it is not embedded: the figures are drawn here.
 """
 
 from __future__ import annotations
@@ -83,17 +85,149 @@ def slopes(table: pd.DataFrame, base_N=60, base_D=10, base_E=2) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def asv_table() -> pd.DataFrame:
-    """The latest asv results (benchmark, params, value) if ``.asv/results`` exists, else empty."""
-    try:
-        from iocbench import perf
+ASV_RESULTS = ".asv/results"
 
-        return perf.latest(perf.load_results())
-    except Exception:  # noqa: BLE001 - no asv results yet is normal
+
+def asv_results(results_dir=ASV_RESULTS) -> pd.DataFrame:
+    """iocbench.perf.load_results of ``results_dir``, or an empty frame when there are none."""
+    from iocbench import perf
+
+    try:
+        return perf.load_results(results_dir)
+    except ValueError:  # no asv results yet is normal
         return pd.DataFrame()
 
 
-def performance_section(frames: dict) -> dict:
+def asv_table(df: pd.DataFrame) -> pd.DataFrame:
+    """The latest asv run (benchmark, params, value, unit, status, commit) of ``df``."""
+    from iocbench import perf
+
+    if df.empty:
+        return df
+    run = perf.latest(df).assign(commit=lambda d: d["commit"].str[:8])
+    return run[["benchmark", "params", "value", "unit", "status", "commit"]]
+
+
+def _commit_order(hist: pd.DataFrame) -> list[str]:
+    """Commits of a history table, oldest commit date first."""
+    return list(hist.sort_values(["date", "commit"])["commit"].drop_duplicates())
+
+
+def fig_history(hist: pd.DataFrame):
+    """Key benchmark timings [s] (log scale) against commit (8-character hashes, oldest first); one
+    line per key benchmark (and machine when there are several); failed or skipped results are
+    drawn as x at the bottom of the axes."""
+    import matplotlib.transforms as mtransforms
+
+    if hist is None or hist.empty:
+        return F._empty("asv history")
+    commits = _commit_order(hist)
+    pos = {c: i for i, c in enumerate(commits)}
+    fig, ax = F.plt.subplots(figsize=(max(5.0, 0.7 * len(commits) + 3), 3.6))
+    bottom = mtransforms.blended_transform_factory(ax.transData, ax.transAxes)
+    several = hist["machine"].nunique() > 1
+    for (label, machine), g in hist.groupby(["label", "machine"], sort=True):
+        g = g.assign(x=g["commit"].map(pos)).sort_values("x")
+        ok = g[g["status"] == "ok"]
+        name = f"{label} [{machine}]" if several else label
+        (line,) = ax.plot(ok["x"], ok["value"], "o-", label=name)
+        bad = g[g["status"] != "ok"]
+        if not bad.empty:
+            ax.plot(bad["x"], np.full(len(bad), 0.03), "x", color=line.get_color(), transform=bottom, clip_on=False)
+    ax.set_xticks(range(len(commits)), [c[:8] for c in commits], rotation=45, ha="right", fontsize=7)
+    ax.set_yscale("log")
+    ax.set_xlabel("commit (oldest first)")
+    ax.set_ylabel("time [s]")
+    ax.set_title("asv: key benchmarks over commits")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def history_table(hist: pd.DataFrame) -> pd.DataFrame:
+    """Key benchmark x commit (oldest first): the time in seconds, or the status when not ok."""
+    if hist is None or hist.empty:
+        return pd.DataFrame()
+    cell = hist.assign(
+        cell=np.where(hist["status"] == "ok", hist["value"].map(lambda v: f"{v:.3g} s"), hist["status"]),
+        commit8=hist["commit"].str[:8],
+    )
+    order = [c[:8] for c in _commit_order(hist)]
+    wide = cell.pivot_table(index=["label", "machine"], columns="commit8", values="cell", aggfunc="first")
+    wide = wide.reindex(columns=order).fillna("-")
+    wide.columns.name = None
+    return wide.reset_index()
+
+
+SPEEDUP_COLUMNS = {"machine", "env", "commit", "benchmark", "fast", "slow", "t_fast", "t_slow", "speedup"}
+SPEEDUP_COLUMNS |= {"err_fast", "err_slow", "error_ratio"}
+
+
+def ratios_table(df: pd.DataFrame) -> pd.DataFrame:
+    """The latest ratios: track_* benchmarks in unit "ratio" and the solver speed-ups (t_slow / t_fast)."""
+    from iocbench import perf
+
+    if df.empty:
+        return pd.DataFrame()
+    rows = [
+        {"benchmark": r["benchmark"], "case": perf._param_text(r["params"]), "ratio": r["value"], "commit": r["commit"]}
+        for _, r in perf.ratio_table(df).iterrows()
+    ]
+    run = perf.latest(df)
+    for comp in perf.comparisons(run):
+        try:
+            sp = perf.speedup_table(run, comp["benchmark"], comp["param"])
+        except ValueError:
+            continue
+        others = [c for c in sp.columns if c not in SPEEDUP_COLUMNS]
+        for _, r in sp.iterrows():
+            where = ", ".join(f"{k}={r[k]}" for k in others if pd.notna(r[k]))
+            case = f"t({comp['param']}={r['slow']}) / t({comp['param']}={r['fast']})" + (
+                f" at {where}" if where else ""
+            )
+            rows.append({"benchmark": comp["benchmark"], "case": case, "ratio": r["speedup"], "commit": r["commit"]})
+    out = pd.DataFrame(rows)
+    if not out.empty:
+        out["commit"] = out["commit"].str[:8]
+    return out
+
+
+def asv_section(results_dir=ASV_RESULTS) -> tuple[list[str], dict]:
+    """HTML parts and figures of the asv results in ``results_dir``."""
+    from iocbench import perf
+
+    df = asv_results(results_dir)
+    if df.empty:
+        return [
+            "<h3>asv benchmarks</h3>",
+            f"<p>No asv results in {results_dir}; run <code>nox -s bench</code>.</p>",
+        ], {}
+    parts, figs = [], {}
+    fmt = lambda x: f"{x:.3g}"
+    hist = perf.history(df)
+    parts.append("<h3>asv: key benchmarks over commits</h3>")
+    if hist.empty:
+        parts.append("<p>None of the key benchmarks has a successful result.</p>")
+    else:
+        n = hist["commit"].nunique()
+        figs["asv_history"] = (
+            fig_history(hist),
+            f"Time [s] of the key benchmarks at each of the {n} commits in {results_dir} (asv median, quick runs "
+            "are one sample; x at the bottom = failed or skipped on that commit).",
+        )
+        parts.append(history_table(hist).to_html(index=False, border=0))
+    ratios = ratios_table(df)
+    parts.append("<h3>asv: latest ratios</h3>")
+    parts.append(
+        "<p>No ratio results.</p>" if ratios.empty else ratios.to_html(index=False, border=0, float_format=fmt)
+    )
+    parts.append("<h3>asv benchmarks (latest run)</h3>")
+    parts.append(asv_table(df).to_html(index=False, border=0, float_format=fmt))
+    return parts, figs
+
+
+def performance_section(frames: dict, asv_results_dir=ASV_RESULTS) -> dict:
     """{"html": str, "figures": {stem: (Figure, caption)}} for :func:`iocbench.report.html.build_report`."""
     parts, figs = [], {}
     st = solver_table(frames.get("solvers"))
@@ -118,10 +252,7 @@ def performance_section(frames: dict) -> dict:
             F.fig_loglog(base, "N*D", "fit_wall_s", "method", "fit time vs N*D (sys1)"),
             "Fit wall time [s] against N*D on log-log axes, slope fitted per method.",
         )
-    asv = asv_table()
-    parts.append("<h3>asv benchmarks (latest run)</h3>")
-    if asv.empty:
-        parts.append("<p>No asv results in .asv/results; run <code>nox -s bench</code>.</p>")
-    else:
-        parts.append(asv.to_html(index=False, border=0, float_format=lambda x: f"{x:.3g}"))
+    asv_parts, asv_figs = asv_section(asv_results_dir)
+    parts += asv_parts
+    figs.update(asv_figs)
     return {"html": "\n".join(parts), "figures": figs}
