@@ -502,8 +502,7 @@ def compare_commits(
         part = sel[sel["commit"].map(lambda c: _matches(c, name))]
         return part.sort_values("started_at").groupby(keys).tail(1).set_index(keys)[["value", "status"]]
 
-    b, h = side(base), side(head)
-    both = b.join(h, how="outer", lsuffix="_base", rsuffix="_head")
+    both = side(base).add_suffix("_base").join(side(head).add_suffix("_head"), how="outer")
     out = pd.DataFrame(
         {
             "base": both["value_base"],
