@@ -24,6 +24,7 @@ import itertools
 import json
 import math
 import re
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -148,14 +149,19 @@ def load_results(results_dir=".asv/results") -> pd.DataFrame:
     return df
 
 
-def latest(df: pd.DataFrame) -> pd.DataFrame:
-    """Rows of the most recent run per (machine, benchmark): the newest commit date, then, among
-    the result files of that commit (asv keeps one per commit and environment), the one whose
-    benchmark started last."""
+def latest(df: pd.DataFrame, positions: dict | None = None) -> pd.DataFrame:
+    """Rows of the most recent run per (machine, benchmark): the newest commit date (asv stores it
+    to the second; commits of the same second are told apart by ``positions``, {hash: rank}, default
+    :func:`git_positions`, asked only on such a tie), then, among the result files of that commit
+    (asv keeps one per commit and environment), the one whose benchmark started last."""
     if df.empty:
         return df
     keys = ["machine", "benchmark"]
     df = df[df["date"] == df.groupby(keys)["date"].transform("max")]
+    if "commit" in df.columns and (df.groupby(keys)["commit"].nunique() > 1).any():
+        positions = git_positions() if positions is None else positions
+        pos = df["commit"].map(lambda c: positions.get(c, -1))
+        df = df[pos == pos.groupby([df[k] for k in keys]).transform("max")]
     return df[df["started_at"] == df.groupby(keys)["started_at"].transform("max")]
 
 
@@ -452,24 +458,43 @@ def key_rows(df: pd.DataFrame, table=KEY_BENCHMARKS) -> pd.DataFrame:
     return pd.concat(parts, ignore_index=True)
 
 
-def history(df: pd.DataFrame, table=KEY_BENCHMARKS) -> pd.DataFrame:
+def git_positions(repo=".") -> dict[str, int]:
+    """{commit hash: position} in ``git rev-list --topo-order --reverse --all`` of ``repo`` (0 =
+    oldest), {} outside a git repository. Breaks ties between commits of the same second."""
+    try:
+        proc = subprocess.run(
+            ["git", "-C", str(repo), "rev-list", "--topo-order", "--reverse", "--all"], capture_output=True, text=True
+        )
+    except OSError:
+        return {}
+    return {h: i for i, h in enumerate(proc.stdout.split())} if proc.returncode == 0 else {}
+
+
+def history(df: pd.DataFrame, table=KEY_BENCHMARKS, positions: dict | None = None) -> pd.DataFrame:
     """The key benchmarks over every commit in the results, oldest commit first.
 
     One row per (label, machine, commit): the result whose benchmark started last (any asv
-    environment). Columns: label, benchmark, params, machine, env, commit, date, value (seconds,
-    NaN unless ok), status, q25, q75."""
+    environment). Commits are ordered by commit date, then by ``positions`` ({hash: rank}, default
+    :func:`git_positions` of the current directory; asv stores dates to the second), then by hash;
+    ``order`` is the commit's rank in that order. Columns: label, benchmark, params, machine, env,
+    commit, order, date, value (seconds, NaN unless ok), status, q25, q75."""
     rows = key_rows(df, table)
-    cols = ["label", "benchmark", "params", "machine", "env", "commit", "date", "value", "status", "q25", "q75"]
+    cols = ["label", "benchmark", "params", "machine", "env", "commit", "order", "date", "value", "status"]
+    cols += ["q25", "q75"]
     if rows.empty:
         return pd.DataFrame(columns=cols)
+    positions = git_positions() if positions is None else positions
     rows = rows.sort_values("started_at").groupby(["label", "machine", "commit"], as_index=False).tail(1)
-    return rows.sort_values(["date", "commit", "label"])[cols].reset_index(drop=True)
+    rows = rows.assign(_pos=rows["commit"].map(lambda c: positions.get(c, -1)))
+    commits = rows.sort_values(["date", "_pos", "commit"])["commit"].drop_duplicates().tolist()
+    rows = rows.assign(order=rows["commit"].map({c: i for i, c in enumerate(commits)}))
+    return rows.sort_values(["order", "label"])[cols].reset_index(drop=True)
 
 
-def ratio_table(df: pd.DataFrame) -> pd.DataFrame:
+def ratio_table(df: pd.DataFrame, positions: dict | None = None) -> pd.DataFrame:
     """The latest run's track_* benchmarks in unit "ratio" (e.g. default/one-thread fit time,
     cold CLI / bare import): benchmark, params, value, status, commit, machine."""
-    run = latest(df)
+    run = latest(df, positions)
     if run.empty:
         return pd.DataFrame()
     sel = run[(run["type"] == "track") & (run["unit"] == "ratio")]

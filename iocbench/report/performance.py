@@ -109,8 +109,8 @@ def asv_table(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def _commit_order(hist: pd.DataFrame) -> list[str]:
-    """Commits of a history table, oldest commit date first."""
-    return list(hist.sort_values(["date", "commit"])["commit"].drop_duplicates())
+    """Commits of a history table in its ``order`` (oldest first)."""
+    return list(hist.sort_values("order")["commit"].drop_duplicates())
 
 
 def fig_history(hist: pd.DataFrame):
