@@ -15,7 +15,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from . import BLAS_VARS
+from . import BLAS_VARS, method_or_skip
 
 CHILD = Path(__file__).with_name("fit_child.py")
 SPEC = {"N": 60, "D": 10, "repeat": 3}
@@ -31,10 +31,7 @@ def child_env(threads: int | None) -> dict:
 
 def run_child(threads: int | None, spec=SPEC) -> dict:
     """Run fit_child.py in a fresh interpreter; its JSON result plus the median fit seconds."""
-    try:
-        import iocbench.method  # noqa: F401 - the child needs it; skip on checkouts without it
-    except ImportError as exc:
-        raise NotImplementedError(f"iocbench.method not available: {exc}") from None
+    method_or_skip("ttd-ioc", E=2, solver="varpro")  # skip on checkouts without it, as the child needs it
     proc = subprocess.run(
         [sys.executable, str(CHILD), json.dumps(spec)], env=child_env(threads), capture_output=True, text=True
     )
