@@ -86,7 +86,8 @@ def bench_compare(session):
         session.error("usage: nox -s bench-compare -- <base commit> [asv continuous arguments]")
     base = args.pop(0)
     if not any(a.startswith(("--bench", "-b")) for a in args):
-        regexes = session.run("iocbench", "perf", "--key-bench-regex", silent=True).split()
+        out = session.run("iocbench", "perf", "--key-bench-regex", silent=True)
+        regexes = [r for r in out.splitlines() if r.startswith("^")]
         args += [f"--bench={r}" for r in regexes]
     since = time.time()
     session.run("asv", "machine", "--yes")

@@ -103,3 +103,28 @@ def test_asv_discovers_the_new_benchmarks(tmp_path):
     scaling = found["bench_scaling.TTDScaling.time_fit"]
     assert scaling["param_names"] == ["N", "D"]
     assert scaling["params"] == [["60", "250", "500"], ["10", "100", "1000"]]
+
+
+def test_key_benchmark_regexes_select_exactly_the_key_cases():
+    """asv's --bench matches ``name(param, ...)`` (repr strings) with re.search."""
+    from iocbench import perf
+
+    regexes = [re.compile(r) for r in perf.key_bench_regex()]
+    assert len(regexes) == len(perf.KEY_BENCHMARKS)
+    assert all(r.pattern.strip() == r.pattern and "\n" not in r.pattern for r in regexes)
+
+    def selected(name):
+        return any(r.search(name) for r in regexes)
+
+    assert selected("bench_kkt.KKTAssembly.time_build_kkt('sys1', 120, 20)")
+    assert not selected("bench_kkt.KKTAssembly.time_build_kkt('sys1', 120, 10)")
+    assert selected("bench_ttd.TTDSolvers.time_fit('ipopt-multipliers')")
+    assert not selected("bench_ttd.TTDSolvers.time_fit('ipopt')")
+    assert selected("bench_fit.FitMethods.time_fit('per-step-kkt', 'sys1', 60, 10)")
+    assert not selected("bench_fit.FitMethods.time_fit('spioc', 'sys1', 60, 10)")
+    assert selected("bench_bilevel.Bilevel.time_fit")
+    assert not selected("bench_cli.ColdCLI.time_import_baseline")
+    out = subprocess.run(
+        [sys.executable, "-m", "iocbench.cli", "perf", "--key-bench-regex"], capture_output=True, text=True, check=True
+    )
+    assert out.stdout.splitlines() == [r.pattern for r in regexes]
