@@ -1,7 +1,11 @@
-"""Performance data layer: asv's JSON results as a tidy table, log-log scaling fits, speed-ups.
+"""Performance data layer: asv's JSON results as a tidy table, log-log scaling fits, speed-ups,
+the key benchmarks' history over commits and the regression check between two commits.
 
-Pure functions over files and DataFrames, no plotting (the report draws). Input is asv 0.6's
-results directory (``.asv/results`` in asv.conf.json):
+Functions over files and DataFrames, no plotting (the report draws); only :func:`git_positions`
+asks git, to order commits of the same second. What is compared or fitted is read from the
+results' parameter names (:func:`comparisons`, :func:`scaling_benchmarks`); the key benchmarks
+are the data table :data:`KEY_BENCHMARKS`. Input is asv 0.6's results directory
+(``.asv/results`` in asv.conf.json and asv.existing.conf.json):
 
     <results>/benchmarks.json                      benchmark name -> {"unit", "type", "param_names", ...}
     <results>/<machine>/machine.json               machine description
@@ -12,7 +16,8 @@ results directory (``.asv/results`` in asv.conf.json):
 
 ``result`` and the ``stats_*`` columns are lists over the Cartesian product of ``params`` (each a list
 of repr() strings), in itertools.product order; ``result`` is None when the benchmark failed and NaN
-when it was skipped (NotImplementedError in setup). Time results are seconds (asv's median over
+when it was skipped (NotImplementedError in setup) or not selected (``asv run --bench`` of some
+parameter combinations). Time results are seconds (asv's median over
 samples), peakmem bytes, track_* in the unit the benchmark declares.
 """
 
