@@ -97,7 +97,7 @@ def bench_compare(session):
     session.run(
         "asv", "continuous", f"--factor={BENCH_FACTOR}", "--show-stderr", base, "HEAD", *args, success_codes=[0, 1, 2]
     )
-    session.run("iocbench", "perf", "--compare", base, "HEAD", f"--factor={BENCH_FACTOR}", f"--since={since:.0f}")
+    session.run("iocbench", "perf", "--compare", base, "HEAD", f"--factor={BENCH_FACTOR}", f"--since={int(since)}")
 
 
 @nox.session(python=PYTHON)

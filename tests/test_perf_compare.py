@@ -93,3 +93,16 @@ def test_cli_exit_status_is_the_verdict(tmp_path, capsys):
     # a commit without results is not a pass
     assert main(["perf", "--results", str(same), "--compare", BASE, "deadbeef"]) == 2
     assert "no results of the head commit" in capsys.readouterr().out
+
+
+def test_nothing_compared_is_not_a_pass(tmp_path, capsys):
+    """Every benchmark failing on both commits (e.g. HEAD and base do not build) exits 2."""
+    names = json.loads((FIXTURE / "benchmarks.json").read_text())
+    dst = _fabricate(tmp_path, fail=set(names))
+    base_file = next((dst / "vm").glob(f"{BASE[:8]}-*.json"))
+    run = json.loads(base_file.read_text())
+    for packed in run["results"].values():
+        packed[0] = None
+    base_file.write_text(json.dumps(run))
+    assert main(["perf", "--results", str(dst), "--compare", BASE, HEAD]) == 2
+    assert "nothing compared" in capsys.readouterr().out

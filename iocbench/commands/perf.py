@@ -18,7 +18,7 @@ def register(sub) -> None:
         nargs=2,
         metavar=("BASE", "HEAD"),
         help="compare the time_* results of two commits (git names or hashes); exit 1 if one got slower "
-        "by more than --factor or broke, 2 if either commit has no results",
+        "by more than --factor or broke, 2 if nothing could be compared",
     )
     p.add_argument("--factor", type=float, default=1.5, help="slowdown factor counted as a regression (default 1.5)")
     p.add_argument(
@@ -75,7 +75,11 @@ def _compare(perf, df, args) -> int:
         print(f"no results of the {' and '.join(missing) or 'two'} commit(s) in {args.results}: nothing compared")
         return EXIT_NO_RESULTS
     bad = perf.regressions(table)
+    compared = int((table["verdict"] != "n/a").sum())
+    if compared == 0 and bad.empty:
+        print("no time_* benchmark succeeded on both commits: nothing compared")
+        return EXIT_NO_RESULTS
     for _, r in bad.iterrows():
         print(f"REGRESSION {r['verdict']}: {r['benchmark']}({r['params']}) {r['base']:.4g} -> {r['head']:.4g}")
-    print(f"{len(bad)} regression(s) among {int((table['verdict'] != 'n/a').sum())} compared results")
+    print(f"{len(bad)} regression(s) among {compared} compared results")
     return EXIT_REGRESSION if not bad.empty else 0
