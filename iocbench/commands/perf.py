@@ -68,8 +68,11 @@ def _compare(perf, df, args) -> int:
     since = None if args.since is None else pd.Timestamp(args.since, unit="s", tz="UTC")
     table = perf.compare_commits(df, base, head, factor=args.factor, since=since)
     print(f"== time_* benchmarks, head {head[:8]} / base {base[:8]} (regression: ratio > {args.factor:g} or broken)")
-    if not table.empty:
-        print(table.sort_values("ratio", ascending=False).to_string(index=False))
+    shown = table[(table["verdict"] != "n/a") | (table["head_status"] == "failed")]
+    if not shown.empty:
+        print(shown.drop(columns=["machine"]).sort_values("ratio", ascending=False).to_string(index=False))
+    if len(shown) < len(table):
+        print(f"({len(table) - len(shown)} results skipped, not selected or missing on a commit: not compared)")
     missing = [n for n, c in (("base", base), ("head", head)) if (table[f"{n}_status"] == "missing").all()]
     if table.empty or missing:
         print(f"no results of the {' and '.join(missing) or 'two'} commit(s) in {args.results}: nothing compared")
