@@ -123,7 +123,7 @@ def fig_history(hist: pd.DataFrame):
         return F._empty("asv history")
     commits = _commit_order(hist)
     pos = {c: i for i, c in enumerate(commits)}
-    fig, ax = F.plt.subplots(figsize=(max(5.0, 0.7 * len(commits) + 3), 3.6))
+    fig, ax = F.plt.subplots(figsize=(max(7.5, 0.7 * len(commits) + 5), 3.6))
     bottom = mtransforms.blended_transform_factory(ax.transData, ax.transAxes)
     several = hist["machine"].nunique() > 1
     for (label, machine), g in hist.groupby(["label", "machine"], sort=True):
