@@ -40,3 +40,20 @@ def check_bounds(args) -> None:
         why = limits.check_int(value, lo, hi) if kind is int else limits.check_real(value, lo, hi, lo_open)
         if why:
             raise ValueError(f"{flag} {value!r}: {why}")
+
+
+def help_texts(table: dict, name: str) -> dict:
+    """``add_parser`` keywords for subcommand ``name`` of a module's ``HELP`` table ({name: (description,
+    [example lines])}): the wrapped description, the examples as epilog, and a formatter that keeps
+    their line breaks."""
+    import argparse
+    import shutil
+    import textwrap
+
+    description, examples = table[name]
+    width = min(shutil.get_terminal_size((100, 24)).columns, 100) - 2
+    return {
+        "description": textwrap.fill(description, width),
+        "epilog": "examples:\n" + "\n".join(f"  {line}" for line in examples),
+        "formatter_class": argparse.RawDescriptionHelpFormatter,
+    }

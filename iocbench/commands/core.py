@@ -12,6 +12,7 @@ from pathlib import Path
 
 from iocbench import limits
 from iocbench.commands import _args
+from iocbench.commands._args import help_texts
 
 #: per subcommand: (one-paragraph description, examples)
 HELP = {
@@ -66,34 +67,21 @@ HELP = {
 }
 
 
-def _texts(name: str) -> dict:
-    """description, examples (epilog) and a formatter that keeps their line breaks, for ``add_parser``."""
-    import argparse
-    import shutil
-    import textwrap
-
-    description, examples = HELP[name]
-    width = min(shutil.get_terminal_size((100, 24)).columns, 100) - 2
-    return {
-        "description": textwrap.fill(description, width),
-        "epilog": "examples:\n" + "\n".join(f"  {line}" for line in examples),
-        "formatter_class": argparse.RawDescriptionHelpFormatter,
-    }
-
-
 def register(sub) -> None:
     p = sub.add_parser(
-        "systems", help="list registered systems with parameters, weights and units", **_texts("systems")
+        "systems", help="list registered systems with parameters, weights and units", **help_texts(HELP, "systems")
     )
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=cmd_systems)
 
-    p = sub.add_parser("profiles", help="list registered weight profiles with their formulas", **_texts("profiles"))
+    p = sub.add_parser(
+        "profiles", help="list registered weight profiles with their formulas", **help_texts(HELP, "profiles")
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=cmd_profiles)
 
     p = sub.add_parser(
-        "demos", help="generate synthetic demonstrations (Bellman segments) to .npz/.csv", **_texts("demos")
+        "demos", help="generate synthetic demonstrations (Bellman segments) to .npz/.csv", **help_texts(HELP, "demos")
     )
     p.add_argument("--system", required=True, help="registered name or path/to/file.py:ClassName")
     p.add_argument("--profile", default="constant", help="registered name or path/to/file.py:function")
@@ -115,7 +103,7 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_demos)
 
     p = sub.add_parser(
-        "convert", help="validate a demonstration file and write it as .npz or .csv", **_texts("convert")
+        "convert", help="validate a demonstration file and write it as .npz or .csv", **help_texts(HELP, "convert")
     )
     p.add_argument("input", help="input .npz or .csv")
     p.add_argument("output", help="output .npz or .csv")

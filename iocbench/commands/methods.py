@@ -21,6 +21,8 @@ import json
 import math
 import sys
 
+from iocbench.commands._args import help_texts
+
 #: per subcommand: (one-paragraph description, examples)
 HELP = {
     "methods": (
@@ -65,29 +67,16 @@ HELP = {
 }
 
 
-def _texts(name: str) -> dict:
-    """description, examples (epilog) and a formatter that keeps their line breaks, for ``add_parser``."""
-    import argparse
-    import shutil
-    import textwrap
-
-    description, examples = HELP[name]
-    width = min(shutil.get_terminal_size((100, 24)).columns, 100) - 2
-    return {
-        "description": textwrap.fill(description, width),
-        "epilog": "examples:\n" + "\n".join(f"  {line}" for line in examples),
-        "formatter_class": argparse.RawDescriptionHelpFormatter,
-    }
-
-
 def register(sub) -> None:
     p = sub.add_parser(
-        "methods", help="list registered IOC methods with their parameters and defaults", **_texts("methods")
+        "methods", help="list registered IOC methods with their parameters and defaults", **help_texts(HELP, "methods")
     )
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=cmd_methods)
 
-    p = sub.add_parser("fit", help="fit an IOC method on demonstrations and write the estimate (JSON)", **_texts("fit"))
+    p = sub.add_parser(
+        "fit", help="fit an IOC method on demonstrations and write the estimate (JSON)", **help_texts(HELP, "fit")
+    )
     p.add_argument("--method", required=True, help="registered name or path/to/file.py:ClassName")
     p.add_argument(
         "--param",
@@ -116,7 +105,7 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_fit)
 
     p = sub.add_parser(
-        "score", help="error (and weight error) of an estimate on a demonstration file", **_texts("score")
+        "score", help="error (and weight error) of an estimate on a demonstration file", **help_texts(HELP, "score")
     )
     p.add_argument("--estimate", required=True, help="estimate .json written by `iocbench fit`")
     p.add_argument("--data", required=True, help="demonstrations (.npz or .csv) to score on")

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from iocbench import limits
 from iocbench.commands import _args
+from iocbench.commands._args import help_texts
 
 
 def _check_out(out) -> list[Path]:
@@ -105,21 +106,6 @@ HELP = {
 }
 
 
-def _texts(name: str) -> dict:
-    """description, examples (epilog) and a formatter that keeps their line breaks, for ``add_parser``."""
-    import argparse
-    import shutil
-    import textwrap
-
-    description, examples = HELP[name]
-    width = min(shutil.get_terminal_size((100, 24)).columns, 100) - 2
-    return {
-        "description": textwrap.fill(description, width),
-        "epilog": "examples:\n" + "\n".join(f"  {line}" for line in examples),
-        "formatter_class": argparse.RawDescriptionHelpFormatter,
-    }
-
-
 def _common(p):
     p.add_argument("--profile", default="quick", help="quick (minutes, default) or full (the paper's grids)")
     p.add_argument("--out", default="reports/output/report.html", help="HTML file to write (default %(default)s)")
@@ -128,7 +114,7 @@ def _common(p):
 
 def register(sub):
     p = sub.add_parser(
-        "reproduce", help="run every paper study (resuming) and write the HTML report", **_texts("reproduce")
+        "reproduce", help="run every paper study (resuming) and write the HTML report", **help_texts(HELP, "reproduce")
     )
     _common(p)
     _args.add_bounded(p, "--workers", int, 0, limits.MAX_WORKERS, default=None, help="local workers (0 = serial)")
@@ -139,7 +125,9 @@ def register(sub):
     p.add_argument("--retry-failed", action="store_true", help="also rerun cells stored as failed or timed out")
     p.add_argument("--force", action="store_true", help="rerun every cell, even those with a stored result")
     p.set_defaults(func=_reproduce)
-    p = sub.add_parser("report", help="write the HTML report from stored results (runs nothing)", **_texts("report"))
+    p = sub.add_parser(
+        "report", help="write the HTML report from stored results (runs nothing)", **help_texts(HELP, "report")
+    )
     _common(p)
     p.add_argument(
         "--reference",
@@ -148,7 +136,7 @@ def register(sub):
     )
     p.set_defaults(func=_report)
     p = sub.add_parser(
-        "reference", help="store the current paper results as the committed reference", **_texts("reference")
+        "reference", help="store the current paper results as the committed reference", **help_texts(HELP, "reference")
     )
     p.add_argument("--profile", default="quick", help="profile whose studies are stored (default quick)")
     p.add_argument("--results", default=None, help="results root the studies were run into")

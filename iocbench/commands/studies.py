@@ -19,6 +19,7 @@ from pathlib import Path
 
 from iocbench import limits
 from iocbench.commands import _args
+from iocbench.commands._args import help_texts
 
 SHOW = [
     "cell",
@@ -89,26 +90,11 @@ HELP = {
 }
 
 
-def _texts(name: str) -> dict:
-    """description, examples (epilog) and a formatter that keeps their line breaks, for ``add_parser``."""
-    import argparse
-    import shutil
-    import textwrap
-
-    description, examples = HELP[name]
-    width = min(shutil.get_terminal_size((100, 24)).columns, 100) - 2
-    return {
-        "description": textwrap.fill(description, width),
-        "epilog": "examples:\n" + "\n".join(f"  {line}" for line in examples),
-        "formatter_class": argparse.RawDescriptionHelpFormatter,
-    }
-
-
 def register(sub) -> None:
     p = sub.add_parser(
         "run",
         help="run a study (resumes: only cells without a stored result)",
-        **_texts("run"),
+        **help_texts(HELP, "run"),
     )
     p.add_argument("study", help="shipped study name or path/to/study.toml")
     g = p.add_mutually_exclusive_group()
@@ -149,7 +135,7 @@ def register(sub) -> None:
     p = sub.add_parser(
         "results",
         help="table of a study's stored results",
-        **_texts("results"),
+        **help_texts(HELP, "results"),
     )
     p.add_argument("study", help="shipped study name or path/to/study.toml")
     p.add_argument("--csv", metavar="PATH", help="write the full table (all columns) as CSV")
@@ -164,7 +150,9 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_results)
 
     p = sub.add_parser(
-        "studies", help="list the shipped studies with their grid sizes (imports no path plugin)", **_texts("studies")
+        "studies",
+        help="list the shipped studies with their grid sizes (imports no path plugin)",
+        **help_texts(HELP, "studies"),
     )
     p.set_defaults(func=cmd_studies)
 
