@@ -257,3 +257,119 @@ def build_kkt(system, demos, active_tol: float = 1e-6) -> KKTStructure:
     Ga = [np.ascontiguousarray(Gall[d, :, : a[d]]) for d in range(D)]  # (Nm, a_d)
     Gp = [Gd - Q[d] @ (Q[d].T @ Gd) for d, Gd in enumerate(Ga)]  # per-demo projection
     return KKTStructure(demos.t[:, :N].copy(), fx, fu, px, pu, JN, Q, g, active, Ga, Gp)
+
+
+# ---- Gram of the feature Jacobians (additive: D-independent normal equations) ----------------------
+def forward_sweep(fx, fu, px, pu, V: np.ndarray) -> np.ndarray:
+    """Forward (tangent) sweep: the feature Jacobians applied to k input directions per demo.
+
+    fx, fu, px, pu as in :class:`KKTStructure`; V (D, Nm, k) directions in U = [u_0; ...; u_{N-1}].
+    Returns F (D, N, q, k) with F[d, i, :, c] = J_{d,i} V_d[:, c], i.e. M_d^T V_d, by
+
+        dx_0 = 0,   F_i = px_i dx_i + pu_i du_i,   dx_{i+1} = fx_i dx_i + fu_i du_i.
+
+    Cost O(D N k (n + m) (n + q)).
+    """
+    D, N, n, m = fu.shape
+    k = V.shape[2]
+    Vs = V.reshape(D, N, m, k)
+    dx = np.zeros((D, n, k))
+    out = np.empty((D, N, px.shape[2], k))
+    for i in range(N):
+        du = Vs[:, i]
+        out[:, i] = px[:, i] @ dx + pu[:, i] @ du
+        dx = fx[:, i] @ dx + fu[:, i] @ du
+    return out
+
+
+def feature_gram_unprojected(fx, fu, px, pu) -> np.ndarray:
+    """sum_d M_d^T M_d ((N q, N q), index i*q + j) without forming M (D, Nm, N, q), O(D N^2 n (n + q)).
+
+    With S_ik = d phi_i / d u_k (= px_i Phi(i, k+1) fu_k for k < i, pu_i for k = i, 0 for k > i) and
+    Phi(i, k) = fx_{i-1} ... fx_k, the blocks are G[i, i'] = sum_d sum_k S_ik S_i'k^T (q, q):
+
+        P_0 = 0,   P_{i+1} = fx_i P_i fx_i^T + fu_i fu_i^T     (reachability Gramian of the steps < i)
+        G[i, i]  = px_i P_i px_i^T + pu_i pu_i^T
+        G[i, i'] = L_i (px_i' Phi(i', i+1))^T,  L_i = px_i P_i fx_i^T + pu_i fu_i^T   (i < i')
+
+    and the rows Y_i' = px_i' Phi(i', i+1) are swept backwards in i (Y <- Y fx_i), summed over demos
+    by one (q, D n) x (D n, .) product per step.
+    """
+    D, N, n, m = fu.shape
+    q = px.shape[2]
+    G = np.zeros((N * q, N * q))
+    fxT, fuT, pxT = fx.transpose(0, 1, 3, 2), fu.transpose(0, 1, 3, 2), px.transpose(0, 1, 3, 2)
+    fufu = fu @ fuT
+    P = np.zeros((D, N, n, n))
+    for i in range(N - 1):
+        P[:, i + 1] = fx[:, i] @ P[:, i] @ fxT[:, i] + fufu[:, i]
+    L = (px @ P @ fxT + pu @ fuT).transpose(1, 2, 0, 3).reshape(N, q, D * n)  # L_i, demos stacked
+    diag = np.sum(px @ P @ pxT + pu @ pu.transpose(0, 1, 3, 2), axis=0)  # (N, q, q)
+    # Yb[k][d, :, (i' - k B) q + j] = (px_i' Phi(i', i+1))[j, :]^T for the steps i' of block k (zero
+    # until i' > i): contiguous blocks of B steps keep the per-demo products fx_i^T Y in BLAS.
+    B = 16
+    Yb = [np.zeros((D, n, (min(N, s0 + B) - s0) * q)) for s0 in range(0, N, B)]
+    for i in range(N - 1, -1, -1):
+        k_i = i // B
+        for k in range(k_i, len(Yb)):
+            if k == k_i and i % B == B - 1 or (k == k_i and i == N - 1):
+                continue  # no step of this block is later than i yet
+            c0 = k * B * q
+            G[i * q : (i + 1) * q, c0 : c0 + Yb[k].shape[2]] = L[i] @ Yb[k].reshape(D * n, -1)
+            Yb[k] = fxT[:, i] @ Yb[k]
+        j0 = (i - k_i * B) * q
+        Yb[k_i][:, :, j0 : j0 + q] = pxT[:, i]
+    G = np.triu(G, 1)
+    G += G.T
+    for i in range(N):
+        G[i * q : (i + 1) * q, i * q : (i + 1) * q] = diag[i]
+    return G
+
+
+@dataclass(eq=False)
+class FeatureGram:
+    """Normal equations of the projected KKT residual over per-step weights, summed over demos.
+
+    For r = sum_d [Mp_d y + C_d lam] (y (N q,) per-step weights, index i*q + j; Mp_d = (I - Q_d Q_d^T) M_d)
+    every Gram product is here, independent of D: G = sum_d Mp_d^T Mp_d (N q, N q), GC = Mp^T C
+    (N q, n_active), CC = C^T C (n_active, n_active). ``digits_lost``: log10 of
+    max diag(M^T M) / max diag(G) (G = M^T M - F^T F, F = Q^T M, loses that many digits).
+    """
+
+    G: np.ndarray
+    GC: np.ndarray
+    CC: np.ndarray
+    digits_lost: float
+
+
+def feature_gram(kkt: KKTStructure) -> FeatureGram:
+    """:class:`FeatureGram` of a KKT structure: O(D N^2 n (n + q)) + O(D n (N q)^2) for the projection.
+
+    Computed once per structure (kept on it: later fits on the same data reuse it).
+    """
+    if "_feature_gram" in kkt.__dict__:
+        return kkt.__dict__["_feature_gram"]
+    D, N, q = kkt.D, kkt.N, kkt.q
+    MtM = feature_gram_unprojected(kkt.fx, kkt.fu, kkt.px, kkt.pu)
+    n = kkt.Q.shape[2]
+    F = forward_sweep(kkt.fx, kkt.fu, kkt.px, kkt.pu, kkt.Q)  # (D, N, q, n): Q_d^T M_d
+    Fr = F.transpose(0, 3, 1, 2).reshape(D * n, N * q)
+    G = MtM - Fr.T @ Fr
+    dm, dg = np.diag(MtM).max(initial=0.0), np.diag(G).max(initial=0.0)
+    lost = float(np.log10(dm / dg)) if dm > 0 and dg > 0 else (0.0 if dm == 0 else np.inf)
+    na = kkt.n_active
+    GC = np.zeros((N * q, na))
+    CC = np.zeros((na, na))
+    if na:
+        a = [Gd.shape[1] for Gd in kkt.Gp]
+        V = np.zeros((D, kkt.Nm, max(a)))
+        for d, Gd in enumerate(kkt.Gp):
+            V[d, :, : a[d]] = Gd
+        FC = forward_sweep(kkt.fx, kkt.fu, kkt.px, kkt.pu, V).reshape(D, N * q, -1)  # M_d^T Gp_d
+        col = 0
+        for d, Gd in enumerate(kkt.Gp):
+            GC[:, col : col + a[d]] = FC[d, :, : a[d]]
+            CC[col : col + a[d], col : col + a[d]] = Gd.T @ Gd
+            col += a[d]
+    kkt.__dict__["_feature_gram"] = out = FeatureGram(G, GC, CC, lost)
+    return out

@@ -26,6 +26,7 @@ import numpy as np
 from iocbench.data import step_times
 from iocbench.lstsq import bounded_lstsq
 from iocbench.method import Method, check_bool
+from iocbench.threads import limit_blas
 
 
 def fill_unidentified(theta: np.ndarray, known: np.ndarray) -> np.ndarray:
@@ -92,6 +93,11 @@ class PerStepKKT(Method):
         return False, ""
 
     def fit(self, problem) -> PerStepKKT:
+        """Fit on ``problem`` with BLAS limited to one thread (:func:`iocbench.threads.limit_blas`)."""
+        with limit_blas():
+            return self._fit(problem)
+
+    def _fit(self, problem) -> PerStepKKT:
         start = time.perf_counter()
         t_steps = step_times(problem.train)
         kkt, q, j0, v = problem.kkt, problem.system.q, problem.norm_index, problem.normalization.value

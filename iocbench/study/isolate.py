@@ -19,10 +19,11 @@ import time
 from multiprocessing.connection import Connection, wait
 
 from iocbench.study.cell import _now, execute_cell, failure_rows
+from iocbench.threads import BLAS_VARS, single_thread_env
 
 # One BLAS/OpenMP thread per cell process unless the user's environment says otherwise: cells are
 # the unit of parallelism (multi-threaded OpenBLAS on few cores slows small fits down a lot).
-THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+THREAD_ENV = dict.fromkeys(BLAS_VARS, "1")  # what single_thread_env() defaults
 
 
 def exit_reason(code) -> str:
@@ -95,7 +96,7 @@ class Worker:
             [sys.executable, "-m", "iocbench.study.worker", str(p2c_r), str(c2p_w)],
             pass_fds=(p2c_r, c2p_w),
             stdin=subprocess.DEVNULL,
-            env={**THREAD_ENV, **os.environ},
+            env=single_thread_env(),
         )
         os.close(p2c_r)
         os.close(c2p_w)

@@ -36,6 +36,7 @@ from iocbench import trig
 from iocbench.method import Method
 from iocbench.methods.ttd_ioc.varpro import QP_SOLVERS, TTDSetup, fit_varpro
 from iocbench.problem import Problem
+from iocbench.threads import limit_blas
 
 SOLVERS = ("varpro", "ipopt")
 BETA_SCALES = ("relative", "absolute")
@@ -156,6 +157,11 @@ class TTDIOC(Method):
 
     # -- fitting ----------------------------------------------------------------------
     def fit(self, problem: Problem) -> TTDIOC:
+        """Fit on ``problem`` with BLAS limited to one thread (:func:`iocbench.threads.limit_blas`)."""
+        with limit_blas():
+            return self._fit(problem)
+
+    def _fit(self, problem: Problem) -> TTDIOC:
         start = time.perf_counter()
         p = self.params
         betas = self.betas()
@@ -231,6 +237,7 @@ class TTDIOC(Method):
                     "iterations": r.iterations,
                     "status": r.status,
                     "inner": r.inner.method,
+                    "rows": r.rows,
                 }
                 for r in runs
             ]

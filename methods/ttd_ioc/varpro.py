@@ -19,13 +19,14 @@ are dimensionless; ``objective`` in the diagnostics is this scaled value.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
 from scipy.optimize import minimize
 
 from iocbench import trig
+from iocbench.methods.ttd_ioc.gram import CompressedSystem
 from iocbench.methods.ttd_ioc.quiet import silenced_stdout
 
 QP_SOLVERS = ("qpoases", "proxqp", "highs", "osqp")
@@ -79,6 +80,9 @@ class TTDSetup:
     E frequencies; z has p = (2E+1)(q-1) entries; t (D, N) stage times [s]; tu (T,) unique times
     (nonnegativity instants); b (D*Nm,), C (D*Nm, n_active) from ``kkt.linear_system``; A(W) and
     its W-derivative go through ``kkt.gradients`` (one adjoint sweep per column: O(D N) per W).
+    ``compressed``: the same least squares with rank <= N (q-1) + n_active rows when the demos share a
+    time grid (:mod:`iocbench.methods.ttd_ioc.gram`; O(N) per W whatever D), else None.
+    :meth:`system` / :meth:`d_system` give the rows the inner solve uses (compressed when available).
     """
 
     E: int
@@ -91,11 +95,12 @@ class TTDSetup:
     C: np.ndarray
     kkt: object  # iocbench.kkt.KKTStructure
     scale: float  # ||b||^2, objective scale
-    gram: np.ndarray  # (q,) ||A0[:, j]||^2, A0 = constant-weight regressor (spIOC's)
     free: list = field(default_factory=list)
+    compressed: CompressedSystem | None = None
 
     @classmethod
-    def from_problem(cls, problem, E: int) -> TTDSetup:
+    def from_problem(cls, problem, E: int, compress: bool = True) -> TTDSetup:
+        """``compress``: use the D-independent compressed system when it applies (``gram.py``)."""
         kkt, norm = problem.kkt, problem.normalization
         j0, q = problem.norm_index, kkt.q
         t = np.asarray(kkt.t, dtype=float)
@@ -103,12 +108,14 @@ class TTDSetup:
         offset = np.zeros(t.shape + (q,))
         offset[:, :, j0] = norm.value
         _, b, C = kkt.linear_system(np.zeros(t.shape + (q, 1)), offset)
-        A0, _, _ = kkt.linear_system(np.broadcast_to(np.eye(q), t.shape + (q, q)).copy())
-        gram = np.sum(A0**2, axis=0)  # ||A0[:, j]||^2, A0 the constant-weight regressor
         tu = np.unique(t.ravel())
-        return cls(
-            E, q, j0, float(norm.value), t, tu, b, C, kkt, max(float(b @ b), 1e-300), gram, trig.free_columns(q, j0)
-        )
+        scale = max(float(b @ b), 1e-300)
+        comp = CompressedSystem.build(kkt, j0, float(norm.value), float(b @ b)) if compress else None
+        return cls(E, q, j0, float(norm.value), t, tu, b, C, kkt, scale, trig.free_columns(q, j0), comp)
+
+    def exact(self) -> TTDSetup:
+        """This setup without the compressed system (every inner solve on the D*Nm rows)."""
+        return replace(self, compressed=None)
 
     def lasso_weights(self, beta: float, relative: bool) -> np.ndarray:
         """Raw lasso weight per lasso entry (mask order).
@@ -133,6 +140,21 @@ class TTDSetup:
         """A(W) (D*Nm, p): the columns of ``kkt.linear_system(trig.basis_map(W, ...))``."""
         basis, _ = trig.basis_map(W, self.t, self.q, self.norm_index, self.value)
         return self.kkt.project(self.kkt.gradients(basis)).reshape(-1, self.p)
+
+    def system(self, W):
+        """(K, b, const) with ||K [z; lam] - b||^2 + const the squared projected residual for every z, lam:
+        the compressed rows (``gram.py``) when available, else K = [A(W), C] with D*Nm rows, const = 0."""
+        if self.compressed is not None:
+            cs = self.compressed
+            return cs.system(W), cs.c, cs.const
+        Am = self.matrix(W)
+        return (np.hstack([Am, self.C]) if self.C.shape[1] else Am), self.b, 0.0
+
+    def d_system(self, W, A) -> np.ndarray:
+        """d(K [z; lam]) / d w_e at fixed A, in the rows of :meth:`system`: (E, rows)."""
+        if self.compressed is not None:
+            return self.compressed.d_system_z(W, A, self.free)
+        return self.d_matrix_z(W, A)
 
     def d_matrix_z(self, W, A) -> np.ndarray:
         """d(A(W) z)/d w_e at fixed A (2E+1, q): (E, D*Nm)."""
@@ -176,8 +198,8 @@ def inner_solve(
     lw: raw lasso weights per lasso entry (``TTDSetup.lasso_weights``) or a scalar.
     """
     W = np.asarray(W, dtype=float)
-    Am, C, b, s = setup.matrix(W), setup.C, setup.b, setup.scale
-    K = np.hstack([Am, C]) if C.shape[1] else Am
+    K, b, const = setup.system(W)
+    s = setup.scale
     p, na = setup.p, setup.n_active
     mask = trig.lasso_mask(setup.E, setup.q)
     lw = np.broadcast_to(np.asarray(lw, dtype=float), (int(mask.sum()),))
@@ -219,14 +241,15 @@ def inner_solve(
             v = None
     z, lam = w[:p], w[p : p + na]
     r = K @ w[: p + na] - b
-    obj = (r @ r + lw @ np.abs(z[mask])) / s
+    rr = r @ r + const
+    obj = (rr + lw @ np.abs(z[mask])) / s
     grad = np.zeros(setup.E)
     if want_grad:
         A = trig.assemble_A(z, setup.E, setup.q, setup.norm_index, setup.value)
-        grad = 2.0 * setup.d_matrix_z(W, A) @ r / s
+        grad = 2.0 * setup.d_system(W, A) @ r / s
         if mu is not None and mu.size:  # nonneg rows: Lagrangian f + mu^T (G(W) z)
             grad += setup.d_nonneg(W, A)[:, rows] @ mu / s
-    return InnerSolution(z, lam, float(obj), float(np.linalg.norm(r)), grad, method, status)
+    return InnerSolution(z, lam, float(obj), float(np.sqrt(rr)), grad, method, status)
 
 
 def _qp(setup, W, K, b, lw, rows, qp, mask):
@@ -287,6 +310,7 @@ class StartResult:
     iterations: int
     message: str
     success: bool
+    rows: str = "full"  # "compressed": searched on the compressed system (gram.py), else the D*Nm rows
 
     @property
     def status(self) -> str:
@@ -299,7 +323,12 @@ class StartResult:
 def local_search(
     setup: TTDSetup, W0, lw, nonneg: bool, lo: float, hi: float, qp: str = "qpoases", max_iter: int = 500
 ) -> StartResult:
-    """L-BFGS-B on V(W) from W0 over [lo, hi]^E with the envelope gradient."""
+    """L-BFGS-B on V(W) from W0 over [lo, hi]^E with the envelope gradient.
+
+    With a compressed system (``gram.py``) the search runs on it; if that is not trusted at the final W
+    (ill-conditioned there), the search is repeated from W0 on the full rows (today's exact path: a
+    warm start would not polish, L-BFGS-B's ftol is relative to max(|V|, 1)).
+    """
 
     def fun(W):
         sol = inner_solve(setup, W, lw, nonneg, qp)
@@ -314,8 +343,11 @@ def local_search(
         options={"maxiter": max_iter, "ftol": 1e-15, "gtol": 1e-13, "maxcor": 20},
     )
     W = np.sort(res.x)  # V is symmetric in W: keep it sorted, re-solve there
+    if setup.compressed is not None and not setup.compressed.trusted(W):
+        return local_search(setup.exact(), W0, lw, nonneg, lo, hi, qp, max_iter)
     inner = inner_solve(setup, W, lw, nonneg, qp)
-    return StartResult(np.asarray(W0, float), W, inner, int(res.nit), str(res.message), bool(res.success))
+    rows = "compressed" if setup.compressed is not None else "full"
+    return StartResult(np.asarray(W0, float), W, inner, int(res.nit), str(res.message), bool(res.success), rows)
 
 
 def fit_varpro(
@@ -328,7 +360,12 @@ def fit_varpro(
     qp: str = "qpoases",
     max_iter: int = 500,
 ) -> tuple[StartResult, list]:
-    """Multi-start local searches; returns (best, all) with best the lowest objective."""
-    results = [local_search(setup, W0, lw, nonneg, lo, hi, qp, max_iter) for W0 in starts]
+    """Multi-start local searches; returns (best, all) with best the lowest objective. Once one search
+    finds the compressed system untrusted, the remaining ones use the full rows directly."""
+    results = []
+    for W0 in starts:
+        results.append(local_search(setup, W0, lw, nonneg, lo, hi, qp, max_iter))
+        if setup.compressed is not None and results[-1].rows == "full":
+            setup = setup.exact()
     best = min(results, key=lambda r: r.inner.objective if np.isfinite(r.inner.objective) else np.inf)
     return best, results

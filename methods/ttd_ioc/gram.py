@@ -1,0 +1,126 @@
+"""TTD-IOC's inner least squares compressed to a size independent of D (demos sharing one time grid).
+
+When every demo has the stage times t_0..t_{N-1}, Theta at step i is Omega(W, t_i) A, so the projected
+residual of all demos is r = sum_d [Mp_d T(W) z + C_d lam] - b, with T(W) (N (q-1), p) the map from the
+free entries z of A (:mod:`iocbench.trig`) to the per-step free weights y[i*(q-1) + c] =
+sum_r Omega(W, t_i)[r] z[c (2E+1) + r]. Its normal equations only need the Gram of the per-step feature
+Jacobians summed over demos (:func:`iocbench.kkt.feature_gram`, computed once):
+
+    H = [[G_ff, GC_f], [GC_f^T, CC]] = K_y^T K_y,    g = K_y^T b = -value [G_f0 1; GC_0^T 1],
+    K_y = [Mp_free, C]  (D Nm, N (q-1) + n_active),  b = -value Mp 1_{norm}
+
+(G_f0: the rows of the free per-step weights, columns of the normalised weight; 1: sum over steps).
+A rank-revealing (pivoted) Cholesky factor R (rank x ncols), R^T R = H, and c with R^T c = g rewrite
+
+    ||K_y [T(W) z; lam] - b||^2 = ||R [T(W) z; lam] - c||^2 + const,   const = ||b||^2 - ||c||^2
+
+for every W, z, lam: the inner problem of :mod:`iocbench.methods.ttd_ioc.varpro` keeps its exact form
+with rank (<= N (q-1) + n_active) rows instead of D Nm. Per W the cost is one (rank (q-1), N) x (N, 2E+1)
+product plus the solve, independent of D. The Gram squares the condition number of the per-step
+regressor, so the compressed system is used only when the projection lost few digits
+(``FeatureGram.digits_lost``) and the factorisation is small (``MAX_COLUMNS``), and a result is
+trusted only where cond(K_c(W)) <= ``MAX_COND`` (:meth:`CompressedSystem.trusted`; the relative
+error of the normal equations grows like PIVOT_RTOL cond^2): otherwise the caller repeats the search
+on the full rows (sys2, cond ~ 2e5, is such a case).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import lapack, solve_triangular
+
+from iocbench import trig
+from iocbench.kkt import feature_gram
+
+MAX_COLUMNS = 1200  # N (q-1) + n_active above this: the O(ncols^3) factorisation and O(ncols^2) memory lose
+MAX_DIGITS_LOST = 4.0  # the projection G = M^T M - F^T F may cancel at most this many digits
+PIVOT_RTOL = 1e-14  # pivoted Cholesky stops at pivots below this times the largest diagonal entry
+MAX_COND = 1e3  # trusted at W when cond(K_c(W)) <= this: Gram and truncation errors ~ PIVOT_RTOL cond^2 <= 1e-8
+
+
+def shared_grid(t) -> bool:
+    """True when every demo (row of t (D, N) [s]) has the same stage times."""
+    t = np.asarray(t, dtype=float)
+    return bool(np.all(t == t[:1]))
+
+
+@dataclass(eq=False)
+class CompressedSystem:
+    """R_y (rank, q-1, N) and R_C (rank, n_active): R split into the per-step-weight and multiplier
+    columns (R_y[k, c, i] = R[k, i*(q-1) + c]); c (rank,); const = ||b||^2 - ||c||^2 >= 0; t (N,) [s]."""
+
+    Ry: np.ndarray
+    RC: np.ndarray
+    c: np.ndarray
+    const: float
+    t: np.ndarray
+
+    @classmethod
+    def build(cls, kkt, norm_index: int, value: float, b_norm2: float) -> CompressedSystem | None:
+        """The compressed system, or None when it does not apply (different time grids, too many columns,
+        digits lost in the projection)."""
+        N, q, na = kkt.N, kkt.q, kkt.n_active
+        ncols = N * (q - 1) + na
+        if not shared_grid(kkt.t) or ncols > MAX_COLUMNS or ncols >= kkt.D * kkt.Nm:
+            return None
+        fg = feature_gram(kkt)
+        if not fg.digits_lost <= MAX_DIGITS_LOST:
+            return None
+        free = trig.free_columns(q, norm_index)
+        steps = np.arange(N)[:, None] * q
+        fi = (steps + np.asarray(free)[None, :]).ravel()  # (i, c) order
+        ni = steps.ravel() + norm_index
+        H = np.empty((ncols, ncols))
+        ny = fi.size
+        H[:ny, :ny] = fg.G[np.ix_(fi, fi)]
+        H[:ny, ny:] = fg.GC[fi]
+        H[ny:, :ny] = fg.GC[fi].T
+        H[ny:, ny:] = fg.CC
+        g = -value * np.concatenate([fg.G[np.ix_(fi, ni)].sum(axis=1), fg.GC[ni].sum(axis=0)])
+        R, c = _factor(H, g)
+        Ry = np.ascontiguousarray(R[:, :ny].reshape(-1, N, q - 1).transpose(0, 2, 1))
+        const = max(float(b_norm2 - c @ c), 0.0)
+        return cls(Ry, np.ascontiguousarray(R[:, ny:]), c, const, np.asarray(kkt.t[0], dtype=float).copy())
+
+    @property
+    def rank(self) -> int:
+        return self.c.size
+
+    def system(self, W) -> np.ndarray:
+        """K_c(W) = [R_y T(W), R_C] (rank, p + n_active); columns of z in trig's order (c*(2E+1) + r)."""
+        Om = trig.omega(W, self.t)  # (N, R)
+        k, qf, N = self.Ry.shape
+        Kz = (self.Ry.reshape(k * qf, N) @ Om).reshape(k, qf * Om.shape[1])
+        return np.hstack([Kz, self.RC]) if self.RC.shape[1] else Kz
+
+    def trusted(self, W) -> bool:
+        """cond(K_c(W)) <= MAX_COND: the compressed normal equations are accurate at W (module docstring)."""
+        sv = np.linalg.svd(self.system(W), compute_uv=False)
+        return bool(sv.size and sv[-1] > 0 and sv[0] / sv[-1] <= MAX_COND)
+
+    def d_system_z(self, W, A, free) -> np.ndarray:
+        """d(K_c(W) [z; lam]) / d w_e at fixed A (2E+1, q): (E, rank)."""
+        dOm = trig.omega_dW(W, self.t)  # (E, N, R)
+        dth = dOm @ np.asarray(A)[:, free]  # (E, N, q-1)
+        k, qf, N = self.Ry.shape
+        return dth.transpose(0, 2, 1).reshape(dth.shape[0], qf * N) @ self.Ry.reshape(k, qf * N).T
+
+
+def _factor(H: np.ndarray, g: np.ndarray):
+    """R (rank, n) with R^T R = H and c (rank,) with R^T c = g, by pivoted Cholesky P^T H P = L L^T
+    (LAPACK dpstrf; pivots below PIVOT_RTOL * max diag(H) end it: those directions carry no data)."""
+    n = H.shape[0]
+    dmax = float(np.max(np.diag(H), initial=0.0))
+    if n == 0 or dmax <= 0:
+        return np.zeros((0, n)), np.zeros(0)
+    Lf, piv, rank, info = lapack.dpstrf(H, lower=1, tol=PIVOT_RTOL * dmax)
+    if info < 0:
+        raise RuntimeError(f"dpstrf failed (info={info})")
+    piv = piv - 1  # LAPACK is 1-based
+    L = np.tril(Lf)[:, :rank]
+    R = np.zeros((rank, n))
+    R[:, piv] = L.T
+    c = solve_triangular(L[:rank], g[piv[:rank]], lower=True)
+    return R, c
