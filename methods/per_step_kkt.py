@@ -14,16 +14,28 @@ of A lies in the span of the active-constraint Jacobians (e.g. the weight of an 
 its bound at that step in every demo, which the multiplier absorbs). They copy the nearest
 identifiable step of the same weight.
 
+The regressor A (D*Nm, N (q-1)) is dense by nature (one column per step and weight); it is built
+for the free weights only by one adjoint sweep (``kkt.backprop``, own-step seeds) and projected,
+without caching the all-weights M / Mp on the KKT structure. The rows are compressed by a column-pivoted
+thin QR, K = [A C; smoothing] = Q R P^T, so the bounded problem is solved on R (<= N (q-1) + n_active
+rows) with c = Q^T rhs: ||K x - rhs||^2 = ||R P^T x - c||^2 + (||rhs||^2 - ||c||^2) for every x (the
+same minimisers). When the unconstrained least-squares solution already satisfies the bounds it is the
+optimum; otherwise the exact bounded solver (:func:`iocbench.lstsq.bounded_lstsq`) runs on the
+compressed rows.
+
 Extension: linear interpolation between training instants, the end values held outside them.
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import qr_multiply, solve_triangular
 
 from iocbench.data import step_times
+from iocbench.kkt import backprop
 from iocbench.lstsq import bounded_lstsq
 from iocbench.method import Method, check_bool
 from iocbench.threads import limit_blas
@@ -43,7 +55,10 @@ def fill_unidentified(theta: np.ndarray, known: np.ndarray) -> np.ndarray:
 
 def without_multipliers(A: np.ndarray, Gp: list) -> np.ndarray:
     """Rows of A (D*Nm, p) of each demo d projected off the span of its active-constraint
-    Jacobians Gp[d] (Nm, a_d): what the data say about the weights whatever the multipliers."""
+    Jacobians Gp[d] (Nm, a_d): what the data say about the weights whatever the multipliers.
+    Without active constraints A itself is returned (no copy)."""
+    if not any(G.shape[1] for G in Gp):
+        return A
     D = len(Gp)
     Ad = A.reshape(D, -1, A.shape[1]).copy()
     for d, G in enumerate(Gp):
@@ -68,6 +83,64 @@ def rank_deficit(Ap: np.ndarray, rtol: float = 1e-10) -> int:
         return 0
     sv = np.linalg.svd(Ap, compute_uv=False)
     return int(Ap.shape[1] - np.sum(sv > rtol * sv[0])) if sv[0] > 0 else Ap.shape[1]
+
+
+def per_step_regressor(kkt, free) -> np.ndarray:
+    """A (D*Nm, N len(free)) = projected per-step Jacobians of the free weights, column i*len(free) + c
+    = (I - Q Q^T) J_i[free[c], :]^T (one own-step adjoint sweep, O(D N^2 n len(free)))."""
+    cx = kkt.px[:, :, free, :].transpose(0, 1, 3, 2)
+    cu = kkt.pu[:, :, free, :].transpose(0, 1, 3, 2)
+    M = backprop(kkt.fx, kkt.fu, cx, cu, own_step=True)  # (D, N, m, N*len(free))
+    return kkt.project(M.reshape(kkt.D, kkt.Nm, -1)).reshape(kkt.D * kkt.Nm, -1)
+
+
+CLEAR_RANK = 1e-7  # pivoted-QR diagonal ratio above which the columns are full rank beyond doubt
+
+
+@dataclass
+class Compressed:
+    """K P = Q R (column-pivoted thin QR), c = Q^T rhs, const = ||rhs||^2 - ||c||^2: for every x,
+    ||K x - rhs||^2 = ||R P^T x - c||^2 + const. ``full_rank``: |R_kk| > CLEAR_RANK |R_00| for all k
+    (then the least-squares solution is unique and rank_deficit(K) = 0)."""
+
+    R: np.ndarray  # (k, p), k = min(rows, p), columns in pivot order
+    perm: np.ndarray  # (p,) the pivot order
+    c: np.ndarray
+    const: float
+
+    @classmethod
+    def of(cls, K: np.ndarray, rhs: np.ndarray) -> Compressed:
+        cT, R, perm = qr_multiply(K, rhs[None, :], mode="right", pivoting=True)
+        c = cT.ravel()
+        return cls(R, perm, c, max(float(rhs @ rhs - c @ c), 0.0))
+
+    @property
+    def full_rank(self) -> bool:
+        d = np.abs(np.diag(self.R))
+        return bool(self.R.shape[0] >= self.R.shape[1] and d.size and d[-1] > CLEAR_RANK * d[0])
+
+    def unpivoted(self) -> np.ndarray:
+        """R with the columns back in K's order (R_u x = R P^T x)."""
+        Ru = np.empty_like(self.R)
+        Ru[:, self.perm] = self.R
+        return Ru
+
+    def solve(self, bounded: np.ndarray) -> np.ndarray:
+        """min ||K x - rhs||^2 s.t. x[bounded] >= 0: the least-squares solution when it is feasible (then
+        it is optimal; unique when ``full_rank``), else :func:`bounded_lstsq` on the compressed rows."""
+        p = self.R.shape[1]
+        x = np.zeros(p)
+        if self.full_rank:
+            x[self.perm] = solve_triangular(self.R[:p], self.c[:p])
+        else:
+            x = np.linalg.lstsq(self.unpivoted(), self.c, rcond=None)[0]
+        if np.all(x[bounded] >= 0):
+            return x
+        return bounded_lstsq(self.unpivoted(), self.c, bounded)[0]
+
+    def objective(self, x: np.ndarray) -> float:
+        r = self.R @ x[self.perm] - self.c
+        return float(r @ r + self.const)
 
 
 class PerStepKKT(Method):
@@ -101,13 +174,13 @@ class PerStepKKT(Method):
         start = time.perf_counter()
         t_steps = step_times(problem.train)
         kkt, q, j0, v = problem.kkt, problem.system.q, problem.norm_index, problem.normalization.value
-        D, N, Nm = kkt.D, kkt.N, kkt.Nm
+        D, N = kkt.D, kkt.N
         free = np.array([j for j in range(q) if j != j0])
         offset = np.zeros((D, N, q))
         offset[:, :, j0] = v
         _, b, C = kkt.linear_system(np.zeros((D, N, q, 0)), offset)
-        # linear_system with the identity basis over (step, free weight), formed by slicing
-        A = kkt.Mp[:, :, :, free].reshape(D * Nm, N * free.size)
+        # linear_system with the identity basis over (step, free weight)
+        A = per_step_regressor(kkt, free)
         Ap = without_multipliers(A, kkt.Gp)
         known = identifiable(A, Ap)
         p = A.shape[1]
@@ -124,7 +197,9 @@ class PerStepKKT(Method):
         bounded = np.r_[np.full(p, bool(self.params["nonneg"])), np.ones(C.shape[1], bool)]
         use = np.r_[known | (s > 0), np.ones(C.shape[1], bool)]
         sol = np.zeros(use.size)
-        sol[use], obj = bounded_lstsq(np.vstack(rows)[:, use], np.concatenate(rhs), bounded[use])
+        comp = Compressed.of(np.vstack(rows)[:, use], np.concatenate(rhs))
+        sol[use] = comp.solve(bounded[use])
+        obj = comp.objective(sol[use])
         theta = np.full((N, q), v, dtype=float)
         theta[:, free] = sol[:p].reshape(N, free.size)
         known_full = np.ones((N, q), bool)
@@ -138,8 +213,18 @@ class PerStepKKT(Method):
             smoothing_weight=s,
             unidentified=int((~known_full).sum()),
             n_active=int(C.shape[1]),
-            rank_deficit=rank_deficit(Ap[:, known]) if s == 0 else None,
+            rank_deficit=self._rank_deficit(comp, Ap, A, known) if s == 0 else None,
         )
+
+    @staticmethod
+    def _rank_deficit(comp: Compressed, Ap, A, known) -> int:
+        """rank_deficit(Ap[:, known]); without multipliers (Ap is A) from the compressed rows (0 when the
+        pivoted QR is clearly full rank, else the SVD of R, which has the singular values of A[:, known])."""
+        if Ap is not A:
+            return rank_deficit(Ap[:, known])
+        if comp.full_rank:
+            return 0
+        return rank_deficit(comp.unpivoted()[:, : int(known.sum())])
 
     def theta(self, t) -> np.ndarray:
         t = np.asarray(t, dtype=float).reshape(-1)
