@@ -5,9 +5,10 @@ solve, 6 x 6 adjoint steps in the KKT structure). Multi-threaded OpenBLAS makes 
 faster: on the 2-core VM a TTD-IOC fit took 160 ms with one BLAS thread and 566 ms with the default
 threads on an idle machine, 4.8 s on a busy one (threads spinning and oversubscribed). So:
 
-- :func:`limit_blas` (context manager, threadpoolctl): BLAS limited to one thread *inside* a fit or
-  kernel, whatever the environment; the user's threads are restored on exit. ``IOCBENCH_BLAS_THREADS``
-  overrides the limit (an integer; ``0`` or ``none``: leave the threads alone).
+- :func:`limit_blas` (context manager, threadpoolctl; :func:`blas_limited` as a decorator): BLAS
+  limited to one thread *inside* a fit or kernel, whatever the environment; the user's threads are
+  restored on exit. ``IOCBENCH_BLAS_THREADS`` overrides the limit (an integer; ``0`` or ``none``:
+  leave the threads alone).
 - :func:`single_thread_env` / :func:`set_single_thread_defaults`: the environment variables
   :data:`BLAS_VARS` defaulted to ``1`` for child processes (study cells) or before numpy is imported
   (the test suite); values the user exported win.
@@ -15,6 +16,7 @@ threads on an idle machine, 4.8 s on a busy one (threads spinning and oversubscr
 
 from __future__ import annotations
 
+import functools
 import os
 from contextlib import contextmanager
 
@@ -78,6 +80,17 @@ def limit_blas(threads: int | None | str = "fit"):
         return
     with _controller().limit(limits=int(n), user_api="blas"):
         yield
+
+
+def blas_limited(fn):
+    """Decorator: run ``fn`` inside :func:`limit_blas` (e.g. a CLI command that builds and fits)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with limit_blas():
+            return fn(*args, **kwargs)
+
+    return wrapper
 
 
 def blas_threads() -> list[dict]:

@@ -19,6 +19,8 @@ import json
 import math
 import sys
 
+from iocbench.threads import blas_limited
+
 
 def register(sub) -> None:
     p = sub.add_parser("methods", help="list registered IOC methods with their parameters and defaults")
@@ -137,6 +139,7 @@ def cmd_methods(args) -> int:
 
 
 # ---- fit ----------------------------------------------------------------------------------------
+@blas_limited  # the KKT build, the fit and the validation solves are small-matrix work: one BLAS thread
 def cmd_fit(args) -> int:
     from pathlib import Path
 

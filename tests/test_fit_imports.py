@@ -1,0 +1,37 @@
+"""`iocbench fit` imports only what the fit needs: no pandas, matplotlib, dask, filterpy, pyarrow or
+scipy.stats for a method that does not use them (checked in a fresh interpreter, via sys.modules)."""
+
+import subprocess
+import sys
+
+import pytest
+
+from iocbench.demofiles import save_npz
+from iocbench.generate import generate_demos
+from iocbench.plugins import get_profile, get_system
+
+UNWANTED = ("pandas", "matplotlib", "dask", "distributed", "filterpy", "pyarrow", "scipy.stats")
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("fitimports")
+    system, prof = get_system("sys1"), get_profile("theta_m1")
+    save_npz(generate_demos(system, prof, 0.1, 20, 3, seed=1), tmp / "train.npz")
+    save_npz(generate_demos(system, prof, 0.1, 20, 2, seed=2), tmp / "val.npz")
+    return tmp
+
+
+@pytest.mark.parametrize("method", ["spioc", "ttd-ioc"])
+def test_fit_does_not_import_unwanted_packages(data, method):
+    args = ["fit", "--method", method, "--system", "sys1", "--data", str(data / "train.npz")]
+    args += ["--val", str(data / "val.npz"), "--out", str(data / f"{method}.json")]
+    code = (
+        "import sys, contextlib, io, iocbench.cli as c\n"
+        f"with contextlib.redirect_stdout(io.StringIO()): rc = c.main({args!r})\n"
+        f"print(rc, ' '.join(sorted(m for m in sys.modules if m in {UNWANTED!r} or m.split('.')[0] in {UNWANTED!r})))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout.split()
+    assert out[0] == "0", out
+    assert out[1:] == [], f"iocbench fit --method {method} imported {out[1:]}"
+    assert (data / f"{method}.json").is_file()
