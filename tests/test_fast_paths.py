@@ -99,7 +99,7 @@ def test_untrusted_compression_falls_back_to_full_rows():
 def test_compressed_system_refuses_different_time_grids(prob):
     kkt = prob.kkt
     shifted = dataclasses.replace(kkt, t=kkt.t + np.arange(kkt.D)[:, None] * 0.01)
-    assert CompressedSystem.build(shifted, prob.norm_index, 1.0, 1.0) is None
+    assert CompressedSystem.build(shifted, prob.norm_index, 1.0) is None
 
 
 def test_per_step_matches_the_exact_bounded_solver_on_dense_rows(prob):

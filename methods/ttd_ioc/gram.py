@@ -12,7 +12,7 @@ Jacobians summed over demos (:func:`iocbench.kkt.feature_gram`, computed once):
 (G_f0: the rows of the free per-step weights, columns of the normalised weight; 1: sum over steps).
 A rank-revealing (pivoted) Cholesky factor R (rank x ncols), R^T R = H, and c with R^T c = g rewrite
 
-    ||K_y [T(W) z; lam] - b||^2 = ||R [T(W) z; lam] - c||^2 + const,   const = ||b||^2 - ||c||^2
+    ||K_y [T(W) z; lam] - b||^2 = ||R [T(W) z; lam] - c||^2 + const,   const = min_y ||K_y y - b||^2
 
 for every W, z, lam: the inner problem of :mod:`iocbench.methods.ttd_ioc.varpro` keeps its exact form
 with rank (<= N (q-1) + n_active) rows instead of D Nm. Per W the cost is one (rank (q-1), N) x (N, 2E+1)
@@ -49,7 +49,8 @@ def shared_grid(t) -> bool:
 @dataclass(eq=False)
 class CompressedSystem:
     """R_y (rank, q-1, N) and R_C (rank, n_active): R split into the per-step-weight and multiplier
-    columns (R_y[k, c, i] = R[k, i*(q-1) + c]); c (rank,); const = ||b||^2 - ||c||^2 >= 0; t (N,) [s]."""
+    columns (R_y[k, c, i] = R[k, i*(q-1) + c]); c (rank,); const = ||K_y y - b||^2 at R y = c (>= 0,
+    the unreachable residual); t (N,) [s]."""
 
     Ry: np.ndarray
     RC: np.ndarray
@@ -58,7 +59,7 @@ class CompressedSystem:
     t: np.ndarray
 
     @classmethod
-    def build(cls, kkt, norm_index: int, value: float, b_norm2: float) -> CompressedSystem | None:
+    def build(cls, kkt, norm_index: int, value: float) -> CompressedSystem | None:
         """The compressed system, or None when it does not apply (different time grids, too many columns,
         digits lost in the projection)."""
         N, q, na = kkt.N, kkt.q, kkt.n_active
@@ -79,9 +80,9 @@ class CompressedSystem:
         H[ny:, :ny] = fg.GC[fi].T
         H[ny:, ny:] = fg.CC
         g = -value * np.concatenate([fg.G[np.ix_(fi, ni)].sum(axis=1), fg.GC[ni].sum(axis=0)])
-        R, c = _factor(H, g)
+        R, c, y = _factor(H, g)
         Ry = np.ascontiguousarray(R[:, :ny].reshape(-1, N, q - 1).transpose(0, 2, 1))
-        const = max(float(b_norm2 - c @ c), 0.0)
+        const = _residual2(kkt, y, free, norm_index, value)
         return cls(Ry, np.ascontiguousarray(R[:, ny:]), c, const, np.asarray(kkt.t[0], dtype=float).copy())
 
     @property
@@ -108,13 +109,29 @@ class CompressedSystem:
         return dth.transpose(0, 2, 1).reshape(dth.shape[0], qf * N) @ self.Ry.reshape(k, qf * N).T
 
 
+def _residual2(kkt, y, free, norm_index: int, value: float) -> float:
+    """||K_y y - b||^2 for per-step free weights and multipliers y (N (q-1) + n_active,): the residual no
+    choice of z, lam can remove (const), from the D*Nm rows once (one adjoint sweep), so that it has
+    relative accuracy (||b||^2 - ||c||^2 would cancel to ~eps ||b||^2)."""
+    D, N, q = kkt.D, kkt.N, kkt.q
+    ny = N * (q - 1)
+    theta = np.empty((D, N, q))
+    theta[:, :, free] = y[:ny].reshape(N, q - 1)
+    theta[:, :, norm_index] = value
+    r = kkt.project(kkt.cost_gradient(theta)[:, :, None])[:, :, 0].reshape(-1)
+    if y.size > ny:
+        r = r + kkt.constraint_matrix() @ y[ny:]
+    return float(r @ r)
+
+
 def _factor(H: np.ndarray, g: np.ndarray):
-    """R (rank, n) with R^T R = H and c (rank,) with R^T c = g, by pivoted Cholesky P^T H P = L L^T
-    (LAPACK dpstrf; pivots below PIVOT_RTOL * max diag(H) end it: those directions carry no data)."""
+    """R (rank, n) with R^T R = H, c (rank,) with R^T c = g and y (n,) with R y = c, by pivoted
+    Cholesky P^T H P = L L^T (LAPACK dpstrf; pivots below PIVOT_RTOL * max diag(H) end it: those
+    directions carry no data; y is zero on them)."""
     n = H.shape[0]
     dmax = float(np.max(np.diag(H), initial=0.0))
     if n == 0 or dmax <= 0:
-        return np.zeros((0, n)), np.zeros(0)
+        return np.zeros((0, n)), np.zeros(0), np.zeros(n)
     Lf, piv, rank, info = lapack.dpstrf(H, lower=1, tol=PIVOT_RTOL * dmax)
     if info < 0:
         raise RuntimeError(f"dpstrf failed (info={info})")
@@ -123,4 +140,6 @@ def _factor(H: np.ndarray, g: np.ndarray):
     R = np.zeros((rank, n))
     R[:, piv] = L.T
     c = solve_triangular(L[:rank], g[piv[:rank]], lower=True)
-    return R, c
+    y = np.zeros(n)
+    y[piv[:rank]] = solve_triangular(L[:rank], c, lower=True, trans="T")
+    return R, c, y

@@ -23,9 +23,11 @@ from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
+from scipy.linalg import cho_solve, cholesky
 from scipy.optimize import minimize
 
 from iocbench import trig
+from iocbench.kkt import backprop
 from iocbench.methods.ttd_ioc.gram import CompressedSystem
 from iocbench.methods.ttd_ioc.quiet import silenced_stdout
 
@@ -110,7 +112,7 @@ class TTDSetup:
         _, b, C = kkt.linear_system(np.zeros(t.shape + (q, 1)), offset)
         tu = np.unique(t.ravel())
         scale = max(float(b @ b), 1e-300)
-        comp = CompressedSystem.build(kkt, j0, float(norm.value), float(b @ b)) if compress else None
+        comp = CompressedSystem.build(kkt, j0, float(norm.value)) if compress else None
         return cls(E, q, j0, float(norm.value), t, tu, b, C, kkt, scale, trig.free_columns(q, j0), comp)
 
     def exact(self) -> TTDSetup:
@@ -138,8 +140,14 @@ class TTDSetup:
 
     def matrix(self, W) -> np.ndarray:
         """A(W) (D*Nm, p): the columns of ``kkt.linear_system(trig.basis_map(W, ...))``."""
-        basis, _ = trig.basis_map(W, self.t, self.q, self.norm_index, self.value)
-        return self.kkt.project(self.kkt.gradients(basis)).reshape(-1, self.p)
+        kkt = self.kkt
+        D, N = self.t.shape
+        Om = trig.omega(W, self.t.ravel()).reshape(D, N, 1, 1, -1)
+        # the seeds px_i^T basis_i as outer products px_i[free_c]^T Omega(W, t_i)[r] (the basis is mostly zeros)
+        cx = (kkt.px[:, :, self.free].transpose(0, 1, 3, 2)[..., None] * Om).reshape(D, N, -1, self.p)
+        cu = (kkt.pu[:, :, self.free].transpose(0, 1, 3, 2)[..., None] * Om).reshape(D, N, -1, self.p)
+        g = backprop(kkt.fx, kkt.fu, cx, cu).reshape(D, kkt.Nm, self.p)
+        return kkt.project(g).reshape(-1, self.p)
 
     def system(self, W):
         """(K, b, const) with ||K [z; lam] - b||^2 + const the squared projected residual for every z, lam:
@@ -218,7 +226,7 @@ def inner_solve(
     mu, status, w, v, rows = None, "ok", None, None, np.zeros(0, dtype=int)
     method = "lstsq"
     if not lasso:
-        w = np.linalg.lstsq(K, b, rcond=None)[0]
+        w = _lstsq(K, b)
         lam_ok = na == 0 or np.all(w[p:] >= -tol * max(1.0, np.abs(w[p:]).max(initial=0)))
         v = violated(w)
         if lam_ok and not v.size:
@@ -250,6 +258,34 @@ def inner_solve(
         if mu is not None and mu.size:  # nonneg rows: Lagrangian f + mu^T (G(W) z)
             grad += setup.d_nonneg(W, A)[:, rows] @ mu / s
     return InnerSolution(z, lam, float(obj), float(np.sqrt(rr)), grad, method, status)
+
+
+def _lstsq(K: np.ndarray, b: np.ndarray, max_refine: int = 4) -> np.ndarray:
+    """min ||K w - b|| for a tall K (rows, k): corrected semi-normal equations, else ``np.linalg.lstsq``.
+
+    R = chol(K^T K) (k, k), w_0 = R^{-1} R^{-T} K^T b, then w_{j+1} = w_j + R^{-1} R^{-T} K^T (b - K w_j)
+    (fixed-point refinement; each step multiplies the error by ~eps cond(K)^2, so it converges to the
+    least-squares solution whenever eps cond(K)^2 < 1). Accepted once a correction is below 1e-14 |w|;
+    a rank-deficient or too ill-conditioned K (Cholesky fails or no convergence) goes to lstsq
+    (the minimum-norm solution). Costs two products with K per step instead of an SVD of K.
+    """
+    if K.shape[0] >= 2 * K.shape[1] and K.shape[1]:
+        try:
+            R = cholesky(K.T @ K, lower=False, check_finite=False)
+        except np.linalg.LinAlgError:
+            R = None
+        if R is not None:
+
+            def solve(v):
+                return cho_solve((R, False), v, check_finite=False)
+
+            w = solve(K.T @ b)
+            for _ in range(max_refine):
+                dw = solve(K.T @ (b - K @ w))
+                w = w + dw
+                if np.linalg.norm(dw) <= 1e-14 * np.linalg.norm(w):
+                    return w
+    return np.linalg.lstsq(K, b, rcond=None)[0]
 
 
 def _qp(setup, W, K, b, lw, rows, qp, mask):

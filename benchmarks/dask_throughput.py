@@ -1,0 +1,169 @@
+"""Study throughput on a Dask cluster vs the local backend (a script, not an asv benchmark).
+
+    python benchmarks/dask_throughput.py [--seeds 1000] [--dask-workers 4] [--local-workers 2]
+
+Runs the study ``benchmarks/dask_cells.toml`` (spring1, N = 20, D_train = 3, spIOC and the sliding
+window, 2 x SEEDS cells) twice into fresh temporary results directories:
+
+1. local backend: ``iocbench run STUDY --workers LOCAL``;
+2. Dask: a scheduler in its own process (``dask scheduler --host 127.0.0.1 --port 0``), DASK worker
+   processes with one thread each (``dask worker --nworkers DASK --nthreads 1``, loopback only), then
+   ``iocbench run STUDY --scheduler tcp://127.0.0.1:PORT``.
+
+For each it reports wall time (the ``iocbench run`` process, cluster start-up excluded for Dask, worker
+process start-up included for both), throughput (cells/s), the mean of the cells' own ``cell_wall_s``
+and the per-cell overhead beyond the cell's own work, (slots x wall - sum of cell_wall_s) / cells,
+with slots the number of parallel cell processes. Then it checks that the metric columns of the two
+runs are identical cell by cell. Only processes this script starts are stopped (by their pid).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+STUDY = Path(__file__).with_name("dask_cells.toml")
+METRICS = [
+    "status",
+    "val_error",
+    "test_error",
+    "weight_error_max",
+    "weight_error_rms",
+    "eval_error",
+    "eval_weight_error_max",
+    "eval_weight_error_rms",
+    "iterations",
+    "objective",
+    "estimate",
+]
+
+
+def _study_file(tmp: Path, seeds: int) -> Path:
+    text = STUDY.read_text().replace("seeds = 1000", f"seeds = {seeds}")
+    path = tmp / "dask_cells.toml"
+    path.write_text(text)
+    return path
+
+
+def _run(study: Path, results: Path, backend: list[str]) -> float:
+    cmd = [sys.executable, "-m", "iocbench.cli", "run", str(study), "--results", str(results), "--quiet", *backend]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True)
+    return time.perf_counter() - t0
+
+
+def _table(study: Path, results: Path, out: Path):
+    import pandas as pd
+
+    subprocess.run(
+        [sys.executable, "-m", "iocbench.cli", "results", str(study), "--results", str(results), "--csv", str(out)],
+        check=True,
+        stdout=subprocess.DEVNULL,
+    )
+    return pd.read_csv(out).sort_values("cell_id").reset_index(drop=True)
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(20)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(5)
+
+
+def _start_cluster(tmp: Path, workers: int):
+    """(scheduler address, [processes]) of a loopback scheduler and ``workers`` one-thread workers."""
+    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    sched_file = tmp / "scheduler.json"
+    log = open(tmp / "cluster.log", "w")  # kept open for the processes' lifetime
+    sched = subprocess.Popen(
+        [*dask, "--host", "127.0.0.1", "--port", "0", "--scheduler-file", str(sched_file), "--dashboard-address", ":0"],
+        stdout=log,
+        stderr=log,
+        start_new_session=True,
+    )
+    procs = [sched]
+    for _ in range(300):
+        if sched_file.is_file() and sched_file.stat().st_size:
+            break
+        time.sleep(0.1)
+    address = json.loads(sched_file.read_text())["address"]
+    worker = subprocess.Popen(
+        [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", str(workers), "--nthreads", "1"]
+        + ["--host", "127.0.0.1", "--dashboard-address", ":0"],
+        stdout=log,
+        stderr=log,
+        start_new_session=True,
+    )
+    procs.append(worker)
+    from distributed import Client
+
+    with Client(address, timeout=60) as client:
+        client.wait_for_workers(workers, timeout=120)
+    return address, procs
+
+
+def _summary(name: str, wall: float, table, slots: int) -> dict:
+    cells = len(table)
+    own = float(table["cell_wall_s"].sum())
+    return {
+        "backend": name,
+        "slots": slots,
+        "cells": cells,
+        "wall_s": wall,
+        "cells_per_s": cells / wall,
+        "cell_wall_ms": 1e3 * own / cells,
+        "overhead_ms": 1e3 * (slots * wall - own) / cells,
+    }
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=1000, help="seeds per method (cells = 2 x seeds)")
+    ap.add_argument("--dask-workers", type=int, default=4)
+    ap.add_argument("--local-workers", type=int, default=2)
+    a = ap.parse_args(argv)
+    rows = []
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        study = _study_file(tmp, a.seeds)
+        load0 = os.getloadavg()[0]
+        wall = _run(study, tmp / "local", ["--workers", str(a.local_workers)])
+        local = _table(study, tmp / "local", tmp / "local.csv")
+        rows.append(_summary(f"local --workers {a.local_workers}", wall, local, a.local_workers))
+        address, procs = _start_cluster(tmp, a.dask_workers)
+        try:
+            wall = _run(study, tmp / "dask", ["--scheduler", address])
+        finally:
+            for proc in reversed(procs):
+                _stop(proc)
+        dask = _table(study, tmp / "dask", tmp / "dask.csv")
+        rows.append(_summary(f"dask {a.dask_workers} workers x 1 thread", wall, dask, a.dask_workers))
+        load1 = os.getloadavg()[0]
+        same_cells = list(local["cell_id"]) == list(dask["cell_id"])
+        cols = [c for c in METRICS if c in local.columns]
+        differ = [c for c in cols if not local[c].equals(dask[c])] if same_cells else cols
+    print(f"study {STUDY.name}: {2 * a.seeds} cells; load average {load0:.2f} before, {load1:.2f} after")
+    head = ("backend", "slots", "cells", "wall s", "cells/s", "cell ms", "overhead ms")
+    print(f"{head[0]:32s} " + " ".join(f"{h:>{w}s}" for h, w in zip(head[1:], (5, 6, 8, 8, 8, 12))))
+    for r in rows:
+        print(
+            f"{r['backend']:32s} {r['slots']:5d} {r['cells']:6d} {r['wall_s']:8.1f} {r['cells_per_s']:8.1f} "
+            f"{r['cell_wall_ms']:8.1f} {r['overhead_ms']:12.1f}"
+        )
+    print(f"ratio throughput dask / local: {rows[1]['cells_per_s'] / rows[0]['cells_per_s']:.2f}")
+    print(f"metric columns identical ({', '.join(cols)}): {'yes' if not differ else 'NO: ' + ', '.join(differ)}")
+    return 0 if not differ else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
