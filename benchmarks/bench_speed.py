@@ -8,7 +8,7 @@ starts, beta = 0, Theta >= 0).
   before every fit, as for a fresh problem); ``time_fit_cached_gram``: a refit on the same structure.
 - ``TTDScale.time_fit``: the same fit for D in (10, 100, 1000) at N = 60 and N in (60, 250, 500) at
   D = 10 (Gram dropped before every fit); the log-log slopes in D and N come from these.
-- ``PerStep.time_fit``: per-step KKT on the case.
+- ``PerStep.time_fit``: per-step KKT on the case (feature Gram dropped before every fit).
 - ``Speedup.track_speedup_vs_paper``: fit time of the paper's Ipopt NLP verbatim (``solver=ipopt,
   ipopt_form=multipliers``) over the varpro fit time, both fitted in this one process on the same
   data after one warm-up fit each (varpro: median of 5).
@@ -102,6 +102,7 @@ class PerStep:
         fit_or_skip(self.method, self.problem)
 
     def time_fit(self):
+        _drop_gram(self.problem)  # per-step KKT preconditions with the feature Gram: a fresh problem pays it
         self.method.fit(self.problem)
 
 

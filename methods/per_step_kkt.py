@@ -32,10 +32,10 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import qr_multiply, solve_triangular
+from scipy.linalg import cho_solve, cholesky, qr_multiply, solve_triangular
 
 from iocbench.data import step_times
-from iocbench.kkt import backprop
+from iocbench.kkt import backprop, feature_gram
 from iocbench.lstsq import bounded_lstsq
 from iocbench.method import Method, check_bool
 from iocbench.threads import limit_blas
@@ -143,6 +143,56 @@ class Compressed:
         return float(r @ r + self.const)
 
 
+STALL = 1e-10  # a correction below this share of |y| ends the refinement (its floor is ~eps cond(A))
+
+
+def gram_lstsq(kkt, free, A: np.ndarray, b: np.ndarray, max_iter: int = 12):
+    """Unconstrained per-step least squares min_y ||A y - b||^2 (no active constraints) without
+    factorising A (D*Nm, N len(free)).
+
+    The normal matrix A^T A is the KKT structure's feature Gram (``kkt.feature_gram``, D-independent,
+    cached on the structure, never formed from A); its Cholesky factor R preconditions the corrected
+    semi-normal equations
+
+        y_0 = (R^T R)^{-1} A^T b,   y_{j+1} = y_j + (R^T R)^{-1} A^T (b - A y_j),
+
+    whose residuals come from A itself, so the iteration converges to the least-squares solution of A
+    (contraction ~ eps cond(A)^2 < 1) until the corrections reach their rounding floor (~eps cond(A) |y|;
+    on sys1, N = 60, cond(A) ~ 8e6 and the second correction is ~3e-12 |y|). The products with A could
+    be adjoint/forward sweeps instead (O(D N) each), but their rounding floor is ~3e-8 |y| there: above
+    the accuracy the estimate must keep, so A is formed (one sweep) but not factorised.
+
+    Returns (y (N len(free),), known (same, bool: columns with a nonzero Jacobian), ||b - A y||^2), or
+    None when this does not apply: an ambiguous (tiny but nonzero) column, digits lost in the Gram,
+    Cholesky failure or no convergence within ``max_iter`` steps; then the caller factorises A.
+    Converging at all means cond(A) < ~1e8, i.e. no rank deficit.
+    """
+    N, q = kkt.N, kkt.q
+    fg = feature_gram(kkt)
+    idx = (np.arange(N)[:, None] * q + np.asarray(free)[None, :]).ravel()
+    Gf = fg.G[np.ix_(idx, idx)]
+    dg = np.diag(Gf)
+    top = float(dg.max(initial=0.0))
+    if top <= 0 or fg.digits_lost > 2 or np.any((dg > 0) & (dg < 1e-12 * top)):
+        return None
+    known = dg > 0
+    try:
+        R = cholesky(Gf[np.ix_(known, known)], lower=False, check_finite=False)
+    except np.linalg.LinAlgError:
+        return None
+    Ak = A[:, known]
+    y = cho_solve((R, False), Ak.T @ b, check_finite=False)
+    for _ in range(max_iter):
+        dy = cho_solve((R, False), Ak.T @ (b - Ak @ y), check_finite=False)
+        y = y + dy
+        if np.linalg.norm(dy) <= STALL * np.linalg.norm(y):
+            res = b - Ak @ y
+            out = np.zeros(idx.size)
+            out[known] = y
+            return out, known, float(res @ res)
+    return None
+
+
 class PerStepKKT(Method):
     """Free weights per step index, optionally smoothed (Englert et al. 2017)."""
 
@@ -181,6 +231,10 @@ class PerStepKKT(Method):
         _, b, C = kkt.linear_system(np.zeros((D, N, q, 0)), offset)
         # linear_system with the identity basis over (step, free weight)
         A = per_step_regressor(kkt, free)
+        if C.shape[1] == 0 and float(self.params["smooth"]) == 0:
+            fast = gram_lstsq(kkt, free, A, b)
+            if fast is not None and (not self.params["nonneg"] or np.all(fast[0][fast[1]] >= 0)):
+                return self._store(problem, start, t_steps, fast[0], fast[1], fast[2], 0.0, 0, 0, "gram")
         Ap = without_multipliers(A, kkt.Gp)
         known = identifiable(A, Ap)
         p = A.shape[1]
@@ -200,10 +254,20 @@ class PerStepKKT(Method):
         comp = Compressed.of(np.vstack(rows)[:, use], np.concatenate(rhs))
         sol[use] = comp.solve(bounded[use])
         obj = comp.objective(sol[use])
+        deficit = self._rank_deficit(comp, Ap, A, known) if s == 0 else None
+        return self._store(problem, start, t_steps, sol[:p], known | (s > 0), obj, s, int(C.shape[1]), deficit, "qr")
+
+    def _store(self, problem, start, t_steps, y, known, obj, s, n_active, deficit, solver) -> PerStepKKT:
+        """Keep theta per step (free weights y (N (q-1),), the normalised one fixed, unknown entries
+        copied from the nearest known step) and finish with the diagnostics (``solver``: "gram", the
+        Gram-preconditioned least squares, or "qr", the factorised rows)."""
+        q, j0, v = problem.system.q, problem.norm_index, problem.normalization.value
+        free = np.array([j for j in range(q) if j != j0])
+        N = problem.kkt.N
         theta = np.full((N, q), v, dtype=float)
-        theta[:, free] = sol[:p].reshape(N, free.size)
+        theta[:, free] = y.reshape(N, free.size)
         known_full = np.ones((N, q), bool)
-        known_full[:, free] = known.reshape(N, free.size) | (s > 0)
+        known_full[:, free] = known.reshape(N, free.size)
         self.t_steps_ = t_steps
         self.theta_steps_ = fill_unidentified(theta, known_full)
         return self._finish(
@@ -212,8 +276,9 @@ class PerStepKKT(Method):
             objective=obj,
             smoothing_weight=s,
             unidentified=int((~known_full).sum()),
-            n_active=int(C.shape[1]),
-            rank_deficit=self._rank_deficit(comp, Ap, A, known) if s == 0 else None,
+            n_active=n_active,
+            rank_deficit=deficit,
+            solver=solver,
         )
 
     @staticmethod

@@ -116,8 +116,15 @@ def test_per_step_matches_the_exact_bounded_solver_on_dense_rows(prob):
     x[known], obj = bounded_lstsq(A[:, known], b, np.ones(int(known.sum()), bool))
     theta = est.theta_steps_[:, free].reshape(-1)
     np.testing.assert_allclose(theta[known], x[known], rtol=0, atol=1e-9 * np.abs(x).max())
-    assert est.diagnostics_["rank_deficit"] == 0
+    assert est.diagnostics_["rank_deficit"] == 0 and est.diagnostics_["solver"] == "gram"
     assert abs(est.diagnostics_["objective"] - obj) <= 1e-9 * float(b @ b)
+
+
+def test_per_step_with_active_constraints_uses_the_factorised_rows():
+    system = get_system("sys1", u_low=[-0.5] * 3, u_high=[0.5] * 3)
+    demos = generate_demos(system, get_profile("theta_m1"), 0.1, 60, 10, seed=1)
+    est = PerStepKKT().fit(Problem.build(system, demos))
+    assert est.diagnostics_["n_active"] > 0 and est.diagnostics_["solver"] == "qr"
 
 
 def test_limit_blas_limits_inside_and_restores():
