@@ -11,10 +11,12 @@ window, 2 x SEEDS cells) twice into fresh temporary results directories:
    ``iocbench run STUDY --scheduler tcp://127.0.0.1:PORT``.
 
 For each it reports wall time (the ``iocbench run`` process, cluster start-up excluded for Dask, worker
-process start-up included for both), throughput (cells/s), the mean of the cells' own ``cell_wall_s``
-and the per-cell overhead beyond the cell's own work, (slots x wall - sum of cell_wall_s) / cells,
-with slots the number of parallel cell processes. Then it checks that the metric columns of the two
-runs are identical cell by cell. Only processes this script starts are stopped (by their pid).
+process start-up included for both), throughput (cells/s), wall / cells, the mean of the cells' own
+``cell_wall_s``, the slot time per cell not spent in a cell, (slots x wall - sum of cell_wall_s) /
+cells (slots: parallel cell processes; on an oversubscribed machine this counts waiting for a core
+too), and the extra wall time per cell against the local run, (wall - wall_local) / cells. Then it
+checks that the metric columns of the two runs are identical cell by cell. Only processes this script
+starts are stopped (by their pid).
 """
 
 from __future__ import annotations
@@ -121,6 +123,7 @@ def _summary(name: str, wall: float, table, slots: int) -> dict:
         "cells": cells,
         "wall_s": wall,
         "cells_per_s": cells / wall,
+        "wall_per_cell_ms": 1e3 * wall / cells,
         "cell_wall_ms": 1e3 * own / cells,
         "overhead_ms": 1e3 * (slots * wall - own) / cells,
     }
@@ -153,13 +156,15 @@ def main(argv=None) -> int:
         cols = [c for c in METRICS if c in local.columns]
         differ = [c for c in cols if not local[c].equals(dask[c])] if same_cells else cols
     print(f"study {STUDY.name}: {2 * a.seeds} cells; load average {load0:.2f} before, {load1:.2f} after")
-    head = ("backend", "slots", "cells", "wall s", "cells/s", "cell ms", "overhead ms")
-    print(f"{head[0]:32s} " + " ".join(f"{h:>{w}s}" for h, w in zip(head[1:], (5, 6, 8, 8, 8, 12))))
+    head = ("backend", "slots", "cells", "wall s", "cells/s", "wall/cell ms", "cell ms", "slot-idle ms", "extra ms")
+    widths = (5, 6, 8, 8, 12, 8, 12, 9)
+    print(f"{head[0]:32s} " + " ".join(f"{h:>{w}s}" for h, w in zip(head[1:], widths)))
     for r in rows:
-        print(
-            f"{r['backend']:32s} {r['slots']:5d} {r['cells']:6d} {r['wall_s']:8.1f} {r['cells_per_s']:8.1f} "
-            f"{r['cell_wall_ms']:8.1f} {r['overhead_ms']:12.1f}"
-        )
+        extra = 1e3 * (r["wall_s"] - rows[0]["wall_s"]) / r["cells"]
+        vals = (r["slots"], r["cells"], r["wall_s"], r["cells_per_s"], r["wall_per_cell_ms"], r["cell_wall_ms"])
+        vals += (r["overhead_ms"], extra)
+        fmts = ("d", "d", ".1f", ".1f", ".1f", ".1f", ".1f", ".1f")
+        print(f"{r['backend']:32s} " + " ".join(f"{v:>{w}{f}}" for v, w, f in zip(vals, widths, fmts)))
     print(f"ratio throughput dask / local: {rows[1]['cells_per_s'] / rows[0]['cells_per_s']:.2f}")
     print(f"metric columns identical ({', '.join(cols)}): {'yes' if not differ else 'NO: ' + ', '.join(differ)}")
     return 0 if not differ else 1
