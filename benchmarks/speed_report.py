@@ -9,7 +9,8 @@ noise-free, method defaults (TTD-IOC E = 2, 3 frequency starts). Prints, with th
    under one BLAS thread and under all cores (threadpoolctl around the call, interleaved; medians);
    the ratio all-cores / one-thread (the fits limit BLAS themselves, so this should be ~1);
 2. the paper's Ipopt NLP verbatim (``solver=ipopt, ipopt_form=multipliers``) and the projected Ipopt
-   form, one fit each after a warm-up fit, against the varpro median: the speed-up; the weights of
+   form, one fit each after a warm-up fit, against the median of 5 varpro fits (one thread, fresh Gram)
+   timed right after it (same load): the speed-up; the weights of
    the three solvers at the training instants, and the validation errors;
 3. TTD-IOC fit time for D in (10, 100, 1000) at N = 60 and N in (60, 250, 500) at D = 10 (problem built
    beforehand, Gram recomputed, median of 3) and the log-log slopes.
@@ -78,7 +79,7 @@ def main(argv=None) -> int:
             f"ratio {mm / m1:.2f} (medians of {a.repeat}, interleaved; {_load()})"
         )
     if not a.skip_paper:
-        est_v, t_v = varpro["ttd-ioc varpro"]
+        est_v = varpro["ttd-ioc varpro"][0]
         th_v = est_v.theta(t)
         for label, params in (
             ("paper Ipopt (multipliers)", {"solver": "ipopt", "ipopt_form": "multipliers"}),
@@ -89,10 +90,11 @@ def main(argv=None) -> int:
             t0 = time.perf_counter()
             est.fit(problem)
             dt = time.perf_counter() - t0
+            t_v = statistics.median(_fresh_fit(est_v, problem) for _ in range(a.repeat))  # same moment
             dth = float(np.abs(est.theta(t) - th_v).max() / np.abs(th_v).max())
             val = problem.validation_error(est.theta)
             print(
-                f"{label:28s} {dt:7.2f} s  speed-up of varpro {dt / t_v:6.0f}x  "
+                f"{label:28s} {dt:7.2f} s, varpro right after {t_v * 1e3:.1f} ms: speed-up {dt / t_v:5.0f}x  "
                 f"max |theta - theta_varpro| / max|theta| {dth:.1e}  validation error {val:.1e}  ({_load()})"
             )
         print(f"varpro validation error {problem.validation_error(est_v.theta):.1e}")

@@ -23,7 +23,6 @@ from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
-from scipy.linalg import cho_solve, cholesky
 from scipy.optimize import minimize
 
 from iocbench import trig
@@ -263,25 +262,25 @@ def inner_solve(
 def _lstsq(K: np.ndarray, b: np.ndarray, max_refine: int = 4) -> np.ndarray:
     """min ||K w - b|| for a tall K (rows, k): corrected semi-normal equations, else ``np.linalg.lstsq``.
 
-    R = chol(K^T K) (k, k), w_0 = R^{-1} R^{-T} K^T b, then w_{j+1} = w_j + R^{-1} R^{-T} K^T (b - K w_j)
-    (fixed-point refinement; each step multiplies the error by ~eps cond(K)^2, so it converges to the
-    least-squares solution whenever eps cond(K)^2 < 1). Accepted once a correction is below 1e-14 |w|;
-    a rank-deficient or too ill-conditioned K (Cholesky fails or no convergence) goes to lstsq
-    (the minimum-norm solution). Costs two products with K per step instead of an SVD of K.
+    H = K^T K (k, k) must be positive definite (Cholesky); with Hi = H^{-1}, w_0 = Hi K^T b, then
+    w_{j+1} = w_j + Hi K^T (b - K w_j) (fixed-point refinement with the true residual; each step
+    multiplies the error by ~eps cond(K)^2, so it converges to the least-squares solution whenever
+    eps cond(K)^2 < 1). Accepted once a correction is below 1e-14 |w|; a rank-deficient or too
+    ill-conditioned K (Cholesky fails or no convergence) goes to lstsq (the minimum-norm solution).
+    Two products with K per step instead of an SVD of K, and no per-call overhead of LAPACK wrappers
+    (k ~ 40: the inner solve is called ~50 times per fit).
     """
     if K.shape[0] >= 2 * K.shape[1] and K.shape[1]:
+        H = K.T @ K
         try:
-            R = cholesky(K.T @ K, lower=False, check_finite=False)
+            np.linalg.cholesky(H)
         except np.linalg.LinAlgError:
-            R = None
-        if R is not None:
-
-            def solve(v):
-                return cho_solve((R, False), v, check_finite=False)
-
-            w = solve(K.T @ b)
+            H = None
+        if H is not None:
+            Hi = np.linalg.inv(H)
+            w = Hi @ (K.T @ b)
             for _ in range(max_refine):
-                dw = solve(K.T @ (b - K @ w))
+                dw = Hi @ (K.T @ (b - K @ w))
                 w = w + dw
                 if np.linalg.norm(dw) <= 1e-14 * np.linalg.norm(w):
                     return w
