@@ -1,4 +1,4 @@
-"""The shared KKT structure (docs/design.md, "The KKT structure"; paper eq. (8)).
+"""The shared KKT structure (paper eq. (8)).
 
 At a demonstration (X*, U*) the gradient of the Lagrangian w.r.t. U = [u_0; ...; u_{N-1}] (N m) is
 

@@ -13,7 +13,7 @@ with Theta_d(t_di) = Omega(W, t_di) A, A(:, norm) = v_alpha fixed (z the other c
   nu_d (n,) free variables;
 - form "projected" (default): r_d = (I - Q_d Q_d^T)(sum_i J_i^T Theta_i^T + G_act^T lam_d), i.e. nu_d
   eliminated exactly by the KKT structure's orthonormal projection. Same minimisers; avoids the
-  1e8 scaling of nu on the unstable sys2 (docs/design.md).
+  1e8 scaling of nu on the unstable sys2.
 The matrices come from the KKT structure (never rebuilt). The CasADi NLP is built once per shape
 (E, D*Nm, T, q, n_active, D n, n_L, form, nonneg) with the data as parameters, so it is reused across
 starts, betas and data sets of the same shape. Initial guess per start: W0, everything else 0.

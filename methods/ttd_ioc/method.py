@@ -21,7 +21,7 @@ Solvers (parameter ``solver``):
 beta convention (``beta_scale``): ``"absolute"`` is the paper's raw beta on
 ||r||^2 + beta |A_L|_1. ``"relative"`` (default) multiplies beta by ||b||^2 / value, with b the
 projected residual of the normalised weight alone, i.e. the objective is
-||r||^2/||b||^2 + beta |A_L|_1 / value: invariant to the residual's scale (docs/design.md: the same raw
+||r||^2/||b||^2 + beta |A_L|_1 / value: invariant to the residual's scale (the same raw
 beta biases sys1 and wipes out sys2, whose residuals are ~1e3 smaller). On sys1, relative beta
 shifts the amplitudes by roughly 0.8 beta relative.
 """
