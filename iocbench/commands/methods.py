@@ -22,6 +22,7 @@ import math
 import sys
 
 from iocbench.commands._args import help_texts
+from iocbench.threads import blas_limited
 
 #: per subcommand: (one-paragraph description, examples)
 HELP = {
@@ -190,6 +191,7 @@ def cmd_methods(args) -> int:
 
 
 # ---- fit ----------------------------------------------------------------------------------------
+@blas_limited  # the KKT build, the fit and the validation solves are small-matrix work: one BLAS thread
 def cmd_fit(args) -> int:
     from pathlib import Path
 

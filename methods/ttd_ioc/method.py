@@ -21,7 +21,7 @@ Solvers (parameter ``solver``):
 beta convention (``beta_scale``): ``"absolute"`` is the paper's raw beta on
 ||r||^2 + beta |A_L|_1. ``"relative"`` (default) multiplies beta by ||b||^2 / value, with b the
 projected residual of the normalised weight alone, i.e. the objective is
-||r||^2/||b||^2 + beta |A_L|_1 / value: invariant to the residual's scale (docs/design.md: the same raw
+||r||^2/||b||^2 + beta |A_L|_1 / value: invariant to the residual's scale (the same raw
 beta biases sys1 and wipes out sys2, whose residuals are ~1e3 smaller). On sys1, relative beta
 shifts the amplitudes by roughly 0.8 beta relative.
 """
@@ -36,6 +36,7 @@ from iocbench import trig
 from iocbench.method import Method
 from iocbench.methods.ttd_ioc.varpro import QP_SOLVERS, TTDSetup, fit_varpro
 from iocbench.problem import Problem
+from iocbench.threads import limit_blas
 
 SOLVERS = ("varpro", "ipopt")
 BETA_SCALES = ("relative", "absolute")
@@ -185,6 +186,11 @@ class TTDIOC(Method):
 
     # -- fitting ----------------------------------------------------------------------
     def fit(self, problem: Problem) -> TTDIOC:
+        """Fit on ``problem`` with BLAS limited to one thread (:func:`iocbench.threads.limit_blas`)."""
+        with limit_blas():
+            return self._fit(problem)
+
+    def _fit(self, problem: Problem) -> TTDIOC:
         start = time.perf_counter()
         p = self.params
         betas = self.betas()
@@ -260,6 +266,7 @@ class TTDIOC(Method):
                     "iterations": r.iterations,
                     "status": r.status,
                     "inner": r.inner.method,
+                    "rows": r.rows,
                 }
                 for r in runs
             ]
