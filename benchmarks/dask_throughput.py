@@ -31,20 +31,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from iocbench.study import cell
+
 STUDY = Path(__file__).with_name("dask_cells.toml")
-METRICS = [
-    "status",
-    "val_error",
-    "test_error",
-    "weight_error_max",
-    "weight_error_rms",
-    "eval_error",
-    "eval_weight_error_max",
-    "eval_weight_error_rms",
-    "iterations",
-    "objective",
-    "estimate",
-]
+METRICS = ["status", *cell.METRICS, "estimate"]  # the columns that must agree between backends
 
 
 def _study_file(tmp: Path, seeds: int) -> Path:

@@ -223,20 +223,10 @@ def cmd_run(args) -> int:
 
         cells, todo, stored = plan(study, Store(study.name, args.results), args.retry_failed, args.force)
         run = {c["key"] for c in todo}
-        cols = [
-            "system",
-            "profile",
-            "Ts",
-            "N",
-            "D_train",
-            "D_val",
-            "D_test",
-            "noise",
-            "seed",
-            "method_label",
-            "method_params",
-            "evaluate",
-        ]
+        from iocbench.study.keys import IDENTITY
+
+        # the parameters that identify a cell, the method shown by its label
+        cols = [("method_label" if c == "method" else c) for c in IDENTITY if c != "method_spec"]
         df = pd.DataFrame(
             [{**{k: c[k] for k in cols}, "stored": stored.get(c["key"], "-"), "run": c["key"] in run} for c in cells]
         )
