@@ -4,7 +4,9 @@ For each demo: x0 ~ Uniform(system.x0_low, x0_high); solve the forward problem o
 with a free terminal state and Theta(t_k), t_k = t0 + k Ts; keep the first N steps. By Bellman's
 principle the kept segment is optimal for the shortest-path problem with its own endpoints
 (paper eq. (6)). Deterministic in ``seed``; observation noise uses an
-independent stream, so the noise-free trajectories do not depend on ``noise``.
+independent stream, so the noise-free trajectories do not depend on ``noise``:
+:func:`generate_demo_pair` returns both (the noise-free demos are what ``noise = 0`` gives for the
+same seed, with the same true endpoints), solving each forward problem once.
 """
 
 from __future__ import annotations
@@ -27,7 +29,24 @@ def generate_demos(
     t0: float = 0.0,
     solver: str = "auto",
 ) -> Demonstrations:
-    """``count`` demonstrations of N steps at Ts [s]; noise is the std of Gaussian observation noise.
+    """``count`` observed demonstrations (noise added); see :func:`generate_demo_pair`."""
+    return generate_demo_pair(system, profile, Ts, N, count, seed, noise, tail, t0, solver)[1]
+
+
+def generate_demo_pair(
+    system,
+    profile,
+    Ts: float,
+    N: int,
+    count: int,
+    seed,
+    noise: float = 0.0,
+    tail: int | None = None,
+    t0: float = 0.0,
+    solver: str = "auto",
+) -> tuple[Demonstrations, Demonstrations]:
+    """(noise-free, observed) versions of ``count`` demonstrations of N steps at Ts [s]; ``noise``
+    is the std of the Gaussian observation noise of the observed ones (the same object when 0).
 
     Returns Demonstrations with x (count, N+1, n), u (count, N, m), t (count, N+1), and the true
     theta (count, N, q). Raises RuntimeError naming the demo when a forward solve fails.
@@ -72,4 +91,4 @@ def generate_demos(
         tuple(system.weight_names),
         {"system": system.name, "seed": seed, "noise": 0.0, "tail": tail},
     )
-    return demos.with_noise(noise, rng_noise)
+    return demos, demos.with_noise(noise, rng_noise)

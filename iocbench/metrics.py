@@ -3,7 +3,9 @@
 validation_error: paper eq. (9). For each demo d, forward-solve the shortest-path problem
 with Theta_hat at the demo's stage times and its endpoints (x_d(0), x_d(N)), then
     e_v = 1/D sum_d sqrt( 1/N sum_{k=0}^{N-1} ||x_hat_d(k) - x_d(k)||^2 + ||u_hat_d(k) - u_d(k)||^2 ),
-in the units of the states and inputs. A failed forward solve scores inf (and is counted).
+in the units of the states and inputs. A demo whose forward solve fails (status not "ok", e.g.
+"not convex" for a Theta_hat without a minimiser) has no score: e_v is NaN and ``reason`` names the
+failures; a number is never computed from such a solve.
 
 weight_error: max and RMS of |Theta_hat(t) - Theta(t)| over the given times, divided by max |Theta|.
 """
@@ -16,23 +18,27 @@ from iocbench.ocp import solve_shortest_path
 
 
 def validation_report(system, demos, theta_fn, solver: str = "auto") -> dict:
-    """{"error": e_v, "per_demo": (D,), "failed": count, "status": [..]} for ``theta_fn(t) -> (len(t), q)``."""
+    """{"error": e_v, "per_demo": (D,), "failed": count, "status": [..], "reason": str} for
+    ``theta_fn(t) -> (len(t), q)``; error and the failed demos' entries are NaN when a solve failed."""
     per, status = np.empty(demos.D), []
     for d in range(demos.D):
         theta = np.asarray(theta_fn(demos.t[d, :-1]), dtype=float)
         if theta.shape != (demos.N, system.q) or not np.all(np.isfinite(theta)):
-            per[d] = np.inf
+            per[d] = np.nan
             status.append(f"theta has shape {theta.shape} or is not finite")
             continue
         sol = solve_shortest_path(system, demos.Ts, demos.x[d, 0], demos.x[d, -1], theta, solver=solver)
         status.append(sol.status)
         if not sol.ok:
-            per[d] = np.inf
+            per[d] = np.nan
             continue
         dx = sol.X[:-1] - demos.x[d, :-1]
         du = sol.U - demos.u[d]
         per[d] = np.sqrt(np.mean(np.sum(dx**2, axis=1) + np.sum(du**2, axis=1)))
-    return {"error": float(per.mean()), "per_demo": per, "failed": sum(s != "ok" for s in status), "status": status}
+    failed = [f"demo {d}: {s}" for d, s in enumerate(status) if s != "ok"]
+    reason = f"{len(failed)} of {demos.D} forward solves failed ({'; '.join(failed)[:200]})" if failed else ""
+    error = float(per.mean()) if not failed else float("nan")
+    return {"error": error, "per_demo": per, "failed": len(failed), "status": status, "reason": reason}
 
 
 def validation_error(system, demos, theta_fn, solver: str = "auto") -> float:

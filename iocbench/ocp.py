@@ -8,6 +8,10 @@ terminal) and reused across calls:
 - :class:`IpoptSolver`: CasADi + Ipopt, multiple shooting, any system and constraints;
 - :class:`LQSolver`: exact sparse KKT solve for affine dynamics and quadratic features with no active
   constraints (the caller falls back to Ipopt when the unconstrained solution violates g <= 0).
+  A stationary point of the KKT system is a minimiser only if the reduced Hessian (the stage
+  Hessians projected on the null space of the dynamics and endpoint constraints) is positive
+  definite (second-order sufficiency); otherwise the status is ``"not convex"`` and no solver
+  reports it as ``"ok"`` (Ipopt would run off to an unbounded "solution").
 """
 
 from __future__ import annotations
@@ -138,6 +142,47 @@ class LQSolver:
         g = system.constraints(xs, us)
         self.gfun = ca.Function("g", [xs, us], [g]) if g.shape[0] else None
         self._C, self._factor_key, self._factor = self._constraints(), None, None
+        self._Z = self._null_space()
+        self._convex_key, self._convex = None, True
+
+    def _null_space(self) -> np.ndarray:
+        """Orthonormal basis Z (N(n+m)+n, k) of {w : C w = 0}: the directions the dynamics and the
+        endpoint constraints leave free (one per input, minus the terminal constraint)."""
+        n, m, N = self.system.n, self.system.m, self.N
+        nz = n + m
+        # w = S U for x_0 = 0, c = 0: x_{i+1} = A x_i + B u_i
+        S = np.zeros((N * nz + n, N * m))
+        x = np.zeros((n, N * m))
+        for i in range(N):
+            S[i * nz : i * nz + n] = x
+            S[i * nz + n + np.arange(m), i * m + np.arange(m)] = 1.0
+            x = self.A @ x
+            x[:, i * m : (i + 1) * m] += self.B
+        S[N * nz :] = x
+        if self.terminal == "fixed":  # x_N = 0 on the null space: U in null(d x_N / dU)
+            _, sv, Vt = np.linalg.svd(x)
+            rank = int(np.sum(sv > sv.max(initial=0.0) * max(x.shape) * np.finfo(float).eps))
+            S = S @ Vt[rank:].T
+        return np.linalg.qr(S)[0] if S.shape[1] else S
+
+    def convex(self, theta) -> bool:
+        """Second-order sufficiency at Theta (N, q): Z^T H Z positive definite (Cholesky succeeds)."""
+        key = np.ascontiguousarray(theta, dtype=float).tobytes()
+        if key != self._convex_key:
+            n, m, N = self.system.n, self.system.m, self.N
+            nz, Z = n + m, self._Z
+            Hs = np.einsum("ij,jab->iab", np.asarray(theta, float).reshape(N, -1), self.H)
+            Zs = Z[: N * nz].reshape(N, nz, -1)
+            red = Zs.reshape(N * nz, -1).T @ (Hs @ Zs).reshape(N * nz, -1)
+            red = 0.5 * (red + red.T)
+            scale = np.abs(np.diagonal(red)).max(initial=0.0)
+            try:
+                np.linalg.cholesky(red - 1e-12 * scale * np.eye(red.shape[0]))
+                ok = scale > 0
+            except np.linalg.LinAlgError:
+                ok = False
+            self._convex_key, self._convex = key, ok
+        return self._convex
 
     def _constraints(self):
         """Equality constraint matrix over w = [x_0, u_0, ..., x_{N-1}, u_{N-1}, x_N]."""
@@ -178,6 +223,8 @@ class LQSolver:
         X = np.vstack([stages[:, :n], w[None, N * (n + m) :]])
         U = stages[:, n:]
         status = "ok" if np.all(np.isfinite(w)) else "not finite"
+        if status == "ok" and not self.convex(theta):
+            status = "not convex"
         if status == "ok" and self.gfun is not None:
             g = np.asarray(self.gfun.map(N)(X[:N].T, U.T))
             if np.any(g > 1e-9):
@@ -201,7 +248,9 @@ def solve_shortest_path(system, Ts, x0, xN, theta, solver="auto", terminal="fixe
     """Solve the shortest-path problem; theta (N, q) at the stage times.
 
     solver: "ipopt", "lq" or "auto" (LQ when applicable and its solution satisfies the constraints,
-    else Ipopt warm-started from it).
+    else Ipopt warm-started from it). A linear-quadratic problem whose reduced Hessian is not
+    positive definite returns the LQ solution with status "not convex" (no Ipopt fallback: it has
+    no minimiser, and Ipopt would report an unbounded descent).
     """
     theta = np.asarray(theta, dtype=float)
     N = theta.shape[0]
@@ -214,7 +263,7 @@ def solve_shortest_path(system, Ts, x0, xN, theta, solver="auto", terminal="fixe
             raise ValueError(f"system {system.name!r} is not linear-quadratic; use solver='ipopt'")
         if lq is not None:
             sol = lq.solve(x0, xN, theta)
-            if sol.ok or solver == "lq":
+            if sol.ok or solver == "lq" or sol.status == "not convex":
                 return sol
             guess = sol if np.all(np.isfinite(sol.X)) else None
     return ipopt_solver(system, N, Ts, terminal).solve(x0, xN, theta, guess)

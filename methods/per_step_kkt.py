@@ -24,6 +24,7 @@ import time
 import numpy as np
 
 from iocbench.data import step_times
+from iocbench.identifiability import without_multipliers
 from iocbench.lstsq import bounded_lstsq
 from iocbench.method import Method, check_bool
 
@@ -38,19 +39,6 @@ def fill_unidentified(theta: np.ndarray, known: np.ndarray) -> np.ndarray:
             nearest = k[np.abs(idx[:, None] - k[None, :]).argmin(axis=1)]
             theta[:, j] = theta[nearest, j]
     return theta
-
-
-def without_multipliers(A: np.ndarray, Gp: list) -> np.ndarray:
-    """Rows of A (D*Nm, p) of each demo d projected off the span of its active-constraint
-    Jacobians Gp[d] (Nm, a_d): what the data say about the weights whatever the multipliers."""
-    D = len(Gp)
-    Ad = A.reshape(D, -1, A.shape[1]).copy()
-    for d, G in enumerate(Gp):
-        if G.shape[1]:
-            U, sv, _ = np.linalg.svd(G, full_matrices=False)
-            U = U[:, sv > sv.max() * max(G.shape) * np.finfo(float).eps]
-            Ad[d] -= U @ (U.T @ Ad[d])
-    return Ad.reshape(A.shape)
 
 
 def identifiable(A: np.ndarray, Ap: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
@@ -140,6 +128,19 @@ class PerStepKKT(Method):
         return np.stack(
             [np.interp(t, self.t_steps_, self.theta_steps_[:, j]) for j in range(self.theta_steps_.shape[1])], axis=1
         )
+
+    @classmethod
+    def linear_basis(cls, model: dict, t, q: int, norm_index: int, value: float, weight_names):
+        """The model as a linear basis at the training instants t (D, N): one free weight vector per
+        step index (coefficient names ``weight@step``); for :mod:`iocbench.identifiability`."""
+        D, N = np.asarray(t).shape
+        free = [j for j in range(q) if j != norm_index]
+        basis = np.zeros((D, N, q, N * len(free)))
+        for k in range(N):
+            basis[:, k, free, k * len(free) + np.arange(len(free))] = 1.0
+        offset = np.zeros((D, N, q))
+        offset[:, :, norm_index] = value
+        return basis, offset, [f"{weight_names[j]}@{k}" for k in range(N) for j in free]
 
     def get_state(self) -> dict:
         return {"t_steps": self.t_steps_.tolist(), "theta_steps": self.theta_steps_.tolist()}

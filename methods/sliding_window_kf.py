@@ -1,7 +1,8 @@
 """Sliding-window Kalman filter IOC (paper section "The Intuition of Using a Sliding-window Approach").
 
 Each demonstration is cut into windows of M steps (parameter ``window``; starts every ``stride``
-steps, default stride = M, plus one last window ending at step N if the starts do not reach it).
+steps, default 1: the window slides step by step, plus one last window ending at step N if the
+starts do not reach it; ``stride = None`` means stride = M, disjoint blocks).
 By Bellman's principle every window is a shortest-path problem with its own endpoints, so the KKT
 structure of all windowed sub-demonstrations is built in one ``build_kkt`` call. With the weights
 held constant inside window w, the projected residual (terminal multiplier nu eliminated, paper eq.
@@ -16,6 +17,11 @@ filterpy's KalmanFilter tracks theta_f across windows with the random walk
     z_w = H_w theta_w + v_w,      v_w ~ N(0, r_meas I)      [relative to the scaled residual]
 from the prior N(v 1, p0 I) (v the normalisation value); ``smoother`` applies the RTS smoother,
 ``nonneg`` clips the estimate at 0. The estimate is piecewise constant per window.
+
+Selection (like TTD-IOC's beta line search): ``window = None`` selects M from ``window_grid`` and
+``q_process = None`` selects the process noise from ``q_grid``, every combination fitted on the
+training demos and scored by the validation error (paper eq. (9)) on ``problem.val``; the smallest
+wins (ties: the first in grid order). ``selection_`` records every combination's validation error.
 
 Extension: theta(t) holds the estimate of the window whose centre time is nearest to t (inside the
 training span this is the window containing t; outside it, the first or last window).
@@ -67,15 +73,28 @@ def _range_basis(V: np.ndarray) -> np.ndarray | None:
     return U[:, keep] if keep.any() else None
 
 
+def _window_index(centers: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Index of the window whose centre time is nearest to each t."""
+    c = np.asarray(centers, dtype=float)
+    return np.searchsorted((c[1:] + c[:-1]) / 2, t, side="left") if c.size > 1 else np.zeros(t.size, int)
+
+
+def _nearest_window(centers, theta_windows, t) -> np.ndarray:
+    t = np.asarray(t, dtype=float).reshape(-1)
+    return np.asarray(theta_windows)[_window_index(centers, t)].copy()
+
+
 class SlidingWindowKF(Method):
     """Kalman-filtered constant-per-window weights (the paper's sliding-window baseline)."""
 
     name = "sliding-window-kf"
     label, color, marker = "sliding-window KF", "tab:red", "D"
     parameters = {
-        "window": 20,
-        "stride": None,
-        "q_process": 0.1,
+        "window": None,
+        "window_grid": [5, 10, 15, 20, 30],
+        "stride": 1,
+        "q_process": None,
+        "q_grid": [1e-3, 1e-2, 1e-1, 1.0],
         "r_meas": 1e-2,
         "p0": 100.0,
         "smoother": False,
@@ -88,6 +107,9 @@ class SlidingWindowKF(Method):
     invalid_parameters = [
         {"window": 0},
         {"window": 2.5},
+        {"window_grid": []},
+        {"window_grid": [0, 5]},
+        {"q_grid": [-1.0]},
         {"stride": 0},
         {"q_process": -1.0},
         {"r_meas": 0.0},
@@ -98,12 +120,28 @@ class SlidingWindowKF(Method):
     def _validate(self, p: dict) -> None:
         for key in ("window", "stride"):
             v = p[key]
-            if key == "stride" and v is None:
+            if v is None:
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise ValueError(f"method {self.name!r}: parameter {key}={v!r} must be an integer >= 1")
+        for key in ("window_grid", "q_grid"):
+            v = p[key]
+            ints = key == "window_grid"
+            good = isinstance(v, (list, tuple)) and len(v) > 0
+            for x in v if good else []:
+                if isinstance(x, bool) or not isinstance(x, (int, np.integer) if ints else (int, float)):
+                    good = False
+                elif not (x >= 1 if ints else (np.isfinite(x) and x >= 0)):
+                    good = False
+            if not good:
+                raise ValueError(
+                    f"method {self.name!r}: parameter {key}={v!r} must be a non-empty list of "
+                    + ("integers >= 1" if ints else "finite numbers >= 0")
+                )
         for key, strict in (("q_process", False), ("r_meas", True), ("p0", True)):
             v = p[key]
+            if key == "q_process" and v is None:
+                continue
             ok = (
                 not isinstance(v, bool)
                 and isinstance(v, (int, float))
@@ -117,16 +155,37 @@ class SlidingWindowKF(Method):
         check_bool(p, "smoother", self.name)
         check_bool(p, "nonneg", self.name)
 
-    def skip(self, problem):
-        M, N = int(self.params["window"]), problem.train.N
+    def _window_problem(self, M: int, problem) -> str:
+        """Why a window of M steps cannot be fitted on ``problem`` ("" if it can)."""
+        N, sys = problem.train.N, problem.system
         if M > N:
-            return True, f"window={M} is longer than the demonstrations (N={N})"
-        sys = problem.system
+            return f"window={M} is longer than the demonstrations (N={N})"
         if M * sys.m <= sys.n:
-            return True, (
+            return (
                 f"window={M} is too short: {M} steps x {sys.m} inputs do not exceed the "
                 f"{sys.n} terminal-constraint directions, so a window carries no information"
             )
+        return ""
+
+    def windows(self, problem) -> list[int]:
+        """The window lengths to fit: the fixed ``window``, or the usable values of ``window_grid``."""
+        if self.params["window"] is not None:
+            return [int(self.params["window"])]
+        return [int(M) for M in self.params["window_grid"] if not self._window_problem(int(M), problem)]
+
+    def _needs_selection(self) -> bool:
+        p = self.params
+        return p["window"] is None and len(p["window_grid"]) > 1 or p["q_process"] is None and len(p["q_grid"]) > 1
+
+    def skip(self, problem):
+        if self.params["window"] is not None:
+            why = self._window_problem(int(self.params["window"]), problem)
+            if why:
+                return True, why
+        elif not self.windows(problem):
+            return True, f"no value of window_grid={self.params['window_grid']} fits N={problem.train.N}"
+        if self._needs_selection() and problem.val is None:
+            return True, "selecting the window / process noise needs validation demonstrations"
         try:
             step_times(problem.train)
         except ValueError as exc:
@@ -138,13 +197,43 @@ class SlidingWindowKF(Method):
         skip, reason = self.skip(problem)
         if skip:
             raise ValueError(f"method {self.name!r}: {reason}")
-        M = int(self.params["window"])
-        stride = int(self.params["stride"] or M)
+        p = self.params
+        qs = [float(p["q_process"])] if p["q_process"] is not None else [float(q) for q in p["q_grid"]]
+        select = self._needs_selection()
+        best, best_e, table = None, np.inf, []
+        for M in self.windows(problem):
+            stride = int(p["stride"] or M)
+            prep = self._measurements(problem, M, stride)
+            for qp in qs:
+                fitted = self._filter(problem, prep, qp)
+                e = problem.validation_error(self._theta_fn(fitted)) if select else float("nan")
+                table.append({"window": M, "q_process": qp, "val_error": None if np.isnan(e) else float(e)})
+                if best is None or e < best_e:
+                    best, best_e = fitted, e
+        self.window_starts_ = best["starts"]
+        self.window_centers_ = best["centers"]
+        self.theta_windows_ = best["theta"]
+        self.theta_std_ = best["std"]
+        self.window_, self.q_process_ = best["window"], best["q_process"]
+        self.selection_ = table
+        return self._finish(
+            problem,
+            start,
+            iterations=int(self.window_starts_.size),
+            n_windows=int(self.window_starts_.size),
+            window=self.window_,
+            q_process=self.q_process_,
+            stride=best["stride"],
+            val_error=None if not select else float(best_e),
+            n_candidates=len(table),
+            n_active=best["n_active"],
+        )
+
+    def _measurements(self, problem, M: int, stride: int) -> dict:
+        """Per-window compressed measurements (z_w, H_w) of the windows of M steps (module doc)."""
         train, sys = problem.train, problem.system
-        t_steps = step_times(train)
-        q, j0, v = sys.q, problem.norm_index, problem.normalization.value
-        free = [j for j in range(q) if j != j0]
-        p = q - 1
+        j0, v = problem.norm_index, problem.normalization.value
+        p = sys.q - 1
         starts = window_starts(train.N, M, stride)
         wk = build_kkt(sys, cut_windows(train, starts, M))
         Mm = wk.Nm
@@ -166,41 +255,71 @@ class SlidingWindowKF(Method):
             Hc[: R.shape[0]], zc[: R.shape[0], 0] = R, Qr.T @ y
             Hs.append(Hc)
             zs.append(zc)
+        t_steps = step_times(train)
+        centers = np.array([t_steps[s : s + M].mean() for s in starts])
+        return {
+            "starts": starts,
+            "centers": centers,
+            "zs": zs,
+            "Hs": Hs,
+            "window": M,
+            "stride": stride,
+            "n_active": int(C.shape[1]),
+        }
+
+    def _filter(self, problem, prep: dict, q_process: float) -> dict:
+        """Kalman filter (and RTS smoother) over the windows' measurements with process noise q_process."""
+        q, j0, v = problem.system.q, problem.norm_index, problem.normalization.value
+        free = [j for j in range(q) if j != j0]
+        p = q - 1
         kf = KalmanFilter(dim_x=p, dim_z=p)
         kf.x = np.full((p, 1), float(v))
         kf.P = float(self.params["p0"]) * np.eye(p)
         kf.F = np.eye(p)
-        kf.Q = float(self.params["q_process"]) * np.eye(p)
-        Rs = [float(self.params["r_meas"]) * np.eye(p)] * len(zs)
-        means, covs, _, _ = kf.batch_filter(zs, Hs=Hs, Rs=Rs)
+        kf.Q = float(q_process) * np.eye(p)
+        Rs = [float(self.params["r_meas"]) * np.eye(p)] * len(prep["zs"])
+        means, covs, _, _ = kf.batch_filter(prep["zs"], Hs=prep["Hs"], Rs=Rs)
         if self.params["smoother"]:
             means, covs, _, _ = kf.rts_smoother(means, covs)
         est = means[:, :, 0]
         if self.params["nonneg"]:
             est = np.maximum(est, 0.0)
-        theta = np.full((starts.size, q), float(v))
+        theta = np.full((prep["starts"].size, q), float(v))
         theta[:, free] = est
-        self.window_starts_ = starts
-        self.window_centers_ = np.array([t_steps[s : s + M].mean() for s in starts])
-        self.theta_windows_ = theta
-        self.theta_std_ = np.sqrt(np.maximum(np.diagonal(covs, axis1=1, axis2=2), 0.0))
-        return self._finish(
-            problem,
-            start,
-            iterations=int(starts.size),
-            n_windows=int(starts.size),
-            stride=stride,
-            n_active=int(C.shape[1]),
-        )
+        std = np.sqrt(np.maximum(np.diagonal(covs, axis1=1, axis2=2), 0.0))
+        return {**prep, "theta": theta, "std": std, "q_process": float(q_process)}
+
+    @staticmethod
+    def _theta_fn(fitted: dict):
+        return lambda t: _nearest_window(fitted["centers"], fitted["theta"], t)
 
     def theta(self, t) -> np.ndarray:
-        t = np.asarray(t, dtype=float).reshape(-1)
-        c = self.window_centers_
-        idx = np.searchsorted((c[1:] + c[:-1]) / 2, t, side="left") if c.size > 1 else np.zeros(t.size, int)
-        return self.theta_windows_[idx].copy()
+        return _nearest_window(self.window_centers_, self.theta_windows_, t)
+
+    @classmethod
+    def linear_basis(cls, model: dict, t, q: int, norm_index: int, value: float, weight_names):
+        """The model as a linear basis at the training instants t (D, N): one constant weight vector
+        per window that holds at some training instant (names ``weight@wK``); for
+        :mod:`iocbench.identifiability`."""
+        t = np.asarray(t, dtype=float)
+        centers = np.asarray(model["window_centers"], dtype=float)
+        idx = _window_index(centers, t.ravel()).reshape(t.shape)
+        used = np.unique(idx)
+        free = [j for j in range(q) if j != norm_index]
+        basis = np.zeros((*t.shape, q, used.size * len(free)))
+        for c, w in enumerate(used):
+            d, k = np.nonzero(idx == w)
+            for i, j in enumerate(free):
+                basis[d, k, j, c * len(free) + i] = 1.0
+        offset = np.zeros((*t.shape, q))
+        offset[..., norm_index] = value
+        return basis, offset, [f"{weight_names[j]}@w{w}" for w in used for j in free]
 
     def get_state(self) -> dict:
         return {
+            "window": self.window_,
+            "q_process": self.q_process_,
+            "selection": self.selection_,
             "window_starts": self.window_starts_.tolist(),
             "window_centers": self.window_centers_.tolist(),
             "theta_windows": self.theta_windows_.tolist(),
@@ -212,3 +331,6 @@ class SlidingWindowKF(Method):
         self.window_centers_ = np.asarray(state["window_centers"], dtype=float)
         self.theta_windows_ = np.asarray(state["theta_windows"], dtype=float)
         self.theta_std_ = np.asarray(state["theta_std"], dtype=float)
+        self.window_ = state.get("window")
+        self.q_process_ = state.get("q_process")
+        self.selection_ = list(state.get("selection", []))

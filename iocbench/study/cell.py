@@ -6,15 +6,37 @@ parameters and the role, see :mod:`iocbench.study.keys`), build the Problem, ins
 evaluation point (``"eval"``: the estimate re-scored on NEW demonstrations of D_test demos at that
 Ts/N). Every row carries all parameters, the cell metrics and the eval metrics of its point:
 
-    val_error, test_error     paper eq. (9) on the validation / test demos (state & input units)
+    val_error                 paper eq. (9) on the (observed) validation demos: what model selection sees
+    test_error                eq. (9) on the NOISE-FREE test demos (the true trajectories from the true
+                              endpoints; identical to the observed ones without noise): scored against
+                              the truth
+    test_error_observed       eq. (9) on the observed (noisy) test demos
+    test_error_truth          eq. (9) of the TRUE Theta on the noise-free test demos: the numerical
+                              precision of the error itself (forward-solve tolerance, ~1e-14)
+    error_floor               the smallest error that means anything: max(10 test_error_truth,
+                              sqrt(eps) x RMS of the test trajectories); an estimate is located by
+                              least squares of the KKT residual only to ~sqrt(eps) relative
+    noise_floor               noise * sqrt(n + m): the RMS distance of an observed demo from the truth,
+                              the floor of test_error_observed
+    score_reason              why an error is NaN (failed forward solves, e.g. "not convex"), else ""
     weight_error_max/_rms     |Theta_hat - Theta| at the test demos' stage times, relative to max |Theta|
-    eval_error, eval_weight_error_max/_rms   the same on that row's evaluation demos
+    weight_error_varying/_const   the max over the time-varying weight / over the constant ones
+    eval_error, eval_weight_error_max/_rms   the same on that row's (noise-free) evaluation demos
+    ident_*                   identifiability at the estimate (:mod:`iocbench.identifiability`): rank,
+                              p, condition number, smallest relative singular value and the
+                              undetermined (``null``) / weakly determined (``weak``) coefficients and
+                              weights, of the constant-weight regressor (``ident_const_*``) and of the
+                              method's model linearised at the estimate (``ident_model_*``)
+    sel_param, sel_value, sel_grid, sel_at_edge   a validation-selected hyperparameter (TTD-IOC's beta,
+                              the sliding window's window), its grid, and "low"/"high" when the selected
+                              value is the grid's first/last ("" inside, None without a selection)
     fit_wall_s [s], iterations, objective, method_status (from method.diagnostics_)
     estimate                  the estimate dict as JSON (diagnostics' wall_s removed: it is fit_wall_s;
                               provenance removed: the row's prov_* columns carry it)
 
-Noise (if any) is applied to all demonstrations (they are what one observes); weight errors compare
-with the true Theta(t). ``execute_cell`` never raises: exceptions become ``failed`` rows.
+Noise (if any) is applied to the observed demonstrations (training, validation, test); the test
+errors and weight errors compare with the truth. ``execute_cell`` never raises: exceptions become
+``failed`` rows.
 """
 
 from __future__ import annotations
@@ -30,8 +52,9 @@ import numpy as np
 
 from iocbench import plugins
 from iocbench.estimate import check_finite, to_dict
-from iocbench.generate import generate_demos
-from iocbench.metrics import validation_error, weight_error
+from iocbench.generate import generate_demo_pair
+from iocbench.identifiability import diagnose, weights_of
+from iocbench.metrics import validation_report, weight_error
 from iocbench.problem import Problem
 from iocbench.study.keys import derive_seed
 from iocbench.study.provenance import provenance
@@ -39,13 +62,41 @@ from iocbench.study.provenance import provenance
 METRICS = (
     "val_error",
     "test_error",
+    "test_error_observed",
+    "test_error_truth",
+    "error_floor",
+    "noise_floor",
     "weight_error_max",
     "weight_error_rms",
+    "weight_error_varying",
+    "weight_error_const",
     "eval_error",
     "eval_weight_error_max",
     "eval_weight_error_rms",
     "iterations",
     "objective",
+    "ident_const_rank",
+    "ident_const_p",
+    "ident_const_cond",
+    "ident_const_smin",
+    "ident_model_rank",
+    "ident_model_p",
+    "ident_model_cond",
+    "ident_model_smin",
+)
+#: text columns (None until scored)
+TEXT = (
+    "score_reason",
+    "ident_const_null",
+    "ident_const_weak",
+    "ident_model_null",
+    "ident_model_null_weights",
+    "ident_model_weak",
+    "ident_model_weak_weights",
+    "sel_param",
+    "sel_value",
+    "sel_grid",
+    "sel_at_edge",
 )
 TIMING_COLUMNS = ("fit_wall_s", "cell_wall_s", "started_at", "finished_at")
 STATUSES = ("ok", "failed", "skipped", "timeout")
@@ -102,6 +153,7 @@ def base_rows(cell: dict) -> list[dict]:
         "reason": "",
         "traceback": "",
         **{m: math.nan for m in METRICS},
+        **{c: None for c in TEXT},
         "method_status": None,
         "estimate": None,
         "fit_wall_s": math.nan,
@@ -151,9 +203,75 @@ def failure_rows(
     return rows
 
 
-def _scores(system, profile, demos, theta_fn) -> tuple[float, dict]:
+def _scores(system, profile, demos, theta_fn) -> tuple[float, dict, str]:
+    """(e_v, weight errors, reason e_v is NaN or "") of ``theta_fn`` on ``demos``."""
     t = np.unique(demos.t[:, :-1].ravel())
-    return (validation_error(system, demos, theta_fn), weight_error(theta_fn(t), system.true_theta(profile, t)))
+    rep = validation_report(system, demos, theta_fn)
+    true = system.true_theta(profile, t)
+    w = weight_error(theta_fn(t), true)
+    hat = np.asarray(theta_fn(t), float)
+    scale = np.max(np.abs(true))
+    j = list(system.weight_names).index(system.varying) if system.varying in system.weight_names else None
+    diff = np.abs(hat - true) / scale
+    w["varying"] = float(diff[:, j].max()) if j is not None else math.nan
+    others = [k for k in range(system.q) if k != j]
+    w["const"] = float(diff[:, others].max()) if others else math.nan
+    return rep["error"], w, rep["reason"]
+
+
+def error_floor(truth_error: float, demos) -> float:
+    """max(10 x the true weights' error, sqrt(eps) x RMS of the trajectories) (module docstring)."""
+    rms = float(np.sqrt(np.mean(np.sum(demos.x[:, :-1] ** 2, axis=2) + np.sum(demos.u**2, axis=2))))
+    return max(10 * truth_error, float(np.sqrt(np.finfo(float).eps)) * rms)
+
+
+def identifiability_columns(problem, cls, estimate: dict) -> dict:
+    """The ident_* row columns (see module docstring)."""
+    diag = diagnose(
+        problem.kkt,
+        problem.system.weight_names,
+        problem.norm_index,
+        problem.normalization.value,
+        cls,
+        estimate["model"],
+    )
+    out = {}
+    for kind in ("const", "model"):
+        d = diag[kind]
+        if d is None:
+            continue
+        out.update(
+            {
+                f"ident_{kind}_rank": d["rank"],
+                f"ident_{kind}_p": d["p"],
+                f"ident_{kind}_cond": d["cond"],
+                f"ident_{kind}_smin": d["smin_rel"],
+                f"ident_{kind}_null": _names(d["null"]),
+                f"ident_{kind}_weak": _names(d["weak"]),
+            }
+        )
+        if kind == "model":
+            out["ident_model_null_weights"] = ", ".join(weights_of(d["null"]))
+            out["ident_model_weak_weights"] = ", ".join(weights_of(d["weak"]))
+    return out
+
+
+def _names(names: list[str], limit: int = 400) -> str:
+    text = ", ".join(names)
+    return text if len(text) <= limit else text[:limit] + f"... ({len(names)} in all)"
+
+
+def selection_columns(estimate: dict) -> dict:
+    """sel_* columns: the validation-selected hyperparameter of the estimate, if any."""
+    model = estimate.get("model") or {}
+    if len(model.get("per_beta") or []) > 1:  # TTD-IOC's beta line search
+        grid, value, param = [float(b["beta"]) for b in model["per_beta"]], float(model["beta"]), "beta"
+    elif len({r["window"] for r in model.get("selection") or []}) > 1:  # the sliding window's window
+        grid, value, param = sorted({int(r["window"]) for r in model["selection"]}), int(model["window"]), "window"
+    else:
+        return {}
+    edge = "low" if value == min(grid) else "high" if value == max(grid) else ""
+    return {"sel_param": param, "sel_value": str(value), "sel_grid": json.dumps(grid), "sel_at_edge": edge}
 
 
 def run_cell(cell: dict) -> list[dict]:
@@ -163,10 +281,12 @@ def run_cell(cell: dict) -> list[dict]:
     system = plugins.get_system(cell["_system"])
     profile = plugins.get_profile(cell["_profile"])
     Ts, N, noise = float(cell["Ts"]), int(cell["N"]), float(cell["noise"])
-    demos = {
-        role: generate_demos(system, profile, Ts, N, int(cell[f"D_{role}"]), rows[0][f"seed_{role}"], noise)
+    pairs = {
+        role: generate_demo_pair(system, profile, Ts, N, int(cell[f"D_{role}"]), rows[0][f"seed_{role}"], noise)
         for role in ("train", "val", "test")
     }
+    demos = {role: pair[1] for role, pair in pairs.items()}
+    clean_test = pairs["test"][0]
     problem = Problem.build(system, demos["train"], demos["val"])
     method = plugins.method_class(cell["_method"])(**cell["method_params"])
     skip, reason = method.skip(problem)
@@ -182,14 +302,26 @@ def run_cell(cell: dict) -> list[dict]:
         estimate = to_dict(method)
         estimate["diagnostics"].pop("wall_s", None)
         estimate.pop("provenance", None)  # the row's prov_* columns carry it
-        val_err, _ = _scores(system, profile, demos["val"], method.theta)
-        test_err, test_w = _scores(system, profile, demos["test"], method.theta)
+        val_err, _, val_reason = _scores(system, profile, demos["val"], method.theta)
+        test_err, test_w, test_reason = _scores(system, profile, clean_test, method.theta)
+        observed = test_err if noise == 0 else _scores(system, profile, demos["test"], method.theta)[0]
+        truth = validation_report(system, clean_test, lambda t: system.true_theta(profile, t))["error"]
+        reasons = [f"{what}: {why}" for what, why in (("validation", val_reason), ("test", test_reason)) if why]
         common = {
             "status": "ok",
             "val_error": val_err,
             "test_error": test_err,
+            "test_error_observed": observed,
+            "test_error_truth": truth,
+            "error_floor": error_floor(truth, clean_test),
+            "noise_floor": noise * math.sqrt(system.n + system.m),
+            "score_reason": "; ".join(reasons),
             "weight_error_max": test_w["max"],
             "weight_error_rms": test_w["rms"],
+            "weight_error_varying": test_w["varying"],
+            "weight_error_const": test_w["const"],
+            **identifiability_columns(problem, type(method), estimate),
+            **selection_columns(estimate),
             "iterations": _num(diag.get("iterations")),
             "objective": _num(diag.get("objective")),
             "method_status": None if diag.get("status") is None else str(diag.get("status")),
@@ -199,13 +331,15 @@ def run_cell(cell: dict) -> list[dict]:
         for r in rows:
             r.update(common)
             if r["evaluated_on"] == "test":
-                e_err, e_w = test_err, test_w
-            else:
-                ev = generate_demos(
-                    system, profile, r["eval_Ts"], r["eval_N"], int(cell["D_test"]), r["seed_eval"], noise
-                )
-                e_err, e_w = _scores(system, profile, ev, method.theta)
+                e_err, e_w, e_why = test_err, test_w, test_reason
+            else:  # scored on the noise-free demos at that point, like the test error
+                ev = generate_demo_pair(
+                    system, profile, r["eval_Ts"], r["eval_N"], int(cell["D_test"]), r["seed_eval"], 0.0
+                )[0]
+                e_err, e_w, e_why = _scores(system, profile, ev, method.theta)
             r.update(eval_error=e_err, eval_weight_error_max=e_w["max"], eval_weight_error_rms=e_w["rms"])
+            if e_why and r["evaluated_on"] == "eval":
+                r["score_reason"] = "; ".join(filter(None, [r["score_reason"], f"eval: {e_why}"]))
     wall, finished = time.perf_counter() - t0, _now()
     for r in rows:
         r.update(started_at=started, finished_at=finished, cell_wall_s=wall)

@@ -307,6 +307,8 @@ REPORT_KEYS = {
     "figures": "figure names (registered, or path/to/file.py:function) drawn from these rows",
     "claims": "claim names (registered, or path/to/file.py:function) these rows decide",
     "table": "columns the section's result table groups by",
+    "metrics": "row columns the section's result table shows per group (median, and the interval for errors), "
+    "e.g. test_error beside weight_error_max and the identifiability columns ident_*; default: the report's",
 }
 
 
@@ -318,7 +320,7 @@ def _parse_report(report, name: str, fail) -> dict:
     for key, value in report.items():
         if key not in REPORT_KEYS:
             fail(f"report.{key}", value, f"unknown key; known: {sorted(REPORT_KEYS)}")
-        if key in ("figures", "claims", "table") and not (
+        if key in ("figures", "claims", "table", "metrics") and not (
             isinstance(value, list) and all(isinstance(v, str) and v for v in value)
         ):
             fail(f"report.{key}", value, "must be a list of names")

@@ -2,7 +2,9 @@
 
 Claim functions live in the modules of this package, registered by name
 (:func:`iocbench.report.registry.claim`); a study file's ``[report]`` table lists the claims its
-results decide. Verdicts: "holds", "partly", "does not hold", "no data".
+results decide. Verdicts: "holds", "partly", "does not hold", "no data"; the rules (paired over
+seeds, ties, floors, missing cells) are in :mod:`iocbench.report.claims.stats` and each claim's
+``basis`` states its own.
 """
 
 from __future__ import annotations
@@ -11,8 +13,6 @@ import math
 
 import pandas as pd
 
-#: an error below this (state/input units) counts as "exact" when judging degradation
-FLOOR = 1e-6
 COLUMNS = ["id", "claim", "measured", "verdict", "basis"]
 
 
@@ -43,14 +43,14 @@ def claims_table(claims: list[dict]) -> pd.DataFrame:
     return pd.DataFrame(claims, columns=COLUMNS)
 
 
-def paper_claims(frames: dict, specs: dict | None = None) -> pd.DataFrame:
+def paper_claims(frames: dict, specs: dict | None = None, profile: str = "quick") -> pd.DataFrame:
     """The claims table of ``frames`` ({role: rows}): one row per claim with the measured numbers and
-    a verdict. ``specs``: {role: [claim names]} (default: those the reproduction's study files list)."""
+    a verdict. ``specs``: {role: [claim names]} (default: those the study files of ``profile`` list)."""
     from iocbench.report.registry import Context
     from iocbench.report.reproduce import claim_specs
 
     ctx = Context(frames)
-    specs = claim_specs("quick") if specs is None else specs
+    specs = claim_specs(profile) if specs is None else specs
     return claims_table([c for role in specs for c in evaluate(specs[role], ctx)])
 
 

@@ -1,9 +1,12 @@
 """The paper's claims (Results and Discussion), each a registered claim function over result rows.
 
-Every verdict is computed from the rows, never typed in. Each function takes the report context
-(``ctx.frames``: rows by study role, e.g. "compare", "E", "transfer", "sliding") and returns one claim
-dict or a list of them. Errors are the paper's validation error (eq. (9)); held-out verdicts use
-``test_error`` (demos that no model selection saw).
+Every verdict is computed from the rows, never typed in, by a rule that can fail, stated in the
+claim's ``basis`` (:mod:`iocbench.report.claims.stats`: paired over seeds on the same data, ties
+within a stated tolerance, floors from the error's own precision, missing cells never "holds").
+Each function takes the report context (``ctx.frames``: rows by study role, e.g. "compare", "E",
+"transfer", "sliding") and returns one claim dict or a list of them. Errors are the paper's
+validation error (eq. (9)); held-out verdicts use ``test_error`` (noise-free test demos that no
+model selection saw).
 """
 
 from __future__ import annotations
@@ -11,162 +14,318 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pandas as pd
 
-from iocbench import plugins
-from iocbench.report.claims import FLOOR, fmt, verdict_of
+from iocbench.report.claims import fmt
+from iocbench.report.claims import stats as S
 from iocbench.report.registry import claim
-from iocbench.report.rows import ok_rows
 
 TTD, SP, SW = "ttd-ioc", "spioc", "sliding-window-kf"
+PROFILES = ("theta_m1", "theta_m2", "theta_m3")
+PAIR_BASIS = (
+    f"paired over seeds on the same data; ties: relative difference <= {S.TIE_RTOL:g} or both below the "
+    f"error floor; one-sided sign test at {S.ALPHA:g}: holds if significant, does not hold if at most half "
+    "the pairs are wins, else partly; a missing/failed pair or profile is never 'holds'"
+)
 
 
-def claim_ttd_below_spioc(frames, system: str) -> dict:
-    df = ok_rows(frames.get("compare"))
+def _rows(frames, role) -> pd.DataFrame:
+    df = frames.get(role)
+    if df is None or df.empty:
+        return pd.DataFrame()
+    return df[df["evaluated_on"] == "test"] if "evaluated_on" in df else df
+
+
+def _method(df, method, **eq) -> pd.DataFrame:
+    if df.empty or "method" not in df:
+        return pd.DataFrame()
+    out = df[df["method"] == method]
+    for col, val in eq.items():
+        out = out[out[col] == val] if col in out else out.iloc[0:0]
+    return out
+
+
+def below_by_group(a: pd.DataFrame, b: pd.DataFrame, groups: list, by: list, metric="test_error") -> tuple:
+    """Group verdicts of "a below b" for each required group (values of ``by``); missing groups
+    give "no data". Returns (verdicts, texts, per-group results)."""
+    verdicts, texts, results = [], [], []
+    for g in groups:
+        key = dict(zip(by, g if isinstance(g, tuple) else (g,)))
+        ga, gb = a, b
+        for col, val in key.items():
+            ga = ga[ga[col] == val] if not ga.empty else ga
+            gb = gb[gb[col] == val] if not gb.empty else gb
+        res = S.below(S.pair(ga, gb, metric))
+        med_a = ga[metric].median() if not ga.empty else math.nan
+        med_b = gb[metric].median() if not gb.empty else math.nan
+        label = "/".join(str(v) for v in key.values())
+        texts.append(f"{label}: {fmt(med_a)} vs {fmt(med_b)} ({res['verdict']}: {res['text']})")
+        verdicts.append(res["verdict"])
+        results.append(res)
+    return verdicts, texts, results
+
+
+def claim_ttd_below_spioc(frames, system: str, role: str = "compare", where: dict | None = None) -> dict:
+    df = _rows(frames, role)
     df = df[df["system"] == system] if not df.empty else df
-    flags, parts = [], []
-    if not df.empty:
-        med = df[df["method"].isin([TTD, SP])].groupby(["profile", "method"])["test_error"].median()
-        for profile in sorted(df["profile"].unique()):
-            if (profile, TTD) in med and (profile, SP) in med:
-                t, s = med[(profile, TTD)], med[(profile, SP)]
-                flags.append(bool(t < s))
-                parts.append(f"{profile}: TTD {fmt(t)} vs spIOC {fmt(s)}")
+    ttd, sp = _method(df, TTD, **(where or {})), _method(df, SP)
+    verdicts, texts, _ = below_by_group(ttd, sp, list(PROFILES), ["profile"])
     return {
         "id": f"ttd_below_spioc_{system}",
         "claim": f"TTD-IOC has a lower validation error than spIOC on {system} for theta_m1..m3",
-        "measured": "; ".join(parts) or "-",
-        "verdict": verdict_of(flags),
-        "basis": "median held-out test error over seeds, per profile",
+        "measured": "median TTD vs spIOC; " + "; ".join(texts),
+        "verdict": S.combine(verdicts),
+        "basis": f"held-out test error per profile, {PAIR_BASIS}; every profile must hold",
     }
 
 
-def claim_sliding_window_degrades(frames) -> dict:
-    df = ok_rows(frames.get("sliding"))
-    df = df[df["method"] == SW] if not df.empty else df
-    verdict, measured = "no data", "-"
-    if not df.empty:
-        order = df["profile"].str.extract(r"(\d+)$")[0].astype(float)
-        mean = df.assign(order=order).groupby("order")["val_error"].mean().sort_index()
-        if len(mean) >= 2:
-            rho = pd.Series(mean.index).corr(pd.Series(mean.values), method="spearman")
-            grows = mean.iloc[-1] > 2 * mean.iloc[0]
-            verdict = "holds" if rho >= 0.8 and grows else ("partly" if rho > 0 or grows else "does not hold")
-            measured = ", ".join(f"order {int(k)}: {fmt(v)}" for k, v in mean.items()) + f"; Spearman rho {rho:.2f}"
+def _order(profile: str) -> float:
+    digits = "".join(ch for ch in str(profile)[::-1] if ch.isdigit())[::-1]
+    return float(digits) if digits else math.nan
+
+
+def claim_sliding_window_degrades(frames, method: str = SW, baseline: str = SP) -> dict:
+    """The window's error grows with the order k AND its advantage over constant weights shrinks."""
+    df = _rows(frames, "sliding")
+    sw, base = _method(df, method), _method(df, baseline)
+    verdict, measured = S.NODATA, "-"
+    ok = sw[S.usable(sw, "val_error")] if not sw.empty else sw
+    orders = sorted({_order(p) for p in df["profile"]}) if not df.empty else []
+    if len(ok) and ok["profile"].nunique() >= 2:
+        order = ok["profile"].map(_order)
+        rho, p_rho = S.spearman(order, ok["val_error"])
+        med = ok.assign(order=order).groupby("order")["val_error"].median().sort_index()
+        floor = float(np.median(S.floors(ok)))
+        grows = med.iloc[-1] > 2 * max(med.iloc[0], floor)
+        trend = bool(rho > 0 and p_rho <= S.ALPHA and grows)
+        # relative to the constant-weight baseline on the same data (paired by profile and seed)
+        ratios, r_order = [], []
+        if not base.empty:
+            for prof in sorted(ok["profile"].unique()):
+                pr = S.pair(_method(sw, method, profile=prof), _method(base, baseline, profile=prof), "val_error")
+                ratios += list(np.maximum(pr["a"], pr["floor"]) / np.maximum(pr["b"], pr["floor"]))
+                r_order += [_order(prof)] * len(pr["a"])
+        rho_r, p_r = S.spearman(r_order, ratios)
+        relative = bool(rho_r > 0 and p_r <= S.ALPHA)
+        missing = (sw["profile"].nunique() < len(orders)) or (len(ok) < len(sw))
+        verdict = S.HOLDS if trend and relative else S.FAILS if not (trend or relative) else S.PARTLY
+        if missing and verdict == S.HOLDS:
+            verdict = S.PARTLY
+        measured = (
+            ", ".join(f"order {int(k)}: {fmt(v)}" for k, v in med.items())
+            + f"; Spearman rho {rho:.2f} (p = {p_rho:.2g}) over {len(ok)} cells; ratio to {baseline} vs order: "
+            + (f"rho {rho_r:.2f} (p = {p_r:.2g})" if ratios else "no paired rows")
+            + (f"; selected windows {_windows(ok)}" if "sel_value" in ok else "")
+        )
     return {
         "id": "sliding_window_degrades",
         "claim": "The sliding-window Kalman approach degrades as the nonlinearity of Theta(t) increases",
         "measured": measured,
         "verdict": verdict,
-        "basis": "mean validation error over seeds per order of the nonlin family (holds: Spearman "
-        "rho >= 0.8 and last > 2x first)",
+        "basis": "validation error of every cell against the order k of 3 + 1.5 sin(k t): holds iff (a) Spearman "
+        f"rho > 0 with one-sided p <= {S.ALPHA:g} and the median at the highest order > 2x the lowest (floor "
+        "from the error's precision) and (b) the ratio to constant weights (spIOC, same data) also grows "
+        "(Spearman, same test): a constant model degrades too, so (b) is what the window adds; one of the "
+        "two: partly; a missing order or failed cell is never 'holds'",
     }
 
 
-def _by_E(frames):
-    df = ok_rows(frames.get("E"))
-    if df.empty:
-        return None, None
-    ttd = df[df["method"] == TTD].groupby("param_E")["test_error"].median()
-    sp = df[df["method"] == SP]["test_error"].median() if (df["method"] == SP).any() else math.nan
-    return ttd, sp
+def _windows(df) -> str:
+    vals = df.dropna(subset=["sel_value"]) if "sel_value" in df else df.iloc[0:0]
+    if vals.empty:
+        return "-"
+    g = vals.groupby(vals["profile"].map(_order))["sel_value"].agg(lambda v: "/".join(sorted(set(map(str, v)))))
+    return ", ".join(f"k={int(k)}: {v}" for k, v in g.items())
 
 
-def claim_larger_E(frames) -> dict:
-    ttd, _ = _by_E(frames)
-    flags, parts = [], []
-    if ttd is not None and 2 in ttd.index:
-        ref = ttd[2]
-        for E, err in ttd.items():
-            if E > 2:
-                flags.append(bool(err <= max(2 * ref, FLOOR)))
-                parts.append(f"E={int(E)}: {fmt(err)}")
-        parts.insert(0, f"E=2: {fmt(ref)}")
+def _E_rows(frames):
+    df = _rows(frames, "E")
+    if df.empty or "param_E" not in df:
+        return pd.DataFrame(), pd.DataFrame()
+    return _method(df, TTD), _method(df, SP)
+
+
+def claim_larger_E(frames, factor: float = 2.0) -> dict:
+    ttd, _ = _E_rows(frames)
+    verdicts, parts = [], []
+    ref = ttd[ttd["param_E"] == 2] if not ttd.empty else ttd
+    for E in (3, 4):
+        big = ttd[ttd["param_E"] == E] if not ttd.empty else ttd
+        pr = S.pair(big, ref, "test_error")
+        if not len(pr["a"]):
+            verdicts.append(S.NODATA)
+            parts.append(f"E={E}: no data")
+            continue
+        degraded = (pr["a"] > factor * np.maximum(pr["b"], pr["floor"])) & (pr["a"] > pr["floor"])
+        nd = int(degraded.sum())
+        v = S.FAILS if nd > len(degraded) / 2 else S.PARTLY if nd or pr["missing"] else S.HOLDS
+        verdicts.append(v)
+        ratio = np.maximum(pr["a"], pr["floor"]) / np.maximum(pr["b"], pr["floor"])
+        med, lo, hi = S.median_interval(ratio)
+        parts.append(
+            f"E={E}: median {fmt(float(np.median(pr['a'])))} vs E=2 {fmt(float(np.median(pr['b'])))}, "
+            f"{nd} of {len(degraded)} seeds degraded"
+            + (f", {len(pr['missing'])} missing" if pr["missing"] else "")
+            + f", ratio {med:.3g} [{lo:.3g}, {hi:.3g}]"
+        )
     return {
         "id": "larger_E_no_degradation",
         "claim": "A larger E than the truth's 2 features does not degrade the validation error",
-        "measured": "; ".join(parts) or "-",
-        "verdict": verdict_of(flags),
-        "basis": f"median test error; degraded = above 2x the E=2 error and above {FLOOR:g}",
+        "measured": "; ".join(parts),
+        "verdict": S.combine(verdicts),
+        "basis": f"held-out test error paired over seeds with E = 2; a seed is degraded when its error exceeds "
+        f"{factor:g}x the E = 2 error and the error floor (10x the true weights' error, at least sqrt(eps) "
+        "x trajectory RMS); holds: no degraded seed at E = 3 and E = 4; does not hold: more than half "
+        "degraded at some E; a missing E or seed is never 'holds'",
     }
 
 
 def claim_smaller_E(frames) -> dict:
-    ttd, sp = _by_E(frames)
-    flags, measured = [], "-"
-    if ttd is not None and 1 in ttd.index and 2 in ttd.index:
-        flags = [bool(ttd[1] > ttd[2]), bool(ttd[1] < sp)]
-        measured = f"E=1: {fmt(ttd[1])}, E=2: {fmt(ttd[2])}, spIOC: {fmt(sp)}"
+    ttd, sp = _E_rows(frames)
+    e1 = ttd[ttd["param_E"] == 1] if not ttd.empty else ttd
+    e2 = ttd[ttd["param_E"] == 2] if not ttd.empty else ttd
+    worse = S.below(S.pair(e2, e1, "test_error"))  # E = 2 below E = 1: E = 1 degrades
+    beats = S.below(S.pair(e1, sp, "test_error"))  # E = 1 below spIOC
+    med = lambda d: fmt(d["test_error"].median()) if not d.empty else "nan"  # noqa: E731
     return {
         "id": "smaller_E_still_beats_spioc",
         "claim": "A smaller E degrades the validation error but still beats spIOC",
-        "measured": measured,
-        "verdict": verdict_of(flags),
-        "basis": "median test error: E=1 above E=2, and E=1 below spIOC",
+        "measured": f"median E=1: {med(e1)}, E=2: {med(e2)}, spIOC: {med(sp)}; E=2 below E=1: {worse['verdict']} "
+        f"({worse['text']}); E=1 below spIOC: {beats['verdict']} ({beats['text']})",
+        "verdict": S.combine([worse["verdict"], beats["verdict"]]),
+        "basis": f"two paired comparisons (E = 2 below E = 1, and E = 1 below spIOC), {PAIR_BASIS}",
     }
 
 
 def claim_generalises(frames) -> dict:
-    df = ok_rows(frames.get("transfer"), evaluated_on="eval")
-    flags, parts = [], []
-    if not df.empty:
-        df = df[(df["eval_Ts"] != df["Ts"]) | (df["eval_N"] != df["N"])]
-        med = df.groupby(["profile", "eval_Ts", "eval_N", "method"])["eval_error"].median()
-        for (_profile, _ts, _n), grp in med.groupby(level=[0, 1, 2]):
-            g = grp.droplevel([0, 1, 2])
-            if TTD in g and SP in g:
-                flags.append(bool(g[TTD] < g[SP]))
-        n_pts = len(flags)
-        parts.append(
-            f"TTD-IOC below spIOC at {sum(flags)} of {n_pts} (profile, Ts, N) points away "
-            f"from the training Ts = 0.1 s, N = 60"
-        )
-        if n_pts:
-            t = df[df["method"] == TTD]["eval_error"].median()
-            s = df[df["method"] == SP]["eval_error"].median()
-            parts.append(f"median TTD {fmt(t)} vs spIOC {fmt(s)}")
+    df = frames.get("transfer")
+    verdicts, parts = [], []
+    if df is not None and not df.empty:
+        ev = df[(df["evaluated_on"] == "eval") & ((df["eval_Ts"] != df["Ts"]) | (df["eval_N"] != df["N"]))]
+        points = sorted({(p, ts, n) for p in PROFILES for ts, n in zip(ev["eval_Ts"], ev["eval_N"])})
+        ttd, sp = _method(ev, TTD), _method(ev, SP)
+        verdicts, texts, _ = below_by_group(ttd, sp, points, ["profile", "eval_Ts", "eval_N"], "eval_error")
+        n_hold = sum(v == S.HOLDS for v in verdicts)
+        parts.append(f"TTD-IOC below spIOC (significant) at {n_hold} of {len(points)} (profile, Ts, N) points")
+        if len(ttd) and len(sp):
+            parts.append(f"median TTD {fmt(ttd['eval_error'].median())} vs spIOC {fmt(sp['eval_error'].median())}")
+        weak = [t for t, v in zip(texts, verdicts) if v != S.HOLDS]
+        if weak:
+            parts.append("not holding: " + "; ".join(weak[:6]) + (" ..." if len(weak) > 6 else ""))
     return {
         "id": "generalises_Ts_N",
         "claim": "TTD-IOC estimates trained at Ts = 0.1, N = 60 generalise to other Ts and N",
         "measured": "; ".join(parts) or "-",
-        "verdict": verdict_of(flags),
-        "basis": "eval error on new demonstrations at each other Ts / N, TTD-IOC vs spIOC",
+        "verdict": S.combine(verdicts),
+        "basis": f"error on new noise-free demonstrations at every other (Ts, N) and profile, TTD-IOC vs spIOC, "
+        f"{PAIR_BASIS}; every point must hold",
     }
 
 
-def unused_coefficient_ratios(estimate: dict, weight: str, used: int = 2) -> list[float]:
-    """The E - used smallest frequency-pair norms of ``weight``'s column relative to its largest,
-    from the method's own ``quantities`` hook (empty for methods without frequency pairs)."""
-    cls = plugins.method_class(estimate["method"])
-    norms = cls.quantities(estimate["model"]).get("relative_pair_norms")
-    if norms is None:
+#: true frequencies of the time-varying weight under each profile (absent: not trigonometric, so every
+#: estimated frequency of the varying weight may be in use and only the constant weights are checked)
+TRUE_FREQUENCIES = {"theta_m1": 2, "constant": 0, "nonlin0": 0}
+
+
+def unused_ratios(estimate: dict, profile: str) -> list[tuple[str, float]]:
+    """(weight, ratio) for every frequency pair of A that the truth does not use: its (cos, sin) norm
+    relative to the column's scale |A[0, j]| + sum of its pair norms (an upper bound of max |theta_j|).
+    Constant weights use no frequency; the time-varying one uses TRUE_FREQUENCIES[profile]. The
+    normalised column is fixed to v_alpha (zero pairs by construction) and not counted."""
+    model = estimate.get("model") or {}
+    if "A" not in model:
         return []
-    col = norms[estimate["weight_names"].index(weight)]
-    return [float(r) for r in col[: max(len(col) - used, 0)]]
+    A = np.asarray(model["A"], float)
+    E = (A.shape[0] - 1) // 2
+    pairs = np.hypot(A[1::2][:E], A[2::2][:E])  # (E, q)
+    names = estimate["weight_names"]
+    norm = (estimate.get("normalization") or {}).get("weight")
+    varying = (estimate.get("system") or {}).get("varying")
+    out = []
+    for j, w in enumerate(names):
+        if w == norm:
+            continue
+        used = TRUE_FREQUENCIES.get(profile) if w == varying else 0
+        if used is None:
+            continue
+        col = np.sort(pairs[:, j])
+        scale = abs(A[0, j]) + col.sum()
+        out += [(w, float(r / scale) if scale > 0 else 0.0) for r in col[: max(E - used, 0)]]
+    return out
 
 
-def claim_unused_coefficients(frames, threshold: float = 1e-2) -> dict:
-    df = ok_rows(frames.get("E"))
-    ratios = []
+def claim_unused_coefficients(frames, role: str = "E", threshold: float = 1e-2, E_min: int = 3) -> dict:
+    df = _method(_rows(frames, role), TTD)
+    ratios, failed, n_rows = [], 0, 0
     if not df.empty:
-        for _, row in df[(df["method"] == TTD) & (df["param_E"] > 2)].iterrows():
-            est = json.loads(row["estimate"])
-            varying = est["system"].get("varying")
-            ratios += unused_coefficient_ratios(est, varying)
-    flags = [r < threshold for r in ratios]
-    verdict = verdict_of(flags) if flags else "no data"
-    if flags and not all(flags) and max(ratios) < 10 * threshold:
-        verdict = "partly"
+        if "param_E" in df:
+            df = df[df["param_E"] >= E_min]
+        n_rows = len(df)
+        for _, row in df.iterrows():
+            if row.get("status", "ok") != "ok" or not isinstance(row.get("estimate"), str):
+                failed += 1
+                continue
+            ratios += unused_ratios(json.loads(row["estimate"]), row["profile"])
+    vals = np.array([r for _, r in ratios])
+    if not vals.size:
+        verdict = S.NODATA
+    elif vals.max() < threshold:
+        verdict = S.HOLDS if not failed else S.PARTLY
+    else:
+        verdict = S.FAILS if vals.max() >= 10 * threshold else S.PARTLY
+    worst = max(ratios, key=lambda r: r[1]) if ratios else None
     return {
-        "id": "unused_coefficients_zero",
-        "claim": "Coefficients of unused basis functions are close to zero",
+        "id": f"unused_coefficients_zero{'' if role == 'E' else '_' + role}",
+        "claim": "Coefficients of unused basis functions are close to zero"
+        + ("" if role == "E" else f" ({role} study)"),
         "measured": (
-            f"largest unused/used coefficient ratio {fmt(max(ratios))} over {len(ratios)} unused frequencies (E = 3, 4)"
+            f"largest unused coefficient ratio {fmt(worst[1])} (weight {worst[0]}) over {len(ratios)} unused "
+            f"frequency pairs of every column in {n_rows} estimates"
+            + (f"; {failed} failed" if failed else "")
+            + f"; {int((vals >= threshold).sum())} pairs at or above {threshold:g}"
         )
         if ratios
         else "-",
         "verdict": verdict,
-        "basis": f"ratio of unused to largest frequency-pair norm in A below {threshold:g}",
+        "basis": f"every column of A except the fixed one: the frequency pairs the truth does not use (all of a "
+        f"constant weight's, E - 2 of theta_m1's varying weight) relative to the column's scale; holds: all "
+        f"below {threshold:g}; does not hold: some >= {10 * threshold:g}; partly otherwise or with failed cells",
+    }
+
+
+def claim_validation_predicts_transfer(frames, min_cells: int = 8, rho_min: float = 0.5) -> dict:
+    """The paper: "a better estimate in terms of validation error results in better generalization"."""
+    df = frames.get("transfer")
+    verdict, measured = S.NODATA, "-"
+    if df is not None and not df.empty:
+        first = df[df["evaluated_on"] == "test"].set_index("cell_id")
+        ev = df[df["evaluated_on"] == "eval"]
+        bad = set(first.index[first["status"] != "ok"]) | set(ev["cell_id"][~S.usable(ev, "eval_error")])
+        good = ev[~ev["cell_id"].isin(bad)]
+        transfer = good.groupby("cell_id")["eval_error"].median()
+        val = first.loc[transfer.index, "val_error"] if len(transfer) else pd.Series(dtype=float)
+        keep = np.isfinite(val.to_numpy(float))
+        x, y = val.to_numpy(float)[keep], transfer.to_numpy(float)[keep]
+        if x.size >= min_cells:
+            rho, p = S.spearman(x, y)
+            verdict = S.HOLDS if rho >= rho_min and p <= S.ALPHA else S.PARTLY if rho > 0 else S.FAILS
+            if bad and verdict == S.HOLDS:
+                verdict = S.PARTLY
+            measured = f"Spearman rho {rho:.2f} (one-sided p = {p:.2g}) over {x.size} cells" + (
+                f", {len(bad)} cells failed or unscored" if bad else ""
+            )
+        else:
+            measured = f"{x.size} cells (need {min_cells})"
+    return {
+        "id": "validation_predicts_transfer",
+        "claim": "A better estimate in terms of validation error results in better generalisation",
+        "measured": measured,
+        "verdict": verdict,
+        "basis": f"Spearman rank correlation over transfer-study cells (every method, profile, seed) of the "
+        f"validation error and the median error at the other (Ts, N); holds: rho >= {rho_min:g} with one-sided "
+        f"p <= {S.ALPHA:g} over >= {min_cells} cells; partly: rho > 0 otherwise (or failed cells); does not "
+        "hold: rho <= 0",
     }
 
 
@@ -199,3 +358,8 @@ def _generalises(ctx):
 @claim("unused_coefficients")
 def _unused(ctx):
     return claim_unused_coefficients(ctx.frames)
+
+
+@claim("validation_predicts_transfer")
+def _val_transfer(ctx):
+    return claim_validation_predicts_transfer(ctx.frames)

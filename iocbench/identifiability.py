@@ -1,0 +1,125 @@
+"""Identifiability of an estimate: what the KKT regressor at the data determines.
+
+The projected KKT residual of a linear model of Theta, Theta_d(t_i) = basis_d,i z + offset_d,i, is
+``r = A z + C lambda - b`` (:meth:`iocbench.kkt.KKTStructure.linear_system`; nu already projected
+out). What the data say about z, whatever the multipliers of the active constraints, is A projected
+off range(C) (:func:`without_multipliers`). With its columns scaled to unit norm (so the units of the
+weights do not matter), its singular values s_1 >= ... >= s_p give
+
+- ``cond``: s_1 / s_p (inf when a column is zero);
+- ``rank``: the number of s_i > sqrt(eps) s_1. A direction with a smaller relative singular value
+  changes the squared residual by less than eps relative, below what any least-squares fit of the
+  residual resolves: the data do not determine it;
+- ``null``: the coefficients with a loading |v_j| >= 0.3 in a right singular vector whose s_i is
+  below sqrt(eps) s_1 (or whose column is zero): not determined by the data;
+- ``weak``: the same for s_i below 1e-3 s_1: determined only to ~1e3 times the relative precision of
+  the residual (they move by 1e3 x a residual change of 1).
+
+Bases: constant weights for every method (:func:`constant_basis`), and the method's own model
+linearised at the estimate (:func:`model_basis`): a method class may define
+``linear_basis(model, t, q, norm_index, value) -> (basis (D, N, q, p), offset (D, N, q), names)``;
+the trigonometric model of TTD-IOC (a model with ``frequencies`` and ``A``) is linearised here,
+in the coefficients of A and the frequencies (dTheta/dW at the estimate).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from iocbench import trig
+
+RANK_RTOL = float(np.sqrt(np.finfo(float).eps))
+WEAK_RTOL = 1e-3
+LOADING = 0.3
+
+
+def without_multipliers(A: np.ndarray, Gp: list) -> np.ndarray:
+    """Rows of A (D*Nm, p) of each demo d projected off the span of its active-constraint
+    Jacobians Gp[d] (Nm, a_d): what the data say about the coefficients whatever the multipliers."""
+    D = len(Gp)
+    Ad = A.reshape(D, -1, A.shape[1]).copy()
+    for d, G in enumerate(Gp):
+        if G.shape[1]:
+            U, sv, _ = np.linalg.svd(G, full_matrices=False)
+            U = U[:, sv > sv.max() * max(G.shape) * np.finfo(float).eps]
+            Ad[d] -= U @ (U.T @ Ad[d])
+    return Ad.reshape(A.shape)
+
+
+def regressor_diagnostic(Ap: np.ndarray, names: list[str]) -> dict:
+    """{"p", "rank", "cond", "smin_rel", "null", "weak"} of the regressor Ap (rows, p); see module doc."""
+    p = Ap.shape[1]
+    if p == 0:
+        return {"p": 0, "rank": 0, "cond": 1.0, "smin_rel": 1.0, "null": [], "weak": []}
+    norms = np.linalg.norm(Ap, axis=0)
+    zero = norms <= 0
+    An = Ap[:, ~zero] / norms[~zero]
+    sv, Vt = np.zeros(0), np.zeros((0, 0))
+    if An.shape[1]:
+        _, sv, Vt = np.linalg.svd(An, full_matrices=An.shape[0] < An.shape[1])
+    # singular values of the missing dimensions (more columns than rows) are 0
+    s = np.r_[sv, np.zeros(An.shape[1] - sv.size)]
+    s0 = s[0] if s.size and s[0] > 0 else 1.0
+    kept = [n for n, z in zip(names, zero) if not z]
+
+    def loaded(rtol):
+        out = {n for n, z in zip(names, zero) if z}
+        for i in np.nonzero(s < rtol * s0)[0]:
+            out |= {kept[j] for j in np.nonzero(np.abs(Vt[i]) >= LOADING)[0]}
+        return sorted(out)
+
+    rank = int(np.sum(s > RANK_RTOL * s0))
+    smin = float(s[-1] / s0) if s.size and not zero.any() else 0.0
+    return {
+        "p": int(p),
+        "rank": rank,
+        "cond": float(1.0 / smin) if smin > 0 else float("inf"),
+        "smin_rel": smin,
+        "null": loaded(RANK_RTOL),
+        "weak": loaded(WEAK_RTOL),
+    }
+
+
+def constant_basis(kkt, weight_names, norm_index: int, value: float):
+    """Constant weights with weight ``norm_index`` fixed: (A, C, names of the q-1 free weights)."""
+    A, _, C = kkt.constant_system(norm_index, value)
+    return A, C, [w for j, w in enumerate(weight_names) if j != norm_index]
+
+
+def trig_basis(model: dict, t, q: int, norm_index: int, value: float, weight_names):
+    """TTD-IOC's Omega(W, t) A linearised at the estimate: the free entries of A and the frequencies."""
+    W, A = np.asarray(model["frequencies"], float), np.asarray(model["A"], float)
+    basis, offset = trig.basis_map(W, t, q, norm_index, value)
+    dW = trig.dtheta_dW(W, t, A)  # (E, D, N, q)
+    basis = np.concatenate([basis, dW.transpose(1, 2, 3, 0)], axis=3)
+    rows = ["1"] + [f"{f}{e + 1}" for e in range(W.size) for f in ("cos", "sin")]
+    names = [f"{w}:{r}" for j, w in enumerate(weight_names) if j != norm_index for r in rows]
+    return basis, offset, names + [f"omega{e + 1}" for e in range(W.size)]
+
+
+def model_basis(cls, model: dict, t, q: int, norm_index: int, value: float, weight_names):
+    """The method's model linearised at the estimate, or None when it offers none (see module doc)."""
+    hook = getattr(cls, "linear_basis", None)
+    if hook is not None:
+        return hook(model, t, q, norm_index, value, weight_names)
+    if "frequencies" in model and "A" in model:
+        return trig_basis(model, t, q, norm_index, value, weight_names)
+    return None
+
+
+def diagnose(kkt, weight_names, norm_index: int, value: float, cls=None, model: dict | None = None) -> dict:
+    """{"const": diagnostic of constant weights, "model": of the method's model (None without one)}."""
+    A, _, names = constant_basis(kkt, weight_names, norm_index, value)
+    out = {"const": regressor_diagnostic(without_multipliers(A, kkt.Gp), names), "model": None}
+    if cls is not None and model is not None:
+        mb = model_basis(cls, model, kkt.t, len(weight_names), norm_index, value, weight_names)
+        if mb is not None:
+            basis, offset, mnames = mb
+            Am = kkt.linear_system(basis, offset)[0]
+            out["model"] = regressor_diagnostic(without_multipliers(Am, kkt.Gp), mnames)
+    return out
+
+
+def weights_of(names: list[str]) -> list[str]:
+    """The weight names in coefficient names ``weight:row`` / ``weight@step`` (frequencies as is)."""
+    return sorted({n.split(":")[0].split("@")[0] for n in names})

@@ -1,0 +1,162 @@
+"""Verdict rules that can fail: paired comparisons over seeds, ties, floors and missing cells.
+
+Every comparison pairs two methods (or two settings) on the SAME data: rows with the same system,
+profile, seed and data parameters see the same demonstrations (seeds derive from the data only).
+
+- Ties: two errors a, b are tied when |a - b| <= TIE_RTOL max(a, b), or when both are below the
+  error floor. TIE_RTOL = 1e-3 is the tolerance within which a rerun of the same cell on another
+  machine reproduces its errors (BLAS and solver-tolerance differences; tests/test_reference.py):
+  a smaller difference is not a result. A tie is not a win.
+- Floor: the row's ``error_floor`` (max(10 x the error of the TRUE weights on the same demos,
+  sqrt(eps) x RMS of the trajectories); an estimate fitted by least squares of the KKT residual is
+  located only to ~sqrt(eps) relative). Rows without it use FALLBACK_FLOOR = sqrt(eps) (unit-scale
+  trajectories).
+- "A below B" for a group of pairs (one pair per seed): one-sided sign test of wins against losses
+  (ties dropped, scipy ``binomtest``). holds: p <= ALPHA; does not hold: wins <= half the pairs;
+  partly: otherwise (favourable, too few seeds to be significant: with 5 seeds all must win, p = 1/32).
+  With the median of the ratios max(a, floor) / max(b, floor) and a distribution-free interval.
+- Missing: a pair whose other half is missing, failed, skipped or NaN counts as missing; a group
+  or claim with missing pairs is never "holds" (at best "partly"), one without any pair "no data".
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+ALPHA = 0.05
+TIE_RTOL = 1e-3
+FALLBACK_FLOOR = float(np.sqrt(np.finfo(float).eps))
+HOLDS, PARTLY, FAILS, NODATA = "holds", "partly", "does not hold", "no data"
+
+
+def floors(df: pd.DataFrame) -> np.ndarray:
+    if df is None or df.empty:
+        return np.zeros(0)
+    if "error_floor" not in df:
+        return np.full(len(df), FALLBACK_FLOOR)
+    f = pd.to_numeric(df["error_floor"], errors="coerce").to_numpy(float)
+    return np.where(np.isfinite(f) & (f > 0), f, FALLBACK_FLOOR)
+
+
+def usable(df: pd.DataFrame, metric: str) -> pd.Series:
+    """Rows that finished with a finite ``metric``."""
+    ok = df["status"] == "ok" if "status" in df else pd.Series(True, index=df.index)
+    return ok & np.isfinite(pd.to_numeric(df[metric], errors="coerce").astype(float))
+
+
+def pair(a: pd.DataFrame, b: pd.DataFrame, metric: str, keys=("seed",), metric_b: str | None = None) -> dict:
+    """Pair rows of ``a`` and ``b`` on ``keys``: {"a", "b", "floor" arrays over complete pairs,
+    "missing": keys present in either side (any status) without a usable partner}."""
+    metric_b = metric_b or metric
+    keys = list(keys)
+    ka = {} if a is None or a.empty else {tuple(r[k] for k in keys): r for _, r in a.iterrows()}
+    kb = {} if b is None or b.empty else {tuple(r[k] for k in keys): r for _, r in b.iterrows()}
+    va, vb, fl, missing = [], [], [], []
+    for key in sorted(set(ka) | set(kb), key=str):
+        ra, rb = ka.get(key), kb.get(key)
+        good = [
+            r is not None and r.get("status", "ok") == "ok" and _finite(r.get(m))
+            for r, m in ((ra, metric), (rb, metric_b))
+        ]
+        if not all(good):
+            missing.append(key)
+            continue
+        va.append(float(ra[metric]))
+        vb.append(float(rb[metric_b]))
+        fl.append(max(_floor(ra), _floor(rb)))
+    return {"a": np.array(va), "b": np.array(vb), "floor": np.array(fl), "missing": missing}
+
+
+def _finite(v) -> bool:
+    try:
+        return math.isfinite(float(v))
+    except (TypeError, ValueError):
+        return False
+
+
+def _floor(r) -> float:
+    f = r.get("error_floor", FALLBACK_FLOOR) if hasattr(r, "get") else FALLBACK_FLOOR
+    return float(f) if _finite(f) and float(f) > 0 else FALLBACK_FLOOR
+
+
+def outcomes(a, b, floor) -> np.ndarray:
+    """Per pair: +1 a below b, -1 a above b, 0 tie (module docstring)."""
+    a, b, floor = (np.asarray(v, float) for v in (a, b, floor))
+    tie = (np.abs(a - b) <= TIE_RTOL * np.maximum(a, b)) | (np.maximum(a, b) <= floor)
+    return np.where(tie, 0, np.where(a < b, 1, -1))
+
+
+def sign_test(wins: int, losses: int) -> float:
+    """One-sided sign-test p-value for wins > losses (ties dropped); 1 without informative pairs."""
+    from scipy.stats import binomtest
+
+    n = wins + losses
+    return float(binomtest(wins, n, 0.5, alternative="greater").pvalue) if n else 1.0
+
+
+def median_interval(values, level: float = 0.9) -> tuple[float, float, float]:
+    """Median and distribution-free interval [x_(k), x_(n-k+1)] of coverage >= level, or (min, max)."""
+    from scipy.stats import binom
+
+    x = np.sort(np.asarray(values, float))
+    n = x.size
+    if n == 0:
+        return math.nan, math.nan, math.nan
+    k = 1
+    while k + 1 <= (n + 1) // 2 and 1 - 2 * binom.cdf(k, n, 0.5) >= level:
+        k += 1
+    return float(np.median(x)), float(x[k - 1]), float(x[n - k])
+
+
+def below(p: dict) -> dict:
+    """Verdict of "a below b" over the pairs of :func:`pair` (module docstring)."""
+    n = len(p["a"])
+    out = {"n": n, "missing": len(p["missing"]), "wins": 0, "losses": 0, "ties": 0, "p": math.nan}
+    if n == 0:
+        return {**out, "verdict": NODATA, "text": f"no complete pair ({len(p['missing'])} missing)"}
+    o = outcomes(p["a"], p["b"], p["floor"])
+    wins, losses, ties = int((o > 0).sum()), int((o < 0).sum()), int((o == 0).sum())
+    pv = sign_test(wins, losses)
+    ratio = np.maximum(p["a"], p["floor"]) / np.maximum(p["b"], p["floor"])
+    med, lo, hi = median_interval(ratio)
+    if pv <= ALPHA:
+        verdict = HOLDS
+    elif wins <= n / 2:
+        verdict = FAILS
+    else:
+        verdict = PARTLY
+    if p["missing"] and verdict == HOLDS:
+        verdict = PARTLY
+    text = (
+        f"{wins} wins, {ties} ties, {losses} losses of {n} pairs"
+        + (f", {len(p['missing'])} missing" if p["missing"] else "")
+        + f", sign test p = {pv:.2g}; median ratio {med:.3g} [{lo:.3g}, {hi:.3g}]"
+    )
+    return {**out, "wins": wins, "losses": losses, "ties": ties, "p": pv, "verdict": verdict, "text": text}
+
+
+def combine(verdicts: list[str], missing_groups: int = 0) -> str:
+    """One verdict from group verdicts; a missing group (or a "no data" one) is never "holds"."""
+    have = [v for v in verdicts if v != NODATA]
+    missing = missing_groups + (len(verdicts) - len(have))
+    if not have:
+        return NODATA
+    if all(v == HOLDS for v in have):
+        return HOLDS if not missing else PARTLY
+    if all(v == FAILS for v in have):
+        return FAILS
+    return PARTLY
+
+
+def spearman(x, y) -> tuple[float, float]:
+    """Spearman rho and its one-sided p-value for rho > 0 (scipy); (nan, 1) with < 3 points."""
+    from scipy.stats import spearmanr
+
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if x.size < 3 or np.all(x == x[0]) or np.all(y == y[0]):
+        return math.nan, 1.0
+    res = spearmanr(x, y, alternative="greater")
+    return float(res.statistic), float(res.pvalue)
