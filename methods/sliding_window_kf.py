@@ -91,10 +91,10 @@ class SlidingWindowKF(Method):
     label, color, marker = "sliding-window KF", "tab:red", "D"
     parameters = {
         "window": None,
-        "window_grid": [5, 10, 15, 20, 30],
+        "window_grid": [5, 10, 20, 30, 60],
         "stride": 1,
         "q_process": None,
-        "q_grid": [1e-3, 1e-2, 1e-1, 1.0],
+        "q_grid": [1e-3, 1e-1, 10.0],
         "r_meas": 1e-2,
         "p0": 100.0,
         "smoother": False,
