@@ -27,7 +27,7 @@ PAPER_SETTINGS = {
 
 
 def setting_of(row) -> str:
-    """"paper sys1" / "paper sys2" (the paper's settings for that system), "suite default" (relative
+    """ "paper sys1" / "paper sys2" (the paper's settings for that system), "suite default" (relative
     beta, default grid) or "other"."""
     if row.get("method") != TTD:
         return ""
@@ -42,7 +42,7 @@ def setting_of(row) -> str:
 def with_setting(df: pd.DataFrame) -> pd.DataFrame:
     if df is None or df.empty:
         return pd.DataFrame()
-    return df.assign(setting=[setting_of(r) for _, r in df.iterrows()])
+    return df.assign(setting=[setting_of(r) for r in df.to_dict("records")])
 
 
 def claim_literal_settings(frames) -> list[dict]:
@@ -57,7 +57,7 @@ def claim_literal_settings(frames) -> list[dict]:
             c["claim"] = f"TTD-IOC below spIOC on {system}, noise-free, with the {setting} settings"
             out.append(c)
     ttd = _rows({"literal": df}, "literal")
-    ttd = ttd[ttd["method"] == TTD] if not ttd.empty else ttd
+    ttd = ttd[(ttd["method"] == TTD) & (ttd["status"] == "ok")] if not ttd.empty else ttd
     picked = ttd.dropna(subset=["sel_value"]) if "sel_value" in ttd else ttd.iloc[0:0]
     parts = []
     for (setting, noise), g in picked.groupby(["setting", "noise"]) if not picked.empty else []:
@@ -114,7 +114,7 @@ def claim_weights_identified(frames) -> list[dict]:
             )
             full_all.append(bool(full.all()))
             deficient_all.append(bool((~full).all()))
-        verdict = S.NODATA if not parts else S.HOLDS if all(full_all) else S.PARTLY
+        verdict = S.NODATA if not parts else S.HOLDS if all(full_all) else S.FAILS if any(deficient_all) else S.PARTLY
         out.append(
             {
                 "id": f"weights_identified_{system}",
@@ -123,8 +123,9 @@ def claim_weights_identified(frames) -> list[dict]:
                 "verdict": verdict,
                 "basis": "numerical rank (singular values > sqrt(eps) x the largest) of the column-normalised KKT "
                 "regressor of the method's model linearised at its estimate (constant weights for spIOC), "
-                "multipliers of active constraints projected out; holds: full rank in every cell; partly: "
-                "some method's model has undetermined coefficients (named) in some cells",
+                "multipliers of active constraints projected out; holds: full rank in every cell; does not "
+                "hold: some method's model is rank-deficient in every one of its cells; partly: in some; the "
+                "undetermined weights are named",
             }
         )
     return out

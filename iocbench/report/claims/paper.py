@@ -76,7 +76,8 @@ def claim_ttd_below_spioc(frames, system: str, role: str = "compare", where: dic
         "claim": f"TTD-IOC has a lower validation error than spIOC on {system} for theta_m1..m3",
         "measured": "median TTD vs spIOC; " + "; ".join(texts),
         "verdict": S.combine(verdicts),
-        "basis": f"held-out test error per profile, {PAIR_BASIS}; every profile must hold",
+        "basis": f"held-out test error per profile, {PAIR_BASIS}; holds if every profile holds, does not hold if "
+        "more than half do not, else partly",
     }
 
 
@@ -219,7 +220,7 @@ def claim_generalises(frames) -> dict:
         "measured": "; ".join(parts) or "-",
         "verdict": S.combine(verdicts),
         "basis": f"error on new noise-free demonstrations at every other (Ts, N) and profile, TTD-IOC vs spIOC, "
-        f"{PAIR_BASIS}; every point must hold",
+        f"{PAIR_BASIS}; holds if every point holds, does not hold if more than half do not, else partly",
     }
 
 

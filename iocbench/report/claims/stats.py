@@ -52,22 +52,29 @@ def pair(a: pd.DataFrame, b: pd.DataFrame, metric: str, keys=("seed",), metric_b
     "missing": keys present in either side (any status) without a usable partner}."""
     metric_b = metric_b or metric
     keys = list(keys)
-    ka = {} if a is None or a.empty else {tuple(r[k] for k in keys): r for _, r in a.iterrows()}
-    kb = {} if b is None or b.empty else {tuple(r[k] for k in keys): r for _, r in b.iterrows()}
-    va, vb, fl, missing = [], [], [], []
-    for key in sorted(set(ka) | set(kb), key=str):
-        ra, rb = ka.get(key), kb.get(key)
-        good = [
-            r is not None and r.get("status", "ok") == "ok" and _finite(r.get(m))
-            for r, m in ((ra, metric), (rb, metric_b))
-        ]
-        if not all(good):
-            missing.append(key)
-            continue
-        va.append(float(ra[metric]))
-        vb.append(float(rb[metric_b]))
-        fl.append(max(_floor(ra), _floor(rb)))
-    return {"a": np.array(va), "b": np.array(vb), "floor": np.array(fl), "missing": missing}
+
+    def side(df, m):
+        if df is None or df.empty:
+            return pd.DataFrame(columns=[*keys, "v", "f", "ok"])
+        return pd.DataFrame(
+            {
+                **{k: df[k].to_numpy() for k in keys},
+                "v": pd.to_numeric(df[m], errors="coerce").to_numpy(float),
+                "f": floors(df),
+                "ok": usable(df, m).to_numpy(bool),
+            }
+        ).drop_duplicates(subset=keys)
+
+    both = side(a, metric).merge(side(b, metric_b), on=keys, how="outer", suffixes=("_a", "_b"))
+    good = both["ok_a"].eq(True) & both["ok_b"].eq(True)
+    done = both[good]
+    missing = [tuple(r) for r in both.loc[~good, keys].itertuples(index=False)]
+    return {
+        "a": done["v_a"].to_numpy(float),
+        "b": done["v_b"].to_numpy(float),
+        "floor": np.maximum(done["f_a"].to_numpy(float), done["f_b"].to_numpy(float)),
+        "missing": missing,
+    }
 
 
 def _finite(v) -> bool:
@@ -139,14 +146,15 @@ def below(p: dict) -> dict:
 
 
 def combine(verdicts: list[str], missing_groups: int = 0) -> str:
-    """One verdict from group verdicts; a missing group (or a "no data" one) is never "holds"."""
+    """One verdict from group verdicts: holds if all hold, does not hold if more than half do not,
+    else partly; a missing group (or a "no data" one) is never "holds"."""
     have = [v for v in verdicts if v != NODATA]
     missing = missing_groups + (len(verdicts) - len(have))
     if not have:
         return NODATA
     if all(v == HOLDS for v in have):
         return HOLDS if not missing else PARTLY
-    if all(v == FAILS for v in have):
+    if sum(v == FAILS for v in have) > len(have) / 2:
         return FAILS
     return PARTLY
 

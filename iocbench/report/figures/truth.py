@@ -1,0 +1,89 @@
+"""Figures scored against the truth: the noise study with its floor, the paper's literal settings."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+
+from iocbench.report.figures import context, empty, positive
+from iocbench.report.registry import figure
+from iocbench.report.rows import ok_rows
+from iocbench.report.style import ordered
+
+
+@figure(
+    "noise_truth",
+    "Held-out error under observation noise scored against the truth (solid: e_v on the NOISE-FREE test "
+    "trajectories from the true endpoints) and against the observed noisy test demos (dotted); the grey "
+    "dashed line is the noise floor sigma sqrt(n + m) of the observed score; one panel per system and "
+    "number of training demos.",
+)
+def fig_noise_truth(df, ctx=None) -> dict:
+    ctx = context(df, ctx)
+    rows = ok_rows(df)
+    if rows.empty:
+        return {"": empty("noise")}
+    out = {}
+    levels = sorted(rows["noise"].unique())
+    x_of = {v: i for i, v in enumerate(levels)}
+    for (system, D), g in rows.groupby(["system", "D_train"]):
+        fig, ax = plt.subplots(figsize=(5.2, 3.6))
+        for method in ordered(ctx.styles, g["method"]):
+            h, st = g[g["method"] == method], ctx.style(method)
+            x = h["noise"].map(x_of)
+            ax.scatter(x, positive(h["test_error"]), s=10, alpha=0.4, color=st.color, marker=st.marker)
+            med = h.assign(x=x).groupby("x")[["test_error", "test_error_observed"]].median()
+            ax.plot(med.index, positive(med["test_error"]), "-", color=st.color, marker=st.marker, label=st.label)
+            ax.plot(med.index, positive(med["test_error_observed"]), ":", color=st.color)
+        floor = g.groupby("noise")["noise_floor"].median()
+        ax.plot([x_of[v] for v in floor.index], positive(floor.values), "--", color="grey", label="noise floor")
+        ax.set_xticks(range(len(levels)), [f"{v:g}" for v in levels])
+        ax.set_yscale("log")
+        ax.set_xlabel("observation noise std (state/input units)")
+        ax.set_ylabel("held-out test error e_v")
+        ax.set_title(f"{system}, D_train = {D} (solid: vs truth, dotted: vs noisy demos)", fontsize=8)
+        ax.legend(fontsize=7)
+        ax.grid(True, which="both", alpha=0.3)
+        out[f"{system}_D{D}"] = fig
+    return out
+
+
+@figure(
+    "literal_settings",
+    "TTD-IOC with the paper's literal settings (absolute beta and frequency grid of each system) and the suite's "
+    "defaults, with spIOC: held-out test error (left) and max weight error (right) per system and noise.",
+)
+def fig_literal(df, ctx=None) -> dict:
+    from iocbench.report.claims.beyond import with_setting
+
+    rows = with_setting(ok_rows(df))
+    if rows.empty:
+        return {"": empty("literal settings")}
+    rows = rows.assign(variant=[s or m for s, m in zip(rows["setting"], rows["method"])])
+    out = {}
+    for system, g in rows.groupby("system"):
+        fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
+        variants = sorted(g["variant"].unique())
+        noises = sorted(g["noise"].unique())
+        for ax, metric in zip(axes, ("test_error", "weight_error_max")):
+            for k, v in enumerate(variants):
+                h = g[g["variant"] == v]
+                for i, nz in enumerate(noises):
+                    vals = h[h["noise"] == nz][metric]
+                    x = i + (k - (len(variants) - 1) / 2) * 0.18
+                    ax.scatter([x] * len(vals), positive(vals), s=10, alpha=0.5, color=f"C{k}")
+                    ax.plot(
+                        [x - 0.07, x + 0.07],
+                        positive([vals.median()] * 2),
+                        color=f"C{k}",
+                        lw=2.5,
+                        label=v if i == 0 else None,
+                    )
+            ax.set_xticks(range(len(noises)), [f"noise {v:g}" for v in noises])
+            ax.set_yscale("log")
+            ax.set_ylabel(metric)
+            ax.grid(True, axis="y", which="both", alpha=0.3)
+        axes[0].set_title(f"{system}", fontsize=9)
+        axes[0].legend(fontsize=7)
+        fig.tight_layout()
+        out[system] = fig
+    return out
