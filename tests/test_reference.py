@@ -1,4 +1,5 @@
-"""Committed reference results (quick profile): checksums hold, and rerunning a few cells with the
+"""Committed reference results (the full profile, ``results/reference/full``): checksums hold, every
+cell of every full-profile study is there, and rerunning a sample of full-profile cells with the
 current code reproduces their metrics within a stated tolerance.
 
 Tolerance: |new - ref| <= 1e-6 + 1e-3 |ref| on val_error, test_error and weight_error_max (state/input
@@ -13,20 +14,28 @@ import pandas as pd
 import pytest
 
 from iocbench.report.reference import verify_manifest
-from iocbench.report.reproduce import REFERENCE_ROOT, study_names
+from iocbench.report.reference import REFERENCE_PROFILE, reference_root
+from iocbench.report.reproduce import study_names
 from iocbench.study import Store, load_study
 from iocbench.study.cell import run_cell
 
 pytestmark = pytest.mark.slow  # separate processes / real solves: the full-suite run covers them
 
-METRICS = ("val_error", "test_error", "weight_error_max")
+PROFILE = REFERENCE_PROFILE
+REFERENCE_ROOT = reference_root(PROFILE)
+METRICS = ("val_error", "test_error", "weight_error_max", "weight_error_varying", "error_floor")
+#: (role, method, system, noise): one cell each (the first of the reference's cells that match)
 PICKS = [
-    ("compare", "spioc", "sys2"),
-    ("compare", "ttd-ioc", "sys1"),
-    ("compare", "per-step-kkt", "sys1"),
-    ("sliding", "sliding-window-kf", "spring1"),
-    ("transfer", "ttd-ioc", "sys1"),
-    ("noise", "ttd-ioc", "sys1"),
+    ("compare", "spioc", "sys2", 0.0),
+    ("compare", "ttd-ioc", "sys1", 0.0),
+    ("compare", "per-step-kkt", "sys1", 0.0),
+    ("compare", "sliding-window-kf", "sys1", 0.0),
+    ("sliding", "sliding-window-kf", "spring1", 0.0),
+    ("transfer", "ttd-ioc", "sys1", 0.0),
+    ("transfer", "per-step-kkt", "sys1", 0.0),
+    ("noise", "ttd-ioc", "sys1", 0.01),
+    ("noise", "spioc", "sys2", 0.03),
+    ("literal", "ttd-ioc", "sys2", 0.0),
 ]
 
 
@@ -35,18 +44,20 @@ def test_manifest_checksums():
 
 
 def test_reference_covers_every_paper_study():
-    for name in study_names("quick").values():
+    for name in study_names(PROFILE).values():
         df = Store(name, REFERENCE_ROOT).load()
         cells = load_study(name).cells()
         assert set(df["cell_id"]) == {c["cell_id"] for c in cells}, name
         assert (df["status"] == "ok").all(), df[df["status"] != "ok"][["method", "reason"]]
 
 
-@pytest.mark.parametrize("role,method,system", PICKS)
-def test_rerun_matches_reference(role, method, system):
-    name = study_names("quick")[role]
+@pytest.mark.slow
+@pytest.mark.parametrize("role,method,system,noise", PICKS)
+def test_rerun_matches_reference(role, method, system, noise):
+    name = study_names(PROFILE)[role]
     ref = Store(name, REFERENCE_ROOT).load()
-    ref = ref[(ref["method"] == method) & (ref["system"] == system)].sort_values(["cell_id", "row"])
+    ref = ref[(ref["method"] == method) & (ref["system"] == system) & (ref["noise"] == noise)]
+    ref = ref.sort_values(["cell_id", "row"])
     cell_id = ref["cell_id"].iloc[0]
     cell = next(c for c in load_study(name).cells() if c["cell_id"] == cell_id)
     new = pd.DataFrame(run_cell(cell)).sort_values("row")
@@ -55,6 +66,8 @@ def test_rerun_matches_reference(role, method, system):
     for col in METRICS + (("eval_error",) if role == "transfer" else ()):
         a, b = new[col].to_numpy(float), old[col].to_numpy(float)
         assert np.all(np.abs(a - b) <= 1e-6 + 1e-3 * np.abs(b)), (col, a, b)
+    for col in ("ident_const_rank", "ident_model_rank", "sel_value"):
+        assert new[col].astype(str).tolist() == old[col].astype(str).tolist(), col
     assert json.loads(new["estimate"].iloc[0])["method"] == method
 
 
@@ -65,7 +78,7 @@ def test_readme_claims_table_is_the_reference_one():
     from iocbench.report.reference import claims_block
 
     readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
-    assert claims_block("quick", REFERENCE_ROOT) in readme
+    assert claims_block(PROFILE, REFERENCE_ROOT) in readme
 
 
 def test_update_readme_replaces_only_the_block(tmp_path):
@@ -80,7 +93,8 @@ def test_update_readme_replaces_only_the_block(tmp_path):
 
 
 def test_readme_noise_numbers_are_the_reference_ones():
-    """The README's sentence on the noise study quotes the reference run (2 significant digits)."""
+    """The README's sentence on the noise study quotes the reference run (sys1, theta_m1, median
+    test error against the noise-free trajectories, 2 significant digits)."""
     import re
     from pathlib import Path
 
@@ -90,8 +104,9 @@ def test_readme_noise_numbers_are_the_reference_ones():
         name: [float(v) for v in pair]
         for name, *pair in re.findall(r"([A-Za-z][\w -]*?) ([\d.e+-]+) / ([\d.e+-]+)", " ".join(text.split()))
     }
-    df = Store(study_names("quick")["noise"], REFERENCE_ROOT).load()
-    df = df[(df["noise"] == 0.01) & (df["evaluated_on"] == "test")]
+    df = Store(study_names(PROFILE)["noise"], REFERENCE_ROOT).load()
+    df = df[(df["noise"] == 0.01) & (df["evaluated_on"] == "test") & (df["system"] == "sys1")]
+    df = df[df["profile"] == "theta_m1"]
     labels = {
         "TTD-IOC": "ttd-ioc",
         "spIOC": "spioc",

@@ -25,11 +25,12 @@ def register(sub):
     p.add_argument(
         "--reference",
         action="store_true",
-        help="build it from the committed reference results (results/reference/quick)",
+        help="build it from the committed reference results (results/reference/PROFILE; PROFILE defaults "
+        "to the reference profile, full)",
     )
-    p.set_defaults(func=_report)
+    p.set_defaults(func=_report, profile=None)  # None: quick, or the reference profile with --reference
     p = sub.add_parser("reference", help="store the current paper results as the committed reference")
-    p.add_argument("--profile", default="quick")
+    p.add_argument("--profile", default="full", help="profile to store (the committed reference is full)")
     p.add_argument("--results", default=None, help="results root the studies were run into")
     p.add_argument("--to", default=None, help="reference directory (default results/reference/PROFILE)")
     p.add_argument(
@@ -64,12 +65,18 @@ def _reproduce(args) -> int:
 
 
 def _report(args) -> int:
-    from iocbench.report.reproduce import REFERENCE_ROOT, build
+    from iocbench.report.reproduce import build
 
     if args.reference:
-        path = build("quick", args.out, args.results or REFERENCE_ROOT, reference=True)
+        from iocbench.report.reference import REFERENCE_PROFILE, reference_root
+
+        profile = args.profile or REFERENCE_PROFILE
+        path = build(profile, args.out, args.results or reference_root(profile), reference=True)
+        print(f"report of the {profile} profile's committed reference results", file=sys.stderr)
     else:
         from iocbench.report.reproduce import load_frames
+
+        args.profile = args.profile or "quick"
 
         missing = [role for role, df in load_frames(args.profile, args.results).items() if df.empty]
         if missing:
@@ -88,10 +95,9 @@ def _report(args) -> int:
 def _reference(args) -> int:
     from pathlib import Path
 
-    from iocbench.report.reference import save_reference
-    from iocbench.report.reproduce import REFERENCE_ROOT
+    from iocbench.report.reference import reference_root, save_reference
 
-    to = Path(args.to) if args.to else REFERENCE_ROOT.parent / args.profile
+    to = Path(args.to) if args.to else reference_root(args.profile)
     print(f"manifest: {save_reference(args.profile, to, args.results)}", file=sys.stderr)
     if args.figures:
         from iocbench.report.reference import readme_figures

@@ -2,7 +2,10 @@
 
 Layout: ``results/reference/<profile>/<study>/table.parquet`` (the study store's compacted form, so
 the normal loaders read it) and ``results/reference/<profile>/MANIFEST.sha256`` (``sha256  path``
-lines, as ``sha256sum -c`` reads them).
+lines, as ``sha256sum -c`` reads them). The committed reference the README and the tests cite is
+the ``full`` profile (REFERENCE_PROFILE: >= 5 seeds per cell, so the paired verdicts can be
+significant); the quick profile is the smoke run (``iocbench reference --profile quick`` still
+writes ``results/reference/quick``).
 """
 
 from __future__ import annotations
@@ -15,6 +18,14 @@ from iocbench.report.reproduce import study_names
 from iocbench.study import load_study, study_results
 
 MANIFEST = "MANIFEST.sha256"
+#: the profile of the committed reference (README claims table, figures, tests/test_reference.py)
+REFERENCE_PROFILE = "full"
+REFERENCE_DIR = Path(__file__).resolve().parents[2] / "results" / "reference"
+
+
+def reference_root(profile: str = REFERENCE_PROFILE) -> Path:
+    """``results/reference/<profile>``."""
+    return REFERENCE_DIR / profile
 
 
 def sha256(path: Path) -> str:
@@ -57,13 +68,18 @@ def verify_manifest(ref_root: Path) -> list[str]:
     return problems
 
 
-#: the figures the top-level README shows (stems of iocbench.report.figures outputs)
-README_FIGURES = ("compare", "transfer_Ts", "noise")
+#: the figures the top-level README shows: {README file stem: report figure stems, first present wins}
+README_FIGURES = {
+    "compare": ("compare",),
+    "transfer_Ts": ("transfer_Ts",),
+    "noise": ("noise_truth_sys1_D20", "noise_truth_sys1_D10"),
+    "test_vs_weight": ("test_vs_weight",),
+}
 
 
 def readme_figures(profile: str, ref_root: Path, dest: Path, stems=README_FIGURES) -> list[Path]:
     """Build the report of the reference results in a temporary directory and copy the PNGs of
-    ``stems`` to ``dest`` (the README's figures); returns the copied paths."""
+    ``stems`` to ``dest`` (the README's figures, named by the keys); returns the copied paths."""
     import shutil
     import tempfile
 
@@ -74,10 +90,11 @@ def readme_figures(profile: str, ref_root: Path, dest: Path, stems=README_FIGURE
     out = []
     with tempfile.TemporaryDirectory() as tmp:
         build(profile, Path(tmp) / "report.html", ref_root, reference=True)
-        for stem in stems:
-            src = Path(tmp) / "figures" / f"{stem}.png"
-            shutil.copyfile(src, dest / src.name)
-            out.append(dest / src.name)
+        for name, candidates in stems.items():
+            src = next((Path(tmp) / "figures" / f"{c}.png" for c in candidates), None)
+            src = next((p for p in (Path(tmp) / "figures" / f"{c}.png" for c in candidates) if p.is_file()), src)
+            shutil.copyfile(src, dest / f"{name}.png")
+            out.append(dest / f"{name}.png")
     return out
 
 
@@ -89,7 +106,7 @@ def claims_block(profile: str, ref_root: Path) -> str:
     from iocbench.report.claims import claims_markdown, paper_claims
     from iocbench.report.reproduce import load_frames
 
-    table = claims_markdown(paper_claims(load_frames(profile, ref_root, reference=True)))
+    table = claims_markdown(paper_claims(load_frames(profile, ref_root, reference=True), profile=profile))
     return f"{README_MARKERS[0]}\n{table}\n{README_MARKERS[1]}"
 
 

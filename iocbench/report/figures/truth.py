@@ -22,6 +22,10 @@ def fig_noise_truth(df, ctx=None) -> dict:
     rows = ok_rows(df)
     if rows.empty:
         return {"": empty("noise")}
+    if "test_error_observed" not in rows:  # rows from before the noise-free scoring
+        rows = rows.assign(test_error_observed=rows["test_error"])
+    if "noise_floor" not in rows:
+        rows = rows.assign(noise_floor=float("nan"))
     out = {}
     levels = sorted(rows["noise"].unique())
     x_of = {v: i for i, v in enumerate(levels)}
