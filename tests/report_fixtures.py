@@ -243,7 +243,7 @@ def fabricated_frames(ttd_wins: bool = True, seeds=SEEDS) -> dict:
         for profile in ("theta_m1", "theta_m2", "theta_m3"):
             for noise in (0.0, 0.01):
                 for seed in seeds:
-                    for setting, params in LITERAL.items():
+                    for params in LITERAL.values():
                         e = (ttd_err if ttd_wins else sp_err) * jit(seed) + noise
                         beta = ("0.05" if noise else "0.04") if ttd_wins else "0.0"
                         literal.append(

@@ -13,8 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from iocbench.report.reference import verify_manifest
-from iocbench.report.reference import REFERENCE_PROFILE, reference_root
+from iocbench.report.reference import REFERENCE_PROFILE, reference_root, verify_manifest
 from iocbench.report.reproduce import study_names
 from iocbench.study import Store, load_study
 from iocbench.study.cell import run_cell

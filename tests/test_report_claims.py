@@ -14,6 +14,7 @@ from report_fixtures import fabricated_frames
 from iocbench.report.claims import paper_claims
 from iocbench.report.claims import stats as S
 from iocbench.report.claims.paper import claim_sliding_window_degrades
+from iocbench.report.studies import claim_specs
 
 ALL_IDS = {
     "ttd_below_spioc_sys1",
@@ -37,8 +38,13 @@ ALL_IDS = {
 }
 
 
-def verdicts(frames) -> pd.Series:
-    return paper_claims(frames).set_index("id")["verdict"]
+SPECS = claim_specs("quick")
+
+
+def verdicts(frames, *roles) -> pd.Series:
+    """Verdicts of the claims of ``roles`` (default: every claim of the reproduction)."""
+    specs = {r: SPECS[r] for r in roles} if roles else None
+    return paper_claims(frames, specs).set_index("id")["verdict"]
 
 
 @pytest.fixture(scope="module")
@@ -106,7 +112,7 @@ def _failed(df, mask):
 def test_failed_cells_give_no_data(role, claim_id, mask):
     frames = fabricated_frames(True)
     frames[role] = _failed(frames[role], mask(frames[role]))
-    assert verdicts(frames)[claim_id] == "no data"
+    assert verdicts(frames, role)[claim_id] == "no data"
 
 
 @pytest.mark.parametrize("system", ["sys1", "sys2", "spring1"])
@@ -114,7 +120,7 @@ def test_identifiability_no_data_without_the_diagnostic(system):
     frames = fabricated_frames(True)
     for role, df in frames.items():
         frames[role] = _failed(df, df["system"] == system)
-    assert verdicts(frames)[f"weights_identified_{system}"] == "no data"
+    assert verdicts(frames, "compare")[f"weights_identified_{system}"] == "no data"
 
 
 # -- the cases the earlier rules passed -----------------------------------------------------------
@@ -123,11 +129,11 @@ def test_failed_profiles_are_never_holds():
     frames = fabricated_frames(True)
     df = frames["compare"]
     frames["compare"] = _failed(df, (df["method"] == "ttd-ioc") & (df["profile"] != "theta_m1"))
-    assert verdicts(frames)["ttd_below_spioc_sys1"] == "partly"
+    assert verdicts(frames, "compare")["ttd_below_spioc_sys1"] == "partly"
     one_seed = fabricated_frames(True)
     df = one_seed["compare"]
     one_seed["compare"] = _failed(df, (df["method"] == "ttd-ioc") & (df["seed"] == 3))
-    assert verdicts(one_seed)["ttd_below_spioc_sys1"] == "partly"  # a missing seed: not significant, not whole
+    assert verdicts(one_seed, "compare")["ttd_below_spioc_sys1"] == "partly"  # a missing seed
 
 
 def test_a_tie_at_the_ninth_digit_is_not_a_win():
@@ -136,13 +142,13 @@ def test_a_tie_at_the_ninth_digit_is_not_a_win():
     df = frames["compare"]
     df.loc[df["method"] == "ttd-ioc", "test_error"] = 2.0556581768e-4
     df.loc[df["method"] == "spioc", "test_error"] = 2.0556581827e-4
-    assert verdicts(frames)["ttd_below_spioc_sys2"] == "does not hold"
+    assert verdicts(frames, "compare")["ttd_below_spioc_sys2"] == "does not hold"
     assert S.outcomes([2.0556581768e-4], [2.0556581827e-4], [1e-8]).tolist() == [0]
 
 
 def test_one_seed_is_not_significant():
     frames = fabricated_frames(True, seeds=(0,))
-    v = verdicts(frames)
+    v = verdicts(frames, "compare", "transfer")
     assert v["ttd_below_spioc_sys1"] == "partly" and v["generalises_Ts_N"] == "partly"
 
 
@@ -153,7 +159,7 @@ def test_generalisation_needs_every_point():
     keep = (df["profile"] == "theta_m1") & (df["eval_Ts"] == 0.05)
     lose = (df["method"] == "ttd-ioc") & (df["evaluated_on"] == "eval") & ~keep
     df.loc[lose, "eval_error"] = 1.0
-    assert verdicts(frames)["generalises_Ts_N"] == "does not hold"  # 11 of 12 points fail
+    assert verdicts(frames, "transfer")["generalises_Ts_N"] == "does not hold"  # 11 of 12 points fail
 
 
 def test_larger_E_floor_is_the_errors_precision_not_1e_6():
@@ -162,13 +168,13 @@ def test_larger_E_floor_is_the_errors_precision_not_1e_6():
     df = frames["E"]
     df.loc[df["param_E"] == 2, "test_error"] = 1e-14
     df.loc[df["param_E"] == 3, "test_error"] = 3e-7
-    assert verdicts(frames)["larger_E_no_degradation"] == "does not hold"
+    assert verdicts(frames, "E")["larger_E_no_degradation"] == "does not hold"
 
 
 def test_larger_E_missing_E3_is_not_holds():
     frames = fabricated_frames(True)
     frames["E"] = frames["E"][frames["E"]["param_E"] != 3]
-    assert verdicts(frames)["larger_E_no_degradation"] == "partly"
+    assert verdicts(frames, "E")["larger_E_no_degradation"] == "partly"
 
 
 def test_smaller_E_does_not_hold_when_E1_neither_degrades_nor_beats_spioc():
@@ -176,7 +182,7 @@ def test_smaller_E_does_not_hold_when_E1_neither_degrades_nor_beats_spioc():
     df = frames["E"]
     df.loc[df["param_E"] == 1, "test_error"] = df.loc[df["param_E"] == 2, "test_error"].to_numpy()
     df.loc[df["method"] == "spioc", "test_error"] = 1e-9
-    assert verdicts(frames)["smaller_E_still_beats_spioc"] == "does not hold"
+    assert verdicts(frames, "E")["smaller_E_still_beats_spioc"] == "does not hold"
 
 
 def test_unused_coefficients_checks_every_column():
@@ -192,7 +198,7 @@ def test_unused_coefficients_checks_every_column():
             A[1, 2] = 0.5 * A[0, 2]  # weight x2: constant in the truth
             e["model"]["A"] = A.tolist()
     df["estimate"] = [json.dumps(e) for e in est]
-    assert verdicts(frames)["unused_coefficients_zero"] == "does not hold"
+    assert verdicts(frames, "E")["unused_coefficients_zero"] == "does not hold"
 
 
 def test_sliding_rule_does_not_hold_on_constant_weights():
@@ -207,7 +213,7 @@ def test_validation_error_anti_correlated_with_transfer_does_not_hold():
     df = frames["transfer"]
     first = df["evaluated_on"] == "test"
     df.loc[first, "val_error"] = 1.0 / df.loc[first, "test_error"]
-    assert verdicts(frames)["validation_predicts_transfer"] == "does not hold"
+    assert verdicts(frames, "transfer")["validation_predicts_transfer"] == "does not hold"
 
 
 def test_measured_numbers_come_from_the_rows(tables):

@@ -11,6 +11,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pandas as pd
 
@@ -46,13 +48,14 @@ def with_setting(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def claim_literal_settings(frames) -> list[dict]:
-    df = with_setting(frames.get("literal"))
+    lit = frames.get("literal")
+    df = with_setting(lit.drop(columns=[c for c in ("estimate", "traceback") if c in lit]) if lit is not None else lit)
     out = []
     for system in PAPER_SETTINGS:
         for setting in (f"paper {system}", "suite default"):
             sub = df[(df["setting"] == setting) | (df["method"] != TTD)] if not df.empty else df
             sub = sub[sub["noise"] == 0] if not sub.empty and "noise" in sub else sub
-            c = claim_ttd_below_spioc({"literal": sub}, system, role="literal")
+            c = claim_ttd_below_spioc({"literal": sub}, system, role="literal", profiles=None)
             c["id"] = f"literal_{system}_{'paper' if setting.startswith('paper') else 'default'}"
             c["claim"] = f"TTD-IOC below spIOC on {system}, noise-free, with the {setting} settings"
             out.append(c)
@@ -93,7 +96,11 @@ def _ident(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def claim_weights_identified(frames) -> list[dict]:
-    rows = [df[df["evaluated_on"] == "test"] for df in frames.values() if df is not None and not df.empty]
+    rows = [
+        df[df["evaluated_on"] == "test"].drop(columns=[c for c in ("estimate", "traceback") if c in df])
+        for df in frames.values()
+        if df is not None and not df.empty
+    ]
     rows = [r for r in rows if "ident_const_rank" in r]
     df = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame()
     out = []
@@ -137,7 +144,11 @@ def claim_beta_inside_grid(frames, role: str = "noise") -> dict:
     sel = ttd.dropna(subset=["sel_value"]) if "sel_value" in ttd else ttd.iloc[0:0]
     noisy = sel[sel["noise"] > 0] if not sel.empty else sel
     high = int((noisy["sel_at_edge"] == "high").sum()) if not noisy.empty else 0
-    grid = noisy["sel_grid"].iloc[0] if not noisy.empty else "-"
+    grid = noisy["sel_grid"].iloc[0] if not noisy.empty else "[]"
+    try:
+        grid = "[" + ", ".join(f"{float(g):g}" for g in json.loads(grid)) + "]"
+    except (TypeError, ValueError):
+        pass
     by = (
         noisy.assign(b=noisy["sel_value"].astype(float)).groupby(["system", "noise"])["b"].median()
         if not noisy.empty

@@ -30,10 +30,13 @@ PAIR_BASIS = (
 )
 
 
-def _rows(frames, role) -> pd.DataFrame:
+def _rows(frames, role, estimates: bool = False) -> pd.DataFrame:
+    """The role's training-point rows (``estimates``: keep the large estimate column)."""
     df = frames.get(role)
     if df is None or df.empty:
         return pd.DataFrame()
+    if not estimates:
+        df = df.drop(columns=[c for c in ("estimate", "traceback") if c in df])
     return df[df["evaluated_on"] == "test"] if "evaluated_on" in df else df
 
 
@@ -66,11 +69,14 @@ def below_by_group(a: pd.DataFrame, b: pd.DataFrame, groups: list, by: list, met
     return verdicts, texts, results
 
 
-def claim_ttd_below_spioc(frames, system: str, role: str = "compare", where: dict | None = None) -> dict:
+def claim_ttd_below_spioc(frames, system: str, role: str = "compare", profiles=PROFILES) -> dict:
+    """``profiles``: the profiles the claim needs (None: those the rows have)."""
     df = _rows(frames, role)
     df = df[df["system"] == system] if not df.empty else df
-    ttd, sp = _method(df, TTD, **(where or {})), _method(df, SP)
-    verdicts, texts, _ = below_by_group(ttd, sp, list(PROFILES), ["profile"])
+    ttd, sp = _method(df, TTD), _method(df, SP)
+    if profiles is None:
+        profiles = sorted(df["profile"].unique()) if not df.empty else []
+    verdicts, texts, _ = below_by_group(ttd, sp, list(profiles), ["profile"])
     return {
         "id": f"ttd_below_spioc_{system}",
         "claim": f"TTD-IOC has a lower validation error than spIOC on {system} for theta_m1..m3",
@@ -203,6 +209,7 @@ def claim_generalises(frames) -> dict:
     df = frames.get("transfer")
     verdicts, parts = [], []
     if df is not None and not df.empty:
+        df = df.drop(columns=[c for c in ("estimate", "traceback") if c in df])
         ev = df[(df["evaluated_on"] == "eval") & ((df["eval_Ts"] != df["Ts"]) | (df["eval_N"] != df["N"]))]
         points = sorted({(p, ts, n) for p in PROFILES for ts, n in zip(ev["eval_Ts"], ev["eval_N"])})
         ttd, sp = _method(ev, TTD), _method(ev, SP)
@@ -257,7 +264,7 @@ def unused_ratios(estimate: dict, profile: str) -> list[tuple[str, float]]:
 
 
 def claim_unused_coefficients(frames, role: str = "E", threshold: float = 1e-2, E_min: int = 3) -> dict:
-    df = _method(_rows(frames, role), TTD)
+    df = _method(_rows(frames, role, estimates=True), TTD)
     ratios, failed, n_rows = [], 0, 0
     if not df.empty:
         if "param_E" in df:
@@ -300,6 +307,7 @@ def claim_validation_predicts_transfer(frames, min_cells: int = 8, rho_min: floa
     df = frames.get("transfer")
     verdict, measured = S.NODATA, "-"
     if df is not None and not df.empty:
+        df = df.drop(columns=[c for c in ("estimate", "traceback") if c in df])
         first = df[df["evaluated_on"] == "test"].set_index("cell_id")
         ev = df[df["evaluated_on"] == "eval"]
         bad = set(first.index[first["status"] != "ok"]) | set(ev["cell_id"][~S.usable(ev, "eval_error")])
