@@ -103,3 +103,39 @@ def test_cell_scores_noise_against_the_truth(tmp_path):
     assert row["noise_floor"] == pytest.approx(0.01 * math.sqrt(system.n + system.m))
     assert row["test_error_truth"] < 1e-10 and row["error_floor"] >= 10 * row["test_error_truth"]
     assert row["ident_const_rank"] == system.q - 1 and row["score_reason"] == ""
+
+
+def test_report_metrics_key(tmp_path):
+    """[report] metrics names the row columns a section's table shows; it must be a list of names."""
+    from iocbench.study.spec import REPORT_KEYS, StudyError, parse_study
+
+    base = {
+        "name": "m",
+        "systems": ["spring1"],
+        "profiles": ["constant"],
+        "Ts": 0.1,
+        "N": 10,
+        "D_train": 2,
+        "D_val": 1,
+        "D_test": 1,
+        "methods": ["spioc"],
+    }
+    assert "metrics" in REPORT_KEYS
+    study = parse_study({**base, "report": {"metrics": ["test_error", "weight_error_max"]}}, tmp_path / "m.toml")
+    assert study.report["metrics"] == ["test_error", "weight_error_max"]
+    with pytest.raises(StudyError, match="metrics"):
+        parse_study({**base, "report": {"metrics": "test_error"}}, tmp_path / "m.toml")
+
+
+def test_every_shipped_full_study_has_five_seeds_and_figures_are_registered():
+    from iocbench.report.registry import get_claim, get_figure
+    from iocbench.report.studies import report_studies
+
+    for profile in ("quick", "full"):
+        for study in report_studies(profile):
+            for name in study.report["figures"]:
+                get_figure(name)
+            for name in study.report["claims"]:
+                get_claim(name)
+            if profile == "full" and study.name.startswith("paper_"):
+                assert len(study.seeds) >= 5, study.name
