@@ -59,10 +59,11 @@ def fig_noise_truth(df, ctx=None) -> dict:
 def fig_literal(df, ctx=None) -> dict:
     from iocbench.report.claims.beyond import with_setting
 
+    ctx = context(df, ctx)
     rows = with_setting(ok_rows(df))
     if rows.empty:
         return {"": empty("literal settings")}
-    rows = rows.assign(variant=[s or m for s, m in zip(rows["setting"], rows["method"])])
+    rows = rows.assign(variant=[s or ctx.style(m).label for s, m in zip(rows["setting"], rows["method"])])
     out = {}
     for system, g in rows.groupby("system"):
         fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
