@@ -65,8 +65,10 @@ def test_rerun_matches_reference(role, method, system, noise):
     for col in METRICS + (("eval_error",) if role == "transfer" else ()):
         a, b = new[col].to_numpy(float), old[col].to_numpy(float)
         assert np.all(np.abs(a - b) <= 1e-6 + 1e-3 * np.abs(b)), (col, a, b)
-    for col in ("ident_const_rank", "ident_model_rank", "sel_value"):
-        assert new[col].astype(str).tolist() == old[col].astype(str).tolist(), col
+    for col in ("ident_const_rank", "ident_model_rank"):
+        a, b = pd.to_numeric(new[col], errors="coerce").to_numpy(float), old[col].to_numpy(float)
+        assert np.array_equal(a, b, equal_nan=True), (col, a, b)
+    assert new["sel_value"].fillna("").astype(str).tolist() == old["sel_value"].fillna("").astype(str).tolist()
     assert json.loads(new["estimate"].iloc[0])["method"] == method
 
 
