@@ -41,7 +41,7 @@ def test_methods_listing(capsys):
     assert set(rows) == set(methods())
     for name, cls in methods().items():
         assert rows[name]["parameters"] == json.loads(json.dumps(cls.parameters))
-    assert rows["sliding-window-kf"]["parameters"]["window"] == 20
+    assert rows["sliding-window-kf"]["parameters"]["window"] is None  # selected on the validation demos
     assert main(["methods"]) == 0
     text = capsys.readouterr().out
     assert "spioc:" in text and "nonneg=true" in text and "extension:" in text
@@ -113,7 +113,7 @@ def test_fit_typed_params_and_normalization(files, capsys):
     assert est["parameters"]["window"] == 10 and est["parameters"]["smoother"] is True
     assert est["parameters"]["q_process"] == 0.5
     assert est["normalization"] == {"weight": "f1", "value": 2.0}
-    assert len(est["model"]["window_starts"]) == 3
+    assert len(est["model"]["window_starts"]) == 21  # N = 30, window 10, sliding by one step
     assert main(["score", "--estimate", str(out), "--data", str(files / "m1.npz"), "--json"]) == 0
     res = _json_out(capsys)
     assert 0 < res["weight_error"]["max"] < 10
