@@ -132,13 +132,14 @@ def register(sub):
     p.add_argument(
         "--reference",
         action="store_true",
-        help="build it from the committed reference results (results/reference/quick)",
+        help="build it from the committed reference results (results/reference/PROFILE; PROFILE defaults "
+        "to the reference profile, full)",
     )
-    p.set_defaults(func=_report)
+    p.set_defaults(func=_report, profile=None)  # None: quick, or the reference profile with --reference
     p = sub.add_parser(
         "reference", help="store the current paper results as the committed reference", **help_texts(HELP, "reference")
     )
-    p.add_argument("--profile", default="quick", help="profile whose studies are stored (default quick)")
+    p.add_argument("--profile", default="full", help="profile to store (the committed reference is full)")
     p.add_argument("--results", default=None, help="results root the studies were run into")
     p.add_argument("--to", default=None, help="reference directory (default results/reference/PROFILE)")
     p.add_argument(
@@ -186,21 +187,27 @@ def _where(path, summary: dict) -> None:
 def _report(args) -> int:
     from pathlib import Path
 
-    from iocbench.report.reproduce import REFERENCE_ROOT, build
+    from iocbench.report.reproduce import build
 
     _check_out(args.out)
     summary = {}
     if args.reference:
-        root = Path(args.results) if args.results else REFERENCE_ROOT
+        from iocbench.report.studies import REFERENCE_PROFILE, reference_root
+
+        profile = args.profile or REFERENCE_PROFILE
+        root = Path(args.results) if args.results else reference_root(profile)
         if not (root / "MANIFEST.sha256").is_file():
             raise FileNotFoundError(
-                f"no reference results at {root} (neither a checkout's results/reference/quick nor an "
+                f"no reference results at {root} (neither a checkout's results/reference/{profile} nor an "
                 "installed copy); pass --results DIR"
             )
         with staged_report(args.out) as staged:
-            build("quick", staged, root, reference=True, summary=summary, progress=sys.stderr)
+            build(profile, staged, root, reference=True, summary=summary, progress=sys.stderr)
+        print(f"report of the {profile} profile's committed reference results", file=sys.stderr)
     else:
         from iocbench.report.reproduce import load_frames
+
+        args.profile = args.profile or "quick"
 
         missing = [role for role, df in load_frames(args.profile, args.results).items() if df.empty]
         if missing:
@@ -220,10 +227,9 @@ def _report(args) -> int:
 def _reference(args) -> int:
     from pathlib import Path
 
-    from iocbench.report.reference import save_reference
-    from iocbench.report.reproduce import REFERENCE_ROOT
+    from iocbench.report.reference import reference_root, save_reference
 
-    to = Path(args.to) if args.to else REFERENCE_ROOT.parent / args.profile
+    to = Path(args.to) if args.to else reference_root(args.profile)
     print(f"manifest: {save_reference(args.profile, to, args.results)}", file=sys.stderr)
     if args.figures:
         from iocbench.report.reference import readme_figures

@@ -15,16 +15,20 @@ from iocbench.study.spec import shipped
 PROFILES = ("quick", "full")
 
 
-def _reference_root() -> Path:
-    """results/reference/quick of the checkout, else the copy an installed package carries (setup.py ships
-    results/reference/ as iocbench/reference/)."""
-    checkout = Path(__file__).resolve().parents[2] / "results" / "reference" / "quick"
-    installed = Path(__file__).resolve().parents[1] / "reference" / "quick"
+#: the committed reference profile (>= 5 seeds per cell, so the paired verdicts can be significant)
+REFERENCE_PROFILE = "full"
+
+
+def reference_root(profile: str = REFERENCE_PROFILE) -> Path:
+    """``results/reference/<profile>`` of the checkout, else the copy an installed package carries
+    (setup.py ships results/reference/ as iocbench/reference/)."""
+    checkout = Path(__file__).resolve().parents[2] / "results" / "reference" / profile
+    installed = Path(__file__).resolve().parents[1] / "reference" / profile
     return checkout if checkout.is_dir() or not installed.is_dir() else installed
 
 
 #: committed reference results of the quick profile (compacted study tables + MANIFEST.sha256)
-REFERENCE_ROOT = _reference_root()
+REFERENCE_ROOT = reference_root("quick")
 
 
 def report_studies(profile: str) -> list:
