@@ -52,20 +52,24 @@ def test_noise_zero_sits_left_of_the_smallest_level():
 def test_against_noise_one_panel_per_system_every_method_styled(df, name, column):
     ctx = Context({"bilevel": df}, "bilevel")
     fig = get_figure(name).fn(df, ctx)
-    axes = [ax for ax in fig.axes if ax.get_xscale() == "log"]
-    assert [ax.get_title().split(",")[0] for ax in axes] == ["spring1", "sys1"]
-    for ax in axes:
+    assert len(fig.axes) == 4 and all(ax.get_xscale() == "log" for ax in fig.axes)
+    top, bottom = fig.axes[:2], fig.axes[2:]  # row-major: values, then ratios to TTD-IOC
+    assert [ax.get_title().split(",")[0] for ax in top] == ["spring1", "sys1"]
+    for ax in top:
         assert ax.get_yscale() == "log"
-        assert [t.get_text() for t in ax.get_xticklabels()][0] == "0"
-        assert min(ax.get_xticks()) < 0.003
+        assert min(ax.get_xticks()) < 0.003  # the '0' tick, left of the smallest noise level
         lines = {line.get_label(): line for line in ax.get_lines() if not line.get_label().startswith("_")}
         assert set(lines) == {ctx.style(m).label for m in METHODS}  # the failed method draws nothing
         for m in METHODS:
             line = lines[ctx.style(m).label]
             assert matplotlib.colors.same_color(line.get_color(), ctx.style(m).color)
-            np.testing.assert_allclose(  # the line is the median per noise level (0 clipped to the floor)
-                line.get_ydata(), np.maximum(df[df["method"] == m].groupby("noise")[column].median(), 1e-16)
-            )
+            noisy = df[(df["method"] == m) & (df["noise"] > 0)]
+            np.testing.assert_allclose(line.get_ydata(), noisy.groupby("noise")[column].median())
+    for ax in bottom:  # the shared noise axis is labelled here; spIOC, bilevel: 2x, 3x TTD-IOC
+        assert [t.get_text() for t in ax.get_xticklabels()] == ["0", "0.003", "0.01"]
+        drawn = [line for line in ax.get_lines() if line.get_marker() not in ("None", "", None)]  # not the guides
+        ratios = sorted(tuple(np.round(line.get_ydata(), 9)) for line in drawn)
+        assert ratios == [(1.0, 1.0), (2.0, 2.0), (3.0, 3.0)]
 
 
 def test_cost_figure_is_log_log_with_one_median_per_method(df):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib import ticker
 
 from iocbench.report.figures import context, empty, positive
 from iocbench.report.registry import figure
@@ -17,6 +18,10 @@ from iocbench.report.style import ordered
 
 #: the noise-free cells sit this factor below the smallest noise level on the log axis
 ZERO_GAP = 4.0
+#: methods at one noise level are spread by 10**DODGE per method along the log axis
+DODGE = 0.025
+#: the bottom panels show every method relative to this one (the residual method bilevel starts from)
+REFERENCE = "ttd-ioc"
 
 
 def noise_positions(levels) -> dict:
@@ -37,28 +42,64 @@ def _noise_axis(ax, pos: dict) -> None:
     ax.set_xlabel("observation noise std (state/input units)")
 
 
+def _dodge(methods) -> dict:
+    """{method: factor} spreading the methods' points a little along the log noise axis."""
+    mid = (len(methods) - 1) / 2
+    return {m: 10 ** (DODGE * (k - mid)) for k, m in enumerate(methods)}
+
+
+def ratio_to(df, column: str, reference: str):
+    """Per (method, noise): median over (D_train, seed) of ``column`` / the reference method's on the
+    same demonstrations (both floored at FLOOR); a Series indexed by (method, noise)."""
+    keys = ["noise", "D_train", "seed"]
+    ref = df[df["method"] == reference].groupby(keys)[column].first().rename("ref")
+    g = df.merge(ref.reset_index(), on=keys, how="inner")
+    g = g.assign(ratio=positive(g[column]) / positive(g["ref"]))
+    return g.groupby(["method", "noise"])["ratio"].median()
+
+
 def _against_noise(df, ctx, column: str, ylabel: str, title: str) -> plt.Figure:
-    """``column`` against noise, one panel per system (log y; values clipped at FLOOR)."""
+    """``column`` against noise, one column of panels per system (log y; values clipped at FLOOR):
+    top the values (noise-free median a lone marker at the '0' tick), bottom the median ratio to
+    TTD-IOC on the same demonstrations at the noisy levels."""
     ctx = context(df, ctx)
     df = ok_rows(df)
     if df.empty or column not in df:
         return empty(title)
     systems = sorted(df["system"].unique())
     pos = noise_positions(sorted(df["noise"].unique()))
-    fig, axes = plt.subplots(1, len(systems), figsize=(4.2 * len(systems), 3.6), squeeze=False)
-    for ax, system in zip(axes[0], systems):
+    fig, axes = plt.subplots(2, len(systems), figsize=(4.2 * len(systems), 6.0), squeeze=False, sharex="col")
+    for col, system in enumerate(systems):
+        ax, rax = axes[0][col], axes[1][col]
         g = df[df["system"] == system]
-        for method in ordered(ctx.styles, g["method"]):
+        methods = ordered(ctx.styles, g["method"])
+        dodge = _dodge(methods)
+        ratios = ratio_to(g, column, REFERENCE) if REFERENCE in set(g["method"]) else None
+        for method in methods:
             h, st = g[g["method"] == method], ctx.style(method)
-            x = h["noise"].map(pos)
+            x = h["noise"].map(pos) * dodge[method]
             ax.scatter(x, positive(h[column]), s=10, alpha=0.35, color=st.color, marker=st.marker)
             med = h.groupby("noise")[column].median()
-            ax.plot(med.index.map(pos), positive(med.values), "-", color=st.color, marker=st.marker, label=st.label)
-        _noise_axis(ax, pos)
-        ax.set_yscale("log")
+            noisy, clean = med[med.index > 0], med[med.index == 0]
+            xs = noisy.index.map(pos) * dodge[method]
+            ax.plot(xs, positive(noisy.values), "-", color=st.color, marker=st.marker, label=st.label)
+            ax.plot(clean.index.map(pos) * dodge[method], positive(clean.values), color=st.color, marker=st.marker)
+            if ratios is not None and method in ratios.index.get_level_values(0):
+                r = ratios[method]
+                r = r[r.index > 0]
+                rax.plot(r.index.map(pos) * dodge[method], r.values, "-", color=st.color, marker=st.marker)
+        for a in (ax, rax):
+            _noise_axis(a, pos)
+            a.set_yscale("log")
+            a.grid(True, which="major", alpha=0.3)
+        ax.set_xlabel("")
+        rax.axhline(1.0, color="0.3", lw=0.8)
+        rax.yaxis.set_minor_locator(ticker.LogLocator(subs=(2.0, 5.0)))
+        for axis_fmt in (rax.yaxis.set_major_formatter, rax.yaxis.set_minor_formatter):
+            axis_fmt(ticker.FuncFormatter(lambda v, _: f"{v:g}"))
         ax.set_title(f"{system}, {'/'.join(sorted(map(str, g['profile'].unique())))}")
-        ax.grid(True, which="major", alpha=0.3)
     axes[0][0].set_ylabel(ylabel)
+    axes[1][0].set_ylabel(f"median ratio to {ctx.style(REFERENCE).label}")
     axes[0][-1].legend(fontsize=7)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
@@ -69,7 +110,8 @@ def _against_noise(df, ctx, column: str, ylabel: str, title: str) -> plt.Figure:
     "bilevel_error",
     "Prediction error on the test demonstrations against observation noise: the KKT-residual methods "
     "and trajectory matching (bilevel), one panel per system; points: every (D_train, seed) cell, "
-    "lines: medians. Noise-free cells at the '0' tick left of the dotted break.",
+    "lines: medians (the noise-free median a lone marker at the '0' tick left of the dotted break); "
+    "bottom: median ratio to TTD-IOC on the same demonstrations.",
 )
 def fig_bilevel_error(df, ctx=None) -> plt.Figure:
     """Held-out test error (state/input units) against noise std, one panel per system."""
@@ -79,7 +121,8 @@ def fig_bilevel_error(df, ctx=None) -> plt.Figure:
 @figure(
     "bilevel_weights",
     "Weight error (max |Theta_hat - Theta| relative to max |Theta|) against observation noise, one panel "
-    "per system; points: every (D_train, seed) cell, lines: medians.",
+    "per system; points: every (D_train, seed) cell, lines: medians; bottom: median ratio to TTD-IOC "
+    "on the same demonstrations.",
 )
 def fig_bilevel_weights(df, ctx=None) -> plt.Figure:
     """Max relative weight error (dimensionless) against noise std, one panel per system."""
