@@ -70,10 +70,11 @@ def test_the_cost_limit_alone_can_fail_the_cost_claim():
 
 
 def test_ties_within_the_tolerance_are_not_wins():
-    """Bilevel 0.5 % below TTD-IOC everywhere: inside the 1 % tie band, so no point is won."""
+    """Bilevel 0.5 % below TTD-IOC everywhere: inside the 1 % tie band, so no point is won and no gain."""
     out = tc.claim_beats_best_residual({"bilevel": rows(err=0.995, jitter=0.0)})
     assert out["verdict"] == "does not hold", out
     assert "0 wins / 0 losses / 6 ties" in out["measured"]
+    assert tc.claim_gain_and_cost({"bilevel": rows(err=0.995)})["verdict"] == "does not hold"
 
 
 def test_too_few_pairs_do_not_pass_the_sign_test():

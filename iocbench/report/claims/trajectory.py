@@ -158,7 +158,7 @@ def claim_gain_and_cost(frames) -> dict:
             if err.empty or cost.empty:
                 continue
             r_err, r_cost = median_ratio(err[BILEVEL], err[TTD]), median_ratio(cost[BILEVEL], cost[TTD])
-            flags.append(bool(r_err < 1 and r_cost <= COST_FACTOR))
+            flags.append(bool(r_err < 1 - RTOL and r_cost <= COST_FACTOR))
             parts.append(f"{system}: error ratio {fmt(r_err)}, fit-time ratio {fmt(r_cost)} ({len(err)} pairs)")
     return {
         "id": "bilevel_gain_and_cost",
@@ -166,7 +166,8 @@ def claim_gain_and_cost(frames) -> dict:
         "measured": ("; ".join(parts) or "-") + _missing_note(incomplete),
         "verdict": verdict(flags, incomplete),
         "basis": "per system over its noisy cells, paired per (noise, D_train, seed): median of "
-        "bilevel / TTD-IOC test_error below 1 and median of bilevel / TTD-IOC fit_wall_s at most "
+        f"bilevel / TTD-IOC test_error below 1 - {RTOL:g} (closer is a tie, as in the sign test) and "
+        "median of bilevel / TTD-IOC fit_wall_s at most "
         f"{COST_FACTOR:g} (bilevel's fit time includes its TTD-IOC start); holds: every system",
     }
 
