@@ -52,7 +52,7 @@ def paired(df: pd.DataFrame, a: str, b: str, column: str) -> tuple[pd.DataFrame,
     """Per (system, noise): ``column`` of methods ``a`` and ``b`` side by side, one row per
     (D_train, seed) where both have a finite value in an "ok" row; and the (system, noise) points
     where a grid (D_train, seed) of the study lacks one of them (missing or failed)."""
-    keys = POINT + PAIR
+    keys = POINT + [k for k in ("profile",) if k in df] + PAIR  # one profile per study here; pair within it
     grid = df[keys].drop_duplicates()
     ok = df[(df["status"] == "ok") & df["method"].isin([a, b]) & np.isfinite(df[column].astype(float))]
     wide = grid.copy()
