@@ -16,6 +16,8 @@ from functools import cache
 from pathlib import Path
 
 PROJECT = "iocbench"
+#: top-level names whose submodules are looked up when classifying ``from a import b``
+PROJECT_ROOTS = {PROJECT}
 #: third-party packages whose versions change the numbers (they are part of every cell's key)
 NUMERIC_PACKAGES = ("casadi", "numpy", "scipy", "filterpy", "pandas")
 
@@ -30,15 +32,28 @@ def _top_level(tree: ast.Module):
             todo.extend(ast.iter_child_nodes(node))
 
 
-def _imports(path: Path, modname: str, is_pkg: bool, top_only: bool = False) -> set[str]:
-    """Dotted names imported in the file (anywhere, or only at import time with ``top_only``);
-    relative imports resolved; ``from a import b`` yields both ``a`` and ``a.b`` (b may be a module)."""
+#: how a module is imported, weakest first: only its import-time code runs ("parent": a package whose
+#: submodule is imported), plainly (``import a``: a module's functions may run later, a package's
+#: ``__init__`` functions not), or in full (``from a import attr``: may call ``a.__getattr__``)
+MODES = ("parent", "import", "full")
+
+
+def _import_edges(path: Path, modname: str, is_pkg: bool, top_only: bool = False) -> dict[str, str]:
+    """{dotted name: mode (see MODES)} of what the file imports (anywhere, or only at import time
+    with ``top_only``); relative imports resolved; ``from a import b`` also imports ``a.b`` when it
+    is a submodule."""
     tree = ast.parse(path.read_bytes(), filename=str(path))
     package = modname if is_pkg else modname.rpartition(".")[0]
-    out = set()
+    out: dict[str, str] = {}
+
+    def add(name: str, mode: str) -> None:
+        if name and MODES.index(mode) >= MODES.index(out.get(name, "parent")):
+            out[name] = mode
+
     for node in _top_level(tree) if top_only else ast.walk(tree):
         if isinstance(node, ast.Import):
-            out.update(alias.name for alias in node.names)
+            for alias in node.names:
+                add(alias.name, "import")
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 parts = package.split(".")
@@ -46,9 +61,17 @@ def _imports(path: Path, modname: str, is_pkg: bool, top_only: bool = False) -> 
                 mod = f"{base}.{node.module}" if node.module else base
             else:
                 mod = node.module or ""
-            out.add(mod)
-            out.update(f"{mod}.{alias.name}" for alias in node.names if alias.name != "*")
-    return {m for m in out if m}
+            names = [a.name for a in node.names if a.name != "*"]
+            subs = [f"{mod}.{n}" for n in names if mod.split(".")[0] in PROJECT_ROOTS and _locate(f"{mod}.{n}")]
+            for sub in subs:
+                add(sub, "import")
+            add(mod, "parent" if names and len(subs) == len(names) else "full")
+    return out
+
+
+def _imports(path: Path, modname: str, is_pkg: bool, top_only: bool = False) -> set[str]:
+    """Dotted names imported in the file (see :func:`_import_edges`)."""
+    return set(_import_edges(path, modname, is_pkg, top_only))
 
 
 def _locate(modname: str) -> tuple[Path, bool] | None:
@@ -69,23 +92,25 @@ def closure(modname: str, roots: tuple[str, ...] = (PROJECT,)) -> frozenset[tupl
     """
     seen: dict[str, Path] = {}
     full: set[str] = set()
-    todo = [(modname, False)]
+    todo = [(modname, "full")]
     while todo:
-        name, as_parent = todo.pop()
-        if name.split(".")[0] not in roots or name in full or (as_parent and name in seen):
+        name, mode = todo.pop()
+        if name.split(".")[0] not in roots or name in full:
             continue
         found = _locate(name)
         if found is None:
             continue
         path, is_pkg = found
+        top_only = mode == "parent" or (mode == "import" and is_pkg)
+        if top_only and name in seen:
+            continue
         seen[name] = path
-        if not as_parent:
+        if not top_only:
             full.add(name)
-        # a package's __init__ runs before its submodules: follow what it imports at import time
-        todo.extend((m, False) for m in _imports(path, name, is_pkg, top_only=as_parent))
+        todo.extend(_import_edges(path, name, is_pkg, top_only=top_only).items())
         parent = name.rpartition(".")[0]
         if parent:
-            todo.append((parent, True))
+            todo.append((parent, "parent"))  # a package's __init__ runs before its submodules
     return frozenset(seen.items())
 
 

@@ -1,5 +1,6 @@
 """Result keys cannot go stale: in a copy of the project, run a small study, edit one file, and check
-which cells the resumed run recomputes (exactly those whose code can import the edited file)."""
+which cells the resumed run recomputes (exactly those whose code can import the edited file, or
+that run a method they name in their parameters)."""
 
 import json
 import os
@@ -24,7 +25,7 @@ D_train = 3
 D_val = 2
 D_test = 2
 seeds = 2
-methods = ["ttd-ioc", "spioc"]
+methods = ["ttd-ioc", "spioc", "bilevel"]
 """
 
 PLAN = """
@@ -76,11 +77,12 @@ def test_editing_code_reruns_exactly_the_cells_that_import_it(project, tmp_path)
     assert _todo(project, results) == []
 
     _edit(project / "methods" / "ttd_ioc" / "varpro.py")  # TTD-IOC's solver, imported by no other method
-    assert _todo(project, results) == ["ttd-ioc", "ttd-ioc"]
+    # ... but bilevel starts from a TTD-IOC fit (init="ttd-ioc", through the plugin registry)
+    assert _todo(project, results) == ["bilevel", "bilevel", "ttd-ioc", "ttd-ioc"]
 
     _python(project, "-c", code % str(results))
     _edit(project / "iocbench" / "report" / "html.py")  # not imported by any cell
     assert _todo(project, results) == []
 
     _edit(project / "iocbench" / "kkt.py")  # the shared KKT structure: every cell
-    assert _todo(project, results) == ["spioc", "spioc", "ttd-ioc", "ttd-ioc"]
+    assert _todo(project, results) == ["bilevel", "bilevel", "spioc", "spioc", "ttd-ioc", "ttd-ioc"]

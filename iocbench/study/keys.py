@@ -51,9 +51,17 @@ def _where(kind: str, spec: str) -> str:
     return plugins.index(kind).get(spec, spec)
 
 
+def used_methods(params: dict) -> tuple[str, ...]:
+    """Registered methods a method's parameters name (e.g. trajectory matching's ``init="ttd-ioc"``):
+    their code runs inside the cell through the plugin registry, which no import statement shows."""
+    registered = plugins.index("method")
+    return tuple(sorted({v for v in params.values() if isinstance(v, str) and v in registered}))
+
+
 @cache
-def code_hashes(method: str, system: str, profile: str) -> dict:
-    """{"runner", "method", "system", "profile", "versions"} hashes for resolved plugin specs.
+def code_hashes(method: str, system: str, profile: str, uses: tuple[str, ...] = ()) -> dict:
+    """{"runner", "method", "system", "profile", "versions"} hashes for resolved plugin specs (plus
+    "uses": the closure of the registered methods in ``uses``, see :func:`used_methods`).
 
     Each plugin hash covers its module's import closure minus the runner's (so a shared-module edit
     shows once, in ``runner``, and every cell's key changes with it).
@@ -62,6 +70,9 @@ def code_hashes(method: str, system: str, profile: str) -> dict:
     out = {"runner": modules.digest(runner)}
     for kind, spec in (("method", method), ("system", system), ("profile", profile)):
         out[kind] = modules.digest(modules.spec_closure(_where(kind, spec)) - runner)
+    if uses:
+        files = frozenset().union(*(modules.spec_closure(_where("method", m)) for m in uses))
+        out["uses"] = modules.digest(files - runner)
     out["versions"] = _sha(modules.package_versions())[:16]
     return out
 

@@ -183,7 +183,8 @@ class Study:
                 cell["_system"] = self.resolved[cell["system"]]
                 cell["_profile"] = self.resolved[cell["profile"]]
                 cell["_method"] = m.resolved
-                cell["code"] = keys.code_hashes(cell["_method"], cell["_system"], cell["_profile"])
+                uses = keys.used_methods(params)
+                cell["code"] = keys.code_hashes(cell["_method"], cell["_system"], cell["_profile"], uses)
                 cell["cell_id"] = keys.cell_id(cell)
                 cell["key"] = keys.content_key(cell, cell["code"])
                 if cell["cell_id"] not in seen:
