@@ -1,9 +1,13 @@
 """`iocbench report` / `reproduce` end by saying where the report is (absolute path, file:// URL) and how
 the paper's claims fared; `report --reference` without reference results fails in one line."""
 
+import re
+from pathlib import Path
+
 import pytest
 
 from iocbench.cli import main
+from iocbench.report.reference import README_MARKERS
 
 
 @pytest.mark.slow
@@ -13,7 +17,16 @@ def test_report_reference_ends_with_the_url_and_the_verdicts(tmp_path, monkeypat
     err = capsys.readouterr().err
     path = (tmp_path / "out" / "r.html").resolve()
     assert f"report: {path}" in err and f"open it: {path.as_uri()}" in err
-    assert "paper claims: 7 claims: 7 hold, 0 partly, 0 do not hold, 0 no data" in err
+    # the same counts as the README's claims table, written from the reference by `iocbench reference`
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    block = readme[readme.index(README_MARKERS[0]) : readme.index(README_MARKERS[1])]
+    verdicts = re.findall(r"\| \*\*(holds|partly|does not hold|no data)\*\* \|", block)
+    n = {v: verdicts.count(v) for v in ("holds", "partly", "does not hold", "no data")}
+    expected = (
+        f"paper claims: {len(verdicts)} claims: {n['holds']} hold, {n['partly']} partly, "
+        f"{n['does not hold']} do not hold, {n['no data']} no data"
+    )
+    assert len(verdicts) > 7 and expected in err, (expected, err)
 
 
 def test_report_reference_without_reference_results_fails_in_one_line(tmp_path, capsys):
