@@ -41,3 +41,28 @@ def test_verdict_summary_counts_every_verdict():
 
     claims = pd.DataFrame({"verdict": ["holds", "holds", "partly", "no data"]})
     assert verdict_summary(claims) == "4 claims: 2 hold, 1 partly, 0 do not hold, 1 no data"
+
+
+def test_summary_table_shows_the_study_metrics_numeric_as_medians_and_labels_as_counts():
+    """A study's [report] metrics pick the table's columns; text columns are counted, not averaged."""
+    import pandas as pd
+
+    from iocbench.report.html import summary_table
+
+    rows = pd.DataFrame(
+        {
+            "status": ["ok"] * 4,
+            "evaluated_on": ["test"] * 4,
+            "method": ["a", "a", "b", "b"],
+            "test_error": [1.0, 3.0, 10.0, 30.0],
+            "sel_at_edge": ["high", "", "low", "low"],
+            "sel_value": ["0.15", "0.45", None, "0.3"],
+        }
+    )
+    table = summary_table(rows, ["method"], ["test_error", "sel_at_edge", "sel_value", "not_a_column"]).set_index(
+        "method"
+    )
+    assert list(table.columns[:3]) == ["median test_error", "sel_at_edge", "median sel_value"]
+    assert table.loc["a", "median test_error"] == 2.0 and table.loc["b", "median sel_value"] == 0.3
+    assert table.loc["a", "sel_at_edge"] == "high x1" and table.loc["b", "sel_at_edge"] == "low x2"
+    assert "not_a_column" not in table.columns and (table["seeds"] == 2).all()

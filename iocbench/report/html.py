@@ -171,20 +171,40 @@ def median_ci(values, level: float = 0.9) -> tuple[float, float, float]:
     return float(x[k - 1]), float(x[n - k]), float(1 - 2 * binom.cdf(k - 1, n, 0.5))
 
 
-def summary_table(
-    df: pd.DataFrame, by: list[str], metrics=("val_error", "test_error", "weight_error_max", "fit_wall_s")
-) -> pd.DataFrame:
+DEFAULT_METRICS = ("val_error", "test_error", "weight_error_max", "fit_wall_s")
+
+
+def _labels(values) -> str:
+    """Counts of the non-empty labels of a text column, e.g. ``high x3, low x1`` ("" when none)."""
+    counts = pd.Series([v for v in values if isinstance(v, str) and v]).value_counts()
+    return ", ".join(f"{k} x{n}" for k, n in counts.items())
+
+
+def summary_table(df: pd.DataFrame, by: list[str], metrics=None) -> pd.DataFrame:
     """Median and seed count of the metrics per group (ok rows of the training point only), with a
     distribution-free interval for the median test error (:func:`median_ci`) when a group has more
-    than one seed (the interval column is left out when no group has)."""
+    than one seed (the interval column is left out when no group has).
+
+    ``metrics``: the columns to show (a study's ``[report] metrics``; default :data:`DEFAULT_METRICS`);
+    numeric ones as medians, text ones (e.g. ``sel_at_edge``) as counts of their labels; columns the
+    rows lack are left out."""
     evaluated = "eval" if {"eval_Ts", "eval_N"} & set(by) else "test"
     ok = ok_rows(df, evaluated)
     if ok.empty:
         return pd.DataFrame()
-    if evaluated == "eval":
-        metrics = ("eval_error",) + tuple(m for m in metrics if m != "val_error" and m != "test_error")
-    g = ok.groupby(by)
-    out = g[list(metrics)].median().add_prefix("median ")
+    if metrics is None:
+        metrics = DEFAULT_METRICS
+        if evaluated == "eval":
+            metrics = ("eval_error",) + tuple(m for m in metrics if m != "val_error" and m != "test_error")
+    metrics = [m for m in metrics if m in ok.columns]
+    numeric = {m: pd.to_numeric(ok[m], errors="coerce") for m in metrics}
+    g = ok.assign(**{m: v for m, v in numeric.items() if v.notna().any()}).groupby(by)
+    out = pd.DataFrame(index=g.size().index)
+    for m in metrics:
+        if numeric[m].notna().any():
+            out[f"median {m}"] = g[m].median()
+        else:
+            out[m] = g[m].agg(_labels)
     out["seeds"] = g.size()
     if "test_error" in metrics and (out["seeds"] > 1).any():
         ci = g["test_error"].apply(lambda v: median_ci(v.dropna()))
@@ -374,7 +394,7 @@ def _study_tables(study, rows: pd.DataFrame, frames: dict, styles: dict) -> list
     if rows.empty:
         return []
     by = [b for b in rep.get("table", []) if b in rows.columns]
-    table = summary_table(rows, by)
+    table = summary_table(rows, by, rep.get("metrics") or None)
     one_seed = not table.empty and int(table["seeds"].max()) == 1
     if one_seed:
         table = table.drop(columns="seeds")
