@@ -38,6 +38,13 @@ PICKS = [
 ]
 
 
+def test_reference_tables_stay_small():
+    from iocbench.report.reference import MAX_TABLE_BYTES
+
+    sizes = {p.parent.name: p.stat().st_size for p in REFERENCE_ROOT.glob("*/table.parquet")}
+    assert sizes and all(n < MAX_TABLE_BYTES for n in sizes.values()), sizes
+
+
 def test_manifest_checksums():
     assert verify_manifest(REFERENCE_ROOT) == []
 

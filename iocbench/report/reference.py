@@ -18,6 +18,8 @@ from iocbench.report.reproduce import study_names
 from iocbench.study import load_study, study_results
 
 MANIFEST = "MANIFEST.sha256"
+#: the largest committed reference table [bytes] (tests/test_reference.py checks it)
+MAX_TABLE_BYTES = 2 * 1024**2
 #: the profile of the committed reference (README claims table, figures, tests/test_reference.py)
 from iocbench.report.studies import REFERENCE_PROFILE, reference_root  # noqa: E402,F401 - one place
 
@@ -37,8 +39,8 @@ def save_reference(profile: str, ref_root: Path, root=None) -> Path:
             raise ValueError(f"study {name!r} has no results for the current code; run it first")
         out = ref_root / name / "table.parquet"
         out.parent.mkdir(parents=True, exist_ok=True)
-        with atomic_path(out) as tmp:
-            df.to_parquet(tmp, index=False)
+        with atomic_path(out) as tmp:  # zstd at its strongest: the estimates' JSON dominates the size
+            df.to_parquet(tmp, index=False, compression="zstd", compression_level=19)
         lines.append(f"{sha256(out)}  {out.relative_to(ref_root).as_posix()}")
     manifest = ref_root / MANIFEST
     write_text_atomic(manifest, "\n".join(lines) + "\n")
