@@ -15,18 +15,16 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from iocbench.perf import loglog_slope
 from iocbench.report import figures as F
-
-
-def _ok(df):
-    if df is None or df.empty:
-        return pd.DataFrame()
-    return df[(df["status"] == "ok") & (df["evaluated_on"] == "test")]
+from iocbench.report.figures import where
+from iocbench.report.registry import Context
+from iocbench.report.rows import ok_rows
 
 
 def solver_table(df: pd.DataFrame) -> pd.DataFrame:
     """Per (system, profile, seed): fit time and validation error of each TTD solver, and the ratios."""
-    ok = _ok(df)
+    ok = ok_rows(df)
     if ok.empty or "param_solver" not in ok:
         return pd.DataFrame()
     ok = ok[ok["method"] == "ttd-ioc"]
@@ -55,7 +53,7 @@ def solver_table(df: pd.DataFrame) -> pd.DataFrame:
 
 def scaling_table(df: pd.DataFrame) -> pd.DataFrame:
     """Tidy (method, N, D_train, E, N*D, fit_wall_s) of the scaling study's ok rows."""
-    ok = _ok(df)
+    ok = ok_rows(df)
     if ok.empty:
         return pd.DataFrame()
     t = ok[["method", "N", "D_train", "param_E", "fit_wall_s"]].rename(columns={"param_E": "E"})
@@ -79,7 +77,7 @@ def slopes(table: pd.DataFrame, base_N=60, base_D=10, base_E=2) -> pd.DataFrame:
                         "method": method,
                         "against": axis,
                         "points": len(sub),
-                        "slope": float(np.polyfit(np.log(sub.index.astype(float)), np.log(sub.values), 1)[0]),
+                        "slope": loglog_slope(sub.index.astype(float), sub.values)[0],
                     }
                 )
     return pd.DataFrame(rows)
@@ -248,8 +246,18 @@ def performance_section(frames: dict, asv_results_dir=ASV_RESULTS) -> dict:
         sl = slopes(sc)
         parts.append(sl.to_html(index=False, border=0, float_format=lambda x: f"{x:.2f}"))
         base = sc[(sc["E"].isna()) | (sc["E"] == 2)]
+        rows = frames.get("scaling")
         figs["scaling_ND"] = (
-            F.fig_loglog(base, "N*D", "fit_wall_s", "method", "fit time vs N*D (sys1)"),
+            F.fig_loglog(
+                base,
+                "N*D",
+                "fit_wall_s",
+                "method",
+                f"fit time vs N*D ({where(ok_rows(rows))})",
+                Context({"scaling": rows}),  # each method in its own label, colour and marker
+                xlabel="N * D (steps x training demonstrations)",
+                ylabel="fit wall time [s]",
+            ),
             "Fit wall time [s] against N*D on log-log axes, slope fitted per method.",
         )
     asv_parts, asv_figs = asv_section(asv_results_dir)
