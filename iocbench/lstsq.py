@@ -1,8 +1,10 @@
-"""Exact bounded linear least squares, shared by the residual methods (spIOC, per-step KKT)."""
+"""Exact linear least squares with bounds or linear inequalities, shared by the residual methods (spIOC,
+per-step KKT, TTD-IOC's inner solve with Theta >= 0)."""
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import solve_triangular
 from scipy.optimize import nnls
 
 
@@ -39,3 +41,73 @@ def bounded_lstsq(A: np.ndarray, b: np.ndarray, nonneg: np.ndarray) -> tuple[np.
     x[live] = z / norms[live]
     r = A @ x - b
     return x, float(r @ r)
+
+
+def triangular_reduce(K: np.ndarray, b: np.ndarray, with_q: bool = False):
+    """(R, c) with ||K w - b||^2 = ||R w - c||^2 + (||b||^2 - ||c||^2) for every w: K = Q R (reduced QR),
+    c = Q^T b; R (k, k) upper triangular; (Q, R, c) with ``with_q``. None when K (r, k) is not of full
+    column rank (r < k or a pivot below 1e3 k eps max|R_ii|)."""
+    K, b = np.asarray(K, float), np.asarray(b, float)
+    k = K.shape[1]
+    if k == 0 or K.shape[0] < k:
+        return None
+    Q, R = np.linalg.qr(K)
+    dR = np.abs(np.diag(R))
+    if not dR.min() > 1e3 * k * np.finfo(float).eps * dR.max():
+        return None
+    return (Q, R, Q.T @ b) if with_q else (R, Q.T @ b)
+
+
+def inequality_lstsq(R: np.ndarray, c: np.ndarray, G: np.ndarray, tol: float = 1e-10):
+    """Exact min ||R w - c||^2 s.t. G w >= 0 for a nonsingular upper-triangular R (k, k), G (m, k)
+    (any full-rank least squares reduces to this form: :func:`triangular_reduce`).
+
+    Lawson & Hanson, *Solving Least Squares Problems* (1974), ch. 23: with u = R w - c the problem is
+    the least-distance program min ||u|| s.t. (G R^-1) u >= -G w_ls (w_ls = R^-1 c, the unconstrained
+    solution), whose solution is the normalised residual of one NNLS (scipy). The active set it finds
+    (positive NNLS duals) is then solved exactly as an equality-constrained least squares (null-space
+    method) and its multipliers lambda >= 0 (grad ||R w - c||^2 = G_a^T lambda_a) are computed.
+
+    Returns (w (k,), lambda (m,)) or None when the result fails its check (G w >= -tol scale,
+    lambda >= -1e-8 scale): the caller then uses a QP solver. Deterministic: no iteration tolerance, no
+    state between calls.
+    """
+    R, c, G = np.asarray(R, float), np.asarray(c, float), np.asarray(G, float)
+    k, m = R.shape[1], G.shape[0]
+    w = solve_triangular(R, c)
+    lam = np.zeros(m)
+    gmax = max(np.abs(G).max(initial=0.0), 1e-300)
+    scale = max(np.abs(w).max(initial=0.0), 1e-300) * gmax
+    if m == 0 or np.all(G @ w >= -tol * scale):
+        return w, lam
+    E = solve_triangular(R, G.T, trans="T").T  # G R^-1 (m, k)
+    M = np.vstack([E.T, -(G @ w)[None, :]])  # (k+1, m)
+    d = np.zeros(k + 1)
+    d[k] = 1.0
+    y = nnls(M, d, maxiter=50 * max(m, k + 1))[0]
+    r = M @ y - d
+    if not abs(r[k]) > 1e-300:
+        return None  # infeasible (not with G w >= 0: w = 0 is feasible) or a breakdown
+    active = np.flatnonzero(y > 0)
+    w = _equality_lstsq(R, c, G[active])
+    grad = 2.0 * R.T @ (R @ w - c)
+    if active.size:
+        lam[active] = np.linalg.lstsq(G[active].T, grad, rcond=None)[0]
+    gscale = max(np.abs(grad).max(initial=0.0), np.abs(R.T @ c).max(initial=0.0), 1e-300) / gmax
+    if np.any(G @ w < -tol * scale) or np.any(lam < -1e-8 * gscale):
+        return None
+    return w, np.maximum(lam, 0.0)
+
+
+def _equality_lstsq(R: np.ndarray, c: np.ndarray, Ga: np.ndarray) -> np.ndarray:
+    """min ||R w - c|| s.t. Ga w = 0: w = N v with N an orthonormal basis of null(Ga) (QR of Ga^T)."""
+    k = R.shape[1]
+    if Ga.shape[0] == 0:
+        return solve_triangular(R, c)
+    Qa, Ra = np.linalg.qr(Ga.T, mode="complete")
+    dRa = np.abs(np.diag(Ra))
+    rank = int(np.sum(dRa > max(Ga.shape) * np.finfo(float).eps * max(dRa.max(initial=0.0), 1e-300)))
+    N = Qa[:, rank:]
+    if N.shape[1] == 0:
+        return np.zeros(k)
+    return N @ np.linalg.lstsq(R @ N, c, rcond=None)[0]

@@ -253,9 +253,6 @@ def test_rejected_hyperparameters_name_parameter_and_value(bad):
 
 def test_fit_prints_nothing_to_stdout(capsys):
     """qpOASES' licence banner (printed whenever a CasADi qpOASES solver is built) is swallowed."""
-    from iocbench import qp
-
-    qp._QP_CACHE.clear()
-    TTD(beta_i=0.01, beta_f=0.01).fit(problem())
-    assert len(qp._QP_CACHE) > 0
+    est = TTD(beta_i=0.01, beta_f=0.01).fit(problem())
+    assert any(r["inner"].startswith("qpoases") for r in est.per_beta_[0]["starts"])  # a QP was built
     assert capsys.readouterr().out == ""

@@ -97,9 +97,12 @@ class CompressedSystem:
         return np.hstack([Kz, self.RC]) if self.RC.shape[1] else Kz
 
     def trusted(self, W) -> bool:
-        """cond(K_c(W)) <= MAX_COND: the compressed normal equations are accurate at W (module docstring)."""
-        sv = np.linalg.svd(self.system(W), compute_uv=False)
-        return bool(sv.size and sv[-1] > 0 and sv[0] / sv[-1] <= MAX_COND)
+        """cond(K_c(W)) <= MAX_COND: the compressed normal equations are accurate at W (module docstring).
+        From the eigenvalues of K_c^T K_c (squared singular values; their rounding, ~eps max, is far below
+        the 1/MAX_COND^2 = 1e-6 relative level tested)."""
+        K = self.system(W)
+        ev = np.linalg.eigvalsh(K.T @ K)
+        return bool(ev.size and ev[0] > 0 and ev[-1] / ev[0] <= MAX_COND**2)
 
     def d_system_z(self, W, A, free) -> np.ndarray:
         """d(K_c(W) [z; lam]) / d w_e at fixed A (2E+1, q): (E, rank)."""
@@ -136,10 +139,10 @@ def _factor(H: np.ndarray, g: np.ndarray):
     if info < 0:
         raise RuntimeError(f"dpstrf failed (info={info})")
     piv = piv - 1  # LAPACK is 1-based
-    L = np.tril(Lf)[:, :rank]
+    L = np.tril(Lf[:, :rank])
     R = np.zeros((rank, n))
     R[:, piv] = L.T
-    c = solve_triangular(L[:rank], g[piv[:rank]], lower=True)
+    c = solve_triangular(L[:rank], g[piv[:rank]], lower=True, check_finite=False)
     y = np.zeros(n)
-    y[piv[:rank]] = solve_triangular(L[:rank], c, lower=True, trans="T")
+    y[piv[:rank]] = solve_triangular(L[:rank], c, lower=True, trans="T", check_finite=False)
     return R, c, y

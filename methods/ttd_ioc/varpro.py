@@ -22,10 +22,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.optimize import minimize
+from scipy.linalg import solve_triangular
+from scipy.optimize import least_squares, minimize
 
 from iocbench import trig
 from iocbench.kkt import backprop
+from iocbench.lstsq import inequality_lstsq, triangular_reduce
 from iocbench.methods.ttd_ioc.gram import CompressedSystem
 from iocbench.qp import QP_SOLVERS, qp_solver  # noqa: F401 - QP_SOLVERS re-exported for the method
 
@@ -54,6 +56,7 @@ class TTDSetup:
     scale: float  # ||b||^2, objective scale
     free: list = field(default_factory=list)
     compressed: CompressedSystem | None = None
+    qp_cache: dict = field(default_factory=dict)  # this fit's QP solvers (iocbench.qp: hot starts stay in the fit)
 
     @classmethod
     def from_problem(cls, problem, E: int, compress: bool = True) -> TTDSetup:
@@ -151,10 +154,21 @@ class InnerSolution:
     grad: np.ndarray
     method: str
     status: str
+    # want_jac: the Gauss-Newton model of the scaled residual r / ||b|| in E+1 rows, r_gn (E+1,), J_gn
+    # (E+1, E) with ||r_gn + J_gn h|| = ||r + J h|| / ||b|| for every step h (J: variable-projection Jacobian)
+    r_gn: np.ndarray | None = None
+    J_gn: np.ndarray | None = None
 
 
 def inner_solve(
-    setup: TTDSetup, W, lw, nonneg: bool, qp: str = "qpoases", want_grad: bool = True, tol: float = 1e-12
+    setup: TTDSetup,
+    W,
+    lw,
+    nonneg: bool,
+    qp: str = "qpoases",
+    want_grad: bool = True,
+    tol: float = 1e-12,
+    want_jac: bool = False,
 ) -> InnerSolution:
     """Solve the convex problem for fixed W exactly (module docstring).
 
@@ -179,9 +193,10 @@ def inner_solve(
     # lstsq -> QP without Theta >= 0 -> QP with the violated Theta >= 0 rows added until feasible
     # (cutting planes; every round adds rows, so it ends, at worst with all rows).
     mu, status, w, v, rows = None, "ok", None, None, np.zeros(0, dtype=int)
+    fac = _Factor(K, b)
     method = "lstsq"
     if not lasso:
-        w = _lstsq(K, b)
+        w = fac.lstsq()
         lam_ok = na == 0 or np.all(w[p:] >= -tol * max(1.0, np.abs(w[p:]).max(initial=0)))
         v = violated(w)
         if lam_ok and not v.size:
@@ -189,15 +204,14 @@ def inner_solve(
         elif not lam_ok:
             w = None
     if w is None:  # lasso, or a multiplier came out negative
-        method = qp
-        w, mu, status = _qp(setup, W, K, b, lw, rows, qp, mask)
+        w, mu, status, method = _constrained(setup, W, fac, lw, rows, qp, mask, lasso)
         v = violated(w)
         if not v.size:
             v = None
     while v is not None:
-        method = qp + "+nonneg"
         rows = np.union1d(rows, v)
-        w, mu, status = _qp(setup, W, K, b, lw, rows, qp, mask)
+        w, mu, status, method = _constrained(setup, W, fac, lw, rows, qp, mask, lasso)
+        method += "+nonneg"
         v = violated(w)
         v = np.setdiff1d(v, rows)
         if not v.size:
@@ -207,40 +221,120 @@ def inner_solve(
     rr = r @ r + const
     obj = (rr + lw @ np.abs(z[mask])) / s
     grad = np.zeros(setup.E)
-    if want_grad:
+    r_gn = J_gn = None
+    if want_grad or want_jac:
         A = trig.assemble_A(z, setup.E, setup.q, setup.norm_index, setup.value)
-        grad = 2.0 * setup.d_system(W, A) @ r / s
+        d = setup.d_system(W, A)  # (E, rows)
+        grad = 2.0 * d @ r / s
         if mu is not None and mu.size:  # nonneg rows: Lagrangian f + mu^T (G(W) z)
             grad += setup.d_nonneg(W, A)[:, rows] @ mu / s
-    return InnerSolution(z, lam, float(obj), float(np.sqrt(rr)), grad, method, status)
+        if want_jac:
+            r_gn, J_gn = _gauss_newton_rows(_vp_jacobian(fac, d), r, const, s)
+    return InnerSolution(z, lam, float(obj), float(np.sqrt(rr)), grad, method, status, r_gn, J_gn)
 
 
-def _lstsq(K: np.ndarray, b: np.ndarray, max_refine: int = 4) -> np.ndarray:
-    """min ||K w - b|| for a tall K (rows, k): corrected semi-normal equations, else ``np.linalg.lstsq``.
+def _gauss_newton_rows(J: np.ndarray, r: np.ndarray, const: float, s: float):
+    """(r_gn (E+1,), J_gn (E+1, E)) with ||r_gn + J_gn h||^2 = (||r + J h||^2 + const) / s for every h:
+    the R factor of the QR of [J, r] (rows, E+1), the unreachable residual ``const`` folded into the last
+    entry. The Gauss-Newton search then works on E+1 rows instead of thousands."""
+    E = J.shape[1]
+    Rf = np.linalg.qr(np.column_stack([J, r]), mode="r")
+    Rf = np.vstack([Rf, np.zeros((E + 1 - Rf.shape[0], E + 1))]) if Rf.shape[0] < E + 1 else Rf[: E + 1]
+    r_gn = Rf[:, E].copy()
+    r_gn[E] = np.sqrt(r_gn[E] ** 2 + max(const, 0.0))
+    return r_gn / np.sqrt(s), Rf[:, :E] / np.sqrt(s)
 
-    H = K^T K (k, k) must be positive definite (Cholesky); with Hi = H^{-1}, w_0 = Hi K^T b, then
-    w_{j+1} = w_j + Hi K^T (b - K w_j) (fixed-point refinement with the true residual; each step
-    multiplies the error by ~eps cond(K)^2, so it converges to the least-squares solution whenever
-    eps cond(K)^2 < 1). Accepted once a correction is below 1e-14 |w|; a rank-deficient or too
-    ill-conditioned K (Cholesky fails or no convergence) goes to lstsq (the minimum-norm solution).
-    Two products with K per step instead of an SVD of K, and no per-call overhead of LAPACK wrappers
-    (k ~ 40: the inner solve is called ~50 times per fit).
+
+def _vp_jacobian(fac: _Factor, d: np.ndarray) -> np.ndarray:
+    """Kaufman's variable-projection Jacobian of the residual rows r(W) = K(W) w*(W) - b: (rows, E),
+    J = P_perp d^T with P_perp = I - K K^+ the projector off K's range and d (E, rows) the derivative
+    of K(W) w at fixed w (``TTDSetup.d_system``). Exact for the unconstrained least squares up to the
+    term Kaufman drops (zero at a zero residual); an approximation when constraints are active."""
+    dT = d.T
+    if not fac.K.shape[1]:
+        return dT.copy()
+    return dT - fac.K @ fac.pinv(dT)
+
+
+class _Factor:
+    """Least squares with one K (rows, k), b (rows,) of an inner solve; factorisations made on first use.
+
+    :meth:`lstsq`: corrected semi-normal equations (H = K^T K Cholesky-definite, Hi = H^-1, w_0 = Hi K^T b,
+    w_{j+1} = w_j + Hi K^T (b - K w_j); each step multiplies the error by ~eps cond(K)^2, accepted once a
+    correction is below 1e-14 |w|): two products with K per step and no per-call LAPACK overhead; when
+    that fails (ill-conditioned K), the reduced QR (:func:`iocbench.lstsq.triangular_reduce`), and for a
+    rank-deficient K ``np.linalg.lstsq`` (minimum norm). The QR also serves the inequality-constrained
+    solve and the variable-projection Jacobian.
     """
-    if K.shape[0] >= 2 * K.shape[1] and K.shape[1]:
-        H = K.T @ K
-        try:
-            np.linalg.cholesky(H)
-        except np.linalg.LinAlgError:
-            H = None
-        if H is not None:
-            Hi = np.linalg.inv(H)
-            w = Hi @ (K.T @ b)
-            for _ in range(max_refine):
-                dw = Hi @ (K.T @ (b - K @ w))
-                w = w + dw
-                if np.linalg.norm(dw) <= 1e-14 * np.linalg.norm(w):
-                    return w
-    return np.linalg.lstsq(K, b, rcond=None)[0]
+
+    def __init__(self, K: np.ndarray, b: np.ndarray, max_refine: int = 4):
+        self.K, self.b, self.max_refine = K, b, max_refine
+        self.Hi = None
+        self._qr = False  # not computed yet
+
+    def qr(self):
+        """(Q, R, c = Q^T b) of the reduced QR, or None when K is rank deficient."""
+        if self._qr is False:
+            self._qr = triangular_reduce(self.K, self.b, with_q=True)
+        return self._qr
+
+    def triangular(self):
+        """(R, c) with ||K w - b||^2 = ||R w - c||^2 + const, or None (rank deficient)."""
+        qr = self.qr()
+        return None if qr is None else qr[1:]
+
+    def lstsq(self) -> np.ndarray:
+        K, b = self.K, self.b
+        if K.shape[0] >= 2 * K.shape[1] and K.shape[1]:
+            H = K.T @ K
+            try:
+                np.linalg.cholesky(H)
+                Hi = np.linalg.inv(H)
+            except np.linalg.LinAlgError:
+                Hi = None
+            if Hi is not None:
+                w = Hi @ (K.T @ b)
+                for _ in range(self.max_refine):
+                    dw = Hi @ (K.T @ (b - K @ w))
+                    w = w + dw
+                    if np.linalg.norm(dw) <= 1e-14 * np.linalg.norm(w):
+                        self.Hi = Hi
+                        return w
+        qr = self.qr()
+        if qr is not None:
+            return solve_triangular(qr[1], qr[2], check_finite=False)
+        return np.linalg.lstsq(K, b, rcond=None)[0]
+
+    def pinv(self, X: np.ndarray) -> np.ndarray:
+        """K^+ X for X (rows, j)."""
+        if self.Hi is not None:
+            return self.Hi @ (self.K.T @ X)
+        qr = self.qr()
+        if qr is not None:
+            return solve_triangular(qr[1], qr[0].T @ X, check_finite=False)
+        return np.linalg.lstsq(self.K, X, rcond=None)[0]
+
+
+def _constrained(setup, W, fac: _Factor, lw, rows, qp, mask, lasso: bool):
+    """The convex problem with Theta >= 0 on ``rows`` and lam >= 0: (w, mu, status, method).
+
+    Without a lasso it is a least squares with linear inequalities, solved exactly and statelessly by
+    :func:`iocbench.lstsq.inequality_lstsq` (method "lsi"); with a lasso, or when that declines
+    (rank-deficient K), by the QP solver ``qp``. ``fac``: the inner solve's K, b and their factors."""
+    K, b = fac.K, fac.b
+    Rc = fac.triangular() if not lasso else None
+    if Rc is not None:
+        p, na = setup.p, setup.n_active
+        G = np.zeros((len(rows) + na, p + na))
+        if len(rows):
+            G[: len(rows), :p] = setup.nonneg_rows(W)[rows]
+        G[len(rows) :, p:] = np.eye(na)
+        out = inequality_lstsq(*Rc, G)
+        if out is not None:
+            w, lam = out
+            return w, -lam[: len(rows)], "ok", "lsi"  # mu in the QP's sign (f + mu^T G z)
+    w, mu, status = _qp(setup, W, K, b, lw, rows, qp, mask)
+    return w, mu, status, qp
 
 
 def _qp(setup, W, K, b, lw, rows, qp, mask):
@@ -274,7 +368,7 @@ def _qp(setup, W, K, b, lw, rows, qp, mask):
     Acon = np.vstack(blocks) if blocks else np.zeros((0, n))
     lbx = np.full(n, -np.inf)
     lbx[p:] = 0.0
-    solver = qp_solver(qp, n, Acon.shape[0])
+    solver = qp_solver(qp, n, Acon.shape[0], setup.qp_cache)
     res = solver(
         h=H,
         g=g,
@@ -312,22 +406,58 @@ class StartResult:
 
 
 def local_search(
-    setup: TTDSetup, W0, lw, nonneg: bool, lo: float, hi: float, qp: str = "qpoases", max_iter: int = 500
+    setup: TTDSetup,
+    W0,
+    lw,
+    nonneg: bool,
+    lo: float,
+    hi: float,
+    qp: str = "qpoases",
+    max_iter: int = 500,
+    gauss_newton: bool = True,
 ) -> StartResult:
-    """L-BFGS-B on V(W) from W0 over [lo, hi]^E with the envelope gradient.
+    """Minimise V(W) from W0 over [lo, hi]^E: Gauss-Newton, then L-BFGS-B with the envelope gradient.
+
+    Without a lasso, V(W) = ||r(W)||^2 / ||b||^2 is a separable nonlinear least squares, so a trust-region
+    Gauss-Newton (scipy ``least_squares``, "trf", bounds) with Kaufman's variable-projection Jacobian runs
+    first: it converges quadratically when the residual vanishes at the optimum (noise-free
+    demonstrations: 6-8 inner solves per start instead of 14-21) and hands over once a step gains less
+    than half of the cost (ftol = 0.5: the linear rate of Gauss-Newton on a non-zero residual).
+    L-BFGS-B then polishes (ftol 1e-15, gtol 1e-13: the same stopping rule as without the first phase;
+    from a converged point it stops at its first evaluation). With a lasso the objective is not a sum of
+    squares and L-BFGS-B runs alone.
 
     With a compressed system (``gram.py``) the search runs on it; if that is not trusted at the final W
-    (ill-conditioned there), the search is repeated from W0 on the full rows (today's exact path: a
-    warm start would not polish, L-BFGS-B's ftol is relative to max(|V|, 1)).
+    (ill-conditioned there), the search is repeated from W0 on the full rows. ``gauss_newton=False``: the
+    L-BFGS-B search alone (as before the first phase existed; kept for comparison).
     """
+    lasso = bool(np.any(np.asarray(lw) > 0))
+    memo: dict = {}
 
-    def fun(W):
-        sol = inner_solve(setup, W, lw, nonneg, qp)
-        return sol.objective, sol.grad
+    def solve(W):  # the last inner solution, shared by least_squares' fun/jac and L-BFGS-B's fun
+        key = np.asarray(W, float).tobytes()
+        if key not in memo:
+            memo.clear()
+            memo[key] = inner_solve(setup, W, lw, nonneg, qp, want_jac=not lasso and gauss_newton)
+        return memo[key]
 
+    x, n_gn = np.asarray(W0, float), 0
+    if not lasso and gauss_newton:
+        gn = least_squares(
+            lambda W: solve(W).r_gn,
+            x,
+            jac=lambda W: solve(W).J_gn,
+            bounds=(lo, hi),
+            method="trf",
+            ftol=0.5,
+            xtol=1e-10,
+            gtol=1e-14,
+            max_nfev=max_iter,
+        )
+        x, n_gn = np.clip(gn.x, lo, hi), int(gn.nfev)
     res = minimize(
-        fun,
-        np.asarray(W0, float),
+        lambda W: (solve(W).objective, solve(W).grad),
+        x,
         jac=True,
         method="L-BFGS-B",
         bounds=[(lo, hi)] * setup.E,
@@ -335,10 +465,11 @@ def local_search(
     )
     W = np.sort(res.x)  # V is symmetric in W: keep it sorted, re-solve there
     if setup.compressed is not None and not setup.compressed.trusted(W):
-        return local_search(setup.exact(), W0, lw, nonneg, lo, hi, qp, max_iter)
-    inner = inner_solve(setup, W, lw, nonneg, qp)
+        return local_search(setup.exact(), W0, lw, nonneg, lo, hi, qp, max_iter, gauss_newton)
+    inner = solve(W)
     rows = "compressed" if setup.compressed is not None else "full"
-    return StartResult(np.asarray(W0, float), W, inner, int(res.nit), str(res.message), bool(res.success), rows)
+    iterations = n_gn + int(res.nit)
+    return StartResult(np.asarray(W0, float), W, inner, iterations, str(res.message), bool(res.success), rows)
 
 
 def fit_varpro(
@@ -350,12 +481,13 @@ def fit_varpro(
     hi: float,
     qp: str = "qpoases",
     max_iter: int = 500,
+    gauss_newton: bool = True,
 ) -> tuple[StartResult, list]:
     """Multi-start local searches; returns (best, all) with best the lowest objective. Once one search
     finds the compressed system untrusted, the remaining ones use the full rows directly."""
     results = []
     for W0 in starts:
-        results.append(local_search(setup, W0, lw, nonneg, lo, hi, qp, max_iter))
+        results.append(local_search(setup, W0, lw, nonneg, lo, hi, qp, max_iter, gauss_newton))
         if setup.compressed is not None and results[-1].rows == "full":
             setup = setup.exact()
     best = min(results, key=lambda r: r.inner.objective if np.isfinite(r.inner.objective) else np.inf)
