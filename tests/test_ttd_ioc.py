@@ -256,3 +256,26 @@ def test_fit_prints_nothing_to_stdout(capsys):
     est = TTD(beta_i=0.01, beta_f=0.01).fit(problem())
     assert any(r["inner"].startswith("qpoases") for r in est.per_beta_[0]["starts"])  # a QP was built
     assert capsys.readouterr().out == ""
+
+
+def test_select_beta_takes_the_smallest_beta_within_the_tie_tolerance():
+    from iocbench.methods.ttd_ioc.method import select_beta
+
+    plateau = [0.2, 0.15, 0.1159, 0.1159 * (1 - 1e-5), 0.1159 * (1 - 2e-5)]  # the lasso zeroed everything
+    assert select_beta(plateau, 1e-3) == (2, 0.1159)  # Algorithm 1's e <= e_bar would take index 4
+    assert select_beta(plateau, 0.0)[0] == 4  # no tolerance: the strict minimum
+    assert select_beta([0.3, 0.2, 0.1], 1e-3) == (2, 0.1)  # still falling at the top: the upper edge
+    assert select_beta([0.18616, 0.18602], 1e-3)[0] == 0  # 7.5e-4 relative: a tie
+    assert select_beta([0.18616, 0.18602], 1e-4)[0] == 1
+    assert select_beta([np.nan, 0.5, 0.4], 1e-3) == (2, 0.4)  # failed forward solves are skipped
+    k, e = select_beta([np.nan, np.nan], 1e-3)
+    assert k == 0 and not np.isfinite(e)
+    assert select_beta([None], 1e-3) == (0, np.inf)  # a single beta: no search
+
+
+def test_beta_search_reports_the_tie_rule_in_its_choice():
+    est = TTD(beta_i=0.0, beta_f=0.3, beta_s=0.15).fit(problem(noise=1e-2))
+    errors = [e["val_error"] for e in est.per_beta_]
+    k = [e["beta"] for e in est.per_beta_].index(est.beta_)
+    assert errors[k] <= min(errors) * (1 + 1e-3)
+    assert all(e > min(errors) * (1 + 1e-3) for e in errors[:k])

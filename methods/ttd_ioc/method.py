@@ -6,13 +6,19 @@ frequencies W [rad/s], A (2E+1, q) with the normalised weight's column fixed to 
 A(2:2E+1, 2:q)), optional Theta(t) >= 0 at the training instants (paper remark on convexity).
 Line search over beta = beta_i, beta_i + beta_s, ..., <= beta_f, selected by the validation error
 (paper eq. (9)) on ``problem.val``; a single beta (beta_s = 0 or beta_f = beta_i) needs
-no validation data. Grid of initial frequencies: every w_1 < ... < w_E from
+no validation data. Selection: the smallest beta whose validation error is within ``beta_tie_rtol``
+(relative, default 1e-3) of the smallest error. Algorithm 1's ``e_beta <= e_bar`` keeps the largest of
+equal errors; once the lasso has zeroed every oscillatory coefficient the error is flat in beta (equal
+to 1e-4 relative) and that choice followed rounding (a rerun in another process picked 1.05 instead of
+0.6): with the tolerance the least regularisation that reaches the best error is chosen, and a beta on
+the grid's upper edge means the error still fell there by more than the tolerance (grid too narrow).
+Grid of initial frequencies: every w_1 < ... < w_E from
 arange(omega_i, omega_f, omega_s) (omega_s = 0: the single value omega_i), W bounded to
 [omega_min, omega_max].
 
 Solvers (parameter ``solver``):
-- ``varpro`` (default): exact convex inner solve for (A, lambda) given W, L-BFGS-B over W
-  (``varpro.py`` here);
+- ``varpro`` (default): exact convex inner solve for (A, lambda) given W; over W Gauss-Newton
+  (without a lasso) then L-BFGS-B (``varpro.py`` here);
 - ``ipopt``: the paper's joint Ipopt NLP over (W, A, lambda[, nu]) with L1 slacks
   (:mod:`iocbench.ttd_ipopt`); ``ipopt_form="projected"`` (default: nu eliminated by the KKT
   structure's orthonormal projection, same minimisers, well scaled on unstable systems) or
@@ -43,6 +49,17 @@ BETA_SCALES = ("relative", "absolute")
 IPOPT_FORMS = ("projected", "multipliers")
 
 
+def select_beta(errors: list, tie_rtol: float) -> tuple[int, float]:
+    """(index, error) of the selected beta for validation errors over an ascending beta grid (None: no
+    search, NaN: failed forward solves): the first index whose error is <= min * (1 + tie_rtol)."""
+    e = np.array([np.nan if v is None else v for v in errors], dtype=float)
+    if len(e) <= 1 or not np.isfinite(e).any():
+        return 0, float(e[0]) if len(e) == 1 and np.isfinite(e[0]) else np.inf
+    best = np.nanmin(e)
+    k = int(np.flatnonzero(np.isfinite(e) & (e <= best * (1 + tie_rtol)))[0])
+    return k, float(e[k])
+
+
 class TTDIOC(Method):
     """Time-varying weights as trigonometric basis functions in a KKT-residual IOC (the paper's method)."""
 
@@ -64,6 +81,7 @@ class TTDIOC(Method):
         "qp_solver": "qpoases",
         "ipopt_form": "projected",
         "max_iter": 1000,
+        "beta_tie_rtol": 1e-3,
     }
     extension = "theta(t) = Omega(W, t) A is defined for all t (trigonometric model)"
     invalid_parameters = [
@@ -90,6 +108,8 @@ class TTDIOC(Method):
         {"E": 65},
         {"E": 10, "omega_s": 0.001},
         {"beta_f": 1.0, "beta_s": 1e-9},
+        {"beta_tie_rtol": -1e-3},
+        {"beta_tie_rtol": 1.0},
     ]
 
     # -- hyperparameters --------------------------------------------------------------
@@ -113,6 +133,7 @@ class TTDIOC(Method):
                 raise ValueError(f"ttd-ioc: parameter {key}={p[key]!r}; choose one of {list(allowed)}")
         for key in ("beta_i", "beta_f", "beta_s", "omega_s"):
             num(key, lambda v: v >= 0, "a number >= 0")
+        num("beta_tie_rtol", lambda v: 0 <= v < 1, "a number in [0, 1)")
         num("omega_min", lambda v: v > 0, "a number > 0")
         num("omega_max", lambda v: v > p["omega_min"], f"a number > omega_min={p['omega_min']!r}")
         num(
@@ -208,8 +229,8 @@ class TTDIOC(Method):
             from iocbench.methods.ttd_ioc.ipopt import JointData
 
             joint = JointData.from_problem(problem, setup, p["ipopt_form"])
-        per_beta, best_k, best_e = [], 0, np.inf
-        for k, beta in enumerate(betas):
+        per_beta = []
+        for beta in betas:
             lw = setup.lasso_weights(float(beta), p["beta_scale"] == "relative")
             W, A, lam, obj, runs = self._solve(problem, setup, joint, starts, lw)
             entry = {
@@ -224,11 +245,9 @@ class TTDIOC(Method):
                 "val_error": None,
             }
             if len(betas) > 1:
-                e = problem.validation_error(lambda t, W=W, A=A: trig.omega(W, t) @ A)
-                entry["val_error"] = float(e)
-                if e <= best_e:  # Algorithm 1 (TTD-IOC): e_beta <= e_bar
-                    best_k, best_e = k, e
+                entry["val_error"] = float(problem.validation_error(lambda t, W=W, A=A: trig.omega(W, t) @ A))
             per_beta.append(entry)
+        best_k, best_e = select_beta([e["val_error"] for e in per_beta], float(p["beta_tie_rtol"]))
         chosen = per_beta[best_k]
         self.frequencies_ = np.asarray(chosen["frequencies"], dtype=float)
         self.A_ = np.asarray(chosen["A"], dtype=float)
