@@ -1,6 +1,8 @@
 import sys
 from pathlib import Path
 
+import pytest
+
 from iocbench.threads import set_single_thread_defaults
 
 # One BLAS thread unless the user says otherwise: on 2 cores, multi-threaded OpenBLAS slowed the
@@ -8,3 +10,17 @@ from iocbench.threads import set_single_thread_defaults
 set_single_thread_defaults()
 
 sys.path.insert(0, str(Path(__file__).parent))  # test helpers (report_fixtures) importable
+
+
+@pytest.fixture(scope="module")
+def acceptance_problem():
+    """The README's acceptance case: sys1, theta_m1, Ts = 0.1 s, N = 60, 10 training demos (seed 1) and
+    5 validation demos (seed 2), noise-free."""
+    from iocbench.generate import generate_demos
+    from iocbench.plugins import get_profile, get_system
+    from iocbench.problem import Problem
+
+    system, prof = get_system("sys1"), get_profile("theta_m1")
+    return Problem.build(
+        system, generate_demos(system, prof, 0.1, 60, 10, seed=1), generate_demos(system, prof, 0.1, 60, 5, seed=2)
+    )

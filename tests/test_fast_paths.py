@@ -27,11 +27,8 @@ from iocbench.problem import Problem
 
 
 @pytest.fixture(scope="module")
-def prob():
-    system, prof = get_system("sys1"), get_profile("theta_m1")
-    return Problem.build(
-        system, generate_demos(system, prof, 0.1, 60, 10, seed=1), generate_demos(system, prof, 0.1, 60, 5, seed=2)
-    )
+def prob(acceptance_problem):
+    return acceptance_problem
 
 
 def test_feature_gram_equals_dense_projected_jacobians(prob):

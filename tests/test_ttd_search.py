@@ -23,11 +23,8 @@ TTD = method_class("ttd-ioc")
 
 
 @pytest.fixture(scope="module")
-def prob():
-    system, prof = get_system("sys1"), get_profile("theta_m1")
-    return Problem.build(
-        system, generate_demos(system, prof, 0.1, 60, 10, seed=1), generate_demos(system, prof, 0.1, 60, 5, seed=2)
-    )
+def prob(acceptance_problem):
+    return acceptance_problem
 
 
 def _counted(monkeypatch):
