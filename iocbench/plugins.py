@@ -23,6 +23,7 @@ import importlib
 import importlib.metadata
 import importlib.util
 import inspect
+import re
 import sys
 from dataclasses import dataclass
 from functools import cache
@@ -120,10 +121,18 @@ def _literal_name(node: ast.ClassDef) -> str | None:
     return None
 
 
+#: a statement ``name = ...`` / ``name: T = ...`` somewhere in the source (superset of what
+#: _literal_name accepts): files without one cannot declare a plugin and are not parsed
+_NAME_ASSIGNMENT = re.compile(rb"\bname[\s\\]*(?::[^=\n]*)?=(?!=)")
+
+
 def _source_classes(path: Path) -> list[tuple[str, str]]:
     """(registry name, class name) of every top-level class with a literal ``name`` in a source file."""
     try:
-        tree = ast.parse(path.read_bytes(), filename=str(path))
+        source = path.read_bytes()
+        if not _NAME_ASSIGNMENT.search(source):  # parsing costs ~0.2 ms per KB; most files declare nothing
+            return []
+        tree = ast.parse(source, filename=str(path))
     except (OSError, SyntaxError, ValueError):
         return []
     out = []

@@ -128,3 +128,38 @@ def test_a_wrong_kind_from_an_entry_point_is_refused(tmp_path, monkeypatch):
     finally:
         for fn in (plugins.index, plugins._load_registered):
             fn.cache_clear()
+
+
+def test_source_scan_skips_only_files_that_cannot_declare_a_plugin(tmp_path):
+    """The text prefilter of the plugin index never hides a class with a literal ``name``: on every
+    shipped plugin file and on unusual spellings it gives what a full parse gives."""
+    import ast
+
+    from iocbench import plugins
+
+    def full_parse(path):
+        tree = ast.parse(path.read_bytes())
+        return [
+            (plugins._literal_name(n), n.name)
+            for n in tree.body
+            if isinstance(n, ast.ClassDef) and n.bases and plugins._literal_name(n)
+        ]
+
+    root = Path(plugins.__file__).resolve().parent.parent
+    files = [*(root / "methods").rglob("*.py"), *(root / "systems").rglob("*.py")]
+    spellings = {
+        "annotated.py": 'class A(object):\n    name: str = "annotated"\n',
+        "chained.py": 'class A(object):\n    label = name = "chained"\n',
+        "continued.py": 'class A(object):\n    name \\\n        = "continued"\n',
+        "one_line.py": 'class A(object): name = "one-line"\n',
+        "none.py": 'class A(object):\n    label = "no name"\n    def f(self):\n        return self.__name__ == 1\n',
+    }
+    for fname, text in spellings.items():
+        (tmp_path / fname).write_text(text)
+        files.append(tmp_path / fname)
+    found = 0
+    for path in files:
+        assert plugins._source_classes(path) == full_parse(path), path
+        found += bool(full_parse(path))
+    assert found >= 4 + 7  # the four spellings and the shipped methods/systems are all seen
+    assert plugins._source_classes(tmp_path / "none.py") == []
