@@ -70,9 +70,9 @@ def test_history_has_every_commit_in_commit_date_order(combined):
 def test_history_follows_one_case_per_label(combined):
     hist = perf.history(perf.load_results(combined))
     for label, g in hist.groupby("label"):
-        assert g["benchmark"].nunique() == 1 and g["params"].map(perf._param_text).nunique() == 1, label
+        assert g["benchmark"].nunique() == 1 and g["params"].map(perf.param_text).nunique() == 1, label
     kkt = hist[hist["label"] == "KKT build (sys1, N=120, D=20)"]
-    assert set(kkt["params"].map(perf._param_text)) == {"system=sys1, N=120, D=20"}
+    assert set(kkt["params"].map(perf.param_text)) == {"system=sys1, N=120, D=20"}
 
 
 def test_missing_key_benchmarks_are_left_out_and_alternatives_used(combined):

@@ -169,7 +169,7 @@ def ratios_table(df: pd.DataFrame) -> pd.DataFrame:
     if df.empty:
         return pd.DataFrame()
     rows = [
-        {"benchmark": r["benchmark"], "case": perf._param_text(r["params"]), "ratio": r["value"], "commit": r["commit"]}
+        {"benchmark": r["benchmark"], "case": perf.param_text(r["params"]), "ratio": r["value"], "commit": r["commit"]}
         for _, r in perf.ratio_table(df).iterrows()
     ]
     run = perf.latest(df)
