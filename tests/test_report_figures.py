@@ -28,7 +28,7 @@ def test_figures_of_missing_results_say_so():
 def test_median_interval_from_order_statistics():
     from scipy.stats import binom
 
-    from iocbench.report.html import median_ci
+    from iocbench.report.tables import median_ci
 
     lo, hi, cov = median_ci([5.0, 1.0, 4.0, 2.0, 3.0])
     assert (lo, hi) == (1.0, 5.0) and cov == 1 - 2 * 0.5**5  # n = 5: only (min, max)

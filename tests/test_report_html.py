@@ -6,7 +6,8 @@ import re
 
 from report_fixtures import fabricated_frames
 
-from iocbench.report.html import build_report, fmt_number, key_values, table_model, verdict_summary
+from iocbench.report.html import build_report, verdict_summary
+from iocbench.report.tables import fmt_number, key_values, table_model
 
 
 def test_cells_are_readable():
@@ -47,7 +48,7 @@ def test_summary_table_shows_the_study_metrics_numeric_as_medians_and_labels_as_
     """A study's [report] metrics pick the table's columns; text columns are counted, not averaged."""
     import pandas as pd
 
-    from iocbench.report.html import summary_table
+    from iocbench.report.tables import summary_table
 
     rows = pd.DataFrame(
         {
