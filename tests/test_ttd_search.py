@@ -155,3 +155,23 @@ def test_a_fit_gives_the_same_bits_whatever_was_solved_before(prob):
     again = lasso.fit(noisy)
     assert np.array_equal(again.A_, A1) and np.array_equal(again.frequencies_, W1)
     assert [e["objective"] for e in again.per_beta_] == per1
+
+
+def test_factor_takes_the_accurate_path_for_each_conditioning():
+    """Well-conditioned K: the corrected semi-normal equations (Hi kept for the Jacobian); cond ~1e9:
+    the reduced QR (the normal equations would lose everything); rank-deficient: minimum-norm lstsq."""
+    rng = np.random.default_rng(5)
+    U, _ = np.linalg.qr(rng.normal(size=(300, 6)))
+    V, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+    x = rng.normal(size=6)
+    for sv, path in (([1, 2, 3, 4, 5, 6], "normal"), ([1, 1e-3, 1e-5, 1e-7, 1e-8, 1e-9], "qr")):
+        K = U @ np.diag(sv) @ V.T
+        b = K @ x
+        fac = varpro._Factor(K, b)
+        w = fac.lstsq()
+        assert (fac.Hi is not None) == (path == "normal"), path
+        np.testing.assert_allclose(w, x, rtol=0, atol=1e-6 if path == "qr" else 1e-12)
+        np.testing.assert_allclose(fac.pinv(K @ np.eye(6)), np.eye(6), rtol=0, atol=1e-5)
+    K = U @ np.diag([1, 2, 3, 4, 5, 0.0]) @ V.T  # rank 5
+    w = varpro._Factor(K, K @ x).lstsq()
+    np.testing.assert_allclose(w, np.linalg.pinv(K) @ (K @ x), rtol=0, atol=1e-10)
