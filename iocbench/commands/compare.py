@@ -2,30 +2,33 @@
 
 from __future__ import annotations
 
-import argparse
+from iocbench.commands._args import help_texts
 
-DESCRIPTION = """\
-Score several estimates on the same demonstrations and print one row per estimate: the method, the error on
-the data file (the paper's validation error e_v, eq. (9): RMS state/input deviation of the forward solution
-with the estimated weights from each demonstration's endpoints, in state/input units), the number of failed
-forward solves, the weight errors (max and RMS of |Theta_hat - Theta| relative to max |Theta|, when the data
-carry the true weights) and the fit time recorded in the estimate. Rows are sorted by the error."""
-
-EPILOG = """\
-examples:
-  iocbench compare ttd.json spioc.json --data val.npz
-  iocbench compare runs/*.json --data test.npz --csv comparison.csv
-  iocbench compare pend.json --data pend.npz --system my_pendulum.py:DampedPendulum
-"""
+#: per subcommand: (one-paragraph description, examples)
+HELP = {
+    "compare": (
+        (
+            "Score several estimates on the same demonstrations and print one row per estimate: the method, the "
+            "error on the data file (the paper's validation error e_v, eq. (9): RMS state/input deviation of the "
+            "forward solution with the estimated weights from each demonstration's endpoints, in state/input "
+            "units), the number of failed forward solves, the weight errors (max and RMS of |Theta_hat - Theta| "
+            "relative to max |Theta|, when the data carry the true weights) and the fit time recorded in the "
+            "estimate. Rows are sorted by the error."
+        ),
+        [
+            "iocbench compare ttd.json spioc.json --data val.npz",
+            "iocbench compare runs/*.json --data test.npz --csv comparison.csv",
+            "iocbench compare pend.json --data pend.npz --system my_pendulum.py:DampedPendulum",
+        ],
+    ),
+}
 
 
 def register(sub) -> None:
     p = sub.add_parser(
         "compare",
         help="score several estimates on the same demonstrations, one row each",
-        description=DESCRIPTION,
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        **help_texts(HELP, "compare"),
     )
     p.add_argument("estimates", nargs="+", metavar="ESTIMATE", help="estimate .json files written by `iocbench fit`")
     p.add_argument("--data", required=True, help="demonstrations (.npz or .csv) every estimate is scored on")

@@ -2,30 +2,32 @@
 
 from __future__ import annotations
 
-import argparse
+from iocbench.commands._args import help_texts
 
-DESCRIPTION = """\
-Draw one fit to a PNG/SVG/PDF file: the estimated weights Theta_hat(t), with the true Theta(t) dashed when the
-data file carries it (synthetic .npz data do), each weight with its unit; and, for one demonstration, the
-recorded states and inputs against those the estimate predicts: the forward optimal-control problem solved with
-Theta_hat from the demonstration's own endpoints x(0), x(N), the comparison the validation error (paper
-eq. (9)) scores."""
-
-EPILOG = """\
-examples:
-  iocbench plot --estimate est.json --data val.npz --out fit.png
-  iocbench plot --estimate est.json --data val.npz --demo 3 --out fit-demo3.svg
-  iocbench plot --estimate pend.json --data pend.npz --system my_pendulum.py:DampedPendulum --out pend.png
-"""
+#: per subcommand: (one-paragraph description, examples)
+HELP = {
+    "plot": (
+        (
+            "Draw one fit to a PNG/SVG/PDF file: the estimated weights Theta_hat(t), with the true Theta(t) "
+            "dashed when the data file carries it (synthetic .npz data do), each weight with its unit; and, for "
+            "one demonstration, the recorded states and inputs against those the estimate predicts: the forward "
+            "optimal-control problem solved with Theta_hat from the demonstration's own endpoints x(0), x(N), the "
+            "comparison the validation error (paper eq. (9)) scores."
+        ),
+        [
+            "iocbench plot --estimate est.json --data val.npz --out fit.png",
+            "iocbench plot --estimate est.json --data val.npz --demo 3 --out fit-demo3.svg",
+            "iocbench plot --estimate pend.json --data pend.npz --system my_pendulum.py:DampedPendulum --out pend.png",
+        ],
+    ),
+}
 
 
 def register(sub) -> None:
     p = sub.add_parser(
         "plot",
         help="draw one fit: estimated vs true weights, predicted vs recorded trajectories",
-        description=DESCRIPTION,
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        **help_texts(HELP, "plot"),
     )
     p.add_argument("--estimate", required=True, help="estimate .json written by `iocbench fit`")
     p.add_argument("--data", required=True, help="demonstrations (.npz or .csv); the truth is drawn if they carry it")
