@@ -4,24 +4,29 @@ import numpy as np
 import pandas as pd
 from report_fixtures import fabricated_frames
 
-from iocbench.report.figures.beyond import fig_noise
+from iocbench.report.figures.truth import fig_noise_truth
 
 
-def test_noise_figure_has_a_panel_per_training_size_and_a_median_line_per_method():
+def test_noise_figure_has_a_panel_per_system_and_size_with_truth_observed_and_floor_lines():
     df = fabricated_frames(True)["noise"]
-    fig = fig_noise(df)
-    axes = fig.axes
-    assert [ax.get_title() for ax in axes] == ["sys1, theta_m1, D_train = 5", "sys1, theta_m1, D_train = 20"]
-    assert [t.get_text() for t in axes[0].get_xticklabels()] == ["0", "0.001", "0.01"]
-    lines = {ln.get_label(): ln for ln in axes[1].get_lines()}
-    assert set(lines) == {"TTD-IOC", "spIOC"}
-    expected = df[(df["D_train"] == 20) & (df["method"] == "spioc")].sort_values("noise")["test_error"]
-    np.testing.assert_allclose(lines["spIOC"].get_ydata(), expected.to_numpy())
-    assert axes[0].get_yscale() == "log"
+    df = df.assign(test_error_observed=df["test_error"] * 2, noise_floor=df["noise"] * 3)
+    figs = fig_noise_truth(df)
+    assert sorted(figs) == ["sys1_D20", "sys1_D5"]
+    ax = figs["sys1_D20"].axes[0]
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["0", "0.001", "0.01"]
+    lines = {ln.get_label(): ln for ln in ax.get_lines() if not ln.get_label().startswith("_")}
+    assert set(lines) == {"TTD-IOC", "spIOC", "noise floor"}
+    g = df[(df["D_train"] == 20) & (df["method"] == "spioc")]
+    np.testing.assert_allclose(lines["spIOC"].get_ydata(), g.groupby("noise")["test_error"].median().to_numpy())
+    dotted = [ln for ln in ax.get_lines() if ln.get_linestyle() == ":" and ln.get_color() == lines["spIOC"].get_color()]
+    np.testing.assert_allclose(dotted[0].get_ydata(), 2 * g.groupby("noise")["test_error"].median().to_numpy())
+    floor = lines["noise floor"].get_ydata()
+    assert floor[0] <= 1e-15 and np.allclose(floor[1:], [0.003, 0.03])  # 0 clipped for the log axis
+    assert ax.get_yscale() == "log"
 
 
 def test_figures_of_missing_results_say_so():
-    fig = fig_noise(pd.DataFrame())
+    (fig,) = fig_noise_truth(pd.DataFrame()).values()
     assert "no" in " ".join(t.get_text() for ax in fig.axes for t in ax.texts).lower()
 
 

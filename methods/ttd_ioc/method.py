@@ -53,10 +53,10 @@ def select_beta(errors: list, tie_rtol: float) -> tuple[int, float]:
     """(index, error) of the selected beta for validation errors over an ascending beta grid (None: no
     search, NaN: failed forward solves): the first index whose error is <= min * (1 + tie_rtol)."""
     e = np.array([np.nan if v is None else v for v in errors], dtype=float)
-    if len(e) <= 1 or not np.isfinite(e).any():
-        return 0, float(e[0]) if len(e) == 1 and np.isfinite(e[0]) else np.inf
-    best = np.nanmin(e)
-    k = int(np.flatnonzero(np.isfinite(e) & (e <= best * (1 + tie_rtol)))[0])
+    finite = np.isfinite(e)
+    if not finite.any():
+        return 0, np.inf
+    k = int(np.flatnonzero(finite & (e <= np.nanmin(e) * (1 + tie_rtol)))[0])
     return k, float(e[k])
 
 

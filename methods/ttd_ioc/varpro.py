@@ -8,10 +8,13 @@ the data):
            s.t. Theta(t_k) = Omega(W, t_k) A >= 0 at the training instants   (optional, ``nonneg``)
 
 with z_L the lasso entries (the paper's A(2:2E+1, 2:q)). It is solved exactly: by least squares when
-every beta_l = 0 and the least-squares solution is feasible (then it is the QP optimum), otherwise as a
-QP (L1 via slacks s >= |z_L|) with a CasADi conic solver built once per sparsity. The outer problem
-min_W V(W) over W in [omega_min, omega_max]^E is E-dimensional: multi-start from the frequency grid,
-L-BFGS-B with the envelope (Danskin) gradient dV/dW = d/dW L(z*, lam*, mu*; W).
+every beta_l = 0 and the least-squares solution is feasible (then it is the QP optimum); with
+Theta >= 0 binding and no lasso as a least squares with linear inequalities
+(:func:`iocbench.lstsq.inequality_lstsq`); with a lasso as a QP (L1 via slacks s >= |z_L|) with a
+CasADi conic solver owned by the fit. The outer problem min_W V(W) over W in [omega_min, omega_max]^E
+is E-dimensional: multi-start from the frequency grid, each start a Gauss-Newton phase (no lasso)
+then L-BFGS-B with the envelope (Danskin) gradient dV/dW = d/dW L(z*, lam*, mu*; W)
+(:func:`local_search`).
 
 Objectives reported here are scaled by 1/||b||^2 (b the residual of the fixed column alone), so they
 are dimensionless; ``objective`` in the diagnostics is this scaled value.
@@ -190,8 +193,9 @@ def inner_solve(
         return np.flatnonzero((Om_u @ A[:, setup.free]).ravel() < -tol * setup.value)
 
     # Exact in stages: a relaxation whose optimum is feasible solves the full convex problem.
-    # lstsq -> QP without Theta >= 0 -> QP with the violated Theta >= 0 rows added until feasible
-    # (cutting planes; every round adds rows, so it ends, at worst with all rows).
+    # lstsq -> constrained solve without Theta >= 0 (lasso, or a negative multiplier) -> with the violated
+    # Theta >= 0 rows added until feasible (cutting planes; every round adds rows, so it ends, at worst
+    # with all rows). The constrained solve is exact LSI without a lasso, a QP with one (_constrained).
     mu, status, w, v, rows = None, "ok", None, None, np.zeros(0, dtype=int)
     fac = _Factor(K, b)
     method = "lstsq"

@@ -1,4 +1,4 @@
-"""Figures beyond the paper: observation noise and data amount, fit time."""
+"""Figures beyond the paper: fit time (the noise study's figures, scored against the truth, are in truth.py)."""
 
 from __future__ import annotations
 
@@ -6,72 +6,14 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from iocbench.report.figures import (
-    TEST_ERR,
     context,
-    dodge,
     empty,
     legend_outside,
-    log_limits,
-    positive,
     subplots,
-    where,
 )
 from iocbench.report.registry import figure
 from iocbench.report.rows import ok_rows
 from iocbench.report.style import ordered
-
-
-def noise_axis(ax, levels) -> None:
-    """x axis of noise levels that start at 0: symmetric-log, linear from 0 to the smallest positive level
-    (so 0 has its own place and the distance to the first level is drawn to scale), logarithmic above."""
-    positive_levels = [v for v in levels if v > 0]
-    if 0 in levels and positive_levels:
-        ax.set_xscale("symlog", linthresh=min(positive_levels), linscale=0.6)
-    elif positive_levels:
-        ax.set_xscale("log")
-    ax.set_xticks(list(levels), [f"{v:g}" for v in levels])
-    ax.minorticks_off()
-    span = max(levels) if levels else 1.0
-    ax.set_xlim(-0.15 * min(positive_levels or [span]), span * 1.6)
-
-
-@figure(
-    "noise",
-    "Every method under Gaussian observation noise on the recorded states and inputs "
-    "(training, validation and test demos alike, so the error has a floor near the noise level), "
-    "for several numbers of training demonstrations; dots are seeds, lines medians, methods dodged "
-    "sideways so none hides another.",
-)
-def fig_noise(df, ctx=None) -> plt.Figure:
-    """Held-out test error against observation noise, one panel per D_train."""
-    ctx = context(df, ctx)
-    df = ok_rows(df)
-    if df.empty:
-        return empty("noise and data amount")
-    sizes = sorted(df["D_train"].unique())
-    levels = sorted(float(v) for v in df["noise"].unique())
-    fig, axes = subplots(len(sizes), sharey=True)
-    for ax, D in zip(axes, sizes):
-        g = df[df["D_train"] == D]
-        methods = ordered(ctx.styles, g["method"])
-        for k, method in enumerate(methods):
-            h, st = g[g["method"] == method], ctx.style(method)
-            tr = dodge(ax, k, len(methods))
-            z = 3 + len(methods) - k  # earlier (alphabetical) methods on top; all visible thanks to the dodge
-            ax.scatter(h["noise"], positive(h["test_error"]), s=14, alpha=0.45, color=st.color, marker=st.marker,
-                       transform=tr, zorder=z, linewidths=0)  # fmt: skip
-            med = h.groupby("noise")["test_error"].median()
-            ax.plot(med.index, positive(med.values), "-", color=st.color, marker=st.marker, label=st.label,
-                    transform=tr, zorder=z, alpha=0.85, markerfacecolor="white")  # fmt: skip
-        noise_axis(ax, levels)
-        ax.set_yscale("log")
-        ax.set_xlabel("observation noise std\n(state/input units)")
-        ax.set_title(f"{where(g)}, D_train = {D}")
-        ax.grid(True, which="major")
-    log_limits(axes[0], df["test_error"])
-    axes[0].set_ylabel(TEST_ERR)
-    legend_outside(fig, axes)
-    return fig
 
 
 @figure("fit_time", "Fit wall time of every method on the same cells; one marker shape per system.")
