@@ -133,11 +133,14 @@ def test_qp_path_equals_least_squares_when_nothing_binds():
     ids=["varpro", "ipopt-projected", "ipopt-multipliers"],
 )
 def test_recovers_theta_m1_exactly(solver, extra):
+    """Measured (the README's methods table): varpro frequencies to 1.4e-14 and max weight error 1.5e-13;
+    Ipopt weight error 1.7e-9. The bounds below are 100x those for varpro, 1e-6 for Ipopt."""
     prob = problem()
     est = TTD(E=2, solver=solver, **extra).fit(prob)
     assert est.diagnostics_["status"] == "ok", est.diagnostics_
-    np.testing.assert_allclose(est.frequencies_, [2.0, 3.0], atol=1e-6)
-    assert max_weight_error(est, prob, "theta_m1") < 1e-6
+    tol = 1e-12 if solver == "varpro" else 1e-6
+    np.testing.assert_allclose(est.frequencies_, [2.0, 3.0], atol=tol)
+    assert max_weight_error(est, prob, "theta_m1") < (1.5e-11 if solver == "varpro" else 1e-6)
     assert prob.validation_error(est.theta) < 1e-8
     j = prob.system.weight_names.index("f3")
     np.testing.assert_allclose(est.A_[[1, 3], j], [1.5, 1.5], atol=1e-6)

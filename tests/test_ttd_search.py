@@ -58,7 +58,7 @@ def test_gauss_newton_phase_reaches_the_lbfgsb_optimum_with_fewer_inner_solves(p
     assert e0 < 1e-12 and e1 < 1e-12
     for a, b in zip(ws0, ws1):  # every start ends at the same optimum
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-8)
-    assert n1 <= 0.6 * n0, (n1, n0)  # measured: 24 vs 54
+    assert n1 <= 0.6 * n0, (n1, n0)  # measured: 21 vs 51 (the code before the phase: 54, one re-solve per start)
 
 
 def test_gauss_newton_rows_reproduce_the_full_model():
