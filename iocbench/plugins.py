@@ -22,7 +22,6 @@ import hashlib
 import importlib
 import importlib.metadata
 import importlib.util
-import inspect
 import re
 import sys
 from dataclasses import dataclass
@@ -263,13 +262,3 @@ def get_profile(spec):
     if spec is None:
         return None
     return as_callable(profile_object(spec))
-
-
-def source_file(obj) -> Path | None:
-    """The file defining a plugin class, function or Profile (None if it has no file)."""
-    target = getattr(obj, "fn", None) or obj
-    target = target if isinstance(target, type) or inspect.isfunction(target) else type(target)
-    try:
-        return Path(inspect.getsourcefile(target)).resolve()
-    except (TypeError, OSError):
-        return None

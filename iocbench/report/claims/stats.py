@@ -77,18 +77,6 @@ def pair(a: pd.DataFrame, b: pd.DataFrame, metric: str, keys=("seed",), metric_b
     }
 
 
-def _finite(v) -> bool:
-    try:
-        return math.isfinite(float(v))
-    except (TypeError, ValueError):
-        return False
-
-
-def _floor(r) -> float:
-    f = r.get("error_floor", FALLBACK_FLOOR) if hasattr(r, "get") else FALLBACK_FLOOR
-    return float(f) if _finite(f) and float(f) > 0 else FALLBACK_FLOOR
-
-
 def outcomes(a, b, floor) -> np.ndarray:
     """Per pair: +1 a below b, -1 a above b, 0 tie (module docstring)."""
     a, b, floor = (np.asarray(v, float) for v in (a, b, floor))
