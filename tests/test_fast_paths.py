@@ -84,8 +84,7 @@ def test_untrusted_compression_falls_back_to_full_rows():
     system, prof = get_system("sys2"), get_profile("theta_m1")
     prob2 = Problem.build(system, generate_demos(system, prof, 0.1, 60, 10, seed=1))
     setup = TTDSetup.from_problem(prob2, 2)
-    if setup.compressed is None:
-        pytest.skip("no compressed system for sys2 here")
+    assert setup.compressed is not None  # shared grid, 240 columns, few digits lost: it applies
     assert not setup.compressed.trusted([2.0, 3.0])  # cond(K) ~ 2e5 on sys2
     starts = method_class("ttd-ioc")(E=2).starts()
     best, runs = fit_varpro(setup, starts, setup.lasso_weights(0.0, True), True, 0.05, 5.0)
