@@ -319,8 +319,7 @@ def feature_gram_unprojected(fx, fu, px, pu) -> np.ndarray:
             Yb[k] = fxT[:, i] @ Yb[k]
         j0 = (i - k_i * B) * q
         Yb[k_i][:, :, j0 : j0 + q] = pxT[:, i]
-    G = np.triu(G, 1)
-    G += G.T
+    G += G.T  # the loop filled the blocks i < i' only (the rest is still zero)
     for i in range(N):
         G[i * q : (i + 1) * q, i * q : (i + 1) * q] = diag[i]
     return G

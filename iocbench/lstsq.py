@@ -4,7 +4,7 @@ per-step KKT, TTD-IOC's inner solve with Theta >= 0)."""
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import solve_triangular
+from scipy.linalg import lapack, solve_triangular
 from scipy.optimize import nnls
 
 
@@ -51,11 +51,20 @@ def triangular_reduce(K: np.ndarray, b: np.ndarray, with_q: bool = False):
     k = K.shape[1]
     if k == 0 or K.shape[0] < k:
         return None
-    Q, R = np.linalg.qr(K)
+    if with_q:
+        Q, R = np.linalg.qr(K)
+    else:  # Householder reflectors applied to b (LAPACK dgeqrf, dormqr): Q is never formed
+        qr, tau, _, info = lapack.dgeqrf(K)
+        if info != 0:
+            return None
+        R = np.triu(qr[:k])
     dR = np.abs(np.diag(R))
     if not dR.min() > 1e3 * k * np.finfo(float).eps * dR.max():
         return None
-    return (Q, R, Q.T @ b) if with_q else (R, Q.T @ b)
+    if with_q:
+        return Q, R, Q.T @ b
+    cq, _, info = lapack.dormqr("L", "T", qr, tau, b[:, None], lwork=max(1, 64 * k))
+    return (R, cq[:k, 0]) if info == 0 else None
 
 
 def inequality_lstsq(R: np.ndarray, c: np.ndarray, G: np.ndarray, tol: float = 1e-10):

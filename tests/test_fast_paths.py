@@ -56,6 +56,22 @@ def test_compressed_inner_solve_matches_full_rows(prob):
         np.testing.assert_allclose(a.z, b.z, rtol=0, atol=1e-8 * np.abs(b.z).max())
 
 
+def test_compressed_derivative_is_the_derivative_of_the_compressed_rows(prob):
+    setup = TTDSetup.from_problem(prob, 2)
+    cs = setup.compressed
+    z = np.random.default_rng(4).normal(size=setup.p)
+    A = trig.assemble_A(z, 2, setup.q, setup.norm_index, setup.value)
+    W, h = np.array([0.9, 2.4]), 1e-6
+    K, dK = cs.system(W)
+    d = cs.d_system_z(dK, A, setup.free)  # (E, rank)
+    for e in range(2):
+        step = h * np.eye(2)[e]
+        fd = (cs.system(W + step)[0] @ z - cs.system(W - step)[0] @ z) / (2 * h)
+        np.testing.assert_allclose(d[e], fd, rtol=0, atol=1e-7 * np.abs(fd).max())
+    np.testing.assert_array_equal(setup.d_system(W, A), d)  # without dK at hand: the same product
+    assert cs.trusted(W, K.T @ K) == cs.trusted(W)
+
+
 def test_varpro_fit_same_optimum_fast_and_full(prob):
     starts = method_class("ttd-ioc")(E=2).starts()
     out = {}

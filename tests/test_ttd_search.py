@@ -122,6 +122,56 @@ def test_triangular_reduce_declines_rank_deficient_or_wide_systems():
     assert triangular_reduce(np.zeros((5, 0)), np.ones(5)) is None
 
 
+def test_triangular_reduce_without_q_equals_the_reduced_qr():
+    K, b, _ = _random_lsi(2)
+    Q, R, c = triangular_reduce(K, b, with_q=True)
+    R2, c2 = triangular_reduce(K, b)  # reflectors applied to b, Q never formed
+    signs = np.sign(np.diag(R)) * np.sign(np.diag(R2))  # rows of R are unique up to sign
+    np.testing.assert_allclose(R2 * signs[:, None], R, rtol=0, atol=1e-13 * np.abs(R).max())
+    np.testing.assert_allclose(c2 * signs, c, rtol=0, atol=1e-13 * np.abs(c).max())
+
+
+def test_spd_inverse_inverts_and_declines_indefinite_matrices():
+    X = np.random.default_rng(3).normal(size=(30, 8))
+    H = X.T @ X
+    Hi = varpro._spd_inverse(H)
+    np.testing.assert_allclose(Hi @ H, np.eye(8), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(Hi, Hi.T)
+    H[0, 0] = -1.0
+    assert varpro._spd_inverse(H) is None
+
+
+@pytest.mark.parametrize(
+    "x, g",
+    [
+        ([1.0, 2.0], [1e-14, -2e-14]),  # interior, tiny gradient: stops
+        ([1.0, 2.0], [1e-12, 0.0]),  # interior, gradient above gtol: iterates
+        ([0.05, 2.0], [0.3, 0.0]),  # at the lower bound pushing out: projected to 0, stops
+        ([5.0, 2.0], [-0.3, 0.0]),  # at the upper bound pushing out: stops
+        ([0.05, 2.0], [-0.3, 0.0]),  # at the lower bound pointing inside: iterates
+        ([0.05 + 1e-14, 2.0], [0.3, 0.0]),  # 1e-14 from the bound: projected to 1e-14, stops
+        ([0.05 + 1e-12, 2.0], [0.3, 0.0]),  # 1e-12 from the bound: iterates
+    ],
+)
+def test_skipped_polish_is_exactly_where_l_bfgs_b_stops_at_its_first_evaluation(x, g):
+    from scipy.optimize import minimize
+
+    x, g = np.asarray(x), np.asarray(g)
+    lo, hi, gtol = 0.05, 5.0, 1e-13
+    res = minimize(
+        lambda w: (float(g @ (w - x) + 0.5 * (w - x) @ (w - x)), g + (w - x)),
+        x,
+        jac=True,
+        method="L-BFGS-B",
+        bounds=[(lo, hi)] * 2,
+        options={"ftol": 1e-15, "gtol": gtol, "maxcor": 20},
+    )
+    stops = varpro._projected_gradient(x, g, lo, hi) <= gtol
+    assert stops == (res.nit == 0 and res.nfev == 1)
+    if stops:
+        assert res.message == varpro.LBFGSB_CONVERGED
+
+
 def test_inner_solve_with_theta_nonneg_uses_the_exact_solver_and_matches_the_qp(prob):
     setup = varpro.TTDSetup.from_problem(prob, 2)
     W = [0.5, 1.5]  # far from the truth: the least squares violates Theta >= 0

@@ -15,8 +15,8 @@ A rank-revealing (pivoted) Cholesky factor R (rank x ncols), R^T R = H, and c wi
     ||K_y [T(W) z; lam] - b||^2 = ||R [T(W) z; lam] - c||^2 + const,   const = min_y ||K_y y - b||^2
 
 for every W, z, lam: the inner problem of :mod:`iocbench.methods.ttd_ioc.varpro` keeps its exact form
-with rank (<= N (q-1) + n_active) rows instead of D Nm. Per W the cost is one (rank (q-1), N) x (N, 2E+1)
-product plus the solve, independent of D. The Gram squares the condition number of the per-step
+with rank (<= N (q-1) + n_active) rows instead of D Nm. Per W the cost is one (2E+1 + 2E, N) x
+(N, (q-1) rank) product (the rows and their W-derivative) plus the solve, independent of D. The Gram squares the condition number of the per-step
 regressor, so the compressed system is used only when the projection lost few digits
 (``FeatureGram.digits_lost``) and the factorisation is small (``MAX_COLUMNS``), and a result is
 trusted only where cond(K_c(W)) <= ``MAX_COND`` (:meth:`CompressedSystem.trusted`; the relative
@@ -48,11 +48,11 @@ def shared_grid(t) -> bool:
 
 @dataclass(eq=False)
 class CompressedSystem:
-    """R_y (rank, q-1, N) and R_C (rank, n_active): R split into the per-step-weight and multiplier
-    columns (R_y[k, c, i] = R[k, i*(q-1) + c]); c (rank,); const = ||K_y y - b||^2 at R y = c (>= 0,
-    the unreachable residual); t (N,) [s]."""
+    """R_t (N, (q-1) rank) and R_C (rank, n_active): R split into the per-step-weight and multiplier
+    columns (R_t[i, c*rank + k] = R[k, i*(q-1) + c], time-major so that one product per W reads it
+    once); c (rank,); const = ||K_y y - b||^2 at R y = c (>= 0, the unreachable residual); t (N,) [s]."""
 
-    Ry: np.ndarray
+    Rt: np.ndarray
     RC: np.ndarray
     c: np.ndarray
     const: float
@@ -75,41 +75,66 @@ class CompressedSystem:
         ni = steps.ravel() + norm_index
         H = np.empty((ncols, ncols))
         ny = fi.size
-        H[:ny, :ny] = fg.G[np.ix_(fi, fi)]
+        _drop_weight(H[:ny, :ny].reshape(N, q - 1, N, q - 1), fg.G.reshape(N, q, N, q), norm_index)  # G[fi][:, fi]
         H[:ny, ny:] = fg.GC[fi]
         H[ny:, :ny] = fg.GC[fi].T
         H[ny:, ny:] = fg.CC
         g = -value * np.concatenate([fg.G[np.ix_(fi, ni)].sum(axis=1), fg.GC[ni].sum(axis=0)])
-        R, c, y = _factor(H, g)
-        Ry = np.ascontiguousarray(R[:, :ny].reshape(-1, N, q - 1).transpose(0, 2, 1))
+        RT, c, y = _factor(H, g)
+        Rt = RT[:ny].reshape(N, -1)  # rows i, entries (c, k): RT[i*(q-1) + c, k] = R[k, i*(q-1) + c]
         const = _residual2(kkt, y, free, norm_index, value)
-        return cls(Ry, np.ascontiguousarray(R[:, ny:]), c, const, np.asarray(kkt.t[0], dtype=float).copy())
+        return cls(Rt, np.ascontiguousarray(RT[ny:].T), c, const, np.asarray(kkt.t[0], dtype=float).copy())
 
     @property
     def rank(self) -> int:
         return self.c.size
 
-    def system(self, W) -> np.ndarray:
-        """K_c(W) = [R_y T(W), R_C] (rank, p + n_active); columns of z in trig's order (c*(2E+1) + r)."""
+    def system(self, W) -> tuple[np.ndarray, np.ndarray]:
+        """(K_c(W), dK) at W (E,) [rad/s]: K_c(W) = [R_y T(W), R_C] (rank, p + n_active; R_y: R's
+        per-step-weight columns; a transposed view), columns of z in trig's order (c*(2E+1) + r); dK
+        (E, 2 (q-1), rank) the nonzero part of dK_c/dw_e (the columns of cos(w_e t), sin(w_e t): row
+        j*(q-1) + c for column c*(2E+1) + 2e+1+j), for :meth:`d_system_z`. One product Omega_ext^T R_t
+        with Omega_ext = [Omega, d Omega/dw] (N, 2E+1 + 2E): R_t is read once per W."""
+        W = np.asarray(W, dtype=float).reshape(-1)
+        E = W.size
         Om = trig.omega(W, self.t)  # (N, R)
-        k, qf, N = self.Ry.shape
-        Kz = (self.Ry.reshape(k * qf, N) @ Om).reshape(k, qf * Om.shape[1])
-        return np.hstack([Kz, self.RC]) if self.RC.shape[1] else Kz
+        R = Om.shape[1]
+        ext = np.empty((R + 2 * E, self.t.size))
+        ext[:R] = Om.T
+        ext[R::2] = -self.t * Om[:, 2::2].T  # d cos(w_e t)/dw_e
+        ext[R + 1 :: 2] = self.t * Om[:, 1::2].T  # d sin(w_e t)/dw_e
+        out = ext @ self.Rt  # (R + 2E, (q-1) rank)
+        k = self.rank
+        qf = self.Rt.shape[1] // k
+        KT = out[:R].reshape(R, qf, k).transpose(1, 0, 2).reshape(qf * R, k)  # K_z^T, rows c*R + r
+        if self.RC.shape[1]:
+            KT = np.vstack([KT, self.RC.T])
+        return KT.T, out[R:].reshape(E, 2 * qf, k)
 
-    def trusted(self, W) -> bool:
+    def trusted(self, W, gram: np.ndarray | None = None) -> bool:
         """cond(K_c(W)) <= MAX_COND: the compressed normal equations are accurate at W (module docstring).
-        From the eigenvalues of K_c^T K_c (squared singular values; their rounding, ~eps max, is far below
-        the 1/MAX_COND^2 = 1e-6 relative level tested)."""
-        K = self.system(W)
-        ev = np.linalg.eigvalsh(K.T @ K)
+        From the eigenvalues of K_c^T K_c (``gram`` when at hand; squared singular values; their rounding,
+        ~eps max, is far below the 1/MAX_COND^2 = 1e-6 relative level tested)."""
+        if gram is None:
+            K = self.system(W)[0]
+            gram = K.T @ K
+        ev = np.linalg.eigvalsh(gram)
         return bool(ev.size and ev[0] > 0 and ev[-1] / ev[0] <= MAX_COND**2)
 
-    def d_system_z(self, W, A, free) -> np.ndarray:
-        """d(K_c(W) [z; lam]) / d w_e at fixed A (2E+1, q): (E, rank)."""
-        dOm = trig.omega_dW(W, self.t)  # (E, N, R)
-        dth = dOm @ np.asarray(A)[:, free]  # (E, N, q-1)
-        k, qf, N = self.Ry.shape
-        return dth.transpose(0, 2, 1).reshape(dth.shape[0], qf * N) @ self.Ry.reshape(k, qf * N).T
+    @staticmethod
+    def d_system_z(dK: np.ndarray, A, free) -> np.ndarray:
+        """d(K_c(W) [z; lam]) / d w_e at fixed A (2E+1, q), from dK of :meth:`system`: (E, rank)."""
+        E = dK.shape[0]
+        coef = np.asarray(A)[1:, free].reshape(E, 1, -1)  # rows 2e+1+j, columns c: (E, 1, 2 (q-1))
+        return (coef @ dK)[:, 0, :]
+
+
+def _drop_weight(out: np.ndarray, G4: np.ndarray, j0: int) -> None:
+    """out (N, q-1, N, q-1) = G4 (N, q, N, q) without weight j0 on axes 1 and 3 (basic slices: no gather)."""
+    parts = ((slice(0, j0), slice(0, j0)), (slice(j0, None), slice(j0 + 1, None)))
+    for ro, ri in parts:
+        for co, ci in parts:
+            out[:, ro, :, co] = G4[:, ri, :, ci]
 
 
 def _residual2(kkt, y, free, norm_index: int, value: float) -> float:
@@ -128,21 +153,25 @@ def _residual2(kkt, y, free, norm_index: int, value: float) -> float:
 
 
 def _factor(H: np.ndarray, g: np.ndarray):
-    """R (rank, n) with R^T R = H, c (rank,) with R^T c = g and y (n,) with R y = c, by pivoted
-    Cholesky P^T H P = L L^T (LAPACK dpstrf; pivots below PIVOT_RTOL * max diag(H) end it: those
-    directions carry no data; y is zero on them)."""
+    """R^T (n, rank) with R^T R = H, c (rank,) with R^T c = g and y (n,) with R y = c, by pivoted
+    Cholesky P^T H P = U^T U (LAPACK dpstrf; pivots below PIVOT_RTOL * max diag(H) end it: those
+    directions carry no data; y is zero on them). R = U P^T; R^T is returned (C-ordered: row j of it is
+    column j of R, so the callers' per-column layouts are row gathers)."""
     n = H.shape[0]
     dmax = float(np.max(np.diag(H), initial=0.0))
     if n == 0 or dmax <= 0:
-        return np.zeros((0, n)), np.zeros(0), np.zeros(n)
-    Lf, piv, rank, info = lapack.dpstrf(H, lower=1, tol=PIVOT_RTOL * dmax)
+        return np.zeros((n, 0)), np.zeros(0), np.zeros(n)
+    Uf, piv, rank, info = lapack.dpstrf(H, lower=0, tol=PIVOT_RTOL * dmax)
     if info < 0:
         raise RuntimeError(f"dpstrf failed (info={info})")
     piv = piv - 1  # LAPACK is 1-based
-    L = np.tril(Lf[:, :rank])
-    R = np.zeros((rank, n))
-    R[:, piv] = L.T
-    c = solve_triangular(L[:rank], g[piv[:rank]], lower=True, check_finite=False)
+    UT = Uf.T[:, :rank]  # (n, rank) C-ordered view of U's first rank rows, transposed
+    for j in range(min(n, rank) - 1):  # the strictly lower part of U (upper of U^T) holds H: clear it
+        UT[j, j + 1 :] = 0.0
+    RT = np.empty((n, rank))
+    RT[piv] = UT
+    L = np.ascontiguousarray(UT[:rank])  # (rank, rank) lower triangular, L L^T = (P^T H P)[:rank, :rank]
+    c = solve_triangular(L, g[piv[:rank]], lower=True, check_finite=False)
     y = np.zeros(n)
-    y[piv[:rank]] = solve_triangular(L[:rank], c, lower=True, trans="T", check_finite=False)
-    return R, c, y
+    y[piv[:rank]] = solve_triangular(L, c, lower=True, trans="T", check_finite=False)
+    return RT, c, y

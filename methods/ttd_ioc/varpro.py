@@ -23,9 +23,10 @@ are dimensionless; ``objective`` in the diagnostics is this scaled value.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property, lru_cache
 
 import numpy as np
-from scipy.linalg import solve_triangular
+from scipy.linalg import lapack, solve_triangular
 from scipy.optimize import least_squares, minimize
 
 from iocbench import trig
@@ -68,9 +69,10 @@ class TTDSetup:
         j0, q = problem.norm_index, kkt.q
         t = np.asarray(kkt.t, dtype=float)
         # b and C do not depend on W (the fixed column is constant): get them from the core once
-        offset = np.zeros(t.shape + (q,))
+        offset = np.zeros(t.shape + (q, 1))
         offset[:, :, j0] = norm.value
-        _, b, C = kkt.linear_system(np.zeros(t.shape + (q, 1)), offset)
+        b = -kkt.project(kkt.gradients(offset)).reshape(-1)  # kkt.linear_system's b for this offset
+        C = kkt.constraint_matrix()
         tu = np.unique(t.ravel())
         scale = max(float(b @ b), 1e-300)
         comp = CompressedSystem.build(kkt, j0, float(norm.value)) if compress else None
@@ -111,19 +113,28 @@ class TTDSetup:
         return kkt.project(g).reshape(-1, self.p)
 
     def system(self, W):
-        """(K, b, const) with ||K [z; lam] - b||^2 + const the squared projected residual for every z, lam:
-        the compressed rows (``gram.py``) when available, else K = [A(W), C] with D*Nm rows, const = 0."""
+        """(K, b, const, dK) with ||K [z; lam] - b||^2 + const the squared projected residual for every z,
+        lam: the compressed rows (``gram.py``) when available, else K = [A(W), C] with D*Nm rows, const = 0.
+        dK: what :meth:`d_system` needs at this W (the compressed system's dK/dW; else None)."""
         if self.compressed is not None:
             cs = self.compressed
-            return cs.system(W), cs.c, cs.const
+            K, dK = cs.system(W)
+            return K, cs.c, cs.const, dK
         Am = self.matrix(W)
-        return (np.hstack([Am, self.C]) if self.C.shape[1] else Am), self.b, 0.0
+        return (np.hstack([Am, self.C]) if self.C.shape[1] else Am), self.b, 0.0, None
 
-    def d_system(self, W, A) -> np.ndarray:
-        """d(K [z; lam]) / d w_e at fixed A, in the rows of :meth:`system`: (E, rows)."""
+    def d_system(self, W, A, dK=None) -> np.ndarray:
+        """d(K [z; lam]) / d w_e at fixed A, in the rows of :meth:`system` (``dK``: its fourth output): (E, rows)."""
         if self.compressed is not None:
-            return self.compressed.d_system_z(W, A, self.free)
+            if dK is None:
+                dK = self.compressed.system(W)[1]
+            return self.compressed.d_system_z(dK, A, self.free)
         return self.d_matrix_z(W, A)
+
+    @cached_property
+    def mask(self) -> np.ndarray:
+        """The lasso entries of z (:func:`iocbench.trig.lasso_mask`)."""
+        return trig.lasso_mask(self.E, self.q)
 
     def d_matrix_z(self, W, A) -> np.ndarray:
         """d(A(W) z)/d w_e at fixed A (2E+1, q): (E, D*Nm)."""
@@ -161,6 +172,7 @@ class InnerSolution:
     # (E+1, E) with ||r_gn + J_gn h|| = ||r + J h|| / ||b|| for every step h (J: variable-projection Jacobian)
     r_gn: np.ndarray | None = None
     J_gn: np.ndarray | None = None
+    gram: np.ndarray | None = None  # K^T K of the rows solved on (p + n_active square)
 
 
 def inner_solve(
@@ -178,11 +190,13 @@ def inner_solve(
     lw: raw lasso weights per lasso entry (``TTDSetup.lasso_weights``) or a scalar.
     """
     W = np.asarray(W, dtype=float)
-    K, b, const = setup.system(W)
+    K, b, const, dK = setup.system(W)
     s = setup.scale
     p, na = setup.p, setup.n_active
-    mask = trig.lasso_mask(setup.E, setup.q)
-    lw = np.broadcast_to(np.asarray(lw, dtype=float), (int(mask.sum()),))
+    mask = setup.mask
+    lw = np.asarray(lw, dtype=float)
+    if lw.shape != (int(mask.sum()),):
+        lw = np.broadcast_to(lw, (int(mask.sum()),))
     lasso = bool(np.any(lw > 0))
     Om_u = trig.omega(W, setup.tu)
 
@@ -228,13 +242,14 @@ def inner_solve(
     r_gn = J_gn = None
     if want_grad or want_jac:
         A = trig.assemble_A(z, setup.E, setup.q, setup.norm_index, setup.value)
-        d = setup.d_system(W, A)  # (E, rows)
+        d = setup.d_system(W, A, dK)  # (E, rows)
         grad = 2.0 * d @ r / s
         if mu is not None and mu.size:  # nonneg rows: Lagrangian f + mu^T (G(W) z)
             grad += setup.d_nonneg(W, A)[:, rows] @ mu / s
         if want_jac:
             r_gn, J_gn = _gauss_newton_rows(_vp_jacobian(fac, d), r, const, s)
-    return InnerSolution(z, lam, float(obj), float(np.sqrt(rr)), grad, method, status, r_gn, J_gn)
+    gram = fac.gram() if setup.compressed is not None else None  # for CompressedSystem.trusted
+    return InnerSolution(z, lam, float(obj), float(np.sqrt(rr)), grad, method, status, r_gn, J_gn, gram)
 
 
 def _gauss_newton_rows(J: np.ndarray, r: np.ndarray, const: float, s: float):
@@ -242,8 +257,11 @@ def _gauss_newton_rows(J: np.ndarray, r: np.ndarray, const: float, s: float):
     the R factor of the QR of [J, r] (rows, E+1), the unreachable residual ``const`` folded into the last
     entry. The Gauss-Newton search then works on E+1 rows instead of thousands."""
     E = J.shape[1]
-    Rf = np.linalg.qr(np.column_stack([J, r]), mode="r")
-    Rf = np.vstack([Rf, np.zeros((E + 1 - Rf.shape[0], E + 1))]) if Rf.shape[0] < E + 1 else Rf[: E + 1]
+    qr = lapack.dgeqrf(np.column_stack([J, r]))[0]  # R in the upper triangle of the first E+1 rows
+    Rf = np.zeros((E + 1, E + 1))
+    m = min(qr.shape[0], E + 1)
+    Rf[:m] = qr[:m]
+    Rf[_strict_lower(E + 1)] = 0.0
     r_gn = Rf[:, E].copy()
     r_gn[E] = np.sqrt(r_gn[E] ** 2 + max(const, 0.0))
     return r_gn / np.sqrt(s), Rf[:, :E] / np.sqrt(s)
@@ -274,7 +292,14 @@ class _Factor:
     def __init__(self, K: np.ndarray, b: np.ndarray, max_refine: int = 4):
         self.K, self.b, self.max_refine = K, b, max_refine
         self.Hi = None
-        self._qr = False  # not computed yet
+        self.H = None
+        self._qr = self._rc = False  # not computed yet
+
+    def gram(self) -> np.ndarray:
+        """H = K^T K (k, k)."""
+        if self.H is None:
+            self.H = self.K.T @ self.K
+        return self.H
 
     def qr(self):
         """(Q, R, c = Q^T b) of the reduced QR, or None when K is rank deficient."""
@@ -283,25 +308,24 @@ class _Factor:
         return self._qr
 
     def triangular(self):
-        """(R, c) with ||K w - b||^2 = ||R w - c||^2 + const, or None (rank deficient)."""
-        qr = self.qr()
-        return None if qr is None else qr[1:]
+        """(R, c) with ||K w - b||^2 = ||R w - c||^2 + const, or None (rank deficient); Q is formed only
+        if :meth:`qr` already needed it."""
+        if self._qr is not False:
+            return None if self._qr is None else self._qr[1:]
+        if self._rc is False:
+            self._rc = triangular_reduce(self.K, self.b)
+        return self._rc
 
     def lstsq(self) -> np.ndarray:
         K, b = self.K, self.b
         if K.shape[0] >= 2 * K.shape[1] and K.shape[1]:
-            H = K.T @ K
-            try:
-                np.linalg.cholesky(H)
-                Hi = np.linalg.inv(H)
-            except np.linalg.LinAlgError:
-                Hi = None
+            Hi = _spd_inverse(self.gram())
             if Hi is not None:
                 w = Hi @ (K.T @ b)
                 for _ in range(self.max_refine):
                     dw = Hi @ (K.T @ (b - K @ w))
                     w = w + dw
-                    if np.linalg.norm(dw) <= 1e-14 * np.linalg.norm(w):
+                    if dw @ dw <= 1e-28 * (w @ w):  # |dw| <= 1e-14 |w|
                         self.Hi = Hi
                         return w
         qr = self.qr()
@@ -317,6 +341,25 @@ class _Factor:
         if qr is not None:
             return solve_triangular(qr[1], qr[0].T @ X, check_finite=False)
         return np.linalg.lstsq(self.K, X, rcond=None)[0]
+
+
+def _spd_inverse(H: np.ndarray) -> np.ndarray | None:
+    """H^-1 (symmetric) by Cholesky (LAPACK dpotrf, dpotri), or None when H is not positive definite."""
+    U, info = lapack.dpotrf(H, lower=0, clean=0)
+    if info != 0:
+        return None
+    Hi, info = lapack.dpotri(U, lower=0)
+    if info != 0:
+        return None
+    low = _strict_lower(H.shape[0])
+    Hi[low] = Hi.T[low]
+    return Hi
+
+
+@lru_cache(maxsize=8)
+def _strict_lower(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the strictly lower triangle of an (n, n) array (``np.tril_indices(n, -1)``, kept)."""
+    return np.tril_indices(n, -1)
 
 
 def _constrained(setup, W, fac: _Factor, lw, rows, qp, mask, lasso: bool):
@@ -459,21 +502,36 @@ def local_search(
             max_nfev=max_iter,
         )
         x, n_gn = np.clip(gn.x, lo, hi), int(gn.nfev)
-    res = minimize(
-        lambda W: (solve(W).objective, solve(W).grad),
-        x,
-        jac=True,
-        method="L-BFGS-B",
-        bounds=[(lo, hi)] * setup.E,
-        options={"maxiter": max_iter, "ftol": 1e-15, "gtol": 1e-13, "maxcor": 20},
-    )
-    W = np.sort(res.x)  # V is symmetric in W: keep it sorted, re-solve there
-    if setup.compressed is not None and not setup.compressed.trusted(W):
-        return local_search(setup.exact(), W0, lw, nonneg, lo, hi, qp, max_iter, gauss_newton)
+    opts = {"maxiter": max_iter, "ftol": 1e-15, "gtol": 1e-13, "maxcor": 20}
+    if _projected_gradient(x, solve(x).grad, lo, hi) <= opts["gtol"]:
+        W, nit, message, success = x, 0, LBFGSB_CONVERGED, True  # L-BFGS-B would stop at its first evaluation
+    else:
+        res = minimize(
+            lambda W: (solve(W).objective, solve(W).grad),
+            x,
+            jac=True,
+            method="L-BFGS-B",
+            bounds=[(lo, hi)] * setup.E,
+            options=opts,
+        )
+        W, nit, message, success = res.x, int(res.nit), str(res.message), bool(res.success)
+    W = np.sort(W)  # V is symmetric in W: keep it sorted, re-solve there
     inner = solve(W)
+    if setup.compressed is not None and not setup.compressed.trusted(W, inner.gram):
+        return local_search(setup.exact(), W0, lw, nonneg, lo, hi, qp, max_iter, gauss_newton)
     rows = "compressed" if setup.compressed is not None else "full"
-    iterations = n_gn + int(res.nit)
-    return StartResult(np.asarray(W0, float), W, inner, iterations, str(res.message), bool(res.success), rows)
+    return StartResult(np.asarray(W0, float), W, inner, n_gn + nit, message, success, rows)
+
+
+LBFGSB_CONVERGED = "CONVERGENCE: NORM OF PROJECTED GRADIENT <= PGTOL"  # scipy's L-BFGS-B message for this stop
+
+
+def _projected_gradient(x: np.ndarray, g: np.ndarray, lo: float, hi: float) -> float:
+    """max_i |proj g_i| over the box [lo, hi]: L-BFGS-B's first stopping test (Byrd, Lu, Nocedal & Zhu
+    1995, routine projgr): a descent component is cut at the distance to the bound it points to."""
+    x, g = np.asarray(x, float), np.asarray(g, float)
+    pg = np.where(g < 0, np.maximum(x - hi, g), np.minimum(x - lo, g))
+    return float(np.max(np.abs(pg), initial=0.0))
 
 
 def fit_varpro(
