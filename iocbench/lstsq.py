@@ -119,4 +119,8 @@ def _equality_lstsq(R: np.ndarray, c: np.ndarray, Ga: np.ndarray) -> np.ndarray:
     N = Qa[:, rank:]
     if N.shape[1] == 0:
         return np.zeros(k)
-    return N @ np.linalg.lstsq(R @ N, c, rcond=None)[0]
+    RN = R @ N  # full column rank (R nonsingular, N orthonormal): LAPACK dgels, QR-based
+    _, v, info = lapack.dgels(RN, c)
+    if info != 0:
+        v = np.linalg.lstsq(RN, c, rcond=None)[0]
+    return N @ v[: N.shape[1]]

@@ -16,8 +16,9 @@ A rank-revealing (pivoted) Cholesky factor R (rank x ncols), R^T R = H, and c wi
 
 for every W, z, lam: the inner problem of :mod:`iocbench.methods.ttd_ioc.varpro` keeps its exact form
 with rank (<= N (q-1) + n_active) rows instead of D Nm. Per W the cost is one (2E+1 + 2E, N) x
-(N, (q-1) rank) product (the rows and their W-derivative) plus the solve, independent of D. The Gram squares the condition number of the per-step
-regressor, so the compressed system is used only when the projection lost few digits
+(N, (q-1) rank) product (the rows and their W-derivative) plus the solve, independent of D. The Gram
+squares the condition number of the per-step regressor, so the compressed system is used only when the
+projection lost few digits
 (``FeatureGram.digits_lost``) and the factorisation is small (``MAX_COLUMNS``), and a result is
 trusted only where cond(K_c(W)) <= ``MAX_COND`` (:meth:`CompressedSystem.trusted`; the relative
 error of the normal equations grows like PIVOT_RTOL cond^2): otherwise the caller repeats the search

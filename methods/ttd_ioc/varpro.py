@@ -90,8 +90,7 @@ class TTDSetup:
         ||r||^2/||b||^2 + beta ||A_L||_1 / value: invariant to the scale of the residual (units of U,
         number of demos) and of Theta.
         """
-        n = int(trig.lasso_mask(self.E, self.q).sum())
-        return np.full(n, beta * (self.scale / self.value if relative else 1.0))
+        return np.full(self.n_lasso, beta * (self.scale / self.value if relative else 1.0))
 
     @property
     def p(self) -> int:
@@ -135,6 +134,11 @@ class TTDSetup:
     def mask(self) -> np.ndarray:
         """The lasso entries of z (:func:`iocbench.trig.lasso_mask`)."""
         return trig.lasso_mask(self.E, self.q)
+
+    @cached_property
+    def n_lasso(self) -> int:
+        """Number of lasso entries of z."""
+        return int(self.mask.sum())
 
     def d_matrix_z(self, W, A) -> np.ndarray:
         """d(A(W) z)/d w_e at fixed A (2E+1, q): (E, D*Nm)."""
@@ -195,9 +199,9 @@ def inner_solve(
     p, na = setup.p, setup.n_active
     mask = setup.mask
     lw = np.asarray(lw, dtype=float)
-    if lw.shape != (int(mask.sum()),):
-        lw = np.broadcast_to(lw, (int(mask.sum()),))
-    lasso = bool(np.any(lw > 0))
+    if lw.shape != (setup.n_lasso,):
+        lw = np.full(setup.n_lasso, float(lw)) if lw.ndim == 0 else np.broadcast_to(lw, (setup.n_lasso,))
+    lasso = bool(lw.size and lw.max() > 0)
     Om_u = trig.omega(W, setup.tu)
 
     def violated(w):  # nonneg rows (T*(q-1) order) with Theta < -tol * value
@@ -230,8 +234,8 @@ def inner_solve(
         rows = np.union1d(rows, v)
         w, mu, status, method = _constrained(setup, W, fac, lw, rows, qp, mask, lasso)
         method += "+nonneg"
-        v = violated(w)
-        v = np.setdiff1d(v, rows)
+        known = set(rows.tolist())
+        v = np.array([j for j in violated(w).tolist() if j not in known], dtype=int)  # new violations
         if not v.size:
             v = None
     z, lam = w[:p], w[p : p + na]
@@ -257,7 +261,9 @@ def _gauss_newton_rows(J: np.ndarray, r: np.ndarray, const: float, s: float):
     the R factor of the QR of [J, r] (rows, E+1), the unreachable residual ``const`` folded into the last
     entry. The Gauss-Newton search then works on E+1 rows instead of thousands."""
     E = J.shape[1]
-    qr = lapack.dgeqrf(np.column_stack([J, r]))[0]  # R in the upper triangle of the first E+1 rows
+    Jr = np.empty((J.shape[0], E + 1), order="F")  # LAPACK's layout: dgeqrf works on it in place
+    Jr[:, :E], Jr[:, E] = J, r
+    qr = lapack.dgeqrf(Jr, overwrite_a=1)[0]  # R in the upper triangle of the first E+1 rows
     Rf = np.zeros((E + 1, E + 1))
     m = min(qr.shape[0], E + 1)
     Rf[:m] = qr[:m]
