@@ -72,6 +72,30 @@ def test_compressed_derivative_is_the_derivative_of_the_compressed_rows(prob):
     assert cs.trusted(W, K.T @ K) == cs.trusted(W)
 
 
+@pytest.mark.parametrize("case", ["full rank", "zero columns", "rank deficient"])
+def test_factor_of_the_gram_reproduces_it(case):
+    from iocbench.methods.ttd_ioc.gram import _factor
+
+    rng = np.random.default_rng(5)
+    X = rng.normal(size=(60, 12))
+    if case == "zero columns":
+        X[:, [0, 7]] = 0.0  # features no demo moves: dropped exactly, no pivoting needed
+    if case == "rank deficient":
+        X[:, 5] = X[:, 3] - 2 * X[:, 4]  # a direction without data: pivoted Cholesky ends before it
+    b = rng.normal(size=60)
+    H, g = X.T @ X, X.T @ b
+    RT, c, y = _factor(H, g)
+    rank = {"full rank": 12, "zero columns": 10, "rank deficient": 11}[case]
+    assert RT.shape == (12, rank) and RT.flags.c_contiguous
+    np.testing.assert_allclose(RT @ RT.T, H, rtol=0, atol=1e-12 * np.abs(H).max())
+    np.testing.assert_allclose(RT @ c, g, rtol=0, atol=1e-12 * np.abs(g).max())  # R^T c = g
+    np.testing.assert_allclose(RT.T @ y, c, rtol=0, atol=1e-10 * np.abs(c).max())  # R y = c
+    y_ls = np.linalg.lstsq(X, b, rcond=None)[0]  # y minimises ||X y - b|| (not unique when deficient)
+    np.testing.assert_allclose(X @ y, X @ y_ls, rtol=0, atol=1e-9 * np.abs(b).max())
+    if case == "zero columns":
+        assert y[0] == 0.0 and y[7] == 0.0
+
+
 def test_varpro_fit_same_optimum_fast_and_full(prob):
     starts = method_class("ttd-ioc")(E=2).starts()
     out = {}

@@ -154,15 +154,32 @@ def _residual2(kkt, y, free, norm_index: int, value: float) -> float:
 
 
 def _factor(H: np.ndarray, g: np.ndarray):
-    """R^T (n, rank) with R^T R = H, c (rank,) with R^T c = g and y (n,) with R y = c, by pivoted
-    Cholesky P^T H P = U^T U (LAPACK dpstrf; pivots below PIVOT_RTOL * max diag(H) end it: those
-    directions carry no data; y is zero on them). R = U P^T; R^T is returned (C-ordered: row j of it is
-    column j of R, so the callers' per-column layouts are row gathers)."""
+    """R^T (n, rank) with R^T R = H, c (rank,) with R^T c = g and y (n,) with R y = c, for H (n, n)
+    symmetric positive semidefinite and g (n,) in its range (g = K^T b). R^T is returned C-ordered:
+    row j of it is column j of R, so the callers' per-column layouts are row gathers.
+
+    Directions that carry no data end the factorisation: a zero column of H (a feature no demo moves,
+    e.g. the state features of step 0) is dropped exactly; then unpivoted Cholesky (LAPACK dpotrf),
+    accepted when every pivot U_jj^2 >= PIVOT_RTOL * max diag(H); otherwise pivoted Cholesky
+    P^T H P = U^T U (dpstrf, stopped at pivots below that level). y is zero on the dropped directions.
+    """
     n = H.shape[0]
-    dmax = float(np.max(np.diag(H), initial=0.0))
+    diag = np.diag(H)
+    dmax = float(np.max(diag, initial=0.0))
     if n == 0 or dmax <= 0:
         return np.zeros((n, 0)), np.zeros(0), np.zeros(n)
-    Uf, piv, rank, info = lapack.dpstrf(H, lower=0, tol=PIVOT_RTOL * dmax)
+    tol = PIVOT_RTOL * dmax
+    zero = diag <= 0  # H is PSD: such a row and column are zero
+    Hz = H.copy(order="F")
+    Hz[zero, zero] = 1.0  # decoupled unit pivots: U is the identity there and zero beside it
+    U, info = lapack.dpotrf(Hz, lower=0, clean=1, overwrite_a=1)
+    if info == 0 and np.all(np.diag(U)[~zero] ** 2 >= tol):
+        keep = np.flatnonzero(~zero)
+        c = solve_triangular(U, g, trans="T", check_finite=False)  # c = g = 0 on the zero columns
+        y = solve_triangular(U, c, check_finite=False)
+        RT = U.T if keep.size == n else U.T[:, keep]  # C-ordered (fancy columns copy in C order)
+        return np.ascontiguousarray(RT), c[keep], y
+    Uf, piv, rank, info = lapack.dpstrf(H, lower=0, tol=tol)
     if info < 0:
         raise RuntimeError(f"dpstrf failed (info={info})")
     piv = piv - 1  # LAPACK is 1-based
