@@ -170,15 +170,15 @@ def _factor(H: np.ndarray, g: np.ndarray):
         return np.zeros((n, 0)), np.zeros(0), np.zeros(n)
     tol = PIVOT_RTOL * dmax
     zero = diag <= 0  # H is PSD: such a row and column are zero
-    Hz = H.copy(order="F")
+    Hz = H.T.copy(order="F")  # H^T (= H up to rounding) in LAPACK's layout by a straight copy
     Hz[zero, zero] = 1.0  # decoupled unit pivots: U is the identity there and zero beside it
     U, info = lapack.dpotrf(Hz, lower=0, clean=1, overwrite_a=1)
     if info == 0 and np.all(np.diag(U)[~zero] ** 2 >= tol):
         keep = np.flatnonzero(~zero)
         c = solve_triangular(U, g, trans="T", check_finite=False)  # c = g = 0 on the zero columns
         y = solve_triangular(U, c, check_finite=False)
-        RT = U.T if keep.size == n else U.T[:, keep]  # C-ordered (fancy columns copy in C order)
-        return np.ascontiguousarray(RT), c[keep], y
+        RT = np.ascontiguousarray(U.T) if keep.size == n else np.take(U.T, keep, axis=1)  # C-ordered
+        return RT, c[keep], y
     Uf, piv, rank, info = lapack.dpstrf(H, lower=0, tol=tol)
     if info < 0:
         raise RuntimeError(f"dpstrf failed (info={info})")
