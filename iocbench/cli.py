@@ -16,8 +16,10 @@ import errno
 import importlib
 import os
 import pkgutil
+import re
 import signal
 import sys
+from pathlib import Path
 
 import iocbench
 from iocbench import commands
@@ -61,7 +63,25 @@ a first session:
 (generate_demos, fit, score, plot_fit, study_results, ...), or `python -m iocbench`."""
 
 
-def build_parser() -> argparse.ArgumentParser:
+#: a subcommand name as command modules declare it (``sub.add_parser("name", ...)``)
+_ADD_PARSER = re.compile(r"""\.add_parser\(\s*["']([\w-]+)["']""")
+
+
+def command_modules() -> dict[str, str]:
+    """{subcommand: module name in ``iocbench.commands``}, read from the modules' sources (no import)."""
+    out: dict[str, str] = {}
+    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda i: i.name):
+        if info.name.startswith("_") or info.ispkg:  # helpers, not commands
+            continue
+        source = (Path(info.module_finder.path) / f"{info.name}.py").read_text(encoding="utf-8")
+        for name in _ADD_PARSER.findall(source):
+            out.setdefault(name, info.name)
+    return out
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The CLI parser. ``command``: the subcommand about to run; only its module is imported then (a
+    cold ``iocbench fit`` does not import and configure every other command). Unknown or None: all."""
     parser = _Parser(
         prog="iocbench",
         description=USAGE_DESCRIPTION,
@@ -73,11 +93,17 @@ def build_parser() -> argparse.ArgumentParser:
         "--debug", action="store_true", help="show tracebacks of errors (also IOCBENCH_DEBUG=1; any position)"
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands", parser_class=_Parser)
-    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda i: i.name):
-        if info.name.startswith("_"):  # helpers, not commands
-            continue
-        importlib.import_module(f"iocbench.commands.{info.name}").register(sub)
+    where = command_modules()
+    names = [where[command]] if command in where else sorted(set(where.values()))
+    for name in names:
+        importlib.import_module(f"iocbench.commands.{name}").register(sub)
     return parser
+
+
+def _command_of(argv: list[str]) -> str | None:
+    """The subcommand of a command line: its first argument that is not an option (top-level options
+    take no value)."""
+    return next((a for a in argv if not a.startswith("-")), None)
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None):
@@ -122,7 +148,7 @@ def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug, argv = _debug_requested(argv)
     warnings.showwarning = _one_line_warning
-    parser = build_parser()
+    parser = build_parser(_command_of(argv))
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()

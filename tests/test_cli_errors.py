@@ -37,7 +37,7 @@ def test_memory_error_from_a_command(monkeypatch, capsys):
 
     parser = cli.build_parser()
     args = parser.parse_args(["systems"])
-    monkeypatch.setattr(cli, "build_parser", lambda: _Fixed(parser, args, boom))
+    monkeypatch.setattr(cli, "build_parser", lambda command=None: _Fixed(parser, args, boom))
     assert main(["systems"]) == 1
     err = capsys.readouterr().err.strip()
     assert err.startswith("iocbench systems: error: out of memory") and "\n" not in err
@@ -62,7 +62,9 @@ def test_interrupt_in_process_is_status_130(monkeypatch, capsys):
         raise KeyboardInterrupt
 
     parser = cli.build_parser()
-    monkeypatch.setattr(cli, "build_parser", lambda: _Fixed(parser, parser.parse_args(["systems"]), interrupted))
+    monkeypatch.setattr(
+        cli, "build_parser", lambda command=None: _Fixed(parser, parser.parse_args(["systems"]), interrupted)
+    )
     assert main(["systems"]) == 130
     err = capsys.readouterr().err.strip()
     assert "interrupted" in err and "Traceback" not in err and "\n" not in err

@@ -35,3 +35,31 @@ def test_fit_does_not_import_unwanted_packages(data, method):
     assert out[0] == "0", out
     assert out[1:] == [], f"iocbench fit --method {method} imported {out[1:]}"
     assert (data / f"{method}.json").is_file()
+
+
+def test_command_index_read_from_sources_is_what_the_modules_register():
+    import argparse
+    import importlib
+
+    from iocbench import cli
+
+    where = cli.command_modules()
+    for module in sorted(set(where.values())):
+        sub = argparse.ArgumentParser().add_subparsers()
+        importlib.import_module(f"iocbench.commands.{module}").register(sub)
+        assert sorted(sub.choices) == sorted(k for k, v in where.items() if v == module), module
+    assert cli.build_parser().parse_args(["systems"]).command == "systems"  # no command given: all of them
+
+
+def test_a_subcommand_imports_only_its_own_command_module(data):
+    code = (
+        "import sys, iocbench.cli as c\n"
+        "p = c.build_parser(c._command_of(['--debug', 'fit', '--method', 'spioc']))\n"
+        "print(' '.join(sorted(m for m in sys.modules if m.startswith('iocbench.commands.'))))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout.split()
+    assert out == ["iocbench.commands._args", "iocbench.commands.methods"]
+    unknown = subprocess.run(
+        [sys.executable, "-m", "iocbench.cli", "fitt"], capture_output=True, text=True
+    )  # a misspelt command still lists every command
+    assert unknown.returncode == 2 and "invalid choice: 'fitt'" in unknown.stderr and "reproduce" in unknown.stderr
