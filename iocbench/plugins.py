@@ -31,6 +31,7 @@ from pathlib import Path
 from iocbench.method import Method
 from iocbench.pluginspec import USER_PREFIX, plugin_spec  # noqa: F401 - re-exported
 from iocbench.profile import Profile, as_callable
+from iocbench.scancache import ScanCache
 from iocbench.system import System
 
 
@@ -120,27 +121,40 @@ def _literal_name(node: ast.ClassDef) -> str | None:
     return None
 
 
+#: the scan cache's namespace for :func:`_scan_source` (change it when the scan changes)
+SCAN_NAMESPACE = "plugin-names-1"
+
 #: a statement ``name = ...`` / ``name: T = ...`` somewhere in the source (superset of what
 #: _literal_name accepts): files without one cannot declare a plugin and are not parsed
 _NAME_ASSIGNMENT = re.compile(rb"\bname[\s\\]*(?::[^=\n]*)?=(?!=)")
 
 
-def _source_classes(path: Path) -> list[tuple[str, str]]:
-    """(registry name, class name) of every top-level class with a literal ``name`` in a source file."""
+def _scan_source(source: bytes) -> list[list[str]]:
+    """[registry name, class name] of every top-level class with a literal ``name`` in a source."""
+    if not _NAME_ASSIGNMENT.search(source):  # parsing costs ~0.2 ms per KB; most files declare nothing
+        return []
     try:
-        source = path.read_bytes()
-        if not _NAME_ASSIGNMENT.search(source):  # parsing costs ~0.2 ms per KB; most files declare nothing
-            return []
-        tree = ast.parse(source, filename=str(path))
-    except (OSError, SyntaxError, ValueError):
+        tree = ast.parse(source)
+    except (SyntaxError, ValueError, RecursionError, MemoryError):
         return []
     out = []
     for node in tree.body:
         if isinstance(node, ast.ClassDef) and node.bases:
             name = _literal_name(node)
             if name:
-                out.append((name, node.name))
+                out.append([name, node.name])
     return out
+
+
+def _source_classes(path: Path, cache: ScanCache | None = None) -> list[tuple[str, str]]:
+    """(registry name, class name) of every top-level class with a literal ``name`` in a source file;
+    ``cache``: remember the scan by the file's content (:mod:`iocbench.scancache`)."""
+    try:
+        source = path.read_bytes()
+    except OSError:
+        return []
+    found = _scan_source(source) if cache is None else cache.get(source, _scan_source)
+    return [(name, cls) for name, cls in found]
 
 
 def _folder_modules(package: str):
@@ -164,8 +178,14 @@ def _add(index: dict, name: str, where: str, kind: str) -> None:
     index[name] = where
 
 
+@cache
+def _installed_entry_points():
+    """Every installed distribution's entry points, read once per process (a scan of all of them)."""
+    return importlib.metadata.entry_points()
+
+
 def _entry_points(kind: str) -> list:
-    return list(importlib.metadata.entry_points(group=KINDS[kind].group))
+    return list(_installed_entry_points().select(group=KINDS[kind].group))
 
 
 @cache
@@ -174,6 +194,7 @@ def index(kind: str) -> dict[str, str]:
     (profiles: their family modules are imported, they are tiny)."""
     k = KINDS[kind]
     out: dict[str, str] = {}
+    scans = ScanCache(SCAN_NAMESPACE)
     for modname, path, is_pkg in _folder_modules(k.package):
         if kind == "profile":
             module = importlib.import_module(modname)
@@ -187,11 +208,19 @@ def index(kind: str) -> dict[str, str]:
             if is_pkg:
                 rel = file.relative_to(path).with_suffix("").parts
                 sub = ".".join([modname, *[p for p in rel if p != "__init__"]])
-            for name, cls in _source_classes(file):
+            for name, cls in _source_classes(file, scans):
                 _add(out, name, f"{sub}:{cls}", kind)
+    scans.save()
     for ep in _entry_points(kind):
         _add(out, ep.name, ep.value, kind)
     return out
+
+
+def refresh() -> None:
+    """Forget what this process has discovered (plugin index, entry points, loaded plugins): the next
+    look-up sees plugins installed or added since."""
+    for fn in (index, _load_registered, _installed_entry_points):
+        fn.cache_clear()
 
 
 @cache

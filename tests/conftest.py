@@ -1,4 +1,6 @@
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -8,6 +10,9 @@ from iocbench.threads import set_single_thread_defaults
 # One BLAS thread unless the user says otherwise: on 2 cores, multi-threaded OpenBLAS slowed the
 # small dense solves of the methods 10x (the suite's parallelism is per process, not per BLAS call).
 set_single_thread_defaults()
+
+# The source-scan cache (iocbench.scancache) of this test process and its children: never the user's
+os.environ.setdefault("IOCBENCH_CACHE_DIR", tempfile.mkdtemp(prefix="iocbench-test-cache-"))
 
 sys.path.insert(0, str(Path(__file__).parent))  # test helpers (report_fixtures) importable
 

@@ -100,16 +100,14 @@ def test_entry_point_plugins_resolve_in_process(monkeypatch):
     from iocbench import plugins
 
     monkeypatch.syspath_prepend(str(DIST))
-    for fn in (plugins.index, plugins._load_registered):
-        fn.cache_clear()
+    plugins.refresh()
     try:
         assert plugins.index("method")["ep-constant"] == "ep_plugins:EPConstant"
         assert plugins.method_class("ep-constant").name == "ep-constant"
         assert plugins.get_system("ep-mass").n == 2
         assert plugins.get_profile("ep_wave")(0.0) == 2.5
     finally:
-        for fn in (plugins.index, plugins._load_registered):
-            fn.cache_clear()
+        plugins.refresh()
 
 
 def test_a_wrong_kind_from_an_entry_point_is_refused(tmp_path, monkeypatch):
@@ -120,14 +118,12 @@ def test_a_wrong_kind_from_an_entry_point_is_refused(tmp_path, monkeypatch):
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: bad\nVersion: 0.1\n")
     (dist / "entry_points.txt").write_text("[iocbench.methods]\nnot-a-method = os:getcwd\n")
     monkeypatch.syspath_prepend(str(tmp_path))
-    for fn in (plugins.index, plugins._load_registered):
-        fn.cache_clear()
+    plugins.refresh()
     try:
         with pytest.raises(plugins.PluginError, match="not a method plugin"):
             plugins.method_class("not-a-method")
     finally:
-        for fn in (plugins.index, plugins._load_registered):
-            fn.cache_clear()
+        plugins.refresh()
 
 
 def test_source_scan_skips_only_files_that_cannot_declare_a_plugin(tmp_path):
