@@ -27,17 +27,28 @@ def _git(*args) -> str | None:
     return out.stdout if out.returncode == 0 else None
 
 
+def git_state(status: str | None) -> tuple[str | None, bool | None]:
+    """(commit, dirty) from ``git status --porcelain=v2 --branch`` output (one process for both): the
+    ``# branch.oid`` header and whether any tracked file changed; (None, None) without a commit."""
+    if status is None:
+        return None, None
+    lines = status.splitlines()
+    oid = next((ln.split()[2] for ln in lines if ln.startswith("# branch.oid ")), None)
+    if oid is None or oid == "(initial)":
+        return None, None
+    return oid, any(ln and not ln.startswith("#") for ln in lines)
+
+
 @cache
 def provenance() -> dict:
     import casadi
     import numpy
 
-    commit = _git("rev-parse", "HEAD")
-    status = _git("status", "--porcelain", "--untracked-files=no") if commit else None
+    commit, dirty = git_state(_git("status", "--porcelain=v2", "--branch", "--untracked-files=no"))
     return {
         "prov_iocbench": iocbench.__version__,
-        "prov_git_commit": commit.strip() if commit else None,
-        "prov_git_dirty": (bool(status.strip()) if status is not None else None),
+        "prov_git_commit": commit,
+        "prov_git_dirty": dirty,
         "prov_python": sys.version.split()[0],
         "prov_casadi": casadi.__version__,
         "prov_numpy": numpy.__version__,

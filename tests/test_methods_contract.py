@@ -146,3 +146,25 @@ def test_estimate_carries_provenance_through_a_round_trip(tmp_path):
     assert {"git_commit", "git_dirty", "python", "numpy", "machine"} <= set(prov)
     save_estimate(load_estimate(tmp_path / "e.json"), tmp_path / "again.json")
     assert json.loads((tmp_path / "again.json").read_text())["provenance"] == prov
+
+
+def test_git_state_reads_commit_and_dirty_flag_from_one_status_call(tmp_path):
+    import subprocess
+
+    from iocbench.provenance import git_state
+
+    def git(*args):
+        return subprocess.run(["git", "-C", str(tmp_path), *args], capture_output=True, text=True, check=True).stdout
+
+    status = ("status", "--porcelain=v2", "--branch", "--untracked-files=no")
+    git("init", "-q")
+    assert git_state(git(*status)) == (None, None)  # no commit yet
+    (tmp_path / "a.txt").write_text("one\n")
+    git("add", "a.txt")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "one")
+    head = git("rev-parse", "HEAD").strip()
+    (tmp_path / "new.txt").write_text("untracked files do not make a checkout dirty\n")
+    assert git_state(git(*status)) == (head, False)
+    (tmp_path / "a.txt").write_text("two\n")
+    assert git_state(git(*status)) == (head, True)
+    assert git_state(None) == (None, None)  # not a checkout, or git missing
