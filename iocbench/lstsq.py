@@ -43,26 +43,22 @@ def bounded_lstsq(A: np.ndarray, b: np.ndarray, nonneg: np.ndarray) -> tuple[np.
     return x, float(r @ r)
 
 
-def triangular_reduce(K: np.ndarray, b: np.ndarray, with_q: bool = False):
+def triangular_reduce(K: np.ndarray, b: np.ndarray):
     """(R, c) with ||K w - b||^2 = ||R w - c||^2 + (||b||^2 - ||c||^2) for every w: K = Q R (reduced QR),
-    c = Q^T b; R (k, k) upper triangular; (Q, R, c) with ``with_q``. None when K (r, k) is not of full
-    column rank (r < k or a pivot below 1e3 k eps max|R_ii|)."""
+    c = Q^T b, by Householder reflectors applied to b (LAPACK dgeqrf, dormqr; Q is never formed);
+    R (k, k) upper triangular. None when K (r, k) is not of full column rank (r < k or a pivot below
+    1e3 k eps max|R_ii|)."""
     K, b = np.asarray(K, float), np.asarray(b, float)
     k = K.shape[1]
     if k == 0 or K.shape[0] < k:
         return None
-    if with_q:
-        Q, R = np.linalg.qr(K)
-    else:  # Householder reflectors applied to b (LAPACK dgeqrf, dormqr): Q is never formed
-        qr, tau, _, info = lapack.dgeqrf(K)
-        if info != 0:
-            return None
-        R = np.triu(qr[:k])
+    qr, tau, _, info = lapack.dgeqrf(K)
+    if info != 0:
+        return None
+    R = np.triu(qr[:k])
     dR = np.abs(np.diag(R))
     if not dR.min() > 1e3 * k * np.finfo(float).eps * dR.max():
         return None
-    if with_q:
-        return Q, R, Q.T @ b
     cq, _, info = lapack.dormqr("L", "T", qr, tau, b[:, None], lwork=max(1, 64 * k))
     return (R, cq[:k, 0]) if info == 0 else None
 

@@ -122,9 +122,10 @@ def test_triangular_reduce_declines_rank_deficient_or_wide_systems():
     assert triangular_reduce(np.zeros((5, 0)), np.ones(5)) is None
 
 
-def test_triangular_reduce_without_q_equals_the_reduced_qr():
+def test_triangular_reduce_equals_the_reduced_qr():
     K, b, _ = _random_lsi(2)
-    Q, R, c = triangular_reduce(K, b, with_q=True)
+    Q, R = np.linalg.qr(K)
+    c = Q.T @ b
     R2, c2 = triangular_reduce(K, b)  # reflectors applied to b, Q never formed
     signs = np.sign(np.diag(R)) * np.sign(np.diag(R2))  # rows of R are unique up to sign
     np.testing.assert_allclose(R2 * signs[:, None], R, rtol=0, atol=1e-13 * np.abs(R).max())

@@ -291,15 +291,15 @@ class _Factor:
     w_{j+1} = w_j + Hi K^T (b - K w_j); each step multiplies the error by ~eps cond(K)^2, accepted once a
     correction is below 1e-14 |w|): two products with K per step and no per-call LAPACK overhead; when
     that fails (ill-conditioned K), the reduced QR (:func:`iocbench.lstsq.triangular_reduce`), and for a
-    rank-deficient K ``np.linalg.lstsq`` (minimum norm). The QR also serves the inequality-constrained
-    solve and the variable-projection Jacobian.
+    rank-deficient K ``np.linalg.lstsq`` (minimum norm). The QR's R also serves the inequality-constrained
+    solve and the variable-projection Jacobian (:meth:`pinv`); Q is never formed.
     """
 
     def __init__(self, K: np.ndarray, b: np.ndarray, max_refine: int = 4):
         self.K, self.b, self.max_refine = K, b, max_refine
         self.Hi = None
         self.H = None
-        self._qr = self._rc = False  # not computed yet
+        self._rc = False  # not computed yet
 
     def gram(self) -> np.ndarray:
         """H = K^T K (k, k)."""
@@ -307,17 +307,8 @@ class _Factor:
             self.H = self.K.T @ self.K
         return self.H
 
-    def qr(self):
-        """(Q, R, c = Q^T b) of the reduced QR, or None when K is rank deficient."""
-        if self._qr is False:
-            self._qr = triangular_reduce(self.K, self.b, with_q=True)
-        return self._qr
-
     def triangular(self):
-        """(R, c) with ||K w - b||^2 = ||R w - c||^2 + const, or None (rank deficient); Q is formed only
-        if :meth:`qr` already needed it."""
-        if self._qr is not False:
-            return None if self._qr is None else self._qr[1:]
+        """(R, c) with ||K w - b||^2 = ||R w - c||^2 + const, or None (rank deficient)."""
         if self._rc is False:
             self._rc = triangular_reduce(self.K, self.b)
         return self._rc
@@ -334,18 +325,26 @@ class _Factor:
                     if dw @ dw <= 1e-28 * (w @ w):  # |dw| <= 1e-14 |w|
                         self.Hi = Hi
                         return w
-        qr = self.qr()
-        if qr is not None:
-            return solve_triangular(qr[1], qr[2], check_finite=False)
+        rc = self.triangular()
+        if rc is not None:
+            return solve_triangular(rc[0], rc[1], check_finite=False)
         return np.linalg.lstsq(K, b, rcond=None)[0]
 
     def pinv(self, X: np.ndarray) -> np.ndarray:
-        """K^+ X for X (rows, j)."""
+        """K^+ X for X (rows, j): semi-normal with H^-1 when :meth:`lstsq` found it accurate; else with
+        the QR's R and one correction (Bjorck's corrected semi-normal equations; Q is not formed)."""
         if self.Hi is not None:
             return self.Hi @ (self.K.T @ X)
-        qr = self.qr()
-        if qr is not None:
-            return solve_triangular(qr[1], qr[0].T @ X, check_finite=False)
+        rc = self.triangular()
+        if rc is not None:
+            R = rc[0]
+
+            def normal(V):  # R^-1 R^-T K^T V
+                y = solve_triangular(R, self.K.T @ V, trans="T", check_finite=False)
+                return solve_triangular(R, y, check_finite=False)
+
+            Y = normal(X)
+            return Y + normal(X - self.K @ Y)
         return np.linalg.lstsq(self.K, X, rcond=None)[0]
 
 
