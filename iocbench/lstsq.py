@@ -73,19 +73,21 @@ def inequality_lstsq(R: np.ndarray, c: np.ndarray, G: np.ndarray, tol: float = 1
     (positive NNLS duals) is then solved exactly as an equality-constrained least squares (null-space
     method) and its multipliers lambda >= 0 (grad ||R w - c||^2 = G_a^T lambda_a) are computed.
 
-    Returns (w (k,), lambda (m,)) or None when the result fails its check (G w >= -tol scale,
-    lambda >= -1e-8 scale): the caller then uses a QP solver. Deterministic: no iteration tolerance, no
+    Returns (w (k,), lambda (m,)) or None when an input is not finite or the result fails its check
+    (G w >= -tol scale, lambda >= -1e-8 scale): the caller then uses a QP solver. Deterministic: no iteration tolerance, no
     state between calls.
     """
     R, c, G = np.asarray(R, float), np.asarray(c, float), np.asarray(G, float)
+    if not (np.isfinite(R).all() and np.isfinite(c).all() and np.isfinite(G).all()):
+        return None
     k, m = R.shape[1], G.shape[0]
-    w = solve_triangular(R, c)
+    w = solve_triangular(R, c, check_finite=False)
     lam = np.zeros(m)
     gmax = max(np.abs(G).max(initial=0.0), 1e-300)
     scale = max(np.abs(w).max(initial=0.0), 1e-300) * gmax
     if m == 0 or np.all(G @ w >= -tol * scale):
         return w, lam
-    E = solve_triangular(R, G.T, trans="T").T  # G R^-1 (m, k)
+    E = solve_triangular(R, G.T, trans="T", check_finite=False).T  # G R^-1 (m, k)
     M = np.vstack([E.T, -(G @ w)[None, :]])  # (k+1, m)
     d = np.zeros(k + 1)
     d[k] = 1.0
@@ -108,7 +110,7 @@ def _equality_lstsq(R: np.ndarray, c: np.ndarray, Ga: np.ndarray) -> np.ndarray:
     """min ||R w - c|| s.t. Ga w = 0: w = N v with N an orthonormal basis of null(Ga) (QR of Ga^T)."""
     k = R.shape[1]
     if Ga.shape[0] == 0:
-        return solve_triangular(R, c)
+        return solve_triangular(R, c, check_finite=False)
     Qa, Ra = np.linalg.qr(Ga.T, mode="complete")
     dRa = np.abs(np.diag(Ra))
     rank = int(np.sum(dRa > max(Ga.shape) * np.finfo(float).eps * max(dRa.max(initial=0.0), 1e-300)))

@@ -114,6 +114,15 @@ def test_inequality_lstsq_returns_the_least_squares_solution_when_it_is_feasible
     assert not lam.any()
 
 
+def test_inequality_lstsq_declines_non_finite_input():
+    K, b, G = _random_lsi(0)
+    R, c = triangular_reduce(K, b)
+    R[1, 2] = np.nan
+    assert inequality_lstsq(R, c, G) is None
+    R[1, 2] = 0.0
+    assert inequality_lstsq(R, c * np.inf, G) is None
+
+
 def test_triangular_reduce_declines_rank_deficient_or_wide_systems():
     K, b, _ = _random_lsi(1)
     K[:, 3] = K[:, 2] * 2.0  # rank k - 1
