@@ -74,8 +74,8 @@ def inequality_lstsq(R: np.ndarray, c: np.ndarray, G: np.ndarray, tol: float = 1
     method) and its multipliers lambda >= 0 (grad ||R w - c||^2 = G_a^T lambda_a) are computed.
 
     Returns (w (k,), lambda (m,)) or None when an input is not finite or the result fails its check
-    (G w >= -tol scale, lambda >= -1e-8 scale): the caller then uses a QP solver. Deterministic: no iteration tolerance, no
-    state between calls.
+    (G w >= -tol scale, lambda >= -1e-8 scale): the caller then uses a QP solver. Deterministic: no
+    iteration tolerance, no state between calls.
     """
     R, c, G = np.asarray(R, float), np.asarray(c, float), np.asarray(G, float)
     if not (np.isfinite(R).all() and np.isfinite(c).all() and np.isfinite(G).all()):
