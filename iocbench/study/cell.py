@@ -99,7 +99,6 @@ TEXT = (
     "sel_at_edge",
 )
 TIMING_COLUMNS = ("fit_wall_s", "cell_wall_s", "started_at", "finished_at")
-STATUSES = ("ok", "failed", "skipped", "timeout")
 
 
 def _now() -> str:

@@ -20,11 +20,11 @@ from multiprocessing.connection import Connection, wait
 
 from iocbench.study.cell import _now, execute_cell, failure_rows
 from iocbench.study.parentdeath import PARENT_ENV
-from iocbench.threads import BLAS_VARS, single_thread_env
+from iocbench.threads import single_thread_env
 
-# One BLAS/OpenMP thread per cell process unless the user's environment says otherwise: cells are
-# the unit of parallelism (multi-threaded OpenBLAS on few cores slows small fits down a lot).
-THREAD_ENV = dict.fromkeys(BLAS_VARS, "1")  # what single_thread_env() defaults
+# One BLAS/OpenMP thread per cell process unless the user's environment says otherwise
+# (single_thread_env): cells are the unit of parallelism (multi-threaded OpenBLAS on few cores slows
+# small fits down a lot).
 
 
 def exit_reason(code) -> str:
