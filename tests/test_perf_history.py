@@ -154,3 +154,28 @@ def test_scaling_and_comparisons_are_read_from_parameter_names(combined):
     assert comp["bench_ttd.TTDSolvers.time_fit"]["others"] == ["ipopt", "ipopt-multipliers"]
     scaling = perf.scaling_table(df, "bench_scaling.TTDScaling.time_fit", by=())
     assert scaling["points"].iloc[0] == 5 and pd.notna(scaling["slope_N"].iloc[0])
+
+
+def test_solver_speed_up_in_the_report_states_its_conditions(tmp_path):
+    import pandas as pd
+
+    rows = []
+    for solver, wall, form in (("varpro", 0.05, "projected"), ("ipopt", 9.0, "projected")):
+        rows.append(
+            {
+                "status": "ok",
+                "method": "ttd-ioc",
+                "system": "sys1",
+                "profile": "theta_m1",
+                "seed": 0,
+                "param_solver": solver,
+                "param_ipopt_form": form,
+                "fit_wall_s": wall,
+                "val_error": 1e-12,
+                "test_error": 1e-12,
+            }
+        )
+    html = P.performance_section({"solvers": pd.DataFrame(rows)}, asv_results_dir=tmp_path / "none")["html"]
+    assert "Median speed-up 180.0x" in html
+    assert "<code>ipopt_form</code> = projected" in html and "one BLAS thread" in html
+    assert "track_speedup_vs_paper" in html  # where the warm in-process figure is

@@ -51,6 +51,23 @@ def solver_table(df: pd.DataFrame) -> pd.DataFrame:
     return out.reset_index()
 
 
+def solver_conditions(df: pd.DataFrame) -> str:
+    """The conditions of the speed-up above, so that it is not read as the in-process figure (HTML)."""
+    ok = ok_rows(df)
+    forms = []
+    if {"param_solver", "param_ipopt_form"} <= set(ok.columns):
+        forms = sorted(ok.loc[ok["param_solver"] == "ipopt", "param_ipopt_form"].dropna().unique())
+    form = ", ".join(forms) if forms else "the method default"
+    return (
+        "<p>Conditions: one fit per study cell, timed around <code>fit</code> in the cell's worker "
+        f"process with one BLAS thread; the Ipopt NLP with <code>ipopt_form</code> = {form} (nu "
+        "projected out unless it says <code>multipliers</code>, the paper's verbatim form), each Ipopt fit "
+        "building its NLP; each varpro fit computing its feature Gram, in a process that may be fitting its "
+        "first cell. The warm in-process ratio against the paper's verbatim NLP on one case is asv's "
+        "<code>track_speedup_vs_paper</code> in the ratios below.</p>"
+    )
+
+
 def scaling_table(df: pd.DataFrame) -> pd.DataFrame:
     """Tidy (method, N, D_train, E, N*D, fit_wall_s) of the scaling study's ok rows."""
     ok = ok_rows(df)
@@ -237,6 +254,7 @@ def performance_section(frames: dict, asv_results_dir=ASV_RESULTS) -> dict:
             f"<p>Median speed-up {st['speed-up (ipopt / varpro)'].median():.1f}x; median validation "
             f"error ratio varpro / ipopt {st['val error ratio (varpro / ipopt)'].median():.3g}.</p>"
         )
+        parts.append(solver_conditions(frames.get("solvers")))
         parts.append(st.to_html(index=False, border=0, float_format=lambda x: f"{x:.3g}"))
     sc = scaling_table(frames.get("scaling"))
     parts.append("<h3>Cost against N, D and E</h3>")
