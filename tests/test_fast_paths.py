@@ -46,6 +46,7 @@ def test_feature_gram_equals_dense_projected_jacobians(prob):
 def test_compressed_inner_solve_matches_full_rows(prob):
     fast, full = TTDSetup.from_problem(prob, 2), TTDSetup.from_problem(prob, 2, compress=False)
     assert fast.compressed is not None and full.compressed is None
+    assert fast.grid_is_tu and not full.grid_is_tu  # Omega(W, tu) computed once per inner solve serves both
     assert fast.compressed.rank <= prob.kkt.N * (prob.kkt.q - 1) < prob.kkt.D * prob.kkt.Nm
     lw = fast.lasso_weights(0.0, True)
     for W, nonneg in (([1.0, 2.2], True), ([2.0, 3.0], False), ([0.7, 1.9], True)):

@@ -90,7 +90,7 @@ class CompressedSystem:
     def rank(self) -> int:
         return self.c.size
 
-    def system(self, W) -> tuple[np.ndarray, np.ndarray]:
+    def system(self, W, Om: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(K_c(W), dK) at W (E,) [rad/s]: K_c(W) = [R_y T(W), R_C] (rank, p + n_active; R_y: R's
         per-step-weight columns; a transposed view), columns of z in trig's order (c*(2E+1) + r); dK
         (E, 2 (q-1), rank) the nonzero part of dK_c/dw_e (the columns of cos(w_e t), sin(w_e t): row
@@ -98,7 +98,7 @@ class CompressedSystem:
         with Omega_ext = [Omega, d Omega/dw] (N, 2E+1 + 2E): R_t is read once per W."""
         W = np.asarray(W, dtype=float).reshape(-1)
         E = W.size
-        Om = trig.omega(W, self.t)  # (N, R)
+        Om = trig.omega(W, self.t) if Om is None else Om  # (N, R); Om: Omega(W, t) when at hand
         R = Om.shape[1]
         ext = np.empty((R + 2 * E, self.t.size))
         ext[:R] = Om.T

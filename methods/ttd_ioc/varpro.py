@@ -111,13 +111,14 @@ class TTDSetup:
         g = backprop(kkt.fx, kkt.fu, cx, cu).reshape(D, kkt.Nm, self.p)
         return kkt.project(g).reshape(-1, self.p)
 
-    def system(self, W):
+    def system(self, W, Om_u: np.ndarray | None = None):
         """(K, b, const, dK) with ||K [z; lam] - b||^2 + const the squared projected residual for every z,
         lam: the compressed rows (``gram.py``) when available, else K = [A(W), C] with D*Nm rows, const = 0.
-        dK: what :meth:`d_system` needs at this W (the compressed system's dK/dW; else None)."""
+        dK: what :meth:`d_system` needs at this W (the compressed system's dK/dW; else None). ``Om_u``:
+        Omega(W, tu) when the caller has it (the compressed rows' time grid is tu)."""
         if self.compressed is not None:
             cs = self.compressed
-            K, dK = cs.system(W)
+            K, dK = cs.system(W, Om_u if self.grid_is_tu else None)
             return K, cs.c, cs.const, dK
         Am = self.matrix(W)
         return (np.hstack([Am, self.C]) if self.C.shape[1] else Am), self.b, 0.0, None
@@ -134,6 +135,12 @@ class TTDSetup:
     def mask(self) -> np.ndarray:
         """The lasso entries of z (:func:`iocbench.trig.lasso_mask`)."""
         return trig.lasso_mask(self.E, self.q)
+
+    @cached_property
+    def grid_is_tu(self) -> bool:
+        """The compressed system's time grid is exactly tu (shared grid, sorted), so Omega(W, tu) serves it."""
+        cs = self.compressed
+        return cs is not None and cs.t.shape == self.tu.shape and bool(np.all(cs.t == self.tu))
 
     @cached_property
     def n_lasso(self) -> int:
@@ -194,7 +201,8 @@ def inner_solve(
     lw: raw lasso weights per lasso entry (``TTDSetup.lasso_weights``) or a scalar.
     """
     W = np.asarray(W, dtype=float)
-    K, b, const, dK = setup.system(W)
+    Om_u = trig.omega(W, setup.tu)
+    K, b, const, dK = setup.system(W, Om_u)
     s = setup.scale
     p, na = setup.p, setup.n_active
     mask = setup.mask
@@ -202,13 +210,12 @@ def inner_solve(
     if lw.shape != (setup.n_lasso,):
         lw = np.full(setup.n_lasso, float(lw)) if lw.ndim == 0 else np.broadcast_to(lw, (setup.n_lasso,))
     lasso = bool(lw.size and lw.max() > 0)
-    Om_u = trig.omega(W, setup.tu)
 
     def violated(w):  # nonneg rows (T*(q-1) order) with Theta < -tol * value
         if not nonneg:
             return np.zeros(0, dtype=int)
-        A = trig.assemble_A(w[:p], setup.E, setup.q, setup.norm_index, setup.value)
-        return np.flatnonzero((Om_u @ A[:, setup.free]).ravel() < -tol * setup.value)
+        theta_free = Om_u @ w[:p].reshape(setup.q - 1, -1).T  # (T, q-1): Theta(tu) of the free weights
+        return np.flatnonzero(theta_free.ravel() < -tol * setup.value)
 
     # Exact in stages: a relaxation whose optimum is feasible solves the full convex problem.
     # lstsq -> constrained solve without Theta >= 0 (lasso, or a negative multiplier) -> with the violated
