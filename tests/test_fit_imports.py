@@ -1,5 +1,6 @@
 """`iocbench fit` imports only what the fit needs: no pandas, matplotlib, dask, filterpy, pyarrow or
-scipy.stats for a method that does not use them (checked in a fresh interpreter, via sys.modules)."""
+scipy.stats for a method that does not use them, no other subcommand's module (checked in a fresh
+interpreter, via sys.modules)."""
 
 import subprocess
 import sys
@@ -29,11 +30,14 @@ def test_fit_does_not_import_unwanted_packages(data, method):
     code = (
         "import sys, contextlib, io, iocbench.cli as c\n"
         f"with contextlib.redirect_stdout(io.StringIO()): rc = c.main({args!r})\n"
-        f"print(rc, ' '.join(sorted(m for m in sys.modules if m in {UNWANTED!r} or m.split('.')[0] in {UNWANTED!r})))"
+        f"print(rc, ' '.join(sorted(m for m in sys.modules if m in {UNWANTED!r} or m.split('.')[0] in {UNWANTED!r})))\n"
+        "print(' '.join(sorted(m for m in sys.modules if m.startswith('iocbench.commands.'))))"
     )
-    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout.split()
+    lines = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
+    out, commands = lines.splitlines()[-2].split(), lines.splitlines()[-1].split()
     assert out[0] == "0", out
     assert out[1:] == [], f"iocbench fit --method {method} imported {out[1:]}"
+    assert commands == ["iocbench.commands._args", "iocbench.commands.methods"]  # no other command's module
     assert (data / f"{method}.json").is_file()
 
 

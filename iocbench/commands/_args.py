@@ -1,4 +1,5 @@
-"""Bounded numeric flags (the limits of :mod:`iocbench.limits`): a bad value is one line naming the flag.
+"""Argument helpers shared by the command modules: bounded numeric flags (the limits of
+:mod:`iocbench.limits`; a bad value is one line naming the flag), ``KEY=VALUE`` parameters, help texts.
 
 argparse parses the number (``--N abc`` is its usual usage error); the bounds are checked right after
 parsing, before the command does any work, so a command called from Python returns status 2 for them.
@@ -7,6 +8,7 @@ parsing, before the command does any work, so a command called from Python retur
 from __future__ import annotations
 
 import contextlib
+import math
 
 from iocbench import limits
 
@@ -57,3 +59,27 @@ def help_texts(table: dict, name: str) -> dict:
         "epilog": "examples:\n" + "\n".join(f"  {line}" for line in examples),
         "formatter_class": argparse.RawDescriptionHelpFormatter,
     }
+
+
+def parse_params(items: list[str], flag: str = "--param") -> dict:
+    """``KEY=VALUE`` strings -> system keyword arguments (floats; lists for u_low/u_high)."""
+    params = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ValueError(f"{flag} {item!r}: expected KEY=VALUE")
+        try:
+            if key == "discretization":
+                params[key] = value.strip()
+            elif key in ("u_low", "u_high"):  # +-inf: an unbounded entry
+                params[key] = [float(v) for v in value.split(",")]
+                if any(math.isnan(v) for v in params[key]):
+                    raise ValueError
+            else:
+                params[key] = float(value)
+                if not math.isfinite(params[key]):
+                    raise ValueError
+        except ValueError:
+            raise ValueError(f"{flag} {item!r}: {value!r} is not a finite number") from None
+    return params

@@ -171,30 +171,6 @@ def cmd_profiles(args) -> int:
 
 
 # ---- demos --------------------------------------------------------------------------------------
-def parse_params(items: list[str], flag: str = "--param") -> dict:
-    """``KEY=VALUE`` strings -> system keyword arguments (floats; lists for u_low/u_high)."""
-    params = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        key = key.strip()
-        if not sep or not key:
-            raise ValueError(f"{flag} {item!r}: expected KEY=VALUE")
-        try:
-            if key == "discretization":
-                params[key] = value.strip()
-            elif key in ("u_low", "u_high"):  # +-inf: an unbounded entry
-                params[key] = [float(v) for v in value.split(",")]
-                if any(math.isnan(v) for v in params[key]):
-                    raise ValueError
-            else:
-                params[key] = float(value)
-                if not math.isfinite(params[key]):
-                    raise ValueError
-        except ValueError:
-            raise ValueError(f"{flag} {item!r}: {value!r} is not a finite number") from None
-    return params
-
-
 def cmd_demos(args) -> int:
     from iocbench.demofiles import _suffix, save_demos
     from iocbench.generate import generate_demos
@@ -209,7 +185,7 @@ def cmd_demos(args) -> int:
     too_big = limits.check_points(args.count, args.N)
     if too_big:
         raise ValueError(f"--count {args.count} --N {args.N}: {too_big}")
-    system = get_system(args.system, **parse_params(args.param))
+    system = get_system(args.system, **_args.parse_params(args.param))
     profile = get_profile(args.profile)
     if profile is not None and not callable(profile):
         raise ValueError(f"--profile {args.profile!r} is not a callable of t")

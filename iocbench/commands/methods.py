@@ -151,7 +151,7 @@ def parse_method_params(items: list[str]) -> dict:
 
 
 def _system(spec: str, items: list[str]):
-    from iocbench.commands.core import parse_params
+    from iocbench.commands._args import parse_params
     from iocbench.plugins import get_system
 
     return get_system(spec, **parse_params(items, "--system-param"))
