@@ -24,6 +24,7 @@ from iocbench.atomic import atomic_path
 ENV = "IOCBENCH_CACHE_DIR"
 FILENAME = "source-scans.json"
 MAX_ENTRIES = 500
+_DEFAULT = object()  # ScanCache(directory=...) not given
 
 
 def cache_dir() -> Path | None:
@@ -42,9 +43,10 @@ class ScanCache:
     change it when the scan changes.
     """
 
-    def __init__(self, namespace: str, directory: Path | None | str = "default"):
+    def __init__(self, namespace: str, directory=_DEFAULT):
+        """``directory``: where the cache file lives (default :func:`cache_dir`; None: no cache)."""
         self.namespace = namespace
-        self.dir = cache_dir() if directory == "default" else directory
+        self.dir = cache_dir() if directory is _DEFAULT else (None if directory is None else Path(directory))
         self._entries: dict | None = None
         self._used: dict = {}
         self._new = False
