@@ -61,14 +61,20 @@ def help_texts(table: dict, name: str) -> dict:
     }
 
 
-def parse_params(items: list[str], flag: str = "--param") -> dict:
-    """``KEY=VALUE`` strings -> system keyword arguments (floats; lists for u_low/u_high)."""
-    params = {}
+def key_values(items: list[str], flag: str):
+    """(item, key, value) of each ``KEY=VALUE`` string; ValueError naming the flag and the item otherwise."""
     for item in items:
         key, sep, value = item.partition("=")
         key = key.strip()
         if not sep or not key:
             raise ValueError(f"{flag} {item!r}: expected KEY=VALUE")
+        yield item, key, value
+
+
+def parse_params(items: list[str], flag: str = "--param") -> dict:
+    """``KEY=VALUE`` strings -> system keyword arguments (floats; lists for u_low/u_high)."""
+    params = {}
+    for item, key, value in key_values(items, flag):
         try:
             if key == "discretization":
                 params[key] = value.strip()

@@ -21,7 +21,7 @@ import json
 import math
 import sys
 
-from iocbench.commands._args import help_texts
+from iocbench.commands._args import help_texts, key_values
 from iocbench.threads import blas_limited
 
 #: per subcommand: (one-paragraph description, examples)
@@ -140,14 +140,7 @@ def parse_value(text: str):
 
 def parse_method_params(items: list[str]) -> dict:
     """``KEY=VALUE`` strings -> method keyword arguments (typed by :func:`parse_value`)."""
-    params = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        key = key.strip()
-        if not sep or not key:
-            raise ValueError(f"--param {item!r}: expected KEY=VALUE")
-        params[key] = parse_value(value)
-    return params
+    return {key: parse_value(value) for _, key, value in key_values(items, "--param")}
 
 
 def _system(spec: str, items: list[str]):
