@@ -15,8 +15,9 @@ process start-up included for both), throughput (cells/s), wall / cells, the mea
 ``cell_wall_s``, the slot time per cell not spent in a cell, (slots x wall - sum of cell_wall_s) /
 cells (slots: parallel cell processes; on an oversubscribed machine this counts waiting for a core
 too), and the extra wall time per cell against the local run, (wall - wall_local) / cells. Then it
-checks that the metric columns of the two runs are identical cell by cell. Only processes this script
-starts are stopped (by their pid).
+checks that the metric columns of the two runs are identical cell by cell, and writes the record the
+HTML report shows (``--out``, default ``results/reference/perf/dask_throughput.json``). Only processes
+this script starts are stopped (by their pid).
 """
 
 from __future__ import annotations
@@ -34,6 +35,8 @@ from pathlib import Path
 from iocbench.study import cell
 
 STUDY = Path(__file__).with_name("dask_cells.toml")
+#: the committed record the report shows (iocbench/report/dask.py reads it)
+RECORD_OUT = Path(__file__).resolve().parents[1] / "results" / "reference" / "perf" / "dask_throughput.json"
 METRICS = ["status", *cell.METRICS, "estimate"]  # the columns that must agree between backends
 
 
@@ -124,6 +127,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=1000, help="seeds per method (cells = 2 x seeds)")
     ap.add_argument("--dask-workers", type=int, default=4)
     ap.add_argument("--local-workers", type=int, default=2)
+    ap.add_argument(
+        "--out", default=str(RECORD_OUT), help=f"where to write the record ('' = don't; default {RECORD_OUT})"
+    )
     a = ap.parse_args(argv)
     rows = []
     with tempfile.TemporaryDirectory() as d:
@@ -157,7 +163,42 @@ def main(argv=None) -> int:
         print(f"{r['backend']:32s} " + " ".join(f"{v:>{w}{f}}" for v, w, f in zip(vals, widths, fmts)))
     print(f"ratio throughput dask / local: {rows[1]['cells_per_s'] / rows[0]['cells_per_s']:.2f}")
     print(f"metric columns identical ({', '.join(cols)}): {'yes' if not differ else 'NO: ' + ', '.join(differ)}")
+    if a.out:
+        argv_text = " ".join(sys.argv[1:] if argv is None else argv)
+        rec = record(
+            rows, 2 * a.seeds, not differ, cols, (load0, load1), f"python benchmarks/dask_throughput.py {argv_text}"
+        )
+        from iocbench.atomic import write_text_atomic
+
+        Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(a.out, json.dumps(rec, indent=1) + "\n")
+        print(f"record: {a.out}")
     return 0 if not differ else 1
+
+
+def record(rows: list[dict], cells: int, identical: bool, compared: list[str], load, command: str) -> dict:
+    """The measurement as the report reads it (iocbench/report/dask.py): provenance, conditions, and per
+    backend the summary of :func:`_summary` plus the extra wall time per cell against the first (local)."""
+    import datetime
+    import platform
+
+    from iocbench.provenance import provenance
+
+    prov = provenance()
+    out_rows = [{**r, "extra_ms": 1e3 * (r["wall_s"] - rows[0]["wall_s"]) / r["cells"]} for r in rows]
+    return {
+        "study": STUDY.name,
+        "cells": cells,
+        "measured_at": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "commit": (prov["prov_git_commit"] or "unknown")[:10] + (" (dirty)" if prov["prov_git_dirty"] else ""),
+        "machine": f"{os.cpu_count()} cores, {platform.machine()}, Python {prov['prov_python']}",
+        "load_before": round(load[0], 2),
+        "load_after": round(load[1], 2),
+        "command": command.strip(),
+        "identical": bool(identical),
+        "compared_columns": list(compared),
+        "rows": out_rows,
+    }
 
 
 if __name__ == "__main__":

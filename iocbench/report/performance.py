@@ -6,7 +6,8 @@
   axes with fitted slopes;
 - from asv's JSON (``.asv/results``, written by ``nox -s bench``, ``bench-history``, ``bench-compare``)
   when present: the history of the key benchmarks (iocbench.perf.KEY_BENCHMARKS) over every stored
-  commit, the latest ratios (track_* benchmarks in unit "ratio", solver speed-ups) and the latest run.
+  commit, the latest ratios (track_* benchmarks in unit "ratio", solver speed-ups) and the latest run;
+- the committed Dask throughput measurement (:mod:`iocbench.report.dask`).
   asv's own HTML loads scripts from the internet, so it is not embedded: the figures are drawn here.
 """
 
@@ -17,6 +18,7 @@ import pandas as pd
 
 from iocbench.perf import loglog_slope
 from iocbench.report import figures as F
+from iocbench.report.dask import dask_section
 from iocbench.report.figures import where
 from iocbench.report.registry import Context
 from iocbench.report.rows import ok_rows
@@ -242,7 +244,7 @@ def asv_section(results_dir=ASV_RESULTS) -> tuple[list[str], dict]:
     return parts, figs
 
 
-def performance_section(frames: dict, asv_results_dir=ASV_RESULTS) -> dict:
+def performance_section(frames: dict, asv_results_dir=ASV_RESULTS, dask_record=None) -> dict:
     """{"html": str, "figures": {stem: (Figure, caption)}} for :func:`iocbench.report.html.build_report`."""
     parts, figs = [], {}
     st = solver_table(frames.get("solvers"))
@@ -278,6 +280,7 @@ def performance_section(frames: dict, asv_results_dir=ASV_RESULTS) -> dict:
             ),
             "Fit wall time [s] against N*D on log-log axes, slope fitted per method.",
         )
+    parts.append(dask_section(dask_record))
     asv_parts, asv_figs = asv_section(asv_results_dir)
     parts += asv_parts
     figs.update(asv_figs)
