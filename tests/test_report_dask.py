@@ -63,3 +63,10 @@ def test_a_malformed_record_is_one_sentence_not_a_traceback(tmp_path, content):
     assert html.startswith("<h3>") and "<script>" not in html
     if "<table>" not in html:  # refused: says why
         assert "cannot be read" in html or "malformed" in html
+
+
+def test_the_committed_record_is_readable():
+    rec, why = D.read_record()
+    assert rec is not None, why
+    assert rec["identical"] is True and rec["cells"] >= 2000
+    assert {r["slots"] for r in rec["rows"]} >= {4}  # a run with >= 4 Dask worker processes
