@@ -153,8 +153,15 @@ def _source_classes(path: Path, cache: ScanCache | None = None) -> list[tuple[st
         source = path.read_bytes()
     except OSError:
         return []
-    found = _scan_source(source) if cache is None else cache.get(source, _scan_source)
+    found = _scan_source(source) if cache is None else cache.get(source, _scan_source, _scan_result_ok)
     return [(name, cls) for name, cls in found]
+
+
+def _scan_result_ok(found) -> bool:
+    """A remembered :func:`_scan_source` result has its shape: [[registry name, class name], ...]."""
+    return isinstance(found, list) and all(
+        isinstance(x, list) and len(x) == 2 and all(isinstance(s, str) and s for s in x) for x in found
+    )
 
 
 def _folder_modules(package: str):

@@ -7,9 +7,9 @@ cache is one JSON file, ``<dir>/source-scans.json`` = {namespace: {sha256 hex: r
 ``IOCBENCH_CACHE_DIR=""`` (empty) turns it off.
 
 An entry is what the scan returned for exactly that content (JSON values only, never code), so it
-cannot go stale: changed content has another key. An unreadable or malformed cache is ignored and
-replaced; writes are atomic and best-effort (a read-only home only costs the speed). At most
-``MAX_ENTRIES`` per namespace are kept, the ones used last.
+cannot go stale: changed content has another key. An unreadable or malformed cache, or an entry the
+caller's check rejects, is ignored and replaced; writes are atomic and best-effort (a read-only home
+only costs the speed). At most ``MAX_ENTRIES`` per namespace are kept, the ones used last.
 """
 
 from __future__ import annotations
@@ -63,10 +63,12 @@ class ScanCache:
                     pass
         return self._entries
 
-    def get(self, source: bytes, scan):
+    def get(self, source: bytes, scan, valid=None):
+        """``scan(source)``, or the result remembered for this content when ``valid(result)`` accepts it
+        (default: any); a rejected entry (a damaged cache) is scanned again and replaced."""
         key = hashlib.sha256(source).hexdigest()
         entries = self._load()
-        if key in entries:
+        if key in entries and (valid is None or valid(entries[key])):
             result = entries[key]
         else:
             result = scan(source)

@@ -3,6 +3,7 @@ a hit does not scan, changed content scans again, a corrupt or unwritable cache 
 an empty IOCBENCH_CACHE_DIR turns it off; the plugin index gives the same names with or without it."""
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -66,3 +67,22 @@ def test_the_plugin_index_is_the_same_with_a_cold_a_warm_and_no_cache(tmp_path, 
     assert got[0] == got[1] == got[2]
     assert "ttd-ioc" in got[0]["method"] and "sys1" in got[0]["system"]
     assert json.loads((tmp_path / scancache.FILENAME).read_text())[plugins.SCAN_NAMESPACE]
+
+
+@pytest.mark.parametrize("poison", [None, 7, "spioc", [["spioc"]], [["spioc", 3]], [["", "X"]], {"a": 1}])
+def test_a_damaged_entry_of_the_plugin_index_is_scanned_again(tmp_path, monkeypatch, poison):
+    import hashlib
+
+    import iocbench.methods as methods_pkg
+
+    spioc = Path(methods_pkg.__path__[0]) / "spioc.py"
+    key = hashlib.sha256(spioc.read_bytes()).hexdigest()
+    (tmp_path / scancache.FILENAME).write_text(json.dumps({plugins.SCAN_NAMESPACE: {key: poison}}))
+    monkeypatch.setenv(scancache.ENV, str(tmp_path))
+    plugins.refresh()
+    try:
+        assert plugins.index("method")["spioc"].endswith(":SpIOC")
+    finally:
+        plugins.refresh()
+    repaired = json.loads((tmp_path / scancache.FILENAME).read_text())[plugins.SCAN_NAMESPACE][key]
+    assert repaired == [["spioc", "SpIOC"]]
