@@ -97,6 +97,14 @@ def test_factor_of_the_gram_reproduces_it(case):
         assert y[0] == 0.0 and y[7] == 0.0
 
 
+def test_no_compressed_system_when_no_direction_carries_data(prob, monkeypatch):
+    from iocbench.methods.ttd_ioc import gram
+
+    n = prob.kkt.N * (prob.kkt.q - 1) + prob.kkt.n_active
+    monkeypatch.setattr(gram, "_factor", lambda H, g: (np.zeros((n, 0)), np.zeros(0), np.zeros(n)))
+    assert CompressedSystem.build(prob.kkt, prob.norm_index, 1.0) is None  # the full rows are used
+
+
 def test_varpro_fit_same_optimum_fast_and_full(prob):
     starts = method_class("ttd-ioc")(E=2).starts()
     out = {}

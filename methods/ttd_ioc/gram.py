@@ -10,7 +10,8 @@ Jacobians summed over demos (:func:`iocbench.kkt.feature_gram`, computed once):
     K_y = [Mp_free, C]  (D Nm, N (q-1) + n_active),  b = -value Mp 1_{norm}
 
 (G_f0: the rows of the free per-step weights, columns of the normalised weight; 1: sum over steps).
-A rank-revealing (pivoted) Cholesky factor R (rank x ncols), R^T R = H, and c with R^T c = g rewrite
+A Cholesky factor R (rank x ncols), R^T R = H (pivoted when H is numerically rank deficient: ``_factor``),
+and c with R^T c = g rewrite
 
     ||K_y [T(W) z; lam] - b||^2 = ||R [T(W) z; lam] - c||^2 + const,   const = min_y ||K_y y - b||^2
 
@@ -18,11 +19,10 @@ for every W, z, lam: the inner problem of :mod:`iocbench.methods.ttd_ioc.varpro`
 with rank (<= N (q-1) + n_active) rows instead of D Nm. Per W the cost is one (2E+1 + 2E, N) x
 (N, (q-1) rank) product (the rows and their W-derivative) plus the solve, independent of D. The Gram
 squares the condition number of the per-step regressor, so the compressed system is used only when the
-projection lost few digits
-(``FeatureGram.digits_lost``) and the factorisation is small (``MAX_COLUMNS``), and a result is
-trusted only where cond(K_c(W)) <= ``MAX_COND`` (:meth:`CompressedSystem.trusted`; the relative
-error of the normal equations grows like PIVOT_RTOL cond^2): otherwise the caller repeats the search
-on the full rows (sys2, cond ~ 2e5, is such a case).
+projection lost few digits (``FeatureGram.digits_lost``) and the factorisation is small
+(``MAX_COLUMNS``), and a result is trusted only where cond(K_c(W)) <= ``MAX_COND``
+(:meth:`CompressedSystem.trusted`; the relative error of the normal equations grows like PIVOT_RTOL
+cond^2): otherwise the caller repeats the search on the full rows (sys2, cond ~ 2e5, is such a case).
 """
 
 from __future__ import annotations
@@ -82,6 +82,8 @@ class CompressedSystem:
         H[ny:, ny:] = fg.CC
         g = -value * np.concatenate([fg.G[np.ix_(fi, ni)].sum(axis=1), fg.GC[ni].sum(axis=0)])
         RT, c, y = _factor(H, g)
+        if not c.size:  # no direction carries data: nothing to compress
+            return None
         Rt = RT[:ny].reshape(N, -1)  # rows i, entries (c, k): RT[i*(q-1) + c, k] = R[k, i*(q-1) + c]
         const = _residual2(kkt, y, free, norm_index, value)
         return cls(Rt, np.ascontiguousarray(RT[ny:].T), c, const, np.asarray(kkt.t[0], dtype=float).copy())
@@ -169,7 +171,8 @@ def _factor(H: np.ndarray, g: np.ndarray):
     if n == 0 or dmax <= 0:
         return np.zeros((n, 0)), np.zeros(0), np.zeros(n)
     tol = PIVOT_RTOL * dmax
-    zero = diag <= 0  # H is PSD: such a row and column are zero
+    zero = diag <= 0
+    zero[zero] = ~H[zero].any(axis=1)  # rows that are exactly zero (else dpotrf fails there: dpstrf)
     Hz = H.T.copy(order="F")  # H^T (= H up to rounding) in LAPACK's layout by a straight copy
     Hz[zero, zero] = 1.0  # decoupled unit pivots: U is the identity there and zero beside it
     U, info = lapack.dpotrf(Hz, lower=0, clean=1, overwrite_a=1)
