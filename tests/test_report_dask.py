@@ -53,16 +53,24 @@ def test_without_a_record_the_report_says_what_to_run(tmp_path):
         json.dumps({"rows": [{**_rows()[0], "slots": True}, _rows()[1]]}),
         json.dumps({"rows": [_rows()[0], {**_rows()[1], "wall_s": None}]}),
         '{"rows": [{"backend": "a", "slots": 1, "cells": 1, "wall_s": NaN}, {}]}',
-        json.dumps({"rows": [{**r, "extra_ms": 0.0, "backend": "<script>x</script>"} for r in _rows()]}),
+        json.dumps({"rows": [{**r, "extra_ms": 0.0} for r in _rows()][:1]}),
     ],
 )
 def test_a_malformed_record_is_one_sentence_not_a_traceback(tmp_path, content):
     path = tmp_path / D.RECORD
     path.write_text(content)
     html = D.dask_section(path)
-    assert html.startswith("<h3>") and "<script>" not in html
-    if "<table>" not in html:  # refused: says why
-        assert "cannot be read" in html or "malformed" in html
+    assert html.startswith("<h3>") and "<table>" not in html
+    assert "cannot be read" in html or "malformed" in html
+
+
+def test_text_from_the_record_is_escaped(tmp_path):
+    rows = [{**r, "extra_ms": 0.0, "backend": "<script>x</script>"} for r in _rows()]
+    path = tmp_path / D.RECORD
+    path.write_text(json.dumps({"rows": rows, "study": "<b>s</b>"}))
+    html = D.dask_section(path)
+    assert "<table>" in html and "<script>" not in html and "<b>s</b>" not in html
+    assert "&lt;script&gt;" in html
 
 
 def test_the_committed_record_is_readable():

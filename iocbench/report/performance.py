@@ -6,9 +6,9 @@
   axes with fitted slopes;
 - from asv's JSON (``.asv/results``, written by ``nox -s bench``, ``bench-history``, ``bench-compare``)
   when present: the history of the key benchmarks (iocbench.perf.KEY_BENCHMARKS) over every stored
-  commit, the latest ratios (track_* benchmarks in unit "ratio", solver speed-ups) and the latest run;
+  commit, the latest ratios (track_* benchmarks in unit "ratio", solver speed-ups) and the latest run.
+  asv's own HTML loads scripts from the internet, so it is not embedded: the figures are drawn here;
 - the committed Dask throughput measurement (:mod:`iocbench.report.dask`).
-  asv's own HTML loads scripts from the internet, so it is not embedded: the figures are drawn here.
 """
 
 from __future__ import annotations
