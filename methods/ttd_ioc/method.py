@@ -20,7 +20,7 @@ Solvers (parameter ``solver``):
 - ``varpro`` (default): exact convex inner solve for (A, lambda) given W; over W Gauss-Newton
   (without a lasso) then L-BFGS-B (``varpro.py`` here);
 - ``ipopt``: the paper's joint Ipopt NLP over (W, A, lambda[, nu]) with L1 slacks
-  (:mod:`iocbench.ttd_ipopt`); ``ipopt_form="projected"`` (default: nu eliminated by the KKT
+  (``ipopt.py`` here); ``ipopt_form="projected"`` (default: nu eliminated by the KKT
   structure's orthonormal projection, same minimisers, well scaled on unstable systems) or
   ``"multipliers"`` (nu_d as NLP variables, the paper's formulation verbatim).
 
