@@ -1,6 +1,7 @@
 """The stage-wise fatrop forward solver (iocbench.core.fatrop_ocp) against Ipopt: the same solutions (1e-6) on
 every shipped system, a damped pendulum and a 13-state quadrotor (tests/plugins), from the demos'
-endpoints and from hard starts; the same failure statuses (Ipopt's, by the fallback); warm starts."""
+endpoints and from hard starts; the same failure statuses (Ipopt's, by the fallback); warm starts;
+the end of a system on a manifold (unit quaternion)."""
 
 from pathlib import Path
 
@@ -128,21 +129,106 @@ def test_fallback_to_ipopt_when_fatrop_fails(monkeypatch):
     assert solve_shortest_path(sys2, TS, x0, xN, theta, solver="fatrop") is failing  # no fallback asked
 
 
-def test_warm_start_goes_to_ipopt_and_saves_its_iterations():
+def test_warm_start_saves_fatrop_iterations_and_gives_the_cold_solution():
     sys2 = get_system("sys2")
     theta = sys2.true_theta(get_profile("theta_m1"), TS * np.arange(30))
     x0, xN = np.array([0.8, 0.0, -0.6, 0.0]), np.zeros(4)
     cold = solve_shortest_path(sys2, TS, x0, xN, theta)
-    near = theta * 1.01
+    near = theta.copy()
+    near[:, 0] *= 1.3
     warm = solve_shortest_path(sys2, TS, x0, xN, near, guess=cold)
     again = solve_shortest_path(sys2, TS, x0, xN, near)
-    assert warm.solver == again.solver == "fatrop"  # fatrop starts cold (it stalls from a warm primal)
+    assert warm.solver == again.solver == "fatrop"
+    assert warm.iterations < again.iterations
     _agree(warm, again, 1e-8)
     ip_warm = ipopt_solver(sys2, 30, TS).solve(x0, xN, near, cold)
     assert ip_warm.iterations < ipopt_solver(sys2, 30, TS).solve(x0, xN, near).iterations
     _agree(ip_warm, again)
     short = OCPSolution(cold.X[:-1], cold.U[:-1], "ok", 1, "fatrop")  # another horizon: ignored
     _agree(solve_shortest_path(sys2, TS, x0, xN, near, guess=short, solver="ipopt"), again)
+
+
+def test_warm_start_at_the_optimum_falls_back_to_the_cold_run():
+    """From a start that already is the optimum fatrop 1.1.8 can take zero steps until max_iter (this
+    demo): the warm run stops at WARM_MAX_ITER and the cold run gives the solution."""
+    sys2 = get_system("sys2")
+    dm = generate_demos(sys2, get_profile("theta_m1"), TS, 50, 3, seed=1)
+    x0, xN, theta = dm.x[1, 0], dm.x[1, -1], dm.theta[1]
+    fs = fatrop_solver(sys2, 50, TS)
+    at_optimum = OCPSolution(dm.x[1], dm.u[1], "demonstration", 0, "demonstration")
+    stalled = fs._solve_from(x0, xN, theta, dm.x[1], dm.u[1], warm=True)
+    assert not stalled.ok and stalled.iterations >= fatrop_ocp.WARM_MAX_ITER  # the case exists
+    sol = fs.solve(x0, xN, theta, guess=at_optimum)
+    assert sol.ok and sol.iterations > fatrop_ocp.WARM_MAX_ITER
+    assert np.abs(sol.X - dm.x[1]).max() < 1e-6
+
+
+ROBOTS = ["cartpole", "quadrotor", "robotarm", "rocket"]
+MANIFOLD = ["quadrotor", "rocket"]  # unit quaternion: System.project_observed overridden
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_robot_systems_default_from_the_demo_matches_ipopt(name):
+    """The validation error's solve (auto, started from the demonstration) on every shipped robot: the
+    demo, as Ipopt from the same start finds it; on a quaternion system fatrop alone finds it cold too
+    (the end's coordinate the quaternion norm carries is left out, and reached)."""
+    system = get_system(name)
+    dm = generate_demos(system, None, TS, 30, 2, seed=4)
+    for d in range(dm.D):
+        x0, xN, theta = dm.x[d, 0], dm.x[d, -1], dm.theta[d]
+        start = OCPSolution(dm.x[d], dm.u[d], "demonstration", 0, "demonstration")
+        auto = solve_shortest_path(system, TS, x0, xN, theta, guess=start)
+        ip = solve_shortest_path(system, TS, x0, xN, theta, solver="ipopt", guess=start)
+        assert auto.solver == "fatrop"
+        _agree(auto, ip)
+        assert np.abs(auto.X - dm.x[d]).max() < 1e-6
+        if name in MANIFOLD:
+            cold = solve_shortest_path(system, TS, x0, xN, theta, solver="fatrop")
+            _agree(cold, auto)
+
+
+def test_quaternion_hard_start_reaches_the_optimum_ipopt_accepts():
+    """Start-to-hover, 2 m and 30 degrees off: fatrop's cold solution is a minimum Ipopt stays at (one
+    iteration, 1e-6), and fatrop from Ipopt's cold solution (stopped 1e-4 away in a flat valley, at a
+    higher cost) comes back to it."""
+    quad = get_system("quadrotor")
+    N = 30
+    theta = quad.true_theta(None, TS * np.arange(N))
+    half = np.radians(30) / 2
+    x0 = np.r_[2.0, -2.0, 1.0, np.zeros(3), np.cos(half), np.sin(half), 0.0, 0.0, np.zeros(3)]
+    xN = np.r_[np.zeros(6), 1.0, np.zeros(6)]
+    fa = solve_shortest_path(quad, TS, x0, xN, theta, solver="fatrop")
+    ip = solve_shortest_path(quad, TS, x0, xN, theta, solver="ipopt")
+    assert fa.ok and ip.ok and np.abs(fa.U).max() > 1.0
+    _agree(solve_shortest_path(quad, TS, x0, xN, theta, solver="ipopt", guess=fa), fa)
+    _agree(solve_shortest_path(quad, TS, x0, xN, theta, solver="fatrop", guess=ip), fa)
+    np.testing.assert_allclose(fa.X[-1], xN, atol=1e-9)
+
+
+def test_end_off_the_quaternion_manifold_gets_ipopts_status():
+    """|q_N| = 1.05 is reached by no trajectory: fatrop leaves that coordinate out, misses it, and auto
+    reports Ipopt's verdict on the fixed-end problem."""
+    quad = get_system("quadrotor")
+    dm = generate_demos(quad, None, TS, 20, 1, seed=4)
+    x0, xN, theta = dm.x[0, 0], dm.x[0, -1].copy(), dm.theta[0]
+    xN[6:10] *= 1.05
+    fa = solve_shortest_path(quad, TS, x0, xN, theta, solver="fatrop")
+    assert not fa.ok and fa.status.startswith("fatrop: end missed by")
+    auto = solve_shortest_path(quad, TS, x0, xN, theta)
+    ip = solve_shortest_path(quad, TS, x0, xN, theta, solver="ipopt")
+    assert (auto.solver, auto.status) == ("ipopt", ip.status) and not ip.ok
+
+
+def test_normal_directions_of_the_unit_quaternion():
+    quad = get_system("quadrotor")
+    x = generate_demos(quad, None, TS, 10, 1, seed=2).x[0, -1]
+    normal = fatrop_ocp.normal_directions(quad, x)
+    assert normal.shape == (13, 1)
+    expected = np.zeros(13)
+    expected[6:10] = x[6:10] / np.linalg.norm(x[6:10])
+    assert abs(abs(normal[:, 0] @ expected) - 1) < 1e-8  # the quaternion itself
+    assert fatrop_ocp.normal_directions(get_system("sys2"), np.zeros(4)).shape == (4, 0)
+    assert fatrop_ocp.normal_directions(get_system(QUADROTOR), x).shape == (13, 0)  # no manifold declared
 
 
 def test_unknown_solver_is_refused():

@@ -14,41 +14,60 @@ known constraints g <= 0 as inequalities. Each KKT system is then solved by a Ri
 O(N (n + m)^3) per iteration instead of a general sparse factorisation. Tolerances match the Ipopt
 path (:data:`iocbench.core.ocp.IPOPT_OPTIONS`: tol 1e-12, 500 iterations; fatrop has no "acceptable" level).
 Fixed end: fatrop's Riccati recursion needs the constraint Jacobian to have full rank (LICQ); a system
-with a direction no input reaches (e.g. the norm of a quaternion, which the attitude dynamics
-conserve) violates it at every point, and fatrop then loops in its inertia correction instead of
-failing. So before each fixed-end solve the endpoint's reachability matrix at the initial guess,
-R = [Phi_{N,1} B_0, ..., B_{N-1}] (n, N m) with A_k, B_k the Jacobians of f along the guess and
-Phi_{N,k} = A_{N-1} ... A_k, is checked: when its n-th singular value is below :data:`REACH_RTOL`
-times max_k ||B_k|| (the reach of one step; R's largest singular value would grow with unstable
-modes), the solve returns status "fatrop: end not reachable in every direction" without calling
-fatrop, and the caller uses Ipopt, which regularises the Jacobian. Measured ratio at the guess and
-at the solution: >= 0.38 on sys1, sys2, spring1 and the damped pendulum (N = 20 to 120); at the guess
-of a 13-state quaternion quadrotor 9e-5 to 3.5e-2 (N = 12 to 50, 3 demos each; 1.3e-6 at its solutions).
+with a direction no input reaches violates it at every point, and fatrop then loops in its inertia
+correction instead of failing. Two cases:
+- A system on a manifold (``System.project_observed`` overridden, e.g. a unit quaternion, whose norm
+  the attitude dynamics keep): the manifold's normal directions at xN are out of reach of every input
+  (:func:`normal_directions`). The solve constrains only n - r of x_N's coordinates: it leaves out the
+  r coordinates that carry those directions most (QR with column pivoting; at most
+  :data:`MAX_DROPPED`). The dynamics carry the left-out ones (a unit quaternion's largest component
+  follows from its norm), so the solution is the fixed-end one when it reaches them anyway: it counts
+  as a success only if |x_N - xN| <= :data:`END_ATOL` (1 + max |xN|) in every coordinate; otherwise
+  (an end off the manifold, which no trajectory reaches) the status is "fatrop: end missed ...".
+- Any other system: before the solve the endpoint's reachability matrix at the initial guess,
+  R = [Phi_{N,1} B_0, ..., B_{N-1}] (n, N m) with A_k, B_k the Jacobians of f along the guess and
+  Phi_{N,k} = A_{N-1} ... A_k, is checked: when its n-th singular value is below :data:`REACH_RTOL`
+  times max_k ||B_k|| (the reach of one step; R's largest singular value would grow with unstable
+  modes), the status is "fatrop: end not reachable in every direction", without calling fatrop.
+  Measured ratio at the guess and at the solution: >= 0.38 on sys1, sys2, spring1 and the damped
+  pendulum (N = 20 to 120); 0.05 to 0.13 at the demos of the robot arm and the cart-pole (N = 20 to
+  60: states of different units); at the guess of a 13-state quaternion quadrotor without a declared
+  manifold (plain RK4) 9e-5 to 3.5e-2 (N = 12 to 50, 3 demos each), 1.3e-6 at its solutions.
+In every failure the caller goes on to Ipopt, which regularises the Jacobian, so every failure status
+is Ipopt's.
 Choices not in the paper: the default initial guess is the straight line x0 -> xN with u = 0 (as for
-Ipopt); the NLP is expanded to SX so every derivative is one flat SX expression. No warm start by
-default: from a previous solution (primal only, no multipliers) fatrop 1.1.8 stalled with zero steps
-until max_iter on sys2 (1 % weight change), so :func:`iocbench.core.ocp.solve_shortest_path` starts it cold
-and keeps the warm start for Ipopt.
+Ipopt); the NLP is expanded to SX so every derivative is one flat SX expression.
+Warm starts: from a caller's guess (a previous solution at nearby weights, or the demonstration
+itself) fatrop needs 2-5 iterations where the straight line needs 11-28 (quadrotor, N = 50); but
+from a start that already is the optimum (primal, with or without its multipliers) fatrop 1.1.8 may
+take zero steps until max_iter (sys2), and from some perturbed starts it stops early. So a warm run
+is capped at :data:`WARM_MAX_ITER` iterations and a cold run follows whenever it fails.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import casadi as ca
 import numpy as np
+import scipy.linalg
 from numpy.typing import ArrayLike
 
 from iocbench.core.discretize import discrete_function, symbols
 from iocbench.core.ocp_solution import OCPSolution, start_point
-
-if TYPE_CHECKING:
-    from iocbench.system import System
+from iocbench.system import System
 
 #: fatrop's own options (the ``fatrop`` dict of ``nlpsol``): tolerances of the Ipopt path, silent
 FATROP_OPTIONS = {"tol": 1e-12, "max_iter": 500, "print_level": 0}
+#: iterations of a run from a caller's guess before the cold run from the straight line takes over
+WARM_MAX_ITER = 30
 #: relative singular-value threshold of the fixed-end reachability check (module docstring)
-REACH_RTOL = 0.1
+REACH_RTOL = 1e-3
+#: at most this many end coordinates are left out of a fixed-end solve (a quaternion's norm: 1)
+MAX_DROPPED = 2
+#: a solve with end coordinates left out succeeds only if it reaches them anyway, to this tolerance
+#: (relative to 1 + max |xN|; Ipopt's tolerance is 1e-12)
+END_ATOL = 1e-9
 
 
 def available() -> bool:
@@ -57,6 +76,24 @@ def available() -> bool:
         return bool(ca.has_nlpsol("fatrop"))
     except Exception:  # noqa: BLE001 - a broken plugin loader means "not available"
         return False
+
+
+def normal_directions(system: System, x: np.ndarray) -> np.ndarray:
+    """Orthonormal normal directions (n, r) at x (n,) of the manifold ``system.project_observed``
+    projects onto: the left singular vectors of the projection's Jacobian (central differences, step
+    1e-6) with singular value below 1/2 (about 0 for a projection, about 1 along the manifold). (n, 0)
+    when the system keeps the default projection (every state vector is a state)."""
+    n = system.n
+    if type(system).project_observed is System.project_observed:
+        return np.zeros((n, 0))
+    x = np.asarray(x, dtype=float)
+    h = 1e-6 * max(1.0, float(np.abs(x).max(initial=0.0)))
+    steps = h * np.eye(n)
+    plus = np.asarray(system.project_observed(x + steps), dtype=float)
+    minus = np.asarray(system.project_observed(x - steps), dtype=float)
+    J = ((plus - minus) / (2 * h)).T  # (n, n): column j = d project / d x_j
+    left, sv, _ = np.linalg.svd(J)
+    return left[:, sv < 0.5]
 
 
 class FatropSolver:
@@ -91,38 +128,65 @@ class FatropSolver:
                 eq += [False] * P
             cost += ca.dot(Th[:, k], phi(X[k], U[k]))
         w.append(X[N])
-        if terminal == "fixed":
-            g.append(X[N] - xN)
-            eq += [True] * n
-        eq_arr = np.array(eq)
         self._ineq = np.concatenate(ineq_rows) if ineq_rows else np.zeros(0, int)
-        self.lbg = np.where(eq_arr, 0.0, -np.inf)
-        self.ubg = np.zeros(eq_arr.size)
-        nlp = {"x": ca.vertcat(*w), "p": ca.vertcat(x0, xN, ca.vec(Th)), "f": cost, "g": ca.vertcat(*g)}
-        opts: dict[str, Any] = {  # values of several types (nlpsol's stub takes its generic type)
-            "structure_detection": "auto",
-            "equality": eq,
-            "expand": True,
-            "print_time": False,
-            "fatrop": dict(FATROP_OPTIONS),
-        }
-        self.solver = ca.nlpsol("spp_fatrop", "fatrop", nlp, opts)
+        # the NLP without its terminal rows; _variant adds x_N[rows] = xN[rows] for the rows a solve keeps
+        self._parts = (ca.vertcat(*w), ca.vertcat(x0, xN, ca.vec(Th)), cost, g, eq, X[N], xN)
+        self._variants: dict[tuple[int, ...], tuple[Any, np.ndarray, np.ndarray]] = {}
         xu = ca.vertcat(xs, us)
         jac = ca.Function("AB", [xs, us], [ca.jacobian(f(xs, us), xu)])
         self._AB = jac.map(N)
 
-    def reachable(self, X: np.ndarray, U: np.ndarray) -> bool:
-        """Whether the end x_N reaches every direction from the linearisation along X (N+1, n), U (N, m)
-        (module docstring): sigma_n(R) > REACH_RTOL max_k ||B_k||."""
+    def _variant(self, rows: tuple[int, ...], warm: bool = False) -> tuple[Any, np.ndarray, np.ndarray]:
+        """(nlpsol, lbg, ubg) of the NLP whose end keeps x_N[rows] = xN[rows], stopping after
+        WARM_MAX_ITER iterations if ``warm`` (built once per rows and warm)."""
+        key = (*rows, -1) if warm else rows
+        if key not in self._variants:
+            w, p, cost, g, eq, x_end, xN = self._parts
+            g, eq = list(g), list(eq)
+            if rows:
+                idx = list(rows)
+                g.append(x_end[idx] - xN[idx])
+                eq += [True] * len(idx)
+            eq_arr = np.array(eq)
+            opts: dict[str, Any] = {  # values of several types (nlpsol's stub takes its generic type)
+                "structure_detection": "auto",
+                "equality": eq,
+                "expand": True,
+                "print_time": False,
+                "fatrop": {**FATROP_OPTIONS, **({"max_iter": WARM_MAX_ITER} if warm else {})},
+            }
+            solver = ca.nlpsol("spp_fatrop", "fatrop", {"x": w, "p": p, "f": cost, "g": ca.vertcat(*g)}, opts)
+            self._variants[key] = (solver, np.where(eq_arr, 0.0, -np.inf), np.zeros(eq_arr.size))
+        return self._variants[key]
+
+    def _reach(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, float]:
+        """The reachability matrix R (n, N m) of x_N along X (N+1, n), U (N, m), and max_k ||B_k||."""
         n, N = self.system.n, self.N
         AB = np.asarray(self._AB(X[:N].T, U.T)).reshape(n, N, -1)  # (n, N, n + m)
-        R, Phi = [], np.eye(n)
+        blocks, Phi = [], np.eye(n)
         for k in range(N - 1, -1, -1):
-            R.append(Phi @ AB[:, k, n:])
+            blocks.append(Phi @ AB[:, k, n:])
             Phi = Phi @ AB[:, k, :n]
-        sv = np.linalg.svd(np.hstack(R), compute_uv=False)
-        scale = np.linalg.norm(AB[:, :, n:], ord=2, axis=(0, 2)).max(initial=0.0)  # max_k ||B_k||
-        return bool(np.all(np.isfinite(sv)) and sv.size >= n and sv[n - 1] > REACH_RTOL * scale)
+        return np.hstack(blocks), float(np.linalg.norm(AB[:, :, n:], ord=2, axis=(0, 2)).max(initial=0.0))
+
+    def end_rows(self, X: np.ndarray, U: np.ndarray, xN: np.ndarray) -> tuple[int, ...] | None:
+        """The coordinates of x_N a fixed-end solve constrains (module docstring), or None (call Ipopt).
+
+        A system on a manifold (``System.project_observed`` overridden): every coordinate but those that
+        carry the manifold's normal directions at xN most (:func:`normal_directions`; QR with column
+        pivoting), at most :data:`MAX_DROPPED`. Otherwise every coordinate, provided the reachability
+        matrix along the guess X (N+1, n), U (N, m) has sigma_n > REACH_RTOL max_k ||B_k||.
+        """
+        n = self.system.n
+        normals = normal_directions(self.system, xN)
+        if normals.shape[1]:
+            if normals.shape[1] > MAX_DROPPED:
+                return None
+            drop = scipy.linalg.qr(normals.T, pivoting=True)[2][: normals.shape[1]]
+            return tuple(int(i) for i in np.setdiff1d(np.arange(n), drop))
+        R, scale = self._reach(X, U)
+        sv = np.linalg.svd(R, compute_uv=False) if np.all(np.isfinite(R)) else np.zeros(0)
+        return tuple(range(n)) if sv.size >= n and sv[n - 1] > REACH_RTOL * scale else None
 
     def _pack(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """(X (N+1, n), U (N, m)) -> w in stage-wise order."""
@@ -137,25 +201,50 @@ class FatropSolver:
     def solve(
         self, x0: ArrayLike, xN: ArrayLike | None, theta: ArrayLike, guess: OCPSolution | None = None
     ) -> OCPSolution:
-        """OCPSolution (solver "fatrop") at x0 (n,), xN (n,) or None (free end), theta (N, q)."""
-        n, m, N = self.system.n, self.system.m, self.N
+        """OCPSolution (solver "fatrop") at x0 (n,), xN (n,) or None (free end), theta (N, q).
+
+        With a ``guess`` (a previous solution, or any trajectory near the optimum): first from the guess,
+        at most :data:`WARM_MAX_ITER` iterations; then, unless that succeeded, cold from the straight line
+        (module docstring). ``iterations`` counts both.
+        """
+        m, N = self.system.m, self.N
         x0 = np.asarray(x0, float)
         xN = x0 if xN is None else np.asarray(xN, float)
         theta = np.asarray(theta, float).reshape(N, self.system.q)
-        X0, U0 = start_point(x0, xN, N, m, guess)
-        if self.terminal == "fixed" and not self.reachable(X0, U0):
+        spent = 0
+        if guess is not None:
+            warm = self._solve_from(x0, xN, theta, guess.X, guess.U, warm=True)
+            if warm.ok:
+                return warm
+            spent = warm.iterations
+        cold = self._solve_from(x0, xN, theta, *start_point(x0, xN, N, m, None), warm=False)
+        cold.iterations += spent
+        return cold
+
+    def _solve_from(
+        self, x0: np.ndarray, xN: np.ndarray, theta: np.ndarray, X0: np.ndarray, U0: np.ndarray, warm: bool
+    ) -> OCPSolution:
+        """One fatrop run from X0 (N+1, n), U0 (N, m) (the warm variant stops at WARM_MAX_ITER)."""
+        n, m, N = self.system.n, self.system.m, self.N
+        rows = self.end_rows(X0, U0, xN) if self.terminal == "fixed" else ()
+        if rows is None:
             nan = (np.full((N + 1, n), np.nan), np.full((N, m), np.nan))
             return OCPSolution(*nan, "fatrop: end not reachable in every direction", 0, "fatrop")
+        solver, lbg, ubg = self._variant(rows, warm)
         p = np.r_[x0, xN, theta.T.ravel(order="F")]
         try:
-            res = self.solver(x0=self._pack(X0, U0), p=p, lbg=self.lbg, ubg=self.ubg)
+            res = solver(x0=self._pack(X0, U0), p=p, lbg=lbg, ubg=ubg)
         except RuntimeError as exc:  # fatrop raises on, e.g., a non-finite function value
             failed = np.full((N + 1, n), np.nan), np.full((N, m), np.nan)
             return OCPSolution(*failed, f"fatrop error: {exc}", 0, "fatrop")
-        stats = self.solver.stats()
+        stats = solver.stats()
         w = np.asarray(res["x"]).ravel()
         X, U = self._unpack(w)
         lam = np.asarray(res["lam_g"]).ravel()[self._ineq].reshape(N, self.P) if self.P else None
         ok = bool(stats.get("success", False)) and np.all(np.isfinite(w))
         status = "ok" if ok else f"fatrop: {stats.get('return_status', 'failed')}"
+        if ok and self.terminal == "fixed" and len(rows) < n:
+            missed = np.abs(X[N] - xN).max()
+            if not missed <= END_ATOL * (1.0 + np.abs(xN).max()):
+                status = f"fatrop: end missed by {missed:.1e} in the coordinates no input reaches"
         return OCPSolution(X, U, status, int(stats.get("iter_count", -1)), "fatrop", lam)

@@ -1,7 +1,9 @@
 """Scores of an estimate.
 
 validation_error: paper eq. (9). For each demo d, forward-solve the shortest-path problem
-with Theta_hat at the demo's stage times and its endpoints (x_d(0), x_d(N)), then
+with Theta_hat at the demo's stage times and its endpoints (x_d(0), x_d(N)), starting from the demo's
+own states and inputs (the solution is near them whenever Theta_hat is good; the solvers fall back to
+their cold start when it is not), then
     e_v = 1/D sum_d sqrt( 1/N sum_{k=0}^{N-1} ||x_hat_d(k) - x_d(k)||^2 + ||u_hat_d(k) - u_d(k)||^2 ),
 in the units of the states and inputs. A demo whose forward solve fails (status not "ok", e.g.
 "not convex" for a Theta_hat without a minimiser) has no score: e_v is NaN and ``reason`` names the
@@ -18,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from iocbench.core.ocp import solve_shortest_path
+from iocbench.core.ocp_solution import OCPSolution
 
 if TYPE_CHECKING:
     from iocbench.core.data import Demonstrations
@@ -36,7 +39,8 @@ def validation_report(
             per[d] = np.nan
             status.append(f"theta has shape {theta.shape} or is not finite")
             continue
-        sol = solve_shortest_path(system, demos.Ts, demos.x[d, 0], demos.x[d, -1], theta, solver=solver)
+        start = OCPSolution(demos.x[d], demos.u[d], "demonstration", 0, "demonstration")
+        sol = solve_shortest_path(system, demos.Ts, demos.x[d, 0], demos.x[d, -1], theta, solver=solver, guess=start)
         status.append(sol.status)
         if not sol.ok:
             per[d] = np.nan

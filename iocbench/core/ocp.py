@@ -7,8 +7,9 @@ Theta_i = Theta(t_i) is time-varying (N, q). Three solvers, each built once per 
 terminal) and reused across calls:
 - :class:`IpoptSolver`: CasADi + Ipopt, multiple shooting, any system and constraints;
 - :class:`iocbench.core.fatrop_ocp.FatropSolver`: the same NLP written stage-wise and solved by fatrop
-  (a Riccati recursion per interior-point iteration); the default for nonlinear problems, with Ipopt
-  as the fallback whenever fatrop does not report success;
+  (a Riccati recursion per interior-point iteration); the default for nonlinear problems (on a state
+  manifold too, e.g. a unit quaternion), with Ipopt as the fallback whenever fatrop does not report
+  success;
 - :class:`LQSolver`: exact sparse KKT solve for affine dynamics and quadratic features with no active
   constraints (the caller falls back to Ipopt when the unconstrained solution violates g <= 0).
   A stationary point of the KKT system is a minimiser only if the reduced Hessian (the stage
@@ -297,11 +298,12 @@ def solve_shortest_path(
     """Solve the shortest-path problem; theta (N, q) at the stage times.
 
     solver: "ipopt", "fatrop", "lq" or "auto": LQ when applicable and its solution satisfies the
-    constraints; else fatrop from the straight line x0 -> xN; Ipopt when fatrop does not succeed (so
-    every failure status is Ipopt's), warm-started from ``guess`` (a previous solution, e.g. at nearby
-    weights) or else the LQ solution. "fatrop" alone never falls back. A linear-quadratic problem whose
-    reduced Hessian is not positive definite returns the LQ solution with status "not convex" (no
-    fallback: it has no minimiser, and Ipopt would report an unbounded descent).
+    constraints; else fatrop, from ``guess`` (a previous solution, e.g. at nearby weights, or the
+    demonstration: a capped run) and then from the straight line x0 -> xN; Ipopt when fatrop does not
+    succeed (so every failure status is Ipopt's), warm-started from ``guess`` or else the LQ solution.
+    "fatrop" alone never falls back. A linear-quadratic problem whose reduced Hessian is not positive
+    definite returns the LQ solution with status "not convex" (no fallback: it has no minimiser, and
+    Ipopt would report an unbounded descent).
     """
     theta = np.asarray(theta, dtype=float)
     N = theta.shape[0]
@@ -323,7 +325,7 @@ def solve_shortest_path(
                 guess = sol if np.all(np.isfinite(sol.X)) else None
     if solver in ("auto", "fatrop"):
         if available():
-            sol = fatrop_solver(system, N, Ts, terminal).solve(x0, xN, theta)  # cold: see FatropSolver
+            sol = fatrop_solver(system, N, Ts, terminal).solve(x0, xN, theta, guess)
             if sol.ok or solver == "fatrop":
                 return sol
         elif solver == "fatrop":
