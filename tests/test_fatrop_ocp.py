@@ -10,6 +10,7 @@ import pytest
 
 import iocbench.core.fatrop_ocp as fatrop_ocp
 from iocbench.core.generate import generate_demos
+from iocbench.core.manifold import normal_directions
 from iocbench.core.ocp import OCPSolution, fatrop_solver, ipopt_solver, solve_shortest_path
 from iocbench.plugins import get_profile, get_system
 
@@ -222,13 +223,13 @@ def test_end_off_the_quaternion_manifold_gets_ipopts_status():
 def test_normal_directions_of_the_unit_quaternion():
     quad = get_system("quadrotor")
     x = generate_demos(quad, None, TS, 10, 1, seed=2).x[0, -1]
-    normal = fatrop_ocp.normal_directions(quad, x)
+    normal = normal_directions(quad, x)
     assert normal.shape == (13, 1)
     expected = np.zeros(13)
     expected[6:10] = x[6:10] / np.linalg.norm(x[6:10])
     assert abs(abs(normal[:, 0] @ expected) - 1) < 1e-8  # the quaternion itself
-    assert fatrop_ocp.normal_directions(get_system("sys2"), np.zeros(4)).shape == (4, 0)
-    assert fatrop_ocp.normal_directions(get_system(QUADROTOR), x).shape == (13, 0)  # no manifold declared
+    assert normal_directions(get_system("sys2"), np.zeros(4)).shape == (4, 0)
+    assert normal_directions(get_system(QUADROTOR), x).shape == (13, 0)  # no manifold declared
 
 
 def test_unknown_solver_is_refused():

@@ -18,8 +18,8 @@ with a direction no input reaches violates it at every point, and fatrop then lo
 correction instead of failing. Two cases:
 - A system on a manifold (``System.project_observed`` overridden, e.g. a unit quaternion, whose norm
   the attitude dynamics keep): the manifold's normal directions at xN are out of reach of every input
-  (:func:`normal_directions`). The solve constrains only n - r of x_N's coordinates: it leaves out the
-  r coordinates that carry those directions most (QR with column pivoting; at most
+  (:func:`iocbench.core.manifold.normal_directions`). The solve constrains only n - r of x_N's
+  coordinates: it leaves out the r coordinates that carry those directions most (QR with column pivoting; at most
   :data:`MAX_DROPPED`). The dynamics carry the left-out ones (a unit quaternion's largest component
   follows from its norm), so the solution is the fixed-end one when it reaches them anyway: it counts
   as a success only if |x_N - xN| <= :data:`END_ATOL` (1 + max |xN|) in every coordinate; otherwise
@@ -50,10 +50,10 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike
 
 from iocbench.core.discretize import discrete_function, symbols
+from iocbench.core.manifold import coordinates_across
 from iocbench.core.ocp_solution import OCPSolution, start_point
 from iocbench.system import System
 
@@ -76,24 +76,6 @@ def available() -> bool:
         return bool(ca.has_nlpsol("fatrop"))
     except Exception:  # noqa: BLE001 - a broken plugin loader means "not available"
         return False
-
-
-def normal_directions(system: System, x: np.ndarray) -> np.ndarray:
-    """Orthonormal normal directions (n, r) at x (n,) of the manifold ``system.project_observed``
-    projects onto: the left singular vectors of the projection's Jacobian (central differences, step
-    1e-6) with singular value below 1/2 (about 0 for a projection, about 1 along the manifold). (n, 0)
-    when the system keeps the default projection (every state vector is a state)."""
-    n = system.n
-    if type(system).project_observed is System.project_observed:
-        return np.zeros((n, 0))
-    x = np.asarray(x, dtype=float)
-    h = 1e-6 * max(1.0, float(np.abs(x).max(initial=0.0)))
-    steps = h * np.eye(n)
-    plus = np.asarray(system.project_observed(x + steps), dtype=float)
-    minus = np.asarray(system.project_observed(x - steps), dtype=float)
-    J = ((plus - minus) / (2 * h)).T  # (n, n): column j = d project / d x_j
-    left, sv, _ = np.linalg.svd(J)
-    return left[:, sv < 0.5]
 
 
 class FatropSolver:
@@ -173,17 +155,14 @@ class FatropSolver:
         """The coordinates of x_N a fixed-end solve constrains (module docstring), or None (call Ipopt).
 
         A system on a manifold (``System.project_observed`` overridden): every coordinate but those that
-        carry the manifold's normal directions at xN most (:func:`normal_directions`; QR with column
-        pivoting), at most :data:`MAX_DROPPED`. Otherwise every coordinate, provided the reachability
+        carry the manifold's normal directions at xN most (``iocbench.core.manifold.coordinates_across``),
+        at most :data:`MAX_DROPPED`. Otherwise every coordinate, provided the reachability
         matrix along the guess X (N+1, n), U (N, m) has sigma_n > REACH_RTOL max_k ||B_k||.
         """
         n = self.system.n
-        normals = normal_directions(self.system, xN)
-        if normals.shape[1]:
-            if normals.shape[1] > MAX_DROPPED:
-                return None
-            drop = scipy.linalg.qr(normals.T, pivoting=True)[2][: normals.shape[1]]
-            return tuple(int(i) for i in np.setdiff1d(np.arange(n), drop))
+        across = coordinates_across(self.system, xN)
+        if across:
+            return tuple(i for i in range(n) if i not in across) if len(across) <= MAX_DROPPED else None
         R, scale = self._reach(X, U)
         sv = np.linalg.svd(R, compute_uv=False) if np.all(np.isfinite(R)) else np.zeros(0)
         return tuple(range(n)) if sv.size >= n and sv[n - 1] > REACH_RTOL * scale else None

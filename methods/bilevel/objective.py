@@ -1,12 +1,14 @@
 """The bilevel trajectory-matching objective, its Gauss-Newton gradient and normal matrix.
 
-Parameters x = [p (P model parameters), e_1, ..., e_D] with e_d = (x0_d, xN_d) (2n) when the
-endpoints are estimated (absent when fixed to the recorded x_d(0), x_d(N)). For demo d the forward
-problem (iocbench.core.ocp, terminal fixed, as the validation error solves it) gives the predicted
-(X_hat_d, U_hat_d)(p, e_d); the objective is
+Parameters x = [p (P model parameters), e_1, ..., e_D] with e_d = (e0_d, eN_d) (2n) when the
+endpoints are estimated (absent when fixed to the recorded x_d(0), x_d(N)). The forward problem of
+demo d (iocbench.core.ocp, terminal fixed, as the validation error solves it) runs between
+x0_d = Pi(e0_d) and xN_d = Pi(eN_d), Pi the system's projection onto its state manifold
+(``System.project_observed``: the identity for most systems, the unit norm of a quaternion), and gives
+the predicted (X_hat_d, U_hat_d)(p, e_d); the objective is
 
     F(x) = 1/(D N) sum_d [ sum_{k=1}^{N-1} ||x_hat_dk - x_dk||^2 + sum_{k=0}^{N-1} ||u_hat_dk - u_dk||^2
-                           + rho (||x0_d - x_d0||^2 + ||xN_d - x_dN||^2) ]
+                           + rho (||e0_d - x_d0||^2 + ||eN_d - x_dN||^2) ]
          + kappa / (T q) sum_{i=1}^{T} ||(Theta_p(t_i) - Theta_0(t_i)) / v||^2
 
 with the recorded (possibly noisy) x_dk, u_dk in their SI units; rho the endpoint prior weight
@@ -14,8 +16,9 @@ with the recorded (possibly noisy) x_dk, u_dk in their SI units; rho the endpoin
 is the negative log-likelihood up to scale; with fixed endpoints the rho terms vanish); kappa >= 0
 the proximal weight towards the initial estimate Theta_0 at the T distinct training instants t_i,
 relative to the normalisation value v. F = ||r(x)||^2 for the stacked residual r; the Jacobian is
-exact (:mod:`.sensitivity`), so g = J^T r and M = J^T J are the exact gradient / 2 and the
-Gauss-Newton Hessian / 2.
+exact (:mod:`.sensitivity`, chained through Pi's Jacobian by central differences), so g = J^T r and
+M = J^T J are the exact gradient / 2 and the Gauss-Newton Hessian / 2. The prior is on e_d itself, so
+it also fixes e_d's component across the manifold, which Pi ignores (M stays nonsingular).
 """
 
 from __future__ import annotations
@@ -23,6 +26,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from iocbench.core.manifold import declares_manifold, projection_jacobian
 
 from .model import WeightModel
 from .sensitivity import differentiate, forward
@@ -72,13 +77,22 @@ class TrajectoryObjective:
         ends = np.concatenate([self.demos.x[:, 0], self.demos.x[:, -1]], axis=1).ravel()
         return np.r_[np.asarray(p0, float), ends]
 
-    def endpoints(self, x):
-        """(x0 (D, n), xN (D, n)) at x."""
+    def raw_endpoints(self, x):
+        """(e0 (D, n), eN (D, n)): the endpoint parameters of x (the recorded endpoints when fixed)."""
         if not self.estimate_endpoints:
             return self.demos.x[:, 0], self.demos.x[:, -1]
         n = self.system.n
         e = np.asarray(x[self.model.size :]).reshape(self.demos.D, 2, n)
         return e[:, 0], e[:, 1]
+
+    def endpoints(self, x):
+        """(x0 (D, n), xN (D, n)) the forward problems use at x: the endpoint parameters mapped onto the
+        system's state manifold (``System.project_observed``; the identity for most systems). An LM step
+        moves the parameters in R^n, off a unit quaternion, where no trajectory ends."""
+        e0, eN = self.raw_endpoints(x)
+        if not self.estimate_endpoints or not declares_manifold(self.system):
+            return e0, eN
+        return self.system.project_observed(e0), self.system.project_observed(eN)
 
     def data_square(self) -> float:
         """Mean square of the recorded samples, on the scale of F: 1/(D N) sum ||x_dk||^2 + ||u_dk||^2."""
@@ -86,12 +100,13 @@ class TrajectoryObjective:
         return float((np.sum(dm.x[:, :-1] ** 2) + np.sum(dm.u**2)) / (dm.D * dm.N))
 
     # -- residual ------------------------------------------------------------------------
-    def _demo_residual(self, d, X, U, x0, xN):
+    def _demo_residual(self, d, X, U, e0, eN):
+        """Demo d's residual; the prior terms on the endpoint parameters e0, eN (n,) as estimated."""
         dm = self.demos
         parts = [(X[1:-1] - dm.x[d, 1:-1]).ravel(), (U - dm.u[d]).ravel()]
         if self.estimate_endpoints:
             sr = np.sqrt(self.rho)
-            parts += [sr * (x0 - dm.x[d, 0]), sr * (xN - dm.x[d, -1])]
+            parts += [sr * (e0 - dm.x[d, 0]), sr * (eN - dm.x[d, -1])]
         return self.scale * np.concatenate(parts)
 
     def _prox_residual(self, p):
@@ -105,6 +120,7 @@ class TrajectoryObjective:
         """Forward-solve every demo at x; cost inf and ok False when one fails."""
         p = np.asarray(x[: self.model.size])
         x0s, xNs = self.endpoints(x)
+        e0s, eNs = self.raw_endpoints(x)
         cost, sols = 0.0, []
         for d in range(self.demos.D):
             theta = self.model.theta(p, self.t[d])
@@ -112,24 +128,30 @@ class TrajectoryObjective:
             if not sol.ok:
                 return Evaluation(np.inf, False, f"demo {d}: {sol.status}", sols)
             sols.append(sol)
-            r = self._demo_residual(d, sol.X, sol.U, x0s[d], xNs[d])
+            r = self._demo_residual(d, sol.X, sol.U, e0s[d], eNs[d])
             cost += float(r @ r)
         rp = self._prox_residual(p)
         return Evaluation(cost + float(rp @ rp), True, "ok", sols)
 
-    def _demo_jacobian(self, d, p, x0, xN, sol):
-        """(r_d, J_d, cols): demo d's residual, its exact Jacobian and the columns of x it covers."""
+    def _demo_jacobian(self, d, p, x, sol):
+        """(r_d, J_d, cols): demo d's residual, its exact Jacobian and the columns of x it covers (the
+        endpoint columns chained through the projection onto the state manifold)."""
         P, ne, n = self.model.size, self.n_endpoint, self.system.n
+        (x0s, xNs), (e0s, eNs) = self.endpoints(x), self.raw_endpoints(x)
+        x0, xN = x0s[d], xNs[d]
         theta, dtheta = self.model.theta(p, self.t[d]), self.model.jacobian(p, self.t[d])
         tr = differentiate(self.system, self.demos.Ts, sol, x0, xN, theta, dtheta)
         J = np.vstack([tr.dX[1:-1].reshape(-1, P + 2 * n), tr.dU.reshape(-1, P + 2 * n)])
+        if ne and declares_manifold(self.system):
+            J[:, P : P + n] = J[:, P : P + n] @ projection_jacobian(self.system, e0s[d])
+            J[:, P + n :] = J[:, P + n :] @ projection_jacobian(self.system, eNs[d])
         if ne:
             prior = np.zeros((ne, P + 2 * n))
             prior[:, P:] = np.sqrt(self.rho) * np.eye(ne)
             J, cols = np.vstack([J, prior]), np.r_[np.arange(P), P + d * ne + np.arange(ne)]
         else:
             J, cols = J[:, :P], np.arange(P)
-        return self._demo_residual(d, sol.X, sol.U, x0, xN), self.scale * J, cols
+        return self._demo_residual(d, sol.X, sol.U, e0s[d], eNs[d]), self.scale * J, cols
 
     def _prox_jacobian(self, p) -> np.ndarray:
         T, q = self.theta0.shape
@@ -142,10 +164,10 @@ class TrajectoryObjective:
         Also makes these solutions the warm starts of later forward solves.
         """
         P = self.model.size
-        p, (x0s, xNs) = np.asarray(x[:P]), self.endpoints(x)
+        p = np.asarray(x[:P])
         g, M = np.zeros(self.size), np.zeros((self.size, self.size))
         for d, sol in enumerate(ev.solutions):
-            r, J, cols = self._demo_jacobian(d, p, x0s[d], xNs[d], sol)
+            r, J, cols = self._demo_jacobian(d, p, x, sol)
             g[cols] += J.T @ r
             M[np.ix_(cols, cols)] += J.T @ J
             self.guess[d] = sol
@@ -161,10 +183,10 @@ class TrajectoryObjective:
         if not ev.ok:
             raise RuntimeError(ev.status)
         P = self.model.size
-        p, (x0s, xNs) = np.asarray(x[:P]), self.endpoints(x)
+        p = np.asarray(x[:P])
         rs, Js = [], []
         for d, sol in enumerate(ev.solutions):
-            r, J, cols = self._demo_jacobian(d, p, x0s[d], xNs[d], sol)
+            r, J, cols = self._demo_jacobian(d, p, x, sol)
             full = np.zeros((r.size, self.size))
             full[:, cols] = J
             rs.append(r)

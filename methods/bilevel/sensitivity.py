@@ -20,7 +20,10 @@ sparse solve with P + 2n right-hand sides per demo gives the whole Jacobian; no 
 - NLP path (a fatrop or Ipopt solution): K and dF/ds from CasADi Jacobians of the Ipopt solver's
   symbolic NLP (``IpoptSolver.nlp``, the same problem), the multipliers y by least squares on
   grad_w L = 0 at the solution, inequality constraints with g >= -1e-8 treated as active (strict
-  complementarity assumed).
+  complementarity assumed). On a state manifold (a unit quaternion) the end's rows of the coordinates
+  across it (``iocbench.core.manifold.coordinates_across``) are left out, as the fatrop solve leaves
+  them out: they are redundant, and K would be singular. The derivative w.r.t. such a coordinate of xN
+  is then 0, and the others move xN along the manifold.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from iocbench.core.manifold import coordinates_across
 from iocbench.core.ocp import OCPSolution, ipopt_solver, lq_solver, solve_shortest_path
 
 ACTIVE_TOL = 1e-8
@@ -134,6 +138,8 @@ def _nlp_derivatives(solver, sol, x0, xN, theta, dtheta):
     Jg, gf, g, gs = (_csc(o) for o in first(w, s))
     active = np.ones(ng, bool)
     active[solver.n_eq :] = np.asarray(g.todense()).ravel()[solver.n_eq :] >= -ACTIVE_TOL
+    # on a state manifold the end coordinates across it follow from the others (their rows are redundant)
+    active[[n * (N + 1) + j for j in coordinates_across(system, xN)]] = False
     rows = np.flatnonzero(active)
     JA = Jg.tocsr()[rows]
     # multipliers: grad f + J_A^T y_A = 0 in the least-squares sense (exact at a KKT point)
