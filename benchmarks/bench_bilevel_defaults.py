@@ -46,3 +46,46 @@ class BilevelDefaults:
         return weight_error(self.method.theta(t), self.problem.train.theta[0])["max"]
 
     track_weight_error.unit = "max relative weight error"
+
+
+class BilevelNoisyConstant:
+    """Bilevel with the constant weight model from spIOC's estimate on noisy constant weights, estimated
+    endpoints, the prox weight selected on the validation demos (the default grid): the fit time whose
+    parts are forward solves and trajectory sensitivities.
+
+    sys2: N = 30, 5 training demos (seed 3) and 5 validation demos (seed 4); the shipped quadrotor
+    (unit quaternion: the estimated endpoints are projected onto it): N = 25, 5 + 3 demos. Noise std
+    1e-2 on both, Ts = 0.1 s.
+    """
+
+    params = (["sys2", "quadrotor"],)
+    param_names = ["system"]
+    timeout = 900
+    number = 1
+    repeat = (1, 3, 120.0)
+    warmup_time = 0
+    CASES = {"sys2": (30, 5, 5), "quadrotor": (25, 5, 3)}
+
+    def setup(self, system_name):
+        from iocbench import plugins
+        from iocbench.core.generate import generate_demos
+        from iocbench.core.problem import Problem
+
+        N, D, D_val = self.CASES[system_name]
+        s, prof = system(system_name), plugins.get_profile("constant")
+        train = generate_demos(s, prof, TS, N, D, seed=SEED_TRAIN, noise=NOISE)
+        val = generate_demos(s, prof, TS, N, D_val, seed=SEED_VAL, noise=NOISE)
+        self.problem = Problem.build(s, train, val)
+        self.method = method_or_skip("bilevel", model="constant", init="spioc")
+        fit_or_skip(self.method, self.problem)  # builds the forward solvers (not timed)
+
+    def time_fit(self, system_name):
+        self.method.fit(self.problem)
+
+    def track_weight_error(self, system_name):
+        from iocbench.core.metrics import weight_error
+
+        t = self.problem.train.t[0, :-1]
+        return weight_error(self.method.theta(t), self.problem.train.theta[0])["max"]
+
+    track_weight_error.unit = "max relative weight error"

@@ -87,3 +87,49 @@ class ForwardSolveNonlinear:
 
     def time_solve(self, system_name, solver, terminal):
         self.solve()
+
+
+class ValidationSolve:
+    """The validation error's forward solve (iocbench.core.metrics.validation_report): fixed ends,
+    N = 50, weights 30 % off the truth on their first entry (an estimate near the truth), the default
+    (``auto``) against ``ipopt``, each from the straight line (``cold``) or from the demonstration
+    (``demo``: what the validation error passes since it starts each solve there). Before that start,
+    a user's validation error was ``ipopt``/``cold`` on the quadrotor: the Ipopt path.
+
+    sys2 (theta_m1 demo) and the shipped 13-state quadrotor (systems/quadrotor.py: unit quaternion,
+    constant weights; fatrop leaves the end's coordinate across the quaternion manifold out).
+    """
+
+    params = (["sys2", "quadrotor"], ["auto", "ipopt"], ["cold", "demo"])
+    param_names = ["system", "solver", "start"]
+    timeout = 600
+    N = 50
+
+    def setup(self, system_name, solver, start):
+        from iocbench import plugins
+        from iocbench.core.generate import generate_demos
+        from iocbench.core.ocp import OCPSolution, solve_shortest_path
+
+        self.system = system(system_name)
+        profile = None if system_name == "quadrotor" else plugins.get_profile("theta_m1")
+        dm = generate_demos(self.system, profile, TS, self.N, 1, seed=1)
+        self.x0, self.xN = dm.x[0, 0], dm.x[0, -1]
+        self.theta = dm.theta[0].copy()
+        self.theta[:, 0] *= 1.3
+        self.guess = OCPSolution(dm.x[0], dm.u[0], "demonstration", 0, "demonstration") if start == "demo" else None
+        self.solver, self._solve = solver, solve_shortest_path
+        sol = self.solve()
+        if not sol.ok:
+            raise RuntimeError(f"forward solve failed in setup: {sol.status}")
+
+    def solve(self):
+        return self._solve(self.system, TS, self.x0, self.xN, self.theta, solver=self.solver, guess=self.guess)
+
+    def time_solve(self, system_name, solver, start):
+        self.solve()
+
+    def track_iterations(self, system_name, solver, start):
+        """Solver iterations of the solve (fatrop: a capped warm run's and the cold run's together)."""
+        return self.solve().iterations
+
+    track_iterations.unit = "iterations"

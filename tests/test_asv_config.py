@@ -136,6 +136,9 @@ def test_key_benchmark_regexes_select_exactly_the_key_cases():
     assert not selected("bench_fit.FitMethods.time_fit('spioc', 'sys1', 30, 10)")
     assert not selected("bench_fit.FitMethods.time_fit('spioc', 'sys2', 60, 10)")
     assert not selected("bench_cli.ColdCLI.time_import_baseline")
+    assert selected("bench_forward.ValidationSolve.time_solve('quadrotor', 'auto', 'demo')")
+    assert not selected("bench_forward.ValidationSolve.time_solve('quadrotor', 'ipopt', 'demo')")
+    assert selected("bench_bilevel_defaults.BilevelNoisyConstant.time_fit('quadrotor')")
     out = subprocess.run(
         [sys.executable, "-m", "iocbench.cli", "perf", "--key-bench-regex"], capture_output=True, text=True, check=True
     )

@@ -34,6 +34,21 @@ KEY_BENCHMARKS = (
         "benchmark": "bench_forward.ForwardSolveNonlinear.time_solve",
         "params": {"system": "quadrotor", "solver": "auto", "terminal": "free"},
     },
+    {
+        "label": "validation solve, default from the demo (quadrotor, N=50)",
+        "benchmark": "bench_forward.ValidationSolve.time_solve",
+        "params": {"system": "quadrotor", "solver": "auto", "start": "demo"},
+    },
+    {
+        "label": "bilevel fit, noisy constant weights (sys2, N=30, D=5)",
+        "benchmark": "bench_bilevel_defaults.BilevelNoisyConstant.time_fit",
+        "params": {"system": "sys2"},
+    },
+    {
+        "label": "bilevel fit, noisy constant weights (quadrotor, N=25, D=5)",
+        "benchmark": "bench_bilevel_defaults.BilevelNoisyConstant.time_fit",
+        "params": {"system": "quadrotor"},
+    },
 )
 """The timings of the core whose history the report draws and ``nox -s bench-compare`` checks, as data.
 
