@@ -6,9 +6,9 @@ Prints (1) the failure rate of the demo generator (``generate_demos``, one call 
 per system and profile at the robotics study's Ts and N; (2) the fixed-endpoint forward problems on
 10 demo segments (what the methods' validation and test errors solve) with the true weights and with
 weights perturbed by a relative 1e-3 and 0.1 (Gaussian), for the quaternion systems with their
-projected RK4 step and with plain RK4; (3) the largest relative change of a demonstration when every
-weight changes by 1 % (random signs; 10 initial states); (4) the fixed-endpoint problems between
-observed (noisy) endpoints, raw and as the generator returns them (unit quaternions:
+projected RK4 step and with plain RK4, from the straight line and from the demonstration; (3) the
+largest relative change of a demonstration when every weight changes by 1 % (random signs; 10 initial
+states); (4) the fixed-endpoint problems between observed (noisy) endpoints, raw and as the generator returns them (unit quaternions:
 ``System.project_observed``), for the rocket also without its roll torque.
 """
 
@@ -47,28 +47,31 @@ def plain_rk4(cls):
 
 def fixed_endpoint() -> None:
     from iocbench.core.generate import generate_demos
-    from iocbench.core.ocp import solve_shortest_path
+    from iocbench.core.ocp import OCPSolution, solve_shortest_path
     from iocbench.plugins import system_class
 
     for name in ("quadrotor", "rocket"):
         for cls in (system_class(name), plain_rk4(system_class(name))):
             system, (Ts, N) = cls(), HORIZON[name]
             demos = generate_demos(system, None, Ts, N, 10, seed=11)
-            rng = np.random.default_rng(0)
-            out, gap = [], 0.0
-            for scale in (0.0, 1e-3, 0.1):
-                fails = 0
-                for k in range(10):
-                    theta = system.true_theta(None, demos.t[k, :-1]) * (1 + scale * rng.normal(size=system.q))
-                    sol = solve_shortest_path(system, Ts, demos.x[k, 0], demos.x[k, -1], theta, terminal="fixed")
-                    fails += not sol.ok
-                    if scale == 0.0:
-                        gap = max(gap, float(np.max(np.abs(sol.X - demos.x[k]))))
-                out.append(f"{fails}/10")
-            print(
-                f"fixed-endpoint {cls.__name__:13s} failed (true, 1e-3, 0.1 perturbed weights): {', '.join(out)}; "
-                f"true weights: max |X - demo| = {gap:.1e}"
-            )
+            for start in ("straight line", "demo"):  # the solvers' default start; the validation error's
+                rng = np.random.default_rng(0)
+                out, gap = [], 0.0
+                for scale in (0.0, 1e-3, 0.1):
+                    fails = 0
+                    for k in range(10):
+                        theta = system.true_theta(None, demos.t[k, :-1]) * (1 + scale * rng.normal(size=system.q))
+                        guess = OCPSolution(demos.x[k], demos.u[k], "demo", 0, "demo") if start == "demo" else None
+                        x0, xN = demos.x[k, 0], demos.x[k, -1]
+                        sol = solve_shortest_path(system, Ts, x0, xN, theta, terminal="fixed", guess=guess)
+                        fails += not sol.ok
+                        if scale == 0.0:
+                            gap = max(gap, float(np.max(np.abs(sol.X - demos.x[k]))))
+                    out.append(f"{fails}/10")
+                print(
+                    f"fixed-endpoint {cls.__name__:13s} from the {start:13s} failed (true, 1e-3, 0.1 perturbed "
+                    f"weights): {', '.join(out)}; true weights: max |X - demo| = {gap:.1e}"
+                )
 
 
 def continuity() -> None:
