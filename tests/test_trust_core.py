@@ -139,3 +139,22 @@ def test_every_shipped_full_study_has_five_seeds_and_figures_are_registered():
                 get_claim(name)
             if profile == "full" and study.name.startswith("paper_"):
                 assert len(study.seeds) >= 5, study.name
+
+
+def test_validation_error_starts_each_solve_from_its_demonstration():
+    """The quadrotor's fixed-end problem is nonconvex: from the straight line Ipopt stops at another
+    local minimum on one of these segments (0.36 away), from the demonstration it stays there, so the
+    validation error with the true weights is zero whichever solver runs."""
+    quad = get_system("quadrotor")
+    demos = generate_demos(quad, None, TS, 25, 10, seed=11)
+    truth = lambda t: quad.true_theta(None, t)  # noqa: E731
+    far = [
+        np.abs(
+            solve_shortest_path(quad, TS, demos.x[d, 0], demos.x[d, -1], truth(demos.t[d, :-1]), "ipopt").X - demos.x[d]
+        ).max()
+        for d in range(demos.D)
+    ]
+    assert max(far) > 0.1  # the case exists
+    for solver in ("ipopt", "auto"):
+        rep = validation_report(quad, demos, truth, solver=solver)
+        assert rep["failed"] == 0 and rep["error"] < 1e-6, (solver, rep)
