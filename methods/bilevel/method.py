@@ -71,7 +71,8 @@ class Bilevel(Method):
     Theta < 0 is first lifted (constant row of A).
 
     Gradients and Gauss-Newton matrices are exact: implicit differentiation of the forward problem's
-    KKT system (``sensitivity.py``). Solver: projected Levenberg-Marquardt (``lm.py``).
+    KKT system (``sensitivity.py``; one Riccati sweep over the stages when no inequality is active).
+    Solver: projected Levenberg-Marquardt (``lm.py``).
     Starts (``init``): ``"auto"`` (default) every cheap estimate: the constant model from spIOC and
     from the constant part (mean over t) of TTD-IOC's estimate (with ``init_params``; left out when
     it skips or fails), the trig model from TTD-IOC's (without it: from the constant-model fit; a

@@ -17,10 +17,26 @@ sparse solve with P + 2n right-hand sides per demo gives the whole Jacobian; no 
 
 - LQ path: K is the LQ solver's own KKT matrix (its cached LU factor, ``LQSolver.kkt_factor``);
   dF/dTheta_ij at stage i is H_j z_i + l_j (z_i = (x_i, u_i)).
-- NLP path (a fatrop or Ipopt solution): K and dF/ds from CasADi Jacobians of the Ipopt solver's
-  symbolic NLP (``IpoptSolver.nlp``, the same problem), the multipliers y by least squares on
-  grad_w L = 0 at the solution, inequality constraints with g >= -1e-8 treated as active (strict
-  complementarity assumed).
+- NLP path (a fatrop or Ipopt solution) with no inequality constraint active (every g < -1e-8): K is
+  the KKT matrix of a stage-wise fixed-end LQ problem (Jin et al.'s auxiliary control system),
+  solved for all P + 2n columns by one Riccati sweep (iocbench.core.riccati.solve_lq, O(N n^3)):
+
+      min sum_k 1/2 dz_k^T H_k dz_k + r_k^T dz_k   s.t.  dx_{k+1} = A_k dx_k + B_k du_k,
+      dx_0 = D0, dx_N = DN,
+
+  A_k, B_k the Jacobians of the discrete map f at z_k = (x_k, u_k), H_k = sum_j Theta_kj hess phi_j(z_k)
+  + hess(lambda_{k+1}^T f)(z_k), r_k = grad phi(z_k)^T dTheta_k (weight columns; zero for the
+  endpoint columns), D0 = I for the x0 columns, DN = I for the xN columns (zero elsewhere). The
+  costates solve the stationarity conditions lambda_k = grad_x l_k + A_k^T lambda_{k+1} (k = 1..N-1),
+  grad_u l_k + B_k^T lambda_{k+1} = 0 (k = 0..N-1), l_k = Theta_k . phi(z_k), by least squares
+  (exact at a KKT point), as the multipliers of the same LQ problem with H_k = I, r_k = grad l_k
+  and zero ends (a second, one-column sweep). An end the inputs cannot reach in some direction (e.g. a unit quaternion)
+  gets the Riccati solve's least-squares answer (see its docstring).
+- Otherwise (an active inequality, or a stage whose input Hessian is not positive definite, where
+  the Riccati recursion stops): K and dF/ds from CasADi Jacobians of the Ipopt solver's symbolic
+  NLP (``IpoptSolver.nlp``, the same problem), the multipliers y by least squares on grad_w L = 0 at
+  the solution, inequality constraints with g >= -1e-8 treated as active (strict complementarity
+  assumed), one sparse LU solve.
 """
 
 from __future__ import annotations
@@ -32,10 +48,13 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from iocbench.core.discretize import discrete_function, symbols
 from iocbench.core.ocp import OCPSolution, ipopt_solver, lq_solver, solve_shortest_path
+from iocbench.core.riccati import RiccatiError, solve_lq
 
 ACTIVE_TOL = 1e-8
 _NLP_DERIVS: dict = {}
+_STAGE_FUNCS: dict = {}
 
 
 @dataclass
@@ -65,7 +84,10 @@ def differentiate(system, Ts, sol: OCPSolution, x0, xN, theta, dtheta) -> Trajec
     if sol.solver == "lq":
         dX, dU = _lq_derivatives(lq_solver(system, N, Ts, "fixed"), sol, theta, dtheta)
     else:
-        dX, dU = _nlp_derivatives(ipopt_solver(system, N, Ts, "fixed"), sol, x0, xN, theta, dtheta)
+        d = _riccati_derivatives(system, Ts, sol, theta, dtheta)
+        dX, dU = (
+            d if d is not None else _nlp_derivatives(ipopt_solver(system, N, Ts, "fixed"), sol, x0, xN, theta, dtheta)
+        )
     return Trajectory(sol.X, sol.U, dX, dU, sol)
 
 
@@ -151,3 +173,69 @@ def _nlp_derivatives(solver, sol, x0, xN, theta, dtheta):
     dX = dsol[:nX].reshape(N + 1, n, -1)
     dU = dsol[nX : nX + N * m].reshape(N, m, -1)
     return dX, dU
+
+
+def stage_functions(system, Ts, N):
+    """Cached CasADi functions mapped over the N stages, per (system, Ts, N): first (X (n, N), U (m, N))
+    -> ([A_k, B_k] (n, N (n+m)), d phi/dz (q, N (n+m)), g (P, N)); second (X, U, Lambda (n, N) the
+    costates lambda_{k+1}, Theta^T (q, N)) -> H_k = hess_z (Theta_k . phi + lambda_{k+1}^T f) (n+m, N (n+m))."""
+    key = (system.key(), float(Ts), int(N))
+    if key not in _STAGE_FUNCS:
+        xs, us = symbols(system)
+        z = ca.vertcat(xs, us)
+        f = discrete_function(system, Ts)(xs, us)
+        phi = system.features(xs, us)
+        lam, th = ca.SX.sym("lam", system.n), ca.SX.sym("theta", system.q)
+        first = ca.Function(
+            "stage_first", [xs, us], [ca.jacobian(f, z), ca.jacobian(phi, z), system.constraints(xs, us)]
+        )
+        hess = ca.hessian(ca.dot(th, phi) + ca.dot(lam, f), z)[0]
+        second = ca.Function("stage_hess", [xs, us, lam, th], [hess])
+        _STAGE_FUNCS[key] = (first.map(N), second.map(N))
+    return _STAGE_FUNCS[key]
+
+
+def _stages(dm, N) -> np.ndarray:
+    """A mapped output (a, N b) -> (N, a, b)."""
+    a = np.asarray(dm, dtype=float)
+    return a.reshape(a.shape[0], N, -1).transpose(1, 0, 2)
+
+
+def costates(A, B, grad) -> np.ndarray:
+    """lambda_1..lambda_N (N, n) by least squares on the stationarity conditions of the module docstring;
+    A (N, n, n), B (N, n, m), grad (N, n+m) = grad_z l_k.
+
+    The least-squares multipliers of min_w 1/2 ||dz||^2 + grad^T dz s.t. the linearised constraints
+    (the KKT system with H = I: y = argmin ||grad + C^T y||), by iocbench.core.riccati.solve_lq: no
+    normal equations (which square the conditioning), and the minimum-norm nu where the multipliers
+    are not unique (a unit quaternion's norm is conserved, so x_N's constraint along it repeats the
+    others and the normal matrix is singular)."""
+    N, n, m = B.shape
+    I = np.broadcast_to(np.eye(n + m), (N, n + m, n + m))
+    zero = np.zeros((n, 1))
+    return solve_lq(A, B, I, grad[:, :, None], zero, zero).lam[1:, :, 0]
+
+
+def _riccati_derivatives(system, Ts, sol, theta, dtheta):
+    """(dX, dU) by the Riccati sweep, or None when an inequality is active or the sweep fails."""
+    N, n, m = theta.shape[0], system.n, system.m
+    P = dtheta.shape[2]
+    first, second = stage_functions(system, Ts, N)
+    AB, Jphi, g = first(sol.X[:N].T, sol.U.T)
+    if g.numel() and np.any(np.asarray(g) >= -ACTIVE_TOL):
+        return None
+    AB, Jphi = _stages(AB, N), _stages(Jphi, N)  # (N, n, n+m), (N, q, n+m)
+    A, B = AB[:, :, :n], AB[:, :, n:]
+    lam = costates(A, B, np.einsum("kq,kqz->kz", theta, Jphi))  # H = I: Q_uu >= I, never fails
+    H = _stages(second(sol.X[:N].T, sol.U.T, lam.T, theta.T), N)
+    c = P + 2 * n
+    r = np.zeros((N, n + m, c))
+    r[:, :, :P] = np.einsum("kqz,kqp->kzp", Jphi, dtheta)
+    D0, DN = np.zeros((n, c)), np.zeros((n, c))
+    D0[:, P : P + n] = np.eye(n)
+    DN[:, P + n :] = np.eye(n)
+    try:
+        lq = solve_lq(A, B, H, r, D0, DN)
+    except RiccatiError:
+        return None
+    return lq.dx, lq.du
