@@ -177,8 +177,9 @@ def _nlp_derivatives(solver, sol, x0, xN, theta, dtheta):
 
 def stage_functions(system, Ts, N):
     """Cached CasADi functions mapped over the N stages, per (system, Ts, N): first (X (n, N), U (m, N))
-    -> ([A_k, B_k] (n, N (n+m)), d phi/dz (q, N (n+m)), g (P, N)); second (X, U, Lambda (n, N) the
-    costates lambda_{k+1}, Theta^T (q, N)) -> H_k = hess_z (Theta_k . phi + lambda_{k+1}^T f) (n+m, N (n+m))."""
+    -> ([A_k, B_k; d phi/dz] (n+q, N (n+m)), g (P, N)); second (X, U, Lambda (n, N) the costates
+    lambda_{k+1}, Theta^T (q, N)) -> H_k = hess_z (Theta_k . phi + lambda_{k+1}^T f) (n+m, N (n+m)).
+    One stacked output per call: each DM -> numpy conversion costs about 50 us on sys2, N = 30."""
     key = (system.key(), float(Ts), int(N))
     if key not in _STAGE_FUNCS:
         xs, us = symbols(system)
@@ -186,9 +187,8 @@ def stage_functions(system, Ts, N):
         f = discrete_function(system, Ts)(xs, us)
         phi = system.features(xs, us)
         lam, th = ca.SX.sym("lam", system.n), ca.SX.sym("theta", system.q)
-        first = ca.Function(
-            "stage_first", [xs, us], [ca.jacobian(f, z), ca.jacobian(phi, z), system.constraints(xs, us)]
-        )
+        jac = ca.vertcat(ca.jacobian(f, z), ca.jacobian(phi, z))
+        first = ca.Function("stage_first", [xs, us], [jac, system.constraints(xs, us)])
         hess = ca.hessian(ca.dot(th, phi) + ca.dot(lam, f), z)[0]
         second = ca.Function("stage_hess", [xs, us, lam, th], [hess])
         _STAGE_FUNCS[key] = (first.map(N), second.map(N))
@@ -221,16 +221,16 @@ def _riccati_derivatives(system, Ts, sol, theta, dtheta):
     N, n, m = theta.shape[0], system.n, system.m
     P = dtheta.shape[2]
     first, second = stage_functions(system, Ts, N)
-    AB, Jphi, g = first(sol.X[:N].T, sol.U.T)
+    jac, g = first(sol.X[:N].T, sol.U.T)
     if g.numel() and np.any(np.asarray(g) >= -ACTIVE_TOL):
         return None
-    AB, Jphi = _stages(AB, N), _stages(Jphi, N)  # (N, n, n+m), (N, q, n+m)
-    A, B = AB[:, :, :n], AB[:, :, n:]
+    jac = _stages(jac, N)
+    A, B, Jphi = jac[:, :n, :n], jac[:, :n, n:], jac[:, n:]  # (N, n, n), (N, n, m), (N, q, n+m)
     lam = costates(A, B, np.einsum("kq,kqz->kz", theta, Jphi))  # H = I: Q_uu >= I, never fails
     H = _stages(second(sol.X[:N].T, sol.U.T, lam.T, theta.T), N)
     c = P + 2 * n
     r = np.zeros((N, n + m, c))
-    r[:, :, :P] = np.einsum("kqz,kqp->kzp", Jphi, dtheta)
+    r[:, :, :P] = Jphi.transpose(0, 2, 1) @ dtheta
     D0, DN = np.zeros((n, c)), np.zeros((n, c))
     D0[:, P : P + n] = np.eye(n)
     DN[:, P + n :] = np.eye(n)
