@@ -8,6 +8,7 @@ import numpy as np
 
 from iocbench.core import trig
 from iocbench.core.problem import Problem
+from iocbench.core.threads import limit_blas
 from iocbench.method import Method
 from iocbench.params import Param
 
@@ -308,6 +309,13 @@ class Bilevel(Method):
         return ["constant", "trig"] if kind == "auto" else [kind]
 
     def fit(self, problem: Problem) -> Bilevel:
+        """Fit on ``problem`` with BLAS limited to one thread (:func:`iocbench.core.threads.limit_blas`):
+        its kernels are small products, solves and SVDs (sys2, N = 30, 5 demos: 1.3 s with OpenBLAS's
+        default threads on the busy 2-core VM, 0.6 s of it in small SVDs; 0.67 s with one thread)."""
+        with limit_blas():
+            return self._fit(problem)
+
+    def _fit(self, problem: Problem) -> Bilevel:
         start = time.perf_counter()
         p = self.params
         if len(p["prox_grid"]) > 1 and problem.val is None:
