@@ -5,7 +5,8 @@ Sensitivities: sys2 (profile theta_m1) and the damped pendulum of tests/plugins,
 one demonstration's endpoints and weights; the Riccati derivatives against the sparse KKT solve of
 the whole NLP and against central finite differences of Ipopt solves (tolerance 1e-12, warm-started
 at the solution). Measured (2-core VM): Riccati vs sparse KKT 3e-13 (sys2) and 1e-15 (pendulum)
-relative; vs finite differences (h = 1e-5) at most 1e-10 relative per column on both.
+relative; vs finite differences (h = 1e-5) at most 1e-10 relative per column on both. The shipped
+quadrotor (N = 20, constant profile) checks the singular terminal map of a unit quaternion.
 """
 
 from pathlib import Path
@@ -228,3 +229,29 @@ def test_active_constraints_and_failed_sweeps_fall_back_to_the_sparse_solve(monk
     bsol = sensitivity.forward(boxed, 0.1, demos.x[0, 0], demos.x[0, -1], theta)
     assert bsol.ok and bsol.solver != "lq" and np.any(np.abs(bsol.U) > 0.4 - 1e-8)
     assert sensitivity._riccati_derivatives(boxed, 0.1, bsol, theta, np.ones((30, boxed.q, 1))) is None
+
+
+def test_unit_quaternion_end_is_met_in_least_squares():
+    """The shipped quadrotor (RK4, then the quaternion scaled to unit norm): no input moves x_N along its
+    quaternion q_N, so the terminal map is singular and the costates' least squares has no unique
+    solution. The Riccati path still answers: the weight and x0 columns equal the sparse KKT solve's,
+    and d x_N / d xN is the projector removing q_N (the reachable end closest to xN + h e_j)."""
+    from iocbench.methods.bilevel import sensitivity
+
+    system = get_system("quadrotor")
+    N, n = 20, system.n
+    demos = generate_demos(system, get_profile("constant"), 0.1, N, 1, seed=2)
+    theta, x0, xN = demos.theta[0], demos.x[0, 0], demos.x[0, -1]
+    dtheta = np.random.default_rng(0).uniform(0.5, 1.5, (N, system.q, 1))
+    sol = sensitivity.forward(system, 0.1, x0, xN, theta)
+    assert sol.ok
+    got = sensitivity._riccati_derivatives(system, 0.1, sol, theta, dtheta)
+    assert got is not None
+    want = sensitivity._nlp_derivatives(ipopt_solver(system, N, 0.1, "fixed"), sol, x0, xN, theta, dtheta)
+    for g, w in zip(got, want):
+        np.testing.assert_allclose(g[..., : 1 + n], w[..., : 1 + n], rtol=0, atol=1e-7 * np.abs(w[..., : 1 + n]).max())
+    qi = [system.state_names.index(k) for k in ("qw", "qx", "qy", "qz")]
+    q = sol.X[N, qi] / np.linalg.norm(sol.X[N, qi])
+    projector = np.eye(n)
+    projector[np.ix_(qi, qi)] -= np.outer(q, q)
+    np.testing.assert_allclose(got[0][N][:, 1 + n :], projector, atol=1e-9)
