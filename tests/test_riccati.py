@@ -16,7 +16,7 @@ import pytest
 
 from iocbench.core.generate import generate_demos
 from iocbench.core.ocp import ipopt_solver, solve_shortest_path
-from iocbench.core.riccati import RiccatiError, solve_lq
+from iocbench.core.riccati import RiccatiError, solve_lq, solve_lq_many
 from iocbench.plugins import get_profile, get_system
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -145,6 +145,23 @@ def test_bad_shapes_name_the_argument():
         solve_lq(A, B, H, r, D0, DN, e[:, :, :1])
 
 
+def test_batched_solves_equal_single_ones_and_isolate_failures():
+    """solve_lq_many on 3 problems, the middle one with an indefinite Q_uu: the others equal solve_lq."""
+    problems = [random_problem(s) for s in (10, 11, 12)]
+    n = problems[1][0].shape[1]
+    problems[1][2][11, n:, n:] = np.diag([1.0, -1e3])
+    stacked = [np.stack(a) for a in zip(*problems)]
+    many = solve_lq_many(*stacked)
+    assert many[1] is None
+    for k in (0, 2):
+        one = solve_lq(*problems[k])
+        for got, want in ((many[k].dx, one.dx), (many[k].du, one.du), (many[k].lam, one.lam)):
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max())
+    stacked[0][1, 0, 0, 0] = np.nan  # non-finite data: that problem fails, the others do not
+    many = solve_lq_many(*stacked)
+    assert many[1] is None and many[0] is not None and many[2] is not None
+
+
 # -- bilevel sensitivities ------------------------------------------------------------------
 _CASES: dict = {}
 
@@ -170,7 +187,7 @@ def test_riccati_sensitivities_match_the_sparse_kkt_solve(name):
     from iocbench.methods.bilevel import sensitivity
 
     system, x0, xN, theta, dtheta, sol = case(name)
-    got = sensitivity._riccati_derivatives(system, 0.1, sol, theta, dtheta)
+    got = sensitivity._riccati_derivatives(system, 0.1, [sol], [theta], [dtheta])[0]
     assert got is not None
     want = sensitivity._nlp_derivatives(ipopt_solver(system, 30, 0.1, "fixed"), sol, x0, xN, theta, dtheta)
     for g, w in zip(got, want):
@@ -178,6 +195,12 @@ def test_riccati_sensitivities_match_the_sparse_kkt_solve(name):
         np.testing.assert_allclose(g, w, rtol=0, atol=1e-7 * np.abs(w).max())
     tr = sensitivity.differentiate(system, 0.1, sol, x0, xN, theta, dtheta)  # the default path is Riccati's
     np.testing.assert_array_equal(tr.dX, got[0])
+    # batched with a second demo (another time-varying direction): each equals its own solve
+    dth2 = dtheta[:, :, ::-1].copy()
+    both = sensitivity.differentiate_many(system, 0.1, [sol, sol], [x0] * 2, [xN] * 2, [theta] * 2, [dtheta, dth2])
+    np.testing.assert_allclose(both[0].dX, tr.dX, rtol=0, atol=1e-12 * np.abs(tr.dX).max())
+    other = sensitivity.differentiate(system, 0.1, sol, x0, xN, theta, dth2)
+    np.testing.assert_allclose(both[1].dU, other.dU, rtol=0, atol=1e-12 * np.abs(other.dU).max())
 
 
 @pytest.mark.parametrize("name", ["sys2", "pendulum"])
@@ -214,11 +237,9 @@ def test_active_constraints_and_failed_sweeps_fall_back_to_the_sparse_solve(monk
     monkeypatch.setattr(sensitivity, "_nlp_derivatives", lambda *a: calls.append(1) or real(*a))
 
     def fail_on_sensitivities(A, B, H, r, *args):  # the costates' solve (one column, H = I) still runs
-        if r.shape[2] > 1:
-            raise RiccatiError("stage 3: Q_uu = H_uu + B^T P B is not positive definite (Cholesky info 1)")
-        return solve_lq(A, B, H, r, *args)
+        return [None] * len(A) if r.shape[-1] > 1 else solve_lq_many(A, B, H, r, *args)
 
-    monkeypatch.setattr(sensitivity, "solve_lq", fail_on_sensitivities)
+    monkeypatch.setattr(sensitivity, "solve_lq_many", fail_on_sensitivities)
     tr = sensitivity.differentiate(system, 0.1, sol, x0, xN, theta, dtheta)
     assert calls == [1] and np.all(np.isfinite(tr.dX))
     monkeypatch.undo()
@@ -228,7 +249,7 @@ def test_active_constraints_and_failed_sweeps_fall_back_to_the_sparse_solve(monk
     theta = demos.theta[0]
     bsol = sensitivity.forward(boxed, 0.1, demos.x[0, 0], demos.x[0, -1], theta)
     assert bsol.ok and bsol.solver != "lq" and np.any(np.abs(bsol.U) > 0.4 - 1e-8)
-    assert sensitivity._riccati_derivatives(boxed, 0.1, bsol, theta, np.ones((30, boxed.q, 1))) is None
+    assert sensitivity._riccati_derivatives(boxed, 0.1, [bsol], [theta], [np.ones((30, boxed.q, 1))]) == [None]
 
 
 def test_unit_quaternion_end_is_met_in_least_squares():
@@ -245,7 +266,7 @@ def test_unit_quaternion_end_is_met_in_least_squares():
     dtheta = np.random.default_rng(0).uniform(0.5, 1.5, (N, system.q, 1))
     sol = sensitivity.forward(system, 0.1, x0, xN, theta)
     assert sol.ok
-    got = sensitivity._riccati_derivatives(system, 0.1, sol, theta, dtheta)
+    got = sensitivity._riccati_derivatives(system, 0.1, [sol], [theta], [dtheta])[0]
     assert got is not None
     want = sensitivity._nlp_derivatives(ipopt_solver(system, N, 0.1, "fixed"), sol, x0, xN, theta, dtheta)
     for g, w in zip(got, want):

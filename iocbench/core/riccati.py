@@ -60,7 +60,8 @@ RCOND = 1e-10
 
 
 class RiccatiError(np.linalg.LinAlgError):
-    """A stage's input Hessian Q_uu = H_uu + B^T P B is not positive definite (Cholesky failed)."""
+    """A stage's input Hessian Q_uu = H_uu + B^T P B is not positive definite (Cholesky failed), or the
+    sweep's numbers are not finite (non-finite data)."""
 
 
 @dataclass
@@ -88,65 +89,120 @@ def solve_lq(
 
     A (N, n, n), B (N, n, m), H (N, n+m, n+m) symmetric, r (N, n+m, c), D0 (n, c), DN (n, c), e
     (N, n, c) or None (zero). Raises :class:`RiccatiError` naming the stage whose Q_uu is not positive
-    definite, ValueError on inconsistent shapes.
+    definite (or saying the sweep is not finite), ValueError on inconsistent shapes.
     """
-    A, B, H, r = (np.asarray(a, dtype=float) for a in (A, B, H, r))
-    D0, DN = np.asarray(D0, dtype=float), np.asarray(DN, dtype=float)
-    if B.ndim != 3:
-        raise ValueError(f"B has shape {B.shape}, expected (N, n, m)")
-    N, n, m = B.shape
-    c = r.shape[2] if r.ndim == 3 else -1
-    e = np.zeros((N, n, max(c, 0))) if e is None else np.asarray(e, dtype=float)
+    args = [np.asarray(a, dtype=float)[None] for a in (A, B, H, r, D0, DN)]
+    batch = _solve(*args, None if e is None else np.asarray(e, dtype=float)[None], rcond)
+    if batch.failure[0] is not None:
+        raise RiccatiError(batch.failure[0])
+    return batch.solution(0)
+
+
+def solve_lq_many(
+    A: ArrayLike,
+    B: ArrayLike,
+    H: ArrayLike,
+    r: ArrayLike,
+    D0: ArrayLike,
+    DN: ArrayLike,
+    e: ArrayLike | None = None,
+    rcond: float = RCOND,
+) -> list[LQSolution | None]:
+    """D independent problems in one sweep (every argument of :func:`solve_lq` with a leading axis D):
+    the solutions, None where a stage's Q_uu is not positive definite (or the numbers are not finite).
+    The per-stage work is batched: sys2-sized problems (N = 30, n = 4, m = 2), D = 5, took 2.4 ms
+    against 3.8 ms one by one (the Python loop over the stages dominates)."""
+    args = [np.asarray(a, dtype=float) for a in (A, B, H, r, D0, DN)]
+    batch = _solve(*args, None if e is None else np.asarray(e, dtype=float), rcond)
+    return [batch.solution(d) if f is None else None for d, f in enumerate(batch.failure)]
+
+
+@dataclass
+class _Batch:
+    dx: np.ndarray  # (D, N+1, n, c)
+    du: np.ndarray
+    lam: np.ndarray
+    rank: np.ndarray  # (D,)
+    failure: list  # per problem None, or why its sweep failed
+
+    def solution(self, d: int) -> LQSolution:
+        return LQSolution(self.dx[d], self.du[d], self.lam[d], int(self.rank[d]))
+
+
+def _solve(A, B, H, r, D0, DN, e, rcond) -> _Batch:
+    if B.ndim != 4:
+        raise ValueError(f"B has shape {B.shape[1:]}, expected (N, n, m)")
+    D, N, n, m = B.shape
+    c = r.shape[-1] if r.ndim == 4 else -1
+    e = np.zeros((D, N, n, max(c, 0))) if e is None else e
     shapes = {"A": (A, (N, n, n)), "H": (H, (N, n + m, n + m)), "r": (r, (N, n + m, c))}
     shapes |= {"D0": (D0, (n, c)), "DN": (DN, (n, c)), "e": (e, (N, n, c))}
     for name, (a, shape) in shapes.items():
-        if a.shape != shape:
-            raise ValueError(f"{name} has shape {a.shape}, expected {shape} (N={N}, n={n}, m={m}, c={c})")
+        if a.shape != (D, *shape):
+            raise ValueError(f"{name} has shape {a.shape[1:]}, expected {shape} (N={N}, n={n}, m={m}, c={c})")
     # the terminal multiplier as n extra columns (V_N(x) = nu^T x, nu = e_j): zero r, e and D0; by linearity
     # the solution is (column part) + (nu part) nu, and x_N of the nu part is -W_0
     nz, cc = n + m, c + n
     # (assigned into zeros: np.concatenate of these pieces took 10x longer on sys2-sized problems)
-    Ra = np.zeros((N, nz, nz + cc))  # [H_k | r_k | 0]
-    Ra[:, :, :nz], Ra[:, :, nz : nz + c] = H, r
-    F = np.zeros((N, n, nz + cc))  # P F_k + [0 | p] = [P A, P B | P e + p]
-    F[:, :, :n], F[:, :, n:nz], F[:, :, nz : nz + c] = A, B, e
-    P, p = np.zeros((n, n)), np.concatenate([np.zeros((n, c)), np.eye(n)], axis=1)  # p = [p_N | S_N]
-    Xs, sols = np.zeros((N + 1, n, nz + cc)), np.empty((N, m, nz + cc))  # [P_k | 0 | p_k, S_k], Q_uu^{-1} Q_u.
-    Xs[N, :, nz:] = p
+    Ra = np.zeros((D, N, nz, nz + cc))  # [H_k | r_k | 0]
+    Ra[..., :nz], Ra[..., nz : nz + c] = H, r
+    F = np.zeros((D, N, n, nz + cc))  # P F_k + [0 | p] = [P A, P B | P e + p]
+    F[..., :n], F[..., n:nz], F[..., nz : nz + c] = A, B, e
+    Ft = F[..., :nz].swapaxes(-1, -2)  # [A B]^T (D, N, nz, n)
+    P = np.zeros((D, n, n))
+    p = np.zeros((D, n, cc))  # [p_N | S_N]
+    p[:, :, c:] = np.eye(n)
+    Xs, sols = np.zeros((D, N + 1, n, nz + cc)), np.empty((D, N, m, nz + cc))  # [P_k | 0 | p_k, S_k], Q_uu^-1 Q_u.
+    Xs[:, N, :, nz:] = p
+    failed = np.full(D, -1)
+    sol = np.empty((D, m, nz + cc))
     for k in range(N - 1, -1, -1):
-        Y = P @ F[k]
-        Y[:, nz:] += p
-        Qa = F[k, :, :nz].T @ Y
-        Qa += Ra[k]  # [Q_xx Q_xu | q_x, A^T S; Q_ux Q_uu | q_u, B^T S]
-        sol, info = lapack.dposv(Qa[n:, n:nz], Qa[n:], lower=1)[1:]  # Q_uu^{-1} [Q_ux | Q_uu | q_u, B^T S]
-        if info != 0:
-            raise RiccatiError(f"stage {k}: Q_uu = H_uu + B^T P B is not positive definite (Cholesky info {info})")
-        X = Qa[:n] - Qa[:n, n:nz] @ sol
-        P, p = X[:, :n], X[:, nz:]  # P_k symmetric up to rounding (dposv reads one triangle of Q_uu); X[:, n:nz] = 0
-        Xs[k], sols[k] = X, sol
+        Y = P @ F[:, k]
+        Y[..., nz:] += p
+        Qa = Ft[:, k] @ Y
+        Qa += Ra[:, k]  # [Q_xx Q_xu | q_x, A^T S; Q_ux Q_uu | q_u, B^T S]
+        for d in range(D):  # Q_uu^{-1} [Q_ux | Q_uu | q_u, B^T S] (Cholesky: dposv reads one triangle)
+            sol[d], info = lapack.dposv(Qa[d, n:, n:nz], Qa[d, n:], lower=1)[1:]
+            if info != 0:
+                failed[d] = k if failed[d] < 0 else failed[d]
+                sol[d] = 0.0  # carry on with zero gains; this problem's answer is discarded
+        X = Qa[:, :n] - Qa[:, :n, n:nz] @ sol
+        P, p = X[..., :n], X[..., nz:]  # P_k symmetric up to rounding; X[..., n:nz] = 0
+        Xs[:, k], sols[:, k] = X, sol
     # forward pass of every column: u_k = -(Kq_k x_k + kq_k), Kq = Q_uu^{-1} Q_ux, kq = Q_uu^{-1} [q_u, B^T S]
-    Kq, kq = sols[:, :, :n], sols[:, :, nz:]
+    Kq, kq = sols[..., :n], sols[..., nz:]
     Acl = A - B @ Kq
     ecl = -(B @ kq)
-    ecl[:, :, :c] += e
-    xs = np.empty((N + 1, n, cc))
-    x = np.concatenate([D0, np.zeros((n, n))], axis=1)
+    ecl[..., :c] += e
+    xs = np.empty((D, N + 1, n, cc))
+    x = np.zeros((D, n, cc))
+    x[..., :c] = D0
     for k in range(N):
-        xs[k] = x
-        x = Acl[k] @ x + ecl[k]
-    xs[N] = x
-    us = -(Kq @ xs[:N] + kq)
-    lams = Xs[:, :, :n] @ xs + Xs[:, :, nz:]
+        xs[:, k] = x
+        x = Acl[:, k] @ x + ecl[:, k]
+    xs[:, N] = x
+    us = -(Kq @ xs[:, :N] + kq)
+    lams = Xs[..., :n] @ xs + Xs[..., nz:]
     # x_N = x_N(columns) - W_0 nu = DN
-    W0 = -x[:, c:]
-    nu, rank = _terminal_multiplier(0.5 * (W0 + W0.T), x[:, :c] - DN, rcond)
-    combine = lambda a: a[..., :c] + a[..., c:] @ nu  # noqa: E731
-    return LQSolution(combine(xs), combine(us), combine(lams), rank)
+    W0, b = -x[..., c:], x[..., :c] - DN
+    W0 = 0.5 * (W0 + W0.swapaxes(-1, -2))
+    failure = [
+        f"stage {k}: Q_uu = H_uu + B^T P B is not positive definite"
+        if k >= 0
+        else (None if np.all(np.isfinite(W0[d])) and np.all(np.isfinite(b[d])) else "the sweep is not finite")
+        for d, k in enumerate(failed)
+    ]
+    bad = np.array([f is not None for f in failure])
+    W0[bad], b[bad] = np.eye(n), 0.0  # a failed sweep's numbers may be inf or nan (eigh would raise)
+    nu, rank = _terminal_multiplier(W0, b, rcond)
+    combine = lambda a: a[..., :c] + a[..., c:] @ nu[:, None]  # noqa: E731
+    return _Batch(combine(xs), combine(us), combine(lams), rank, failure)
 
 
-def _terminal_multiplier(W: np.ndarray, b: np.ndarray, rcond: float) -> tuple[np.ndarray, int]:
-    """nu = pinv(W) b, W symmetric positive semidefinite, eigenvalues <= rcond * max dropped; and the rank."""
+def _terminal_multiplier(W: np.ndarray, b: np.ndarray, rcond: float) -> tuple[np.ndarray, np.ndarray]:
+    """nu = pinv(W) b for a stack W (D, n, n) symmetric positive semidefinite, b (D, n, c): eigenvalues
+    <= rcond * the largest dropped; and the ranks (D,)."""
     vals, vecs = np.linalg.eigh(W)
-    keep = vals > rcond * max(vals[-1], 0.0)
-    V = vecs[:, keep]
-    return V @ ((V.T @ b) / vals[keep, None]), int(keep.sum())
+    keep = vals > rcond * np.maximum(vals[:, -1:], 0.0)
+    inv = np.where(keep, 1.0 / np.where(keep, vals, 1.0), 0.0)
+    return vecs @ (inv[..., None] * (vecs.swapaxes(-1, -2) @ b)), keep.sum(axis=1)

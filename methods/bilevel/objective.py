@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .model import WeightModel
-from .sensitivity import differentiate, forward
+from .sensitivity import differentiate_many, forward
 
 
 @dataclass
@@ -117,19 +117,24 @@ class TrajectoryObjective:
         rp = self._prox_residual(p)
         return Evaluation(cost + float(rp @ rp), True, "ok", sols)
 
-    def _demo_jacobian(self, d, p, x0, xN, sol):
-        """(r_d, J_d, cols): demo d's residual, its exact Jacobian and the columns of x it covers."""
+    def _demo_jacobians(self, p, x0s, xNs, sols):
+        """[(r_d, J_d, cols)] per demo: its residual, its exact Jacobian and the columns of x it covers
+        (the demos' sensitivities in one batched call)."""
         P, ne, n = self.model.size, self.n_endpoint, self.system.n
-        theta, dtheta = self.model.theta(p, self.t[d]), self.model.jacobian(p, self.t[d])
-        tr = differentiate(self.system, self.demos.Ts, sol, x0, xN, theta, dtheta)
-        J = np.vstack([tr.dX[1:-1].reshape(-1, P + 2 * n), tr.dU.reshape(-1, P + 2 * n)])
-        if ne:
-            prior = np.zeros((ne, P + 2 * n))
-            prior[:, P:] = np.sqrt(self.rho) * np.eye(ne)
-            J, cols = np.vstack([J, prior]), np.r_[np.arange(P), P + d * ne + np.arange(ne)]
-        else:
-            J, cols = J[:, :P], np.arange(P)
-        return self._demo_residual(d, sol.X, sol.U, x0, xN), self.scale * J, cols
+        thetas = [self.model.theta(p, self.t[d]) for d in range(len(sols))]
+        dthetas = [self.model.jacobian(p, self.t[d]) for d in range(len(sols))]
+        trs = differentiate_many(self.system, self.demos.Ts, sols, x0s, xNs, thetas, dthetas)
+        out = []
+        for d, (sol, tr) in enumerate(zip(sols, trs)):
+            J = np.vstack([tr.dX[1:-1].reshape(-1, P + 2 * n), tr.dU.reshape(-1, P + 2 * n)])
+            if ne:
+                prior = np.zeros((ne, P + 2 * n))
+                prior[:, P:] = np.sqrt(self.rho) * np.eye(ne)
+                J, cols = np.vstack([J, prior]), np.r_[np.arange(P), P + d * ne + np.arange(ne)]
+            else:
+                J, cols = J[:, :P], np.arange(P)
+            out.append((self._demo_residual(d, sol.X, sol.U, x0s[d], xNs[d]), self.scale * J, cols))
+        return out
 
     def _prox_jacobian(self, p) -> np.ndarray:
         T, q = self.theta0.shape
@@ -144,11 +149,10 @@ class TrajectoryObjective:
         P = self.model.size
         p, (x0s, xNs) = np.asarray(x[:P]), self.endpoints(x)
         g, M = np.zeros(self.size), np.zeros((self.size, self.size))
-        for d, sol in enumerate(ev.solutions):
-            r, J, cols = self._demo_jacobian(d, p, x0s[d], xNs[d], sol)
+        for d, (r, J, cols) in enumerate(self._demo_jacobians(p, x0s, xNs, ev.solutions)):
             g[cols] += J.T @ r
             M[np.ix_(cols, cols)] += J.T @ J
-            self.guess[d] = sol
+            self.guess[d] = ev.solutions[d]
         if self.kappa:
             rp, Jp = self._prox_residual(p), self._prox_jacobian(p)
             g[:P] += Jp.T @ rp
@@ -163,8 +167,7 @@ class TrajectoryObjective:
         P = self.model.size
         p, (x0s, xNs) = np.asarray(x[:P]), self.endpoints(x)
         rs, Js = [], []
-        for d, sol in enumerate(ev.solutions):
-            r, J, cols = self._demo_jacobian(d, p, x0s[d], xNs[d], sol)
+        for r, J, cols in self._demo_jacobians(p, x0s, xNs, ev.solutions):
             full = np.zeros((r.size, self.size))
             full[:, cols] = J
             rs.append(r)

@@ -19,7 +19,8 @@ sparse solve with P + 2n right-hand sides per demo gives the whole Jacobian; no 
   dF/dTheta_ij at stage i is H_j z_i + l_j (z_i = (x_i, u_i)).
 - NLP path (a fatrop or Ipopt solution) with no inequality constraint active (every g < -1e-8): K is
   the KKT matrix of a stage-wise fixed-end LQ problem (Jin et al.'s auxiliary control system),
-  solved for all P + 2n columns by one Riccati sweep (iocbench.core.riccati.solve_lq, O(N n^3)):
+  solved for all P + 2n columns, and the demos of one evaluation together (:func:`differentiate_many`), by
+  one Riccati sweep (iocbench.core.riccati, O(N n^3) per demo):
 
       min sum_k 1/2 dz_k^T H_k dz_k + r_k^T dz_k   s.t.  dx_{k+1} = A_k dx_k + B_k du_k,
       dx_0 = D0, dx_N = DN,
@@ -50,7 +51,7 @@ import scipy.sparse.linalg as spla
 
 from iocbench.core.discretize import discrete_function, symbols
 from iocbench.core.ocp import OCPSolution, ipopt_solver, lq_solver, solve_shortest_path
-from iocbench.core.riccati import RiccatiError, solve_lq
+from iocbench.core.riccati import solve_lq_many
 
 ACTIVE_TOL = 1e-8
 _NLP_DERIVS: dict = {}
@@ -79,16 +80,28 @@ def forward(system, Ts, x0, xN, theta, guess=None) -> OCPSolution:
 
 def differentiate(system, Ts, sol: OCPSolution, x0, xN, theta, dtheta) -> Trajectory:
     """Derivatives of ``sol`` (from :func:`forward` at x0, xN, theta (N, q)); dtheta (N, q, P)."""
-    theta = np.ascontiguousarray(theta, dtype=float)
-    N = theta.shape[0]
-    if sol.solver == "lq":
-        dX, dU = _lq_derivatives(lq_solver(system, N, Ts, "fixed"), sol, theta, dtheta)
-    else:
-        d = _riccati_derivatives(system, Ts, sol, theta, dtheta)
-        dX, dU = (
-            d if d is not None else _nlp_derivatives(ipopt_solver(system, N, Ts, "fixed"), sol, x0, xN, theta, dtheta)
-        )
-    return Trajectory(sol.X, sol.U, dX, dU, sol)
+    return differentiate_many(system, Ts, [sol], [x0], [xN], [theta], [dtheta])[0]
+
+
+def differentiate_many(system, Ts, sols, x0s, xNs, thetas, dthetas) -> list[Trajectory]:
+    """:func:`differentiate` for several demos (lists of the same arguments): the Riccati sweeps of
+    the demos with the same N and P run batched (one CasADi call, one sweep over the stages)."""
+    derivs: list = [None] * len(sols)
+    groups: dict = {}
+    for d, (sol, theta, dtheta) in enumerate(zip(sols, thetas, dthetas)):
+        theta = np.ascontiguousarray(theta, dtype=float)
+        if sol.solver == "lq":
+            derivs[d] = _lq_derivatives(lq_solver(system, theta.shape[0], Ts, "fixed"), sol, theta, dtheta)
+        else:
+            groups.setdefault((theta.shape[0], np.shape(dtheta)[2]), []).append(d)
+    for (N, _), ds in groups.items():
+        got = _riccati_derivatives(system, Ts, [sols[d] for d in ds], [thetas[d] for d in ds], [dthetas[d] for d in ds])
+        for d, dv in zip(ds, got):
+            if dv is None:
+                theta = np.ascontiguousarray(thetas[d], dtype=float)
+                dv = _nlp_derivatives(ipopt_solver(system, N, Ts, "fixed"), sols[d], x0s[d], xNs[d], theta, dthetas[d])
+            derivs[d] = dv
+    return [Trajectory(sol.X, sol.U, dX, dU, sol) for sol, (dX, dU) in zip(sols, derivs)]
 
 
 def _split_w(dw, n, m, N):
@@ -175,13 +188,14 @@ def _nlp_derivatives(solver, sol, x0, xN, theta, dtheta):
     return dX, dU
 
 
-def stage_functions(system, Ts, N):
-    """Cached CasADi functions mapped over the N stages, per (system, Ts, N): first (X (n, N), U (m, N))
-    -> ([A_k, B_k; d phi/dz] (n+q, N (n+m)), g (P, N)); second (X, U, Lambda (n, N) the costates
-    lambda_{k+1}, Theta^T (q, N)) -> H_k = hess_z (Theta_k . phi + lambda_{k+1}^T f) (n+m, N (n+m)).
-    One stacked output per call: each DM -> numpy conversion costs about 50 us on sys2, N = 30."""
-    key = (system.key(), float(Ts), int(N))
-    if key not in _STAGE_FUNCS:
+def stage_functions(system, Ts, count):
+    """Cached CasADi functions mapped over ``count`` stages (those of every demo of a batch), per
+    (system, Ts, count): first (X (n, count), U (m, count)) -> ([A_k, B_k; d phi/dz] (n+q, count (n+m)),
+    g (P, count)); second (X, U, Lambda (n, count) the costates lambda_{k+1}, Theta^T (q, count)) ->
+    H_k = hess_z (Theta_k . phi + lambda_{k+1}^T f) (n+m, count (n+m)). One stacked output per call:
+    each DM -> numpy conversion costs about 50 us on sys2, N = 30."""
+    base = (system.key(), float(Ts))
+    if base not in _STAGE_FUNCS:  # the symbolic derivatives, once per (system, Ts)
         xs, us = symbols(system)
         z = ca.vertcat(xs, us)
         f = discrete_function(system, Ts)(xs, us)
@@ -190,52 +204,56 @@ def stage_functions(system, Ts, N):
         jac = ca.vertcat(ca.jacobian(f, z), ca.jacobian(phi, z))
         first = ca.Function("stage_first", [xs, us], [jac, system.constraints(xs, us)])
         hess = ca.hessian(ca.dot(th, phi) + ca.dot(lam, f), z)[0]
-        second = ca.Function("stage_hess", [xs, us, lam, th], [hess])
-        _STAGE_FUNCS[key] = (first.map(N), second.map(N))
+        _STAGE_FUNCS[base] = (first, ca.Function("stage_hess", [xs, us, lam, th], [hess]))
+    key = (*base, int(count))
+    if key not in _STAGE_FUNCS:
+        _STAGE_FUNCS[key] = tuple(fn.map(int(count)) for fn in _STAGE_FUNCS[base])
     return _STAGE_FUNCS[key]
 
 
-def _stages(dm, N) -> np.ndarray:
-    """A mapped output (a, N b) -> (N, a, b)."""
+def _stages(dm, count) -> np.ndarray:
+    """A mapped output (a, count b) -> (count, a, b)."""
     a = np.asarray(dm, dtype=float)
-    return a.reshape(a.shape[0], N, -1).transpose(1, 0, 2)
+    return a.reshape(a.shape[0], count, -1).transpose(1, 0, 2)
 
 
 def costates(A, B, grad) -> np.ndarray:
-    """lambda_1..lambda_N (N, n) by least squares on the stationarity conditions of the module docstring;
-    A (N, n, n), B (N, n, m), grad (N, n+m) = grad_z l_k.
+    """lambda_1..lambda_N (D, N, n) by least squares on the stationarity conditions of the module
+    docstring for D demos; A (D, N, n, n), B (D, N, n, m), grad (D, N, n+m) = grad_z l_k.
 
     The least-squares multipliers of min_w 1/2 ||dz||^2 + grad^T dz s.t. the linearised constraints
-    (the KKT system with H = I: y = argmin ||grad + C^T y||), by iocbench.core.riccati.solve_lq: no
-    normal equations (which square the conditioning), and the minimum-norm nu where the multipliers
-    are not unique (a unit quaternion's norm is conserved, so x_N's constraint along it repeats the
-    others and the normal matrix is singular)."""
-    N, n, m = B.shape
-    I = np.broadcast_to(np.eye(n + m), (N, n + m, n + m))
-    zero = np.zeros((n, 1))
-    return solve_lq(A, B, I, grad[:, :, None], zero, zero).lam[1:, :, 0]
+    (the KKT system with H = I: y = argmin ||grad + C^T y||), by iocbench.core.riccati: no normal
+    equations (which square the conditioning), and the minimum-norm nu where the multipliers are not
+    unique (a unit quaternion's norm is conserved, so x_N's constraint along it repeats the others and
+    the normal matrix is singular). Q_uu = I + B^T P B never fails."""
+    D, N, n, m = B.shape
+    I = np.broadcast_to(np.eye(n + m), (D, N, n + m, n + m))
+    zero = np.zeros((D, n, 1))
+    return np.stack([lq.lam[1:, :, 0] for lq in solve_lq_many(A, B, I, grad[..., None], zero, zero)])
 
 
-def _riccati_derivatives(system, Ts, sol, theta, dtheta):
-    """(dX, dU) by the Riccati sweep, or None when an inequality is active or the sweep fails."""
-    N, n, m = theta.shape[0], system.n, system.m
-    P = dtheta.shape[2]
-    first, second = stage_functions(system, Ts, N)
-    jac, g = first(sol.X[:N].T, sol.U.T)
-    if g.numel() and np.any(np.asarray(g) >= -ACTIVE_TOL):
-        return None
-    jac = _stages(jac, N)
-    A, B, Jphi = jac[:, :n, :n], jac[:, :n, n:], jac[:, n:]  # (N, n, n), (N, n, m), (N, q, n+m)
-    lam = costates(A, B, np.einsum("kq,kqz->kz", theta, Jphi))  # H = I: Q_uu >= I, never fails
-    H = _stages(second(sol.X[:N].T, sol.U.T, lam.T, theta.T), N)
+def _riccati_derivatives(system, Ts, sols, thetas, dthetas) -> list:
+    """[(dX, dU) or None] for demos with the same N and P by one batched Riccati sweep; None for a demo
+    with an active inequality or a stage whose Q_uu is not positive definite (the sparse solve's job)."""
+    D, (N, q), P = len(sols), np.shape(thetas[0]), np.shape(dthetas[0])[2]
+    n, m = system.n, system.m
+    first, second = stage_functions(system, Ts, D * N)
+    X = np.concatenate([sol.X[:N] for sol in sols]).T  # (n, D N), demo-major
+    U = np.concatenate([sol.U for sol in sols]).T
+    theta = np.asarray(thetas, dtype=float)  # (D, N, q)
+    jac, g = first(X, U)
+    active = np.zeros(D, bool)
+    if g.numel():
+        active = np.any(np.asarray(g).reshape(-1, D, N) >= -ACTIVE_TOL, axis=(0, 2))
+    jac = _stages(jac, D * N).reshape(D, N, n + q, n + m)
+    A, B, Jphi = jac[..., :n, :n], jac[..., :n, n:], jac[..., n:, :]  # (D, N, n, n), (D, N, n, m), (D, N, q, n+m)
+    lam = costates(A, B, np.einsum("dkq,dkqz->dkz", theta, Jphi))
+    H = _stages(second(X, U, lam.reshape(D * N, n).T, theta.reshape(D * N, q).T), D * N).reshape(D, N, n + m, n + m)
     c = P + 2 * n
-    r = np.zeros((N, n + m, c))
-    r[:, :, :P] = Jphi.transpose(0, 2, 1) @ dtheta
-    D0, DN = np.zeros((n, c)), np.zeros((n, c))
-    D0[:, P : P + n] = np.eye(n)
-    DN[:, P + n :] = np.eye(n)
-    try:
-        lq = solve_lq(A, B, H, r, D0, DN)
-    except RiccatiError:
-        return None
-    return lq.dx, lq.du
+    r = np.zeros((D, N, n + m, c))
+    r[..., :P] = Jphi.swapaxes(-1, -2) @ np.asarray(dthetas, dtype=float)
+    D0, DN = np.zeros((D, n, c)), np.zeros((D, n, c))
+    D0[:, :, P : P + n] = np.eye(n)
+    DN[:, :, P + n :] = np.eye(n)
+    out = solve_lq_many(A, B, H, r, D0, DN)
+    return [None if lq is None or active[d] else (lq.dx, lq.du) for d, lq in enumerate(out)]
