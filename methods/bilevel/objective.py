@@ -30,7 +30,7 @@ import numpy as np
 from iocbench.core.manifold import declares_manifold, projection_jacobian
 
 from .model import WeightModel
-from .sensitivity import differentiate, forward
+from .sensitivity import differentiate_many, forward
 
 
 @dataclass
@@ -133,25 +133,30 @@ class TrajectoryObjective:
         rp = self._prox_residual(p)
         return Evaluation(cost + float(rp @ rp), True, "ok", sols)
 
-    def _demo_jacobian(self, d, p, x, sol):
-        """(r_d, J_d, cols): demo d's residual, its exact Jacobian and the columns of x it covers (the
-        endpoint columns chained through the projection onto the state manifold)."""
+    def _demo_jacobians(self, p, x, sols):
+        """[(r_d, J_d, cols)] per demo at x: its residual, its exact Jacobian and the columns of x it
+        covers (the demos' sensitivities in one batched call; the endpoint columns chained through the
+        projection onto the state manifold)."""
         P, ne, n = self.model.size, self.n_endpoint, self.system.n
         (x0s, xNs), (e0s, eNs) = self.endpoints(x), self.raw_endpoints(x)
-        x0, xN = x0s[d], xNs[d]
-        theta, dtheta = self.model.theta(p, self.t[d]), self.model.jacobian(p, self.t[d])
-        tr = differentiate(self.system, self.demos.Ts, sol, x0, xN, theta, dtheta)
-        J = np.vstack([tr.dX[1:-1].reshape(-1, P + 2 * n), tr.dU.reshape(-1, P + 2 * n)])
-        if ne and declares_manifold(self.system):
-            J[:, P : P + n] = J[:, P : P + n] @ projection_jacobian(self.system, e0s[d])
-            J[:, P + n :] = J[:, P + n :] @ projection_jacobian(self.system, eNs[d])
-        if ne:
-            prior = np.zeros((ne, P + 2 * n))
-            prior[:, P:] = np.sqrt(self.rho) * np.eye(ne)
-            J, cols = np.vstack([J, prior]), np.r_[np.arange(P), P + d * ne + np.arange(ne)]
-        else:
-            J, cols = J[:, :P], np.arange(P)
-        return self._demo_residual(d, sol.X, sol.U, e0s[d], eNs[d]), self.scale * J, cols
+        thetas = [self.model.theta(p, self.t[d]) for d in range(len(sols))]
+        dthetas = [self.model.jacobian(p, self.t[d]) for d in range(len(sols))]
+        trs = differentiate_many(self.system, self.demos.Ts, sols, x0s, xNs, thetas, dthetas)
+        on_manifold = ne and declares_manifold(self.system)
+        out = []
+        for d, (sol, tr) in enumerate(zip(sols, trs)):
+            J = np.vstack([tr.dX[1:-1].reshape(-1, P + 2 * n), tr.dU.reshape(-1, P + 2 * n)])
+            if on_manifold:
+                J[:, P : P + n] = J[:, P : P + n] @ projection_jacobian(self.system, e0s[d])
+                J[:, P + n :] = J[:, P + n :] @ projection_jacobian(self.system, eNs[d])
+            if ne:
+                prior = np.zeros((ne, P + 2 * n))
+                prior[:, P:] = np.sqrt(self.rho) * np.eye(ne)
+                J, cols = np.vstack([J, prior]), np.r_[np.arange(P), P + d * ne + np.arange(ne)]
+            else:
+                J, cols = J[:, :P], np.arange(P)
+            out.append((self._demo_residual(d, sol.X, sol.U, e0s[d], eNs[d]), self.scale * J, cols))
+        return out
 
     def _prox_jacobian(self, p) -> np.ndarray:
         T, q = self.theta0.shape
@@ -166,11 +171,10 @@ class TrajectoryObjective:
         P = self.model.size
         p = np.asarray(x[:P])
         g, M = np.zeros(self.size), np.zeros((self.size, self.size))
-        for d, sol in enumerate(ev.solutions):
-            r, J, cols = self._demo_jacobian(d, p, x, sol)
+        for d, (r, J, cols) in enumerate(self._demo_jacobians(p, x, ev.solutions)):
             g[cols] += J.T @ r
             M[np.ix_(cols, cols)] += J.T @ J
-            self.guess[d] = sol
+            self.guess[d] = ev.solutions[d]
         if self.kappa:
             rp, Jp = self._prox_residual(p), self._prox_jacobian(p)
             g[:P] += Jp.T @ rp
@@ -185,8 +189,7 @@ class TrajectoryObjective:
         P = self.model.size
         p = np.asarray(x[:P])
         rs, Js = [], []
-        for d, sol in enumerate(ev.solutions):
-            r, J, cols = self._demo_jacobian(d, p, x, sol)
+        for r, J, cols in self._demo_jacobians(p, x, ev.solutions):
             full = np.zeros((r.size, self.size))
             full[:, cols] = J
             rs.append(r)
