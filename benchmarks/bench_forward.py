@@ -129,7 +129,7 @@ class ValidationSolve:
         self.solve()
 
     def track_iterations(self, system_name, solver, start):
-        """Solver iterations of the solve (fatrop: a capped warm run's and the cold run's together)."""
+        """Solver iterations of the solve (fatrop: a warm run's and, if it failed, the cold run's)."""
         return self.solve().iterations
 
     track_iterations.unit = "iterations"

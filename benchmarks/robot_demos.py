@@ -8,8 +8,9 @@ per system and profile at the robotics study's Ts and N; (2) the fixed-endpoint 
 weights perturbed by a relative 1e-3 and 0.1 (Gaussian), for the quaternion systems with their
 projected RK4 step and with plain RK4, from the straight line and from the demonstration; (3) the
 largest relative change of a demonstration when every weight changes by 1 % (random signs; 10 initial
-states); (4) the fixed-endpoint problems between observed (noisy) endpoints, raw and as the generator returns them (unit quaternions:
-``System.project_observed``), for the rocket also without its roll torque.
+states); (4) the fixed-endpoint problems between observed (noisy) endpoints, raw and as the generator
+returns them (unit quaternions: ``System.project_observed``), for the rocket also without its roll
+torque.
 """
 
 from __future__ import annotations

@@ -149,19 +149,33 @@ def test_warm_start_saves_fatrop_iterations_and_gives_the_cold_solution():
     _agree(solve_shortest_path(sys2, TS, x0, xN, near, guess=short, solver="ipopt"), again)
 
 
-def test_warm_start_at_the_optimum_falls_back_to_the_cold_run():
-    """From a start that already is the optimum fatrop 1.1.8 can take zero steps until max_iter (this
-    demo): the warm run stops at WARM_MAX_ITER and the cold run gives the solution."""
+def test_warm_start_at_the_optimum_is_nudged_and_a_failed_warm_run_falls_back(monkeypatch):
+    """From a start that is exactly the optimum fatrop 1.1.8 takes zero steps until max_iter (this demo,
+    un-nudged); the nudged warm run converges in a few iterations; a warm run that fails is followed by
+    the cold run."""
     sys2 = get_system("sys2")
     dm = generate_demos(sys2, get_profile("theta_m1"), TS, 50, 3, seed=1)
     x0, xN, theta = dm.x[1, 0], dm.x[1, -1], dm.theta[1]
     fs = fatrop_solver(sys2, 50, TS)
     at_optimum = OCPSolution(dm.x[1], dm.u[1], "demonstration", 0, "demonstration")
+    monkeypatch.setattr(fatrop_ocp, "WARM_NUDGE", 0.0)
     stalled = fs._solve_from(x0, xN, theta, dm.x[1], dm.u[1], warm=True)
-    assert not stalled.ok and stalled.iterations >= fatrop_ocp.WARM_MAX_ITER  # the case exists
-    sol = fs.solve(x0, xN, theta, guess=at_optimum)
-    assert sol.ok and sol.iterations > fatrop_ocp.WARM_MAX_ITER
-    assert np.abs(sol.X - dm.x[1]).max() < 1e-6
+    assert not stalled.ok and stalled.iterations > 100  # the case exists
+    monkeypatch.undo()
+    warm = fs.solve(x0, xN, theta, guess=at_optimum)
+    assert warm.ok and warm.iterations <= 3
+    assert np.abs(warm.X - dm.x[1]).max() < 1e-6
+    cold = fs.solve(x0, xN, theta)
+    original = fatrop_ocp.FatropSolver._solve_from
+    failing = OCPSolution(dm.x[1], dm.u[1], "fatrop: 1", 7, "fatrop")
+    monkeypatch.setattr(
+        fatrop_ocp.FatropSolver,
+        "_solve_from",
+        lambda self, *a, warm: failing if warm else original(self, *a, warm=warm),
+    )
+    again = fs.solve(x0, xN, theta, guess=at_optimum)
+    assert again.ok and again.iterations == cold.iterations + 7
+    _agree(again, cold, 1e-9)
 
 
 ROBOTS = ["cartpole", "quadrotor", "robotarm", "rocket"]

@@ -39,9 +39,13 @@ Choices not in the paper: the default initial guess is the straight line x0 -> x
 Ipopt); the NLP is expanded to SX so every derivative is one flat SX expression.
 Warm starts: from a caller's guess (a previous solution at nearby weights, or the demonstration
 itself) fatrop needs 2-5 iterations where the straight line needs 11-28 (quadrotor, N = 50); but
-from a start that already is the optimum (primal, with or without its multipliers) fatrop 1.1.8 may
-take zero steps until max_iter (sys2), and from some perturbed starts it stops early. So a warm run
-is capped at :data:`WARM_MAX_ITER` iterations and a cold run follows whenever it fails.
+from a start that is exactly a KKT point (primal, with or without its multipliers; e.g. a noise-free
+demonstration at exact weights) fatrop 1.1.8 takes zero steps until max_iter (sys2). So a guess is
+nudged by :data:`WARM_NUDGE` relative (a fixed pseudo-random draw) before the run: from the nudged
+optimum it converges in 1-3 iterations. Measured from demonstrations (clean and with noise 1e-2) at
+weights off by a relative 0, 1e-3, 0.1 and 0.3, 6 demos each, on sys2 (N = 30, 50), the damped
+pendulum, the quadrotor, the rocket, the cart-pole and the robot arm: 336 of 336 warm runs succeeded,
+in at most 5 iterations. A warm run that fails is followed by a cold one.
 """
 
 from __future__ import annotations
@@ -59,8 +63,8 @@ from iocbench.system import System
 
 #: fatrop's own options (the ``fatrop`` dict of ``nlpsol``): tolerances of the Ipopt path, silent
 FATROP_OPTIONS = {"tol": 1e-12, "max_iter": 500, "print_level": 0}
-#: iterations of a run from a caller's guess before the cold run from the straight line takes over
-WARM_MAX_ITER = 30
+#: relative size of the fixed pseudo-random nudge a caller's guess gets before fatrop starts from it
+WARM_NUDGE = 1e-8
 #: relative singular-value threshold of the fixed-end reachability check (module docstring)
 REACH_RTOL = 1e-3
 #: at most this many end coordinates are left out of a fixed-end solve (a quaternion's norm: 1)
@@ -118,10 +122,9 @@ class FatropSolver:
         jac = ca.Function("AB", [xs, us], [ca.jacobian(f(xs, us), xu)])
         self._AB = jac.map(N)
 
-    def _variant(self, rows: tuple[int, ...], warm: bool = False) -> tuple[Any, np.ndarray, np.ndarray]:
-        """(nlpsol, lbg, ubg) of the NLP whose end keeps x_N[rows] = xN[rows], stopping after
-        WARM_MAX_ITER iterations if ``warm`` (built once per rows and warm)."""
-        key = (*rows, -1) if warm else rows
+    def _variant(self, rows: tuple[int, ...]) -> tuple[Any, np.ndarray, np.ndarray]:
+        """(nlpsol, lbg, ubg) of the NLP whose end keeps x_N[rows] = xN[rows] (built once per rows)."""
+        key = rows
         if key not in self._variants:
             w, p, cost, g, eq, x_end, xN = self._parts
             g, eq = list(g), list(eq)
@@ -135,7 +138,7 @@ class FatropSolver:
                 "equality": eq,
                 "expand": True,
                 "print_time": False,
-                "fatrop": {**FATROP_OPTIONS, **({"max_iter": WARM_MAX_ITER} if warm else {})},
+                "fatrop": dict(FATROP_OPTIONS),
             }
             solver = ca.nlpsol("spp_fatrop", "fatrop", {"x": w, "p": p, "f": cost, "g": ca.vertcat(*g)}, opts)
             self._variants[key] = (solver, np.where(eq_arr, 0.0, -np.inf), np.zeros(eq_arr.size))
@@ -182,9 +185,9 @@ class FatropSolver:
     ) -> OCPSolution:
         """OCPSolution (solver "fatrop") at x0 (n,), xN (n,) or None (free end), theta (N, q).
 
-        With a ``guess`` (a previous solution, or any trajectory near the optimum): first from the guess,
-        at most :data:`WARM_MAX_ITER` iterations; then, unless that succeeded, cold from the straight line
-        (module docstring). ``iterations`` counts both.
+        With a ``guess`` (a previous solution, or any trajectory near the optimum): first from the guess
+        (nudged, module docstring); then, unless that succeeded, cold from the straight line.
+        ``iterations`` counts both.
         """
         m, N = self.system.m, self.N
         x0 = np.asarray(x0, float)
@@ -203,16 +206,19 @@ class FatropSolver:
     def _solve_from(
         self, x0: np.ndarray, xN: np.ndarray, theta: np.ndarray, X0: np.ndarray, U0: np.ndarray, warm: bool
     ) -> OCPSolution:
-        """One fatrop run from X0 (N+1, n), U0 (N, m) (the warm variant stops at WARM_MAX_ITER)."""
+        """One fatrop run from X0 (N+1, n), U0 (N, m); a ``warm`` start is moved by WARM_NUDGE first."""
         n, m, N = self.system.n, self.system.m, self.N
         rows = self.end_rows(X0, U0, xN) if self.terminal == "fixed" else ()
         if rows is None:
             nan = (np.full((N + 1, n), np.nan), np.full((N, m), np.nan))
             return OCPSolution(*nan, "fatrop: end not reachable in every direction", 0, "fatrop")
-        solver, lbg, ubg = self._variant(rows, warm)
+        solver, lbg, ubg = self._variant(rows)
         p = np.r_[x0, xN, theta.T.ravel(order="F")]
+        w0 = self._pack(X0, U0)
+        if warm:  # fatrop 1.1.8 takes zero steps from an exact KKT point (module docstring)
+            w0 = w0 + WARM_NUDGE * (1.0 + np.abs(w0)) * np.random.default_rng(0).standard_normal(w0.size)
         try:
-            res = solver(x0=self._pack(X0, U0), p=p, lbg=lbg, ubg=ubg)
+            res = solver(x0=w0, p=p, lbg=lbg, ubg=ubg)
         except RuntimeError as exc:  # fatrop raises on, e.g., a non-finite function value
             failed = np.full((N + 1, n), np.nan), np.full((N, m), np.nan)
             return OCPSolution(*failed, f"fatrop error: {exc}", 0, "fatrop")

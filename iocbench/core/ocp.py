@@ -299,7 +299,7 @@ def solve_shortest_path(
 
     solver: "ipopt", "fatrop", "lq" or "auto": LQ when applicable and its solution satisfies the
     constraints; else fatrop, from ``guess`` (a previous solution, e.g. at nearby weights, or the
-    demonstration: a capped run) and then from the straight line x0 -> xN; Ipopt when fatrop does not
+    demonstration) and then from the straight line x0 -> xN; Ipopt when fatrop does not
     succeed (so every failure status is Ipopt's), warm-started from ``guess`` or else the LQ solution.
     "fatrop" alone never falls back. A linear-quadratic problem whose reduced Hessian is not positive
     definite returns the LQ solution with status "not convex" (no fallback: it has no minimiser, and
