@@ -12,14 +12,15 @@ from . import TS, fit_or_skip, method_or_skip, system
 N, D, NOISE, SEED_TRAIN, SEED_VAL = 30, 5, 1e-2, 3, 4
 
 
-def _problem(system_name):
+def _problem(system_name, N=N, D=D, D_val=D):
+    """Noisy constant-weight training (seed 3) and validation (seed 4) demos of the system."""
     from iocbench import plugins
     from iocbench.core.generate import generate_demos
     from iocbench.core.problem import Problem
 
     s, prof = system(system_name), plugins.get_profile("constant")
     train = generate_demos(s, prof, TS, N, D, seed=SEED_TRAIN, noise=NOISE)
-    val = generate_demos(s, prof, TS, N, D, seed=SEED_VAL, noise=NOISE)
+    val = generate_demos(s, prof, TS, N, D_val, seed=SEED_VAL, noise=NOISE)
     return Problem.build(s, train, val)
 
 
@@ -67,15 +68,7 @@ class BilevelNoisyConstant:
     CASES = {"sys2": (30, 5, 5), "quadrotor": (25, 5, 3)}
 
     def setup(self, system_name):
-        from iocbench import plugins
-        from iocbench.core.generate import generate_demos
-        from iocbench.core.problem import Problem
-
-        N, D, D_val = self.CASES[system_name]
-        s, prof = system(system_name), plugins.get_profile("constant")
-        train = generate_demos(s, prof, TS, N, D, seed=SEED_TRAIN, noise=NOISE)
-        val = generate_demos(s, prof, TS, N, D_val, seed=SEED_VAL, noise=NOISE)
-        self.problem = Problem.build(s, train, val)
+        self.problem = _problem(system_name, *self.CASES[system_name])
         self.method = method_or_skip("bilevel", model="constant", init="spioc")
         fit_or_skip(self.method, self.problem)  # builds the forward solvers (not timed)
 

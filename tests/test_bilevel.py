@@ -91,6 +91,19 @@ def _objective(system_name, endpoints, kappa=0.0, boxes=None):
     return obj, x
 
 
+def _worst_fd_column_error(obj, x, J) -> float:
+    """Largest relative error of a column of J against central finite differences of the residual
+    (forward solves at x +- h e_c, h = 1e-5 max(1, |x_c|))."""
+    worst = 0.0
+    for c in range(x.size):
+        h = 1e-5 * max(1.0, abs(x[c]))
+        e = np.zeros(x.size)
+        e[c] = h
+        fd = (obj.residual_and_jacobian(x + e)[0] - obj.residual_and_jacobian(x - e)[0]) / (2 * h)
+        worst = max(worst, float(np.linalg.norm(J[:, c] - fd) / max(np.linalg.norm(fd), 1e-12)))
+    return worst
+
+
 @pytest.mark.parametrize(
     "system_name, endpoints, kappa, boxes",
     [
@@ -119,16 +132,7 @@ def test_jacobian_matches_central_finite_differences(system_name, endpoints, kap
     g, M = obj.linearize(x, obj.evaluate(x))
     np.testing.assert_allclose(g, J.T @ r, rtol=1e-10, atol=1e-14)
     np.testing.assert_allclose(M, J.T @ J, rtol=1e-10, atol=1e-14)
-    worst = 0.0
-    for c in range(x.size):
-        h = 1e-5 * max(1.0, abs(x[c]))
-        e = np.zeros(x.size)
-        e[c] = h
-        fd = (obj.residual_and_jacobian(x + e)[0] - obj.residual_and_jacobian(x - e)[0]) / (2 * h)
-        err = np.linalg.norm(J[:, c] - fd) / max(np.linalg.norm(fd), 1e-12)
-        worst = max(worst, err)
-        assert err < 1e-5, (c, err)
-    assert worst > 0  # the comparison ran on nonzero columns
+    assert 0 < _worst_fd_column_error(obj, x, J) < 1e-5  # nonzero columns compared
 
 
 def test_quaternion_endpoints_stay_on_the_manifold_and_the_jacobian_matches_finite_differences():
@@ -153,16 +157,7 @@ def test_quaternion_endpoints_stay_on_the_manifold_and_the_jacobian_matches_fini
     x0s, xNs = obj.endpoints(x)
     np.testing.assert_allclose(np.linalg.norm(xNs[:, 6:10], axis=1), 1.0, atol=1e-12)
     r, J = obj.residual_and_jacobian(x)
-    worst = 0.0
-    for c in range(x.size):
-        h = 1e-5 * max(1.0, abs(x[c]))
-        e = np.zeros(x.size)
-        e[c] = h
-        fd = (obj.residual_and_jacobian(x + e)[0] - obj.residual_and_jacobian(x - e)[0]) / (2 * h)
-        err = np.linalg.norm(J[:, c] - fd) / max(np.linalg.norm(fd), 1e-12)
-        worst = max(worst, err)
-        assert err < 1e-5, (c, err)
-    assert worst > 0
+    assert 0 < _worst_fd_column_error(obj, x, J) < 1e-5
 
 
 def test_lq_and_ipopt_sensitivities_agree_on_sys1():
