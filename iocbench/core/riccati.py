@@ -91,8 +91,8 @@ def solve_lq(
     (N, n, c) or None (zero). Raises :class:`RiccatiError` naming the stage whose Q_uu is not positive
     definite (or saying the sweep is not finite), ValueError on inconsistent shapes.
     """
-    args = [np.asarray(a, dtype=float)[None] for a in (A, B, H, r, D0, DN)]
-    batch = _solve(*args, None if e is None else np.asarray(e, dtype=float)[None], rcond)
+    a, b, h, rr, d0, dn = (np.asarray(v, dtype=float)[None] for v in (A, B, H, r, D0, DN))
+    batch = _solve(a, b, h, rr, d0, dn, None if e is None else np.asarray(e, dtype=float)[None], rcond)
     if batch.failure[0] is not None:
         raise RiccatiError(batch.failure[0])
     return batch.solution(0)
@@ -112,8 +112,8 @@ def solve_lq_many(
     the solutions, None where a stage's Q_uu is not positive definite (or the numbers are not finite).
     The per-stage work is batched: sys2-sized problems (N = 30, n = 4, m = 2), D = 5, took 2.4 ms
     against 3.8 ms one by one (the Python loop over the stages dominates)."""
-    args = [np.asarray(a, dtype=float) for a in (A, B, H, r, D0, DN)]
-    batch = _solve(*args, None if e is None else np.asarray(e, dtype=float), rcond)
+    a, b, h, rr, d0, dn = (np.asarray(v, dtype=float) for v in (A, B, H, r, D0, DN))
+    batch = _solve(a, b, h, rr, d0, dn, None if e is None else np.asarray(e, dtype=float), rcond)
     return [batch.solution(d) if f is None else None for d, f in enumerate(batch.failure)]
 
 
@@ -129,13 +129,27 @@ class _Batch:
         return LQSolution(self.dx[d], self.du[d], self.lam[d], int(self.rank[d]))
 
 
-def _solve(A, B, H, r, D0, DN, e, rcond) -> _Batch:
+def _solve(
+    A: np.ndarray,
+    B: np.ndarray,
+    H: np.ndarray,
+    r: np.ndarray,
+    D0: np.ndarray,
+    DN: np.ndarray,
+    e: np.ndarray | None,
+    rcond: float,
+) -> _Batch:
+    """The batched sweep behind :func:`solve_lq` and :func:`solve_lq_many` (arguments with a leading D)."""
     if B.ndim != 4:
         raise ValueError(f"B has shape {B.shape[1:]}, expected (N, n, m)")
     D, N, n, m = B.shape
     c = r.shape[-1] if r.ndim == 4 else -1
     e = np.zeros((D, N, n, max(c, 0))) if e is None else e
-    shapes = {"A": (A, (N, n, n)), "H": (H, (N, n + m, n + m)), "r": (r, (N, n + m, c))}
+    shapes: dict[str, tuple[np.ndarray, tuple[int, ...]]] = {
+        "A": (A, (N, n, n)),
+        "H": (H, (N, n + m, n + m)),
+        "r": (r, (N, n + m, c)),
+    }
     shapes |= {"D0": (D0, (n, c)), "DN": (DN, (n, c)), "e": (e, (N, n, c))}
     for name, (a, shape) in shapes.items():
         if a.shape != (D, *shape):
