@@ -19,11 +19,12 @@ correction instead of failing. Two cases:
 - A system on a manifold (``System.project_observed`` overridden, e.g. a unit quaternion, whose norm
   the attitude dynamics keep): the manifold's normal directions at xN are out of reach of every input
   (:func:`iocbench.core.manifold.normal_directions`). The solve constrains only n - r of x_N's
-  coordinates: it leaves out the r coordinates that carry those directions most (QR with column pivoting; at most
-  :data:`MAX_DROPPED`). The dynamics carry the left-out ones (a unit quaternion's largest component
-  follows from its norm), so the solution is the fixed-end one when it reaches them anyway: it counts
-  as a success only if |x_N - xN| <= :data:`END_ATOL` (1 + max |xN|) in every coordinate; otherwise
-  (an end off the manifold, which no trajectory reaches) the status is "fatrop: end missed ...".
+  coordinates: it leaves out the r coordinates that carry those directions most
+  (:func:`iocbench.core.manifold.coordinates_across`; at most :data:`MAX_DROPPED`). The dynamics
+  carry the left-out ones (a unit quaternion's largest component follows from its norm), so the
+  solution is the fixed-end one when it reaches them anyway: it counts as a success only if
+  |x_N - xN| <= :data:`END_ATOL` (1 + max |xN|) in every coordinate; otherwise (an end off the
+  manifold, which no trajectory reaches) the status is "fatrop: end missed ...".
 - Any other system: before the solve the endpoint's reachability matrix at the initial guess,
   R = [Phi_{N,1} B_0, ..., B_{N-1}] (n, N m) with A_k, B_k the Jacobians of f along the guess and
   Phi_{N,k} = A_{N-1} ... A_k, is checked: when its n-th singular value is below :data:`REACH_RTOL`
@@ -124,8 +125,7 @@ class FatropSolver:
 
     def _variant(self, rows: tuple[int, ...]) -> tuple[Any, np.ndarray, np.ndarray]:
         """(nlpsol, lbg, ubg) of the NLP whose end keeps x_N[rows] = xN[rows] (built once per rows)."""
-        key = rows
-        if key not in self._variants:
+        if rows not in self._variants:
             w, p, cost, g, eq, x_end, xN = self._parts
             g, eq = list(g), list(eq)
             if rows:
@@ -141,8 +141,8 @@ class FatropSolver:
                 "fatrop": dict(FATROP_OPTIONS),
             }
             solver = ca.nlpsol("spp_fatrop", "fatrop", {"x": w, "p": p, "f": cost, "g": ca.vertcat(*g)}, opts)
-            self._variants[key] = (solver, np.where(eq_arr, 0.0, -np.inf), np.zeros(eq_arr.size))
-        return self._variants[key]
+            self._variants[rows] = (solver, np.where(eq_arr, 0.0, -np.inf), np.zeros(eq_arr.size))
+        return self._variants[rows]
 
     def _reach(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, float]:
         """The reachability matrix R (n, N m) of x_N along X (N+1, n), U (N, m), and max_k ||B_k||."""
