@@ -46,7 +46,8 @@ nudged by :data:`WARM_NUDGE` relative (a fixed pseudo-random draw) before the ru
 optimum it converges in 1-3 iterations. Measured from demonstrations (clean and with noise 1e-2) at
 weights off by a relative 0, 1e-3, 0.1 and 0.3, 6 demos each, on sys2 (N = 30, 50), the damped
 pendulum, the quadrotor, the rocket, the cart-pole and the robot arm: 336 of 336 warm runs succeeded,
-in at most 5 iterations. A warm run that fails is followed by a cold one.
+in at most 5 iterations (``python -m benchmarks.warm_starts``). A warm run that fails is followed by a
+cold one.
 """
 
 from __future__ import annotations
