@@ -52,7 +52,7 @@ cold one.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -61,7 +61,9 @@ from numpy.typing import ArrayLike
 from iocbench.core.discretize import discrete_function, symbols
 from iocbench.core.manifold import coordinates_across
 from iocbench.core.ocp_solution import OCPSolution, start_point
-from iocbench.system import System
+
+if TYPE_CHECKING:
+    from iocbench.system import System
 
 #: fatrop's own options (the ``fatrop`` dict of ``nlpsol``): tolerances of the Ipopt path, silent
 FATROP_OPTIONS = {"tol": 1e-12, "max_iter": 500, "print_level": 0}
