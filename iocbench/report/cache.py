@@ -124,6 +124,10 @@ class ReportCache:
     def key(self, name: str, spec: str) -> str:
         return hashlib.sha256(f"{self.frames_key}\0{name}\0{spec_digest(spec)}".encode()).hexdigest()[:32]
 
+    def holds(self, stem: str, spec: str) -> bool:
+        """Whether :meth:`figure` would find the figure stored (a complete entry)."""
+        return self.dir is not None and (self.dir / self.key(stem, spec) / MANIFEST).is_file()
+
     def figure(self, stem: str, spec: str, rows, ctx, figdir: Path) -> tuple[str, list[tuple[str, Path]]]:
         from iocbench.report.registry import get_figure
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import base64
 import json
 import struct
+import threading
 import time
 from collections import Counter
 from pathlib import Path
@@ -205,24 +206,43 @@ class FigureProgress:
 
     def __init__(self, total: int, stream=None):
         self.total, self.done, self.stream = total, 0, stream
+        self.lock = threading.Lock()  # ticks come from the build and from the drawing pool's thread
 
     def tick(self, name: str, cached: bool, seconds: float) -> None:
-        self.done += 1
-        if self.stream is not None:
-            how = "cached" if cached else f"drawn in {seconds:.1f} s"
-            print(f"  figure {self.done}/{self.total}: {name} ({how})", file=self.stream, flush=True)
+        with self.lock:
+            self.done += 1
+            if self.stream is not None:
+                how = "cached" if cached else f"drawn in {seconds:.1f} s"
+                print(f"  figure {self.done}/{self.total}: {name} ({how})", file=self.stream, flush=True)
 
 
-def _drawer(cache, figdir: Path, bar: FigureProgress):
-    """draw(stem, spec, rows, ctx) -> (caption, [(suffix, png)]) through the cache, ticking the progress."""
+def _drawer(cache, figdir: Path, bar: FigureProgress, pool=None):
+    """draw(stem, spec, rows, ctx) -> (caption, [(suffix, png)]): from ``pool`` (a
+    :class:`~iocbench.report.figurepool.FigurePool`, which ticks the progress itself) if it drew the figure,
+    else through the cache, ticking the progress."""
 
     def draw(stem, spec, rows, ctx):
+        got = pool.take(stem) if pool is not None else None
+        if got is not None:
+            cache.misses += 1
+            return got
         t0, hits = time.perf_counter(), cache.hits
         out = cache.figure(stem, spec, rows, ctx, figdir)
         bar.tick(stem, cache.hits > hits, time.perf_counter() - t0)
         return out
 
     return draw
+
+
+def _section_figures(study, frames: dict, ctx: Context, paper: bool) -> list[tuple]:
+    """(stem, spec, rows, ctx) of every figure of ``study``'s section, in drawing order."""
+    role = study.report["role"]
+    rows, sctx = frames.get(role, pd.DataFrame()), Context(frames, role, ctx.styles)
+    out = []
+    for spec in _figure_specs(study):
+        name = spec.rpartition(":")[2]
+        out.append((name if paper else f"{name}_{role}", spec, rows, sctx))
+    return out
 
 
 def _leaderboard(study, rows: pd.DataFrame, ctx: Context, draw, cache) -> dict | None:
@@ -323,6 +343,7 @@ def build_report(
     cache: bool = True,
     banner: dict | None = None,
     reference_claims: pd.DataFrame | None = None,
+    workers: int | None = None,
 ) -> Path:
     """Write the report to ``out`` (an .html path); figures go to ``out.parent / 'figures'``.
 
@@ -335,9 +356,11 @@ def build_report(
     ``progress``: a stream told about every figure; ``cache``: reuse figures whose rows and drawing
     code are unchanged (:mod:`iocbench.report.cache`); ``banner``: {"title", "text"} shown under the
     header; ``reference_claims``: the claims of the committed reference, shown beside this report's
-    (:func:`reference_comparison`) after the leaderboards.
+    (:func:`reference_comparison`) after the leaderboards; ``workers``: processes drawing the figures
+    (default: the CPUs, at most 4; 1 draws them in this process; :mod:`iocbench.report.figurepool`).
     """
     from iocbench.report.cache import ReportCache
+    from iocbench.report.figurepool import FigurePool, default_workers
     from iocbench.report.studies import report_studies
 
     out = Path(out)
@@ -352,151 +375,159 @@ def build_report(
     n_figs += 2 * sum(1 for s in studies if s.report["role"] in leaderboards)
     bar = FigureProgress(n_figs, progress)
     store = ReportCache(frames, enabled=cache)
-    draw = _drawer(store, figdir, bar)
-    boards = []
-    for study in studies:
-        role = study.report["role"]
-        if role in leaderboards:
-            b = _leaderboard(study, frames.get(role, pd.DataFrame()), Context(frames, role, ctx.styles), draw,
-                             store)  # fmt: skip
-            if b is not None:
-                boards.append(b)
-    sections, all_claims, hrefs = [], [], {}
-    toc = [{"id": b["id"], "title": b["title"]} for b in boards]
-    if reference_claims is not None:
-        toc.append({"id": "reference-comparison", "title": "Beside the committed reference"})
-    claims_toc = len(toc)
-    for study in studies:
-        rep = study.report
-        role = rep["role"]
-        sid = f"study-{role}"
-        rows = frames.get(role, pd.DataFrame())
-        sctx = Context(frames, role, ctx.styles)
-        section_title = rep.get("title") or study.description
-        drawn_figs = []
-        for spec in _figure_specs(study):
-            name = spec.rpartition(":")[2]
-            caption0, drawn = draw(name if paper else f"{name}_{role}", spec, rows, sctx)
-            for suffix, png in drawn:
-                caption = f"{caption0} ({suffix})" if suffix else caption0
-                drawn_figs.append((png.stem, caption, png))
-        numbers = figure_numbers([(stem, caption) for stem, caption, _ in drawn_figs], paper)
-        figs = [figure_model(stem, cap, png, no) for (stem, cap, png), no in zip(drawn_figs, numbers)]
-        specs = _claim_specs(study)
-        sclaims = claims_mod.claims_table(
-            store.value(
-                f"claims_{role}_{json.dumps(specs)}",
-                lambda specs=specs, sctx=sctx: _jsonable(claims_mod.evaluate(specs, sctx)),
-                ";".join(specs),
+    jobs = {study.name: _section_figures(study, frames, ctx, paper) for study in studies}
+    with FigurePool([j for js in jobs.values() for j in js], store, figdir,
+                    default_workers() if workers is None else workers,
+                    on_done=lambda stem, s: bar.tick(stem, False, s)) as pool:  # fmt: skip
+        draw = _drawer(store, figdir, bar, pool)
+        boards = []
+        for study in studies:
+            role = study.report["role"]
+            if role in leaderboards:
+                b = _leaderboard(study, frames.get(role, pd.DataFrame()), Context(frames, role, ctx.styles), draw,
+                                 store)  # fmt: skip
+                if b is not None:
+                    boards.append(b)
+        sections, all_claims, hrefs = [], [], {}
+        toc = [{"id": b["id"], "title": b["title"]} for b in boards]
+        if reference_claims is not None:
+            toc.append({"id": "reference-comparison", "title": "Beside the committed reference"})
+        claims_toc = len(toc)
+        for study in studies:
+            rep = study.report
+            role = rep["role"]
+            sid = f"study-{role}"
+            rows = frames.get(role, pd.DataFrame())
+            sctx = Context(frames, role, ctx.styles)
+            section_title = rep.get("title") or study.description
+            drawn_figs = []
+            for stem, spec, _rows, fctx in jobs[study.name]:
+                caption0, drawn = draw(stem, spec, rows, fctx)
+                for suffix, png in drawn:
+                    caption = f"{caption0} ({suffix})" if suffix else caption0
+                    drawn_figs.append((png.stem, caption, png))
+            numbers = figure_numbers([(stem, caption) for stem, caption, _ in drawn_figs], paper)
+            figs = [figure_model(stem, cap, png, no) for (stem, cap, png), no in zip(drawn_figs, numbers)]
+            specs = _claim_specs(study)
+            sclaims = claims_mod.claims_table(
+                store.value(
+                    f"claims_{role}_{json.dumps(specs)}",
+                    lambda specs=specs, sctx=sctx: _jsonable(claims_mod.evaluate(specs, sctx)),
+                    ";".join(specs),
+                )
             )
-        )
-        all_claims.append(sclaims)
-        hrefs.update({cid: f"#{sid}" for cid in sclaims["id"]})
-        sections.append(
-            {
-                "id": sid,
-                "role": role,
-                "title": section_title,
-                "study": study.name,
-                "run": _run_name(study),
-                "description": study.description,
-                "claims": _claim_rows(sclaims),
-                "figures": figs,
-                "tables": store.value(
-                    f"tables_{role}_{json.dumps([rep.get('table'), rep.get('metrics')])}",
-                    lambda study=study, rows=rows: _study_tables(study, rows, frames, ctx.styles),
-                ),
-            }
-        )
-        toc.append(
-            {
-                "id": sid,
-                "title": section_title,
-                "children": [{"id": f["id"], "title": f"{f['number']}: {_short(f['caption'])}"} for f in figs],
-            }
-        )
-    perf_figs = []
-    if perf.get("figures"):
-        from iocbench.report import figures as F
-    for stem, (fig, caption) in perf.get("figures", {}).items():
-        t0 = time.perf_counter()
-        number = f"Figure {stem}"
-        perf_figs.append(figure_model(stem, caption, F.save(fig, figdir / stem)[1], number))
-        bar.tick(stem, False, time.perf_counter() - t0)
-    import markupsafe
+            all_claims.append(sclaims)
+            hrefs.update({cid: f"#{sid}" for cid in sclaims["id"]})
+            sections.append(
+                {
+                    "id": sid,
+                    "role": role,
+                    "title": section_title,
+                    "study": study.name,
+                    "run": _run_name(study),
+                    "description": study.description,
+                    "claims": _claim_rows(sclaims),
+                    "figures": figs,
+                    "tables": store.value(
+                        f"tables_{role}_{json.dumps([rep.get('table'), rep.get('metrics')])}",
+                        lambda study=study, rows=rows: _study_tables(study, rows, frames, ctx.styles),
+                    ),
+                }
+            )
+            toc.append(
+                {
+                    "id": sid,
+                    "title": section_title,
+                    "children": [{"id": f["id"], "title": f"{f['number']}: {_short(f['caption'])}"} for f in figs],
+                }
+            )
+        perf_figs = []
+        if perf.get("figures"):
+            from iocbench.report import figures as F
+        for stem, (fig, caption) in perf.get("figures", {}).items():
+            t0 = time.perf_counter()
+            number = f"Figure {stem}"
+            perf_figs.append(figure_model(stem, caption, F.save(fig, figdir / stem)[1], number))
+            bar.tick(stem, False, time.perf_counter() - t0)
+        import markupsafe
 
-    claims = pd.concat(all_claims, ignore_index=True) if all_claims else claims_mod.claims_table([])
-    if paper or not claims.empty:
-        title_c = "The paper's claims" if paper else "Checks of the study files"
-        toc.insert(claims_toc, {"id": "claims-section", "title": title_c})
-    comparison = reference_comparison(claims, reference_claims) if reference_claims is not None else None
-    counts = verdict_counts(claims)
-    if summary is not None:
-        line = "; ".join(
-            f"{claims_mod.KIND_TITLES[k].lower()}: {verdict_summary(r)}" for k, r in claims_mod.by_kind(claims).items()
-        )
-        summary.update({"verdicts": counts, "line": line if paper else ""})
-        summary["leaderboards"] = [b["id"] for b in boards]
-        if comparison is not None:
-            summary["reference_differs"] = comparison["differ"]
-    from iocbench.report.cache import plugins_digest
+        claims = pd.concat(all_claims, ignore_index=True) if all_claims else claims_mod.claims_table([])
+        if paper or not claims.empty:
+            title_c = "The paper's claims" if paper else "Checks of the study files"
+            toc.insert(claims_toc, {"id": "claims-section", "title": title_c})
+        comparison = reference_comparison(claims, reference_claims) if reference_claims is not None else None
+        counts = verdict_counts(claims)
+        if summary is not None:
+            line = "; ".join(
+                f"{claims_mod.KIND_TITLES[k].lower()}: {verdict_summary(r)}"
+                for k, r in claims_mod.by_kind(claims).items()
+            )
+            summary.update({"verdicts": counts, "line": line if paper else ""})
+            summary["leaderboards"] = [b["id"] for b in boards]
+            if comparison is not None:
+                summary["reference_differs"] = comparison["differ"]
+        from iocbench.report.cache import plugins_digest
 
-    methods_m, systems_m = store.value(
-        f"registry_{plugins_digest()}",
-        lambda: [table_model(t, c) for t, c in zip(registry_tables(), ("Registered methods", "Registered systems"))],
-    )
-    toc += [{"id": "performance", "title": "Performance"}] if paper else []
-    toc += [
-        {"id": "methods", "title": "Methods"},
-        {"id": "systems", "title": "Systems"},
-        {"id": "protocol", "title": "Protocol"},
-        {"id": "provenance", "title": "Provenance", "children": [{"id": "cell-status", "title": "Cell status"}]},
-    ]
-    toc = [{"children": [], **item} for item in toc]
-    n_cells = sum(int(df["key"].nunique()) for df in frames.values() if df is not None and not df.empty and "key" in df)
-    header = {
-        "profile": (extra_provenance or {}).get("profile", "-"),
-        "commit": _commit(frames),
-        "date": now_utc(),
-        "cells": n_cells,
-        "studies": sum(1 for df in frames.values() if df is not None and not df.empty),
-        "verdict_line": verdict_summary(claims).split(":")[0],
-        "verdicts": [{"name": v, "count": counts[v], "css": v.replace(" ", "-")} for v in VERDICTS],
-        "groups": [
-            {
-                "title": claims_mod.KIND_TITLES[kind],
-                "line": verdict_summary(rows).split(":")[0],
-                "verdicts": [
-                    {"name": v, "count": n, "css": v.replace(" ", "-")} for v, n in verdict_counts(rows).items()
-                ],
-            }
-            for kind, rows in claims_mod.by_kind(claims).items()
-        ],
-    }
-    html = (
-        _env()
-        .get_template("report.html.j2")
-        .render(
-            title=title,
-            header=header,
-            toc=toc,
-            paper=paper,
-            banner=banner,
-            comparison=comparison,
-            leaderboards=boards,
-            claims=_claim_rows(claims, hrefs),
-            claim_groups=[
-                {"kind": kind, "title": claims_mod.KIND_TITLES[kind], "rows": _claim_rows(rows, hrefs)}
+        methods_m, systems_m = store.value(
+            f"registry_{plugins_digest()}",
+            lambda: [
+                table_model(t, c) for t, c in zip(registry_tables(), ("Registered methods", "Registered systems"))
+            ],
+        )
+        toc += [{"id": "performance", "title": "Performance"}] if paper else []
+        toc += [
+            {"id": "methods", "title": "Methods"},
+            {"id": "systems", "title": "Systems"},
+            {"id": "protocol", "title": "Protocol"},
+            {"id": "provenance", "title": "Provenance", "children": [{"id": "cell-status", "title": "Cell status"}]},
+        ]
+        toc = [{"children": [], **item} for item in toc]
+        n_cells = sum(
+            int(df["key"].nunique()) for df in frames.values() if df is not None and not df.empty and "key" in df
+        )
+        header = {
+            "profile": (extra_provenance or {}).get("profile", "-"),
+            "commit": _commit(frames),
+            "date": now_utc(),
+            "cells": n_cells,
+            "studies": sum(1 for df in frames.values() if df is not None and not df.empty),
+            "verdict_line": verdict_summary(claims).split(":")[0],
+            "verdicts": [{"name": v, "count": counts[v], "css": v.replace(" ", "-")} for v in VERDICTS],
+            "groups": [
+                {
+                    "title": claims_mod.KIND_TITLES[kind],
+                    "line": verdict_summary(rows).split(":")[0],
+                    "verdicts": [
+                        {"name": v, "count": n, "css": v.replace(" ", "-")} for v, n in verdict_counts(rows).items()
+                    ],
+                }
                 for kind, rows in claims_mod.by_kind(claims).items()
             ],
-            sections=sections,
-            performance={"html": markupsafe.escape(perf.get("html", "")), "figures": perf_figs, "show": paper},
-            methods=methods_m,
-            systems=systems_m,
-            provenance=table_model(provenance_table(frames, extra_provenance), "Provenance", collapse=40),
-            status=table_model(status_table(frames), "Cells by study and status"),
+        }
+        html = (
+            _env()
+            .get_template("report.html.j2")
+            .render(
+                title=title,
+                header=header,
+                toc=toc,
+                paper=paper,
+                banner=banner,
+                comparison=comparison,
+                leaderboards=boards,
+                claims=_claim_rows(claims, hrefs),
+                claim_groups=[
+                    {"kind": kind, "title": claims_mod.KIND_TITLES[kind], "rows": _claim_rows(rows, hrefs)}
+                    for kind, rows in claims_mod.by_kind(claims).items()
+                ],
+                sections=sections,
+                performance={"html": markupsafe.escape(perf.get("html", "")), "figures": perf_figs, "show": paper},
+                methods=methods_m,
+                systems=systems_m,
+                provenance=table_model(provenance_table(frames, extra_provenance), "Provenance", collapse=40),
+                status=table_model(status_table(frames), "Cells by study and status"),
+            )
         )
-    )
-    out.parent.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out, html)
-    return out
+        out.parent.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(out, html)
+        return out

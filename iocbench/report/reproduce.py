@@ -49,10 +49,12 @@ def reference_claims(root):
 def run_all(profile: str, options: RunOptions | None = None) -> dict:
     """Run every study of the profile (:class:`RunOptions`); returns {role: run summary}."""
     from iocbench.study import run_study  # the runner and its backends: only when running
+    from iocbench.study.backends import shared_workers
 
     out = {}
-    for study in report_studies(profile):
-        out[study.report["role"]] = run_study(study, options)
+    with shared_workers():  # one set of cell processes for every study
+        for study in report_studies(profile):
+            out[study.report["role"]] = run_study(study, options)
     return out
 
 

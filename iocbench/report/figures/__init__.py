@@ -22,6 +22,7 @@ import matplotlib.transforms as mtransforms  # noqa: E402
 import numpy as np  # noqa: E402
 
 from iocbench.atomic import atomic_path  # noqa: E402
+from iocbench.report.figures.ticklabels import plain_log_labels  # noqa: E402
 from iocbench.report.registry import Context  # noqa: E402
 
 #: one font size for every text in every figure [pt]
@@ -152,13 +153,24 @@ def weight_unit(system, weight: str) -> str:
 
 
 def save(fig, stem) -> list[Path]:
-    """Write ``stem``.svg and ``stem``.png (DPI) atomically; returns the paths."""
+    """Write ``stem``.svg and ``stem``.png (DPI) atomically; returns the paths.
+
+    The figure is laid out once and cropped to one tight box (0.05 in of padding), then rendered once per
+    format: matplotlib's ``bbox_inches="tight"`` would lay it out and draw it twice per format. Log tick
+    labels become plain text (:func:`~iocbench.report.figures.ticklabels.plain_log_labels`)."""
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
+    plain_log_labels(fig)
+    fig.draw_without_rendering()  # runs the layout engine once
+    box = fig.get_tightbbox(fig.canvas.get_renderer()).padded(0.05)
     paths = [stem.with_suffix(".svg"), stem.with_suffix(".png")]
-    for path, kw in zip(paths, ({}, {"dpi": DPI})):
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, format=path.suffix[1:], bbox_inches="tight", pad_inches=0.05, **kw)
+    # no layout engine from here on (the positions just computed stay): savefig restores the engine it
+    # finds after each file, and a restored "no engine" means the rc default, so the rc says none too
+    with plt.rc_context({"figure.autolayout": False, "figure.constrained_layout.use": False}):
+        fig.set_layout_engine(None)
+        for path, kw in zip(paths, ({}, {"dpi": DPI})):
+            with atomic_path(path) as tmp:
+                fig.savefig(tmp, format=path.suffix[1:], bbox_inches=box, **kw)
     plt.close(fig)
     return paths
 

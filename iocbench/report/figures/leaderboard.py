@@ -13,6 +13,7 @@ import numpy as np
 
 from iocbench.report import leaderboard as L
 from iocbench.report.figures import PANEL_H, PANEL_W, context, empty, legend_outside, subplots
+from iocbench.report.figures.ticklabels import power_of_ten
 from iocbench.report.registry import figure
 
 LINESTYLES = ("-", "--", ":", "-.")
@@ -33,7 +34,7 @@ def competitor_looks(table: dict, ctx) -> dict[str, dict]:
 
 def _tau_label(v, _pos=None) -> str:
     """Tick text of a factor: plain up to 1000, then a power of ten."""
-    return f"{v:g}" if v < 1e4 else f"$10^{{{np.log10(v):.0f}}}$"
+    return f"{v:g}" if v < 1e4 else power_of_ten(round(np.log10(v)))
 
 
 def _tau_grid(ratios: np.ndarray) -> np.ndarray:
