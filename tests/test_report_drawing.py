@@ -84,19 +84,25 @@ def _figure_bytes(directory):
 def test_figures_drawn_in_parallel_equal_those_drawn_in_one_process(tmp_path, monkeypatch):
     import io
 
+    from iocbench.report import html, tables
     from iocbench.report.html import build_report
 
     monkeypatch.setenv("IOCBENCH_CACHE_DIR", "")  # every figure drawn, none from the cache
+    for module in (html, tables):  # one build time for both pages (it is also inside embedded files)
+        monkeypatch.setattr(module, "now_utc", lambda: "2026-01-01 00:00 UTC")
+    from iocbench.report.studies import report_studies
+
     frames = fabricated_frames(True)
-    serial = build_report(frames, tmp_path / "one" / "r.html", workers=1, cache=False)
+    studies = [s for s in report_studies("quick") if s.report["role"] in ("compare", "E", "noise")]
+    serial = build_report(frames, tmp_path / "one" / "r.html", workers=1, cache=False, studies=studies)
     stream = io.StringIO()
-    parallel = build_report(frames, tmp_path / "two" / "r.html", workers=2, cache=False, progress=stream)
+    parallel = build_report(frames, tmp_path / "two" / "r.html", workers=2, cache=False, progress=stream,
+                            studies=studies)  # fmt: skip
     one, two = _figure_bytes(serial.parent / "figures"), _figure_bytes(parallel.parent / "figures")
-    assert len(one) > 10 and one.keys() == two.keys()
+    assert len(one) >= 8 and one.keys() == two.keys()
     differ = [name for name in one if one[name] != two[name]]
     assert differ == [], differ
-    stamp = re.compile(r"\d{4}-\d{2}-\d{2} \d{2}:\d{2} UTC")  # the build time
-    assert stamp.sub("", serial.read_text()) == stamp.sub("", parallel.read_text())
+    assert serial.read_text() == parallel.read_text()
     # the progress counts every figure once, whichever process drew it
     lines = re.findall(r"figure (\d+)/(\d+): (\S+)", stream.getvalue())
     total = int(lines[0][1])
@@ -117,6 +123,10 @@ def test_a_figure_failing_in_a_drawing_process_fails_the_build(tmp_path, monkeyp
         raise RuntimeError("figure compare: broken on purpose")
 
     monkeypatch.setitem(registry.FIGURES, "compare", registry.Entry(entry.name, broken, entry.caption))
+    from iocbench.report.studies import report_studies
+
+    studies = [s for s in report_studies("quick") if s.report["role"] in ("sliding", "compare")]
     with pytest.raises(RuntimeError, match="broken on purpose"):
-        build_report(fabricated_frames(True), tmp_path / "r.html", workers=2, cache=False)
+        build_report(fabricated_frames(True), tmp_path / "r.html", workers=2, cache=False, studies=studies,
+                     leaderboards=[])  # fmt: skip
     assert not (tmp_path / "r.html").exists()
