@@ -141,3 +141,32 @@ def test_serial_warns_that_timeouts_are_not_enforced(tiny, tmp_path, capsys):
     (tmp_path / "t.toml").write_text(TINY.replace("seeds = 3", "seeds = 1").replace("sleep = 0.15", "sleep = 0.0"))
     run_study(load_study(tmp_path / "t.toml"), RunOptions(workers=0, cell_timeout=5, root=tmp_path), stream=stream)
     assert "cannot be enforced" in stream.getvalue() and "ok 4" in stream.getvalue()
+
+
+def test_studies_run_inside_shared_workers_reuse_the_cell_processes_and_close_them_after(tiny, tmp_path):
+    """The reproduction runs every study inside one shared_workers block: the second study's cells run in
+    the first one's processes (no new interpreters), a killed worker is replaced, and none outlives it."""
+    from iocbench.study.backends import shared_workers
+
+    misbehave = tmp_path / "misbehave.toml"
+    misbehave.write_text(MISBEHAVE)
+    opts = {"workers": 2, "progress": False, "cell_timeout": 2.0}
+    with shared_workers() as pool:
+        run_study(tiny, RunOptions(root=tmp_path / "a", **opts))
+        first = set(study_results(tiny, tmp_path / "a")["prov_pid"])
+        assert len(first) == 2 and {w.proc.pid for w in pool} == first  # kept, not closed
+        run_study(tiny, RunOptions(root=tmp_path / "b", **opts))
+        assert set(study_results(tiny, tmp_path / "b")["prov_pid"]) == first  # the same two processes
+        out = run_study(load_study(misbehave), RunOptions(root=tmp_path / "m", **opts))
+        assert out["counts"] == {"ok": 2, "failed": 2, "timeout": 1}  # kills still isolate cells
+        assert all(w.alive for w in pool) and {w.proc.pid for w in pool} != first  # the killed ones replaced
+        kept = [w.proc for w in pool]
+    assert all(p.wait(timeout=10) is not None for p in kept)  # every kept process has exited
+    # outside a block nothing is kept
+    run_study(tiny, RunOptions(root=tmp_path / "c", **opts))
+    for pid in set(study_results(tiny, tmp_path / "c")["prov_pid"]):
+        with pytest.raises(ProcessLookupError):
+            deadline = time.time() + 10
+            while time.time() < deadline:
+                os.kill(int(pid), 0)
+                time.sleep(0.1)

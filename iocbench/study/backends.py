@@ -3,7 +3,8 @@
 - :func:`serial`: in this process, in order (debugging; a timeout cannot be enforced and a crashing
   cell takes the run down with it);
 - :func:`local`: ``workers`` persistent worker processes (:class:`~iocbench.study.isolate.Worker`),
-  each cell with a deadline enforced by SIGKILL, dead workers replaced;
+  each cell with a deadline enforced by SIGKILL, dead workers replaced; inside :func:`shared_workers`
+  the idle ones are kept for the next run (the studies of a reproduction start their processes once);
 - :func:`dask`: an existing Dask distributed scheduler; each task runs its cell in a persistent
   child process of the Dask worker with the same timeout and kill
   (:func:`~iocbench.study.isolate.run_isolated`); a task whose Dask worker dies is rescheduled by Dask.
@@ -18,6 +19,7 @@ from __future__ import annotations
 import time
 import traceback
 import uuid
+from contextlib import contextmanager
 from multiprocessing.connection import wait
 from typing import TYPE_CHECKING, cast
 
@@ -35,11 +37,30 @@ def serial(cells, timeout=None):
         yield cell, execute_cell(cell)
 
 
+#: the pools of idle workers kept by the open :func:`shared_workers` blocks (innermost last)
+_SHARED: list[list[Worker]] = []
+
+
+@contextmanager
+def shared_workers():
+    """Within the block, :func:`local` keeps its idle worker processes for the next run instead of closing
+    them (a new interpreter and its imports cost ~1.5 s of CPU per worker and run); closed at the end."""
+    pool: list[Worker] = []
+    _SHARED.append(pool)
+    try:
+        yield pool
+    finally:
+        _SHARED.remove(pool)
+        for w in pool:
+            w.close()
+
+
 def local(cells, workers: int, timeout: float | None = None):
     if workers < 1:
         raise ValueError(f"--workers {workers}: the local backend needs at least 1 worker")
     source, nxt = iter(cells), None
-    idle: list[Worker] = []
+    shared = _SHARED[-1] if _SHARED else None
+    idle: list[Worker] = shared if shared is not None else []
     busy: list[Worker] = []
     try:
         while True:
@@ -73,8 +94,9 @@ def local(cells, workers: int, timeout: float | None = None):
     finally:
         for w in busy:
             w.close(kill=True)
-        for w in idle:
-            w.close()
+        if shared is None:
+            for w in idle:
+                w.close()
 
 
 def dask(cells, scheduler: str, timeout: float | None = None):
