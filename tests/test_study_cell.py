@@ -111,3 +111,32 @@ def test_a_cell_is_frozen_typed_and_survives_pickling(cells):
     back = pickle.loads(pickle.dumps(c))
     assert back == c and keys.cell_id(back) == c.cell_id
     assert keys.derive_seed("a", 1) == keys.derive_seed("a", 1) != keys.derive_seed("a", 2)
+
+
+def test_cells_sharing_their_data_reuse_one_generation_and_give_the_rows_of_a_fresh_process(cells):
+    """The methods of a study share demonstration sets: a cell process generates each once
+    (iocbench.study.democache) and every cell still gets the rows it gets alone."""
+    from iocbench.study import democache
+
+    lsq = cells[0]
+    democache._pair.cache_clear()
+    democache.truth_error.cache_clear()
+    first = run_cell(lsq)
+    fresh = strip(first)
+    made = democache._pair.cache_info().misses
+    assert made == 5  # train, val, test and the two evaluation points' sets
+    again = strip(run_cell(lsq))
+    assert democache._pair.cache_info().misses == made and democache._pair.cache_info().hits >= 5
+    assert democache.truth_error.cache_info().hits == 1
+    assert again == fresh
+    # what a method gets is a copy: changing it changes no later cell's data
+    seed = first[0]["seed_train"]
+    hits = democache._pair.cache_info().hits
+    pair = democache.demo_pair(lsq.system_ref, lsq.profile_ref, lsq.Ts, lsq.N, lsq.D_train, seed, lsq.noise)
+    pair[1].x[:] = 1e9
+    assert democache._pair.cache_info().hits == hits + 1  # it was the training set
+    assert strip(run_cell(lsq)) == fresh
+    # another seed is another set
+    other = next(c for c in cells if c.seed != lsq.seed and c.method == lsq.method)
+    run_cell(other)
+    assert democache._pair.cache_info().misses > made

@@ -58,13 +58,13 @@ import traceback as _tb
 import numpy as np
 
 from iocbench import plugins
-from iocbench.core.generate import generate_demo_pair
 from iocbench.core.identifiability import diagnose, weights_of
 from iocbench.core.metrics import validation_report, weight_error
 from iocbench.core.problem import Problem
 from iocbench.estimate import check_finite, to_dict
 from iocbench.provenance import provenance
 from iocbench.study.cellspec import Cell
+from iocbench.study.democache import demo_pair, truth_error
 from iocbench.study.keys import derive_seed
 
 METRICS = (
@@ -325,8 +325,9 @@ def run_cell(cell: Cell) -> list[dict]:
     system = plugins.get_system(cell.system_ref)
     profile = plugins.get_profile(cell.profile_ref)
     Ts, N, noise = cell.Ts, cell.N, cell.noise
+    refs = (cell.system_ref, cell.profile_ref)
     pairs = {
-        role: generate_demo_pair(system, profile, Ts, N, getattr(cell, f"D_{role}"), rows[0][f"seed_{role}"], noise)
+        role: demo_pair(*refs, Ts, N, getattr(cell, f"D_{role}"), rows[0][f"seed_{role}"], noise)
         for role in ("train", "val", "test")
     }
     demos = {role: pair[1] for role, pair in pairs.items()}
@@ -349,7 +350,7 @@ def run_cell(cell: Cell) -> list[dict]:
         val_err, _, val_reason = _scores(system, profile, demos["val"], method.theta)
         test_err, test_w, test_reason = _scores(system, profile, clean_test, method.theta)
         observed = test_err if noise == 0 else _scores(system, profile, demos["test"], method.theta)[0]
-        truth = validation_report(system, clean_test, lambda t: system.true_theta(profile, t))["error"]
+        truth = truth_error(*refs, Ts, N, cell.D_test, rows[0]["seed_test"])
         reasons = [f"{what}: {why}" for what, why in (("validation", val_reason), ("test", test_reason)) if why]
         common = {
             "status": "ok",
@@ -378,7 +379,7 @@ def run_cell(cell: Cell) -> list[dict]:
             if r["evaluated_on"] == "test":
                 e_err, e_w, e_why = test_err, test_w, test_reason
             else:  # scored on the noise-free demos at that point, like the test error
-                ev = generate_demo_pair(system, profile, r["eval_Ts"], r["eval_N"], cell.D_test, r["seed_eval"], 0.0)[0]
+                ev = demo_pair(*refs, r["eval_Ts"], r["eval_N"], cell.D_test, r["seed_eval"], 0.0)[0]
                 e_err, e_w, e_why = _scores(system, profile, ev, method.theta)
             r.update(eval_error=e_err, eval_weight_error_max=e_w["max"], eval_weight_error_rms=e_w["rms"])
             if e_why and r["evaluated_on"] == "eval":
