@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from iocbench.atomic import write_text_atomic
+from iocbench.atomic import atomic_path, write_text_atomic
 
 NAMESPACE = "report-build"
 MANIFEST = "figures.json"
@@ -157,7 +157,8 @@ class ReportCache:
                 entry.mkdir(parents=True, exist_ok=True)
                 for _, png in out:
                     for path in (png.with_suffix(".svg"), png):
-                        shutil.copyfile(path, entry / path.name)
+                        with atomic_path(entry / path.name) as tmp:  # another build may be reading it
+                            shutil.copyfile(path, tmp)
                 meta = {"suffixes": [s for s, _ in out], "caption": fig_entry.caption}
                 write_text_atomic(entry / MANIFEST, json.dumps(meta))
             except OSError:
