@@ -1,9 +1,9 @@
-"""A new method file is all it takes: dropped into ``methods/``, a throwaway method is discovered,
-passes the contract, gets its validation choice and model identifiability into the study rows through
-the contract's hooks (with stored field names no upper layer knows), is benchmarked by the generic asv
-benchmarks, tracked in the performance history and styled in the report, with no other edit."""
+"""A new method file is all it takes: dropped into a folder of the methods package, a throwaway method
+is discovered, passes the contract, gets its validation choice and model identifiability into the study
+rows through the contract's hooks (with stored field names no upper layer knows), is benchmarked by the
+generic asv benchmarks, tracked in the performance history and styled in the report, with no other edit."""
 
-import importlib
+import inspect
 import subprocess
 import sys
 import textwrap
@@ -84,16 +84,22 @@ SOURCE = textwrap.dedent(
 
 
 @pytest.fixture(scope="module")
-def throwaway():
-    folder = Path(importlib.import_module("iocbench.methods").__path__[0])
-    path = folder / "zz_throwaway.py"
-    path.write_text(SOURCE)
-    plugins.refresh()
-    try:
-        yield plugins.method_class(NAME)
-    finally:
-        path.unlink()
+def throwaway(tmp_path_factory):
+    """zz_throwaway.py dropped into a folder of the ``iocbench.methods`` package: a private one added to
+    the package's path, which discovery scans like methods/ (a file added to the checkout's methods/
+    would show in every other test running meanwhile)."""
+    import iocbench.methods
+
+    folder = tmp_path_factory.mktemp("methods")
+    (folder / "zz_throwaway.py").write_text(SOURCE)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(iocbench.methods, "__path__", [*iocbench.methods.__path__, str(folder)])
         plugins.refresh()
+        try:
+            yield plugins.method_class(NAME)
+        finally:
+            plugins.refresh()
+            sys.modules.pop("iocbench.methods.zz_throwaway", None)
 
 
 def test_discovered_and_passes_the_contract(throwaway):
@@ -122,7 +128,9 @@ def test_study_rows_get_its_selection_and_identifiability_through_the_hooks(thro
 
 
 def test_benchmarked_by_asv_and_tracked_in_the_performance_history(throwaway):
-    code = "import benchmarks, json; print(json.dumps(benchmarks.METHODS))"
+    folder = str(Path(inspect.getfile(throwaway)).parent)  # the same package folders in the new process
+    code = f"import iocbench.methods as m; m.__path__.append({folder!r}); "
+    code += "import benchmarks, json; print(json.dumps(benchmarks.METHODS))"
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
     assert NAME in out.stdout
 

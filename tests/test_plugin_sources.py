@@ -8,19 +8,19 @@ import sys
 from pathlib import Path
 
 import pytest
-
-import iocbench
+from project_copy import ROOT, copy_project
 
 HERE = Path(__file__).resolve().parent
 DIST = HERE / "plugins" / "entrypoint_dist"
 TINY = HERE / "plugins" / "tiny_method.py"
-METHODS_DIR = Path(iocbench.__file__).resolve().parent.parent / "methods"
 
 
-def _env(**extra):
+def _env(project=None):
+    """The environment of a subprocess: the entry-point distribution importable and, given ``project``
+    (a :func:`project_copy.copy_project` copy), the package imported from that copy."""
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(DIST), env.get("PYTHONPATH", "")])
-    env.update(extra)
+    first = [str(project)] if project is not None else []
+    env["PYTHONPATH"] = os.pathsep.join([*first, str(DIST), env.get("PYTHONPATH", "")])
     return env
 
 
@@ -31,15 +31,15 @@ def _iocbench(*args, cwd, env=None):
 
 
 @pytest.fixture
-def folder_plugin():
-    """tiny_method.py copied into methods/ as a new file (removed afterwards)."""
-    target = METHODS_DIR / "zz_folder_plugin.py"
+def folder_plugin(tmp_path):
+    """tiny_method.py as a new file in the methods/ folder of a copy of the project: (name, the copy's
+    root). The checkout's methods/ is left alone: tests running meanwhile list and scan it."""
+    project = copy_project(tmp_path / "project")
     text = (
         TINY.read_text().replace('name = "tiny-lsq"', 'name = "folder-lsq"').replace("class TinyLSQ", "class FolderLSQ")
     )
-    target.write_text(text)
-    yield "folder-lsq"
-    target.unlink()
+    (project / "methods" / "zz_folder_plugin.py").write_text(text)
+    return "folder-lsq", project
 
 
 STUDY = """
@@ -57,17 +57,19 @@ methods = ["spioc", "folder-lsq", "ep-constant", "{tiny}:TinyLSQ"]
 
 @pytest.mark.slow
 def test_method_from_each_source_lists_runs_checks_and_has_its_own_colour(tmp_path, folder_plugin):
-    listing = _iocbench("methods", "--json", cwd=tmp_path)
+    name, project = folder_plugin
+    env = _env(project)
+    listing = _iocbench("methods", "--json", cwd=tmp_path, env=env)
     assert listing.returncode == 0, listing.stderr
     names = {m["name"] for m in json.loads(listing.stdout)}
-    assert {"folder-lsq", "ep-constant"} <= names and "tiny-lsq" not in names
+    assert {name, "ep-constant"} <= names and "tiny-lsq" not in names
     for cmd in (["systems"], ["profiles"]):
-        out = _iocbench(*cmd, cwd=tmp_path)
+        out = _iocbench(*cmd, cwd=tmp_path, env=env)
         assert out.returncode == 0 and ("ep-mass" in out.stdout or "ep_wave" in out.stdout), out.stderr
 
     study = tmp_path / "three.toml"
     study.write_text(STUDY.format(tiny=TINY))
-    run = _iocbench("run", str(study), "--workers", "0", "--results", str(tmp_path / "runs"), cwd=tmp_path)
+    run = _iocbench("run", str(study), "--workers", "0", "--results", str(tmp_path / "runs"), cwd=tmp_path, env=env)
     assert run.returncode == 0, run.stderr
     code = f"""
 import json, sys
@@ -84,11 +86,14 @@ colours = {{m: ctx.style(m).color for m in df["method"].unique()}}
 lines = [ln for ax in fig.axes for ln in ax.get_lines() if not ln.get_label().startswith("_")]
 drawn = {{ln.get_label(): ln.get_color() for ln in lines}}
 status, methods = sorted(set(df["status"])), sorted(df["method"].unique())
-print(json.dumps({{"status": status, "methods": methods, "colours": colours, "drawn": drawn}}))
+import iocbench
+package = iocbench.__file__
+print(json.dumps({{"status": status, "methods": methods, "colours": colours, "drawn": drawn, "package": package}}))
 """
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, env=_env())
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, env=env)
     assert out.returncode == 0, out.stderr
     got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert Path(got["package"]).is_relative_to(project)  # the copy's package, not the checkout's
     assert got["status"] == ["ok"]
     assert got["methods"] == sorted(["spioc", "folder-lsq", "ep-constant", "tiny-lsq"])
     assert len(set(got["colours"].values())) == 4  # one colour per method
@@ -141,8 +146,7 @@ def test_source_scan_skips_only_files_that_cannot_declare_a_plugin(tmp_path):
             if isinstance(n, ast.ClassDef) and n.bases and plugins._literal_name(n)
         ]
 
-    root = METHODS_DIR.parent
-    files = [*(root / "methods").rglob("*.py"), *(root / "systems").rglob("*.py")]
+    files = [*(ROOT / "methods").rglob("*.py"), *(ROOT / "systems").rglob("*.py")]
     spellings = {
         "annotated.py": 'class A(object):\n    name: str = "annotated"\n',
         "chained.py": 'class A(object):\n    label = name = "chained"\n',

@@ -4,16 +4,12 @@ that run a method they name in their parameters)."""
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-
-import iocbench
-
-ROOT = Path(iocbench.__file__).resolve().parent.parent
+from project_copy import copy_project
 
 STUDY = """
 name = "stale"
@@ -42,17 +38,7 @@ print(json.dumps(sorted(c.method for c in todo)))
 @pytest.fixture(scope="module")
 def project(tmp_path_factory):
     """A copy of the package and its plugin folders, importable as ``iocbench`` from its root."""
-    root = tmp_path_factory.mktemp("project")
-    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
-
-    def ignore_links(folder, names):  # a worktree's iocbench/methods -> ../methods: linked again below
-        top = Path(folder) == ROOT / "iocbench"
-        return set(ignore(folder, names)) | {n for n in ("methods", "systems") if top and Path(folder, n).is_symlink()}
-
-    shutil.copytree(ROOT / "iocbench", root / "iocbench", ignore=ignore_links)
-    for folder in ("methods", "systems"):
-        shutil.copytree(ROOT / folder, root / folder, ignore=ignore)
-        (root / "iocbench" / folder).symlink_to(root / folder, target_is_directory=True)
+    root = copy_project(tmp_path_factory.mktemp("project"))
     (root / "stale.toml").write_text(STUDY)
     return root
 
