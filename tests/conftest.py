@@ -1,6 +1,4 @@
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import pytest
@@ -11,10 +9,18 @@ from iocbench.core.threads import set_single_thread_defaults
 # small dense solves of the methods 10x (the suite's parallelism is per process, not per BLAS call).
 set_single_thread_defaults()
 
-# The source-scan cache (iocbench.plugins.scancache) of this test process and its children: never the user's
-os.environ.setdefault("IOCBENCH_CACHE_DIR", tempfile.mkdtemp(prefix="iocbench-test-cache-"))
+sys.path.insert(0, str(Path(__file__).parent))  # test helpers (report_fixtures, parallel) importable
 
-sys.path.insert(0, str(Path(__file__).parent))  # test helpers (report_fixtures) importable
+from parallel import (  # noqa: E402,F401  the xdist defaults (parallel.py): hooks must live in a conftest
+    pytest_cmdline_main,
+    pytest_collection_modifyitems,
+    pytest_xdist_auto_num_workers,
+    use_own_cache_dir,
+)
+
+# The caches (source scans, report figures and pages) of this test process and its children: never the
+# user's ~/.cache, and never shared by two xdist workers (parallel.use_own_cache_dir)
+use_own_cache_dir()
 
 
 @pytest.fixture(scope="module")

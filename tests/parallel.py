@@ -1,0 +1,123 @@
+"""How the suite runs in parallel (pytest-xdist); conftest.py re-exports these hooks.
+
+- ``python -m pytest`` runs on ``-n auto --dist worksteal`` unless the command line says otherwise:
+  ``-n 0`` or ``-p no:xdist`` runs in this process, ``-n N`` / ``--dist MODE`` are kept, and a
+  selection made only of node ids (``tests/test_x.py::test_y``) or a benchmark run
+  (``--benchmark-enable``, which pytest-benchmark turns off under xdist) stays serial: starting two
+  workers that each import the package and collect costs more than one short test.
+- ``auto`` is the CPUs this process may use (its affinity mask and, on Linux, the cgroup's CPU quota:
+  a CI container on a big host), at most :data:`MAX_AUTO_WORKERS`; one CPU means no workers at all.
+  ``PYTEST_XDIST_AUTO_NUM_WORKERS`` overrides it (xdist's own variable).
+- Each worker orders its collection (the same on every worker, as xdist requires) so the tests marked
+  ``slow`` come first and the short ones fill the end: worksteal hands each worker a contiguous share
+  and an idle worker steals from the end of another's queue, so no long test is left to start last.
+- Every worker has a cache directory of its own (:func:`use_own_cache_dir`): two workers drawing the
+  same figure at once would write the same cache entry while the other reads it.
+"""
+
+from __future__ import annotations
+
+import atexit
+import math
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import pytest
+
+MAX_AUTO_WORKERS = 8
+"""Cap on ``-n auto``: each worker holds the package, CasADi and its own cell processes and Dask
+clusters; past 8 workers the 60 s report tests bound the wall time, not the CPUs."""
+
+CACHE_ENV = "IOCBENCH_CACHE_DIR"
+_OWN_CACHE_ENV = "IOCBENCH_TEST_OWN_CACHE_DIR"  # the temporary cache directory a test process made itself
+_BENCHMARK_OPTIONS = ("benchmark_enable", "benchmark_only", "benchmark_autosave", "benchmark_save")
+
+
+def usable_cpus() -> int:
+    """The CPUs this process may run on: its affinity mask, lowered by a cgroup CPU quota if any."""
+    try:
+        n = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        n = os.cpu_count() or 1
+    quota = _cgroup_cpu_quota()
+    return max(1, min(n, quota) if quota is not None else n)
+
+
+def _cgroup_cpu_quota(root: Path = Path("/sys/fs/cgroup")) -> int | None:
+    """ceil(quota / period) from cgroup v2 ``cpu.max`` or v1 ``cpu/cpu.cfs_quota_us``; None if unlimited."""
+    try:
+        raw = (root / "cpu.max").read_text().split()
+        return math.ceil(int(raw[0]) / int(raw[1])) if raw[0] != "max" else None
+    except (OSError, ValueError, IndexError, ZeroDivisionError):
+        pass
+    try:
+        quota = int((root / "cpu" / "cpu.cfs_quota_us").read_text())
+        period = int((root / "cpu" / "cpu.cfs_period_us").read_text())
+    except (OSError, ValueError):
+        return None
+    return math.ceil(quota / period) if quota > 0 and period > 0 else None
+
+
+def _serial_by_default(config: pytest.Config) -> bool:
+    """Node ids only, or a benchmark run: parallel workers would cost more than they save."""
+    args = [a for a in config.args if not a.startswith("-")]
+    if args and all("::" in a for a in args):
+        return True
+    return any(config.getoption(name, default=False) for name in _BENCHMARK_OPTIONS)
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_cmdline_main(config: pytest.Config) -> None:
+    """Default to ``-n auto --dist worksteal`` (runs before xdist's own hook turns -n into workers)."""
+    if not config.pluginmanager.hasplugin("xdist"):
+        return  # -p no:xdist, or xdist not installed: the plain serial run
+    if hasattr(config, "workerinput") or os.environ.get("PYTEST_XDIST_WORKER"):
+        # (added by the lead: a worker that defaulted to -n auto started workers of its own, recursively:
+        # 500 processes, load 200. Workers never spawn workers.)
+        return
+    if config.option.numprocesses is None and not _serial_by_default(config):
+        config.option.numprocesses = "auto"
+    if config.option.numprocesses and config.option.dist == "no":
+        config.option.dist = "worksteal"
+
+
+@pytest.hookimpl(optionalhook=True)  # an xdist hook: unknown under -p no:xdist
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int | None:
+    """``-n auto``: the usable CPUs, at most MAX_AUTO_WORKERS; 0 (serial, no worker) on one CPU."""
+    if os.environ.get("PYTEST_XDIST_AUTO_NUM_WORKERS"):
+        return None  # xdist's own override decides
+    n = min(usable_cpus(), MAX_AUTO_WORKERS)
+    return n if n > 1 else 0
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """In an xdist worker: the ``slow`` tests first, each group in pytest's order (a stable sort)."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+
+
+def use_own_cache_dir() -> Path | None:
+    """Point IOCBENCH_CACHE_DIR at this test process's own cache directory and return it (None: off).
+
+    Unset (CI) or inherited from the xdist controller's own temporary directory: a new temporary
+    directory, removed when this process exits. Set by the user: kept in a serial run, and in a worker
+    its subdirectory ``xdist-<worker id>``. Set empty: caching stays off.
+    """
+    worker = os.environ.get("PYTEST_XDIST_WORKER")
+    current = os.environ.get(CACHE_ENV)
+    if current is None or current == os.environ.get(_OWN_CACHE_ENV):
+        path = Path(tempfile.mkdtemp(prefix=f"iocbench-test-cache-{worker or 'main'}-"))
+        atexit.register(shutil.rmtree, path, ignore_errors=True)
+        os.environ[_OWN_CACHE_ENV] = str(path)
+    elif not current.strip():
+        return None
+    elif worker:
+        path = Path(current).expanduser() / f"xdist-{worker}"
+        path.mkdir(parents=True, exist_ok=True)
+    else:
+        return Path(current).expanduser()
+    os.environ[CACHE_ENV] = str(path)
+    return path
