@@ -118,6 +118,7 @@ def _all_keys() -> dict[str, list[str]]:
     return {name: [c.key for c in load_study(name).cells()] for name in sorted(shipped())}
 
 
+@pytest.mark.slow
 def test_every_shipped_studys_keys_are_the_same_with_the_cache_off_cold_warm_and_damaged(tmp_path, monkeypatch):
     parsed = []
     real_parse = modules.parse

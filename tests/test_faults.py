@@ -294,6 +294,7 @@ def test_full_disk_during_run_stores_whole_cells_and_resumes(tmp_path, monkeypat
     assert len(list(cells.glob("*.parquet"))) == 12
 
 
+@pytest.mark.slow
 def test_full_disk_report_leaves_no_partial_report(tmp_path, monkeypatch, capsys):
     from iocbench.report import figures
 

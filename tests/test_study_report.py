@@ -79,6 +79,7 @@ def test_clipping_check_catches_a_label_outside_the_canvas():
     plt.close(fig)
 
 
+@pytest.mark.slow
 def test_user_study_report_has_the_leaderboard_no_paper_claims_and_rebuilds_from_cache(study, tmp_path, monkeypatch):
     from iocbench.report.html import build_report
 
