@@ -1,16 +1,18 @@
 """How the suite runs in parallel (pytest-xdist); conftest.py re-exports these hooks.
 
 - ``python -m pytest`` runs on ``-n auto --dist worksteal`` unless the command line says otherwise:
-  ``-n 0`` or ``-p no:xdist`` runs in this process, ``-n N`` / ``--dist MODE`` are kept, and a
-  selection made only of node ids (``tests/test_x.py::test_y``) or a benchmark run
-  (``--benchmark-enable``, which pytest-benchmark turns off under xdist) stays serial: starting two
-  workers that each import the package and collect costs more than one short test.
+  ``-n 0`` or ``-p no:xdist`` runs in this process, ``-n N`` / ``--dist MODE`` are kept. A selection
+  made only of node ids (``tests/test_x.py::test_y``: two workers that each import the package and
+  collect cost more than one short test), a benchmark run (``--benchmark-enable``, which
+  pytest-benchmark turns off under xdist), ``-s`` (workers do not show the output) and ``--trace`` /
+  ``--pdb`` stay in this process. xdist workers run this hook too and never start workers of their own.
 - ``auto`` is the CPUs this process may use (its affinity mask and, on Linux, the cgroup's CPU quota:
   a CI container on a big host), at most :data:`MAX_AUTO_WORKERS`; one CPU means no workers at all.
   ``PYTEST_XDIST_AUTO_NUM_WORKERS`` overrides it (xdist's own variable).
 - Each worker orders its collection (the same on every worker, as xdist requires) so the tests marked
-  ``slow`` come first and the short ones fill the end: worksteal hands each worker a contiguous share
-  and an idle worker steals from the end of another's queue, so no long test is left to start last.
+  ``slow`` come first, each group in pytest's order: worksteal hands each worker a contiguous share and
+  an idle worker steals from the end of another's queue, so the long tests start while short ones are
+  left to even out the end.
 - Every worker has a cache directory of its own (:func:`use_own_cache_dir`): two workers drawing the
   same figure at once would write the same cache entry while the other reads it.
 """
@@ -61,9 +63,12 @@ def _cgroup_cpu_quota(root: Path = Path("/sys/fs/cgroup")) -> int | None:
 
 
 def _serial_by_default(config: pytest.Config) -> bool:
-    """Node ids only, or a benchmark run: parallel workers would cost more than they save."""
+    """Node ids only, a benchmark run, ``-s`` or ``--trace``: workers would cost more than they save,
+    turn the benchmarks off, hide the output or have no terminal for the debugger."""
     args = [a for a in config.args if not a.startswith("-")]
     if args and all("::" in a for a in args):
+        return True
+    if config.getoption("capture", default=None) == "no" or config.getoption("trace", default=False):
         return True
     return any(config.getoption(name, default=False) for name in _BENCHMARK_OPTIONS)
 
@@ -74,8 +79,8 @@ def pytest_cmdline_main(config: pytest.Config) -> None:
     if not config.pluginmanager.hasplugin("xdist"):
         return  # -p no:xdist, or xdist not installed: the plain serial run
     if hasattr(config, "workerinput") or os.environ.get("PYTEST_XDIST_WORKER"):
-        # (added by the lead: a worker that defaulted to -n auto started workers of its own, recursively:
-        # 500 processes, load 200. Workers never spawn workers.)
+        # an xdist worker runs this hook too: defaulting to -n auto there started workers of workers,
+        # recursively (hundreds of processes). Workers never start workers.
         return
     if config.option.numprocesses is None and not _serial_by_default(config):
         config.option.numprocesses = "auto"

@@ -41,6 +41,9 @@ def test_conftest_registers_the_hooks():
         (["tests"], {"numprocesses": 3}, (3, "worksteal")),
         (["tests"], {"dist": "load"}, ("auto", "load")),
         (["tests/test_bench_core.py"], {"benchmark_enable": True}, (None, "no")),
+        (["tests"], {"capture": "no"}, (None, "no")),
+        (["tests"], {"capture": "fd"}, ("auto", "worksteal")),
+        (["tests"], {"trace": True}, (None, "no")),
     ],
 )
 def test_parallel_unless_the_command_line_says_otherwise(monkeypatch, args, given, expected):
