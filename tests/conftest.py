@@ -15,12 +15,12 @@ from parallel import (  # noqa: E402,F401  the xdist defaults (parallel.py): hoo
     pytest_cmdline_main,
     pytest_collection_modifyitems,
     pytest_xdist_auto_num_workers,
-    use_own_cache_dir,
+    use_run_cache_dir,
 )
 
-# The caches (source scans, report figures and pages) of this test process and its children: never the
-# user's ~/.cache, and never shared by two xdist workers (parallel.use_own_cache_dir)
-use_own_cache_dir()
+# The caches (source scans, report figures and pages) of this test run, its workers and their children:
+# never the user's ~/.cache (parallel.use_run_cache_dir)
+use_run_cache_dir()
 
 
 @pytest.fixture(scope="module")

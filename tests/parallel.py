@@ -13,8 +13,8 @@
   ``slow`` come first, each group in pytest's order: worksteal hands each worker a contiguous share and
   an idle worker steals from the end of another's queue, so the long tests start while short ones are
   left to even out the end.
-- Every worker has a cache directory of its own (:func:`use_own_cache_dir`): two workers drawing the
-  same figure at once would write the same cache entry while the other reads it.
+- The workers share the run's cache directory (:func:`use_run_cache_dir`), as the tests of a serial run
+  do: a report figure one worker drew is a cache hit for the others (cache writes are atomic).
 """
 
 from __future__ import annotations
@@ -33,7 +33,6 @@ MAX_AUTO_WORKERS = 8
 clusters; past 8 workers the 60 s report tests bound the wall time, not the CPUs."""
 
 CACHE_ENV = "IOCBENCH_CACHE_DIR"
-_OWN_CACHE_ENV = "IOCBENCH_TEST_OWN_CACHE_DIR"  # the temporary cache directory a test process made itself
 _BENCHMARK_OPTIONS = ("benchmark_enable", "benchmark_only", "benchmark_autosave", "benchmark_save")
 
 
@@ -104,25 +103,20 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         items.sort(key=lambda item: item.get_closest_marker("slow") is None)
 
 
-def use_own_cache_dir() -> Path | None:
-    """Point IOCBENCH_CACHE_DIR at this test process's own cache directory and return it (None: off).
+def use_run_cache_dir() -> Path | None:
+    """Point IOCBENCH_CACHE_DIR at this test run's cache directory and return it (None: off).
 
-    Unset (CI) or inherited from the xdist controller's own temporary directory: a new temporary
-    directory, removed when this process exits. Set by the user: kept in a serial run, and in a worker
-    its subdirectory ``xdist-<worker id>``. Set empty: caching stays off.
+    Unset (CI): a new temporary directory, made by the first process of the run (the serial run or the
+    xdist controller) and removed when it exits; the workers inherit it, so a figure one worker drew is
+    a cache hit for the others, as in a serial run (every cache write is atomic: a reader never sees a
+    half-written entry). Set by the user: kept, workers included. Set empty: caching stays off.
     """
-    worker = os.environ.get("PYTEST_XDIST_WORKER")
     current = os.environ.get(CACHE_ENV)
-    if current is None or current == os.environ.get(_OWN_CACHE_ENV):
-        path = Path(tempfile.mkdtemp(prefix=f"iocbench-test-cache-{worker or 'main'}-"))
+    if current is None:
+        path = Path(tempfile.mkdtemp(prefix="iocbench-test-cache-"))
         atexit.register(shutil.rmtree, path, ignore_errors=True)
-        os.environ[_OWN_CACHE_ENV] = str(path)
-    elif not current.strip():
+        os.environ[CACHE_ENV] = str(path)
+        return path
+    if not current.strip():
         return None
-    elif worker:
-        path = Path(current).expanduser() / f"xdist-{worker}"
-        path.mkdir(parents=True, exist_ok=True)
-    else:
-        return Path(current).expanduser()
-    os.environ[CACHE_ENV] = str(path)
-    return path
+    return Path(current).expanduser()

@@ -121,42 +121,35 @@ def test_workers_put_the_slow_tests_first_in_pytest_order(monkeypatch):
 @pytest.fixture
 def cache_env(monkeypatch, tmp_path):
     monkeypatch.setattr(parallel.tempfile, "tempdir", str(tmp_path))
-    for var in ("PYTEST_XDIST_WORKER", parallel.CACHE_ENV, parallel._OWN_CACHE_ENV):
-        monkeypatch.setenv(var, "")  # remembered, so what use_own_cache_dir sets is undone
+    for var in ("PYTEST_XDIST_WORKER", parallel.CACHE_ENV):
+        monkeypatch.setenv(var, "")  # remembered, so what use_run_cache_dir sets is undone
         monkeypatch.delenv(var)
     return tmp_path
 
 
-def test_unset_cache_dir_is_a_new_one_per_process(cache_env, monkeypatch):
-    controller = parallel.use_own_cache_dir()
+def test_unset_cache_dir_is_a_new_one_the_workers_share(cache_env, monkeypatch):
+    controller = parallel.use_run_cache_dir()
     assert controller.parent == cache_env and os.environ[parallel.CACHE_ENV] == str(controller)
     monkeypatch.setenv("PYTEST_XDIST_WORKER", "gw1")  # a worker inherits the controller's environment
-    worker = parallel.use_own_cache_dir()
-    assert worker.is_dir() and worker != controller and "gw1" in worker.name
-    assert os.environ[parallel.CACHE_ENV] == str(worker)
+    assert parallel.use_run_cache_dir() == controller and os.environ[parallel.CACHE_ENV] == str(controller)
 
 
-def test_user_cache_dir_is_kept_serially_and_split_per_worker(cache_env, monkeypatch):
+def test_user_cache_dir_is_kept(cache_env, monkeypatch):
     monkeypatch.setenv(parallel.CACHE_ENV, str(cache_env / "mine"))
-    assert parallel.use_own_cache_dir() == cache_env / "mine"
+    assert parallel.use_run_cache_dir() == cache_env / "mine"
     monkeypatch.setenv("PYTEST_XDIST_WORKER", "gw0")
-    assert parallel.use_own_cache_dir() == cache_env / "mine" / "xdist-gw0"
-    assert (cache_env / "mine" / "xdist-gw0").is_dir()
+    assert parallel.use_run_cache_dir() == cache_env / "mine"
 
 
 def test_empty_cache_dir_stays_off(cache_env, monkeypatch):
     monkeypatch.setenv(parallel.CACHE_ENV, "")
     monkeypatch.setenv("PYTEST_XDIST_WORKER", "gw0")
-    assert parallel.use_own_cache_dir() is None and os.environ[parallel.CACHE_ENV] == ""
+    assert parallel.use_run_cache_dir() is None and os.environ[parallel.CACHE_ENV] == ""
 
 
-def test_this_worker_has_its_own_cache_dir():
-    worker = os.environ.get("PYTEST_XDIST_WORKER")
+def test_this_run_never_uses_the_home_cache():
     value = os.environ[parallel.CACHE_ENV]
-    if worker is None:  # serial: the user's directory or this process's temporary one
-        assert value == os.environ.get(parallel._OWN_CACHE_ENV, value)
-    else:
-        assert worker in Path(value).name
+    assert value.strip() == "" or not Path(value).expanduser().resolve().is_relative_to(Path.home() / ".cache")
 
 
 def _probe_run(tmp_path, *args):
