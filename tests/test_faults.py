@@ -308,6 +308,7 @@ def test_full_disk_report_leaves_no_partial_report(tmp_path, monkeypatch, capsys
         return real(fig, stem)
 
     monkeypatch.setattr(figures, "save", save)
+    monkeypatch.setenv("IOCBENCH_CACHE_DIR", "")  # every figure drawn: none comes from an earlier build's cache
     out = tmp_path / "site" / "report.html"
     assert main(["report", "--results", str(tmp_path / "none"), "--out", str(out)]) == 1
     lines = [line for line in _err_lines(capsys.readouterr().err) if "error" in line]

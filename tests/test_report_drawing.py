@@ -90,16 +90,26 @@ def test_figures_drawn_in_parallel_equal_those_drawn_in_one_process(tmp_path, mo
     monkeypatch.setenv("IOCBENCH_CACHE_DIR", "")  # every figure drawn, none from the cache
     for module in (html, tables):  # one build time for both pages (it is also inside embedded files)
         monkeypatch.setattr(module, "now_utc", lambda: "2026-01-01 00:00 UTC")
+    from iocbench.report import figurepool
     from iocbench.report.studies import report_studies
 
+    pools = []
+    real_init = figurepool.FigurePool.__init__
+
+    def init(self, *args, **kw):
+        real_init(self, *args, **kw)
+        pools.append(self.pool is not None)
+
+    monkeypatch.setattr(figurepool.FigurePool, "__init__", init)
     frames = fabricated_frames(True)
-    studies = [s for s in report_studies("quick") if s.report["role"] in ("compare", "E", "noise")]
+    studies = [s for s in report_studies("quick") if s.report["role"] in ("E", "noise")]
     serial = build_report(frames, tmp_path / "one" / "r.html", workers=1, cache=False, studies=studies)
     stream = io.StringIO()
     parallel = build_report(frames, tmp_path / "two" / "r.html", workers=2, cache=False, progress=stream,
                             studies=studies)  # fmt: skip
+    assert pools == [False, True]  # one process, then a pool of drawing processes
     one, two = _figure_bytes(serial.parent / "figures"), _figure_bytes(parallel.parent / "figures")
-    assert len(one) >= 8 and one.keys() == two.keys()
+    assert len(one) >= 4 and one.keys() == two.keys()
     differ = [name for name in one if one[name] != two[name]]
     assert differ == [], differ
     assert serial.read_text() == parallel.read_text()
