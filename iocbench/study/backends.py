@@ -50,7 +50,7 @@ def shared_workers():
     try:
         yield pool
     finally:
-        _SHARED.remove(pool)
+        _SHARED[:] = [p for p in _SHARED if p is not pool]  # by identity: two empty pools are equal lists
         for w in pool:
             w.close()
 
