@@ -170,3 +170,18 @@ def test_studies_run_inside_shared_workers_reuse_the_cell_processes_and_close_th
             while time.time() < deadline:
                 os.kill(int(pid), 0)
                 time.sleep(0.1)
+
+
+def test_the_reproduction_runs_all_its_studies_in_one_set_of_cell_processes(tmp_path, monkeypatch):
+    from iocbench.report import reproduce
+
+    studies = []
+    for role in ("first", "second"):
+        path = tmp_path / f"{role}.toml"
+        path.write_text(TINY.replace('name = "tiny-test"', f'name = "tiny-{role}"') + f'\n[report]\nrole = "{role}"\n')
+        studies.append(load_study(path))
+    monkeypatch.setattr(reproduce, "report_studies", lambda profile: studies)
+    runs = reproduce.run_all("quick", RunOptions(workers=2, root=tmp_path / "runs", progress=False))
+    assert sorted(runs) == ["first", "second"] and all(r["counts"] == {"ok": 12} for r in runs.values())
+    pids = [set(study_results(s, tmp_path / "runs")["prov_pid"]) for s in studies]
+    assert len(pids[0]) == 2 and pids[0] == pids[1]  # the second study ran in the first one's processes
