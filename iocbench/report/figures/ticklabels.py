@@ -1,8 +1,9 @@
 """Log-axis tick labels as plain text: ``10⁻³``, ``2×10⁻²`` instead of matplotlib's mathtext
 ``$\\mathdefault{10^{-3}}$``.
 
-The labels read the same; plain text skips the mathtext parser, which took over half of a report's
-drawing time (every log tick of every figure parsed again at every DPI). :func:`plain_log_labels`
+The labels read the same; plain text skips the mathtext parser, which took a third of a report's
+figure-saving time (32 of 99 s profiled on the full reference: every log tick of every figure parsed
+again at every DPI). :func:`plain_log_labels`
 swaps the labels of every log axis of a figure; figures call nothing themselves (``save`` does it).
 """
 
