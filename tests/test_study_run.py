@@ -1,6 +1,7 @@
 """The study runner on the local backend: serial == 2 workers, rerun from scratch identical, SIGKILL + resume,
 misbehaving methods isolated (raise -> failed, hang -> timeout, self-SIGKILL -> failed)."""
 
+import io
 import json
 import os
 import signal
@@ -113,7 +114,7 @@ def test_sigkill_midway_then_resume(tiny, reference, tmp_path):
     seed_of = df.drop_duplicates("key").set_index("key")["seed_train"].astype(str)
     assert all(runs.get(seed_of[k], 0) == 1 for k in finished), runs  # finished cells ran once
     assert all(runs.get(s, 0) >= 1 for s in seed_of)
-    assert runs.sum() <= 12 + 2  # at most the two in-flight cells twice
+    assert runs.sum() <= 12 + 4  # at most the cells in flight twice: 2 running, 2 finished but not yet stored
     assert not list(store.cells_dir.glob("*.parquet.tmp"))
 
 
@@ -143,33 +144,49 @@ def test_serial_warns_that_timeouts_are_not_enforced(tiny, tmp_path, capsys):
     assert "cannot be enforced" in stream.getvalue() and "ok 4" in stream.getvalue()
 
 
-def test_studies_run_inside_shared_workers_reuse_the_cell_processes_and_close_them_after(tiny, tmp_path):
-    """The reproduction runs every study inside one shared_workers block: the second study's cells run in
-    the first one's processes (no new interpreters), a killed worker is replaced, and none outlives it."""
-    from iocbench.study.backends import shared_workers
+def test_several_studies_run_as_one_stream_without_waiting_for_each_other(tiny, tmp_path):
+    """run_studies hands the next study's cells to a worker as soon as it is free: a study that ends
+    with a long cell does not hold back the next one, a killed worker is replaced, each study gets its
+    own summary, and no cell process outlives the run."""
+    from iocbench.study.runner import run_studies
 
+    slow = tmp_path / "slow.toml"  # 2 cells; the second sleeps 2 s
+    slow.write_text(
+        TINY.replace('name = "tiny-test"', 'name = "slow-end"').replace("seeds = 3", "seeds = 1")
+        .replace('profiles = ["nonlin1", "constant"]', 'profiles = ["nonlin1"]').replace('"Ts, N" = [[0.1, 20], [0.05, 30]]', "Ts = 0.1\nN = 20")
+        .replace("sleep = 0.15", "sleep = [0.0, 2.0]").replace("evaluate = {N = [40]}", "")
+    )  # fmt: skip
     misbehave = tmp_path / "misbehave.toml"
     misbehave.write_text(MISBEHAVE)
-    opts = {"workers": 2, "progress": False, "cell_timeout": 2.0}
-    with shared_workers() as pool:
-        run_study(tiny, RunOptions(root=tmp_path / "a", **opts))
-        first = set(study_results(tiny, tmp_path / "a")["prov_pid"])
-        assert len(first) == 2 and {w.proc.pid for w in pool} == first  # kept, not closed
-        run_study(tiny, RunOptions(root=tmp_path / "b", **opts))
-        assert set(study_results(tiny, tmp_path / "b")["prov_pid"]) == first  # the same two processes
-        out = run_study(load_study(misbehave), RunOptions(root=tmp_path / "m", **opts))
-        assert out["counts"] == {"ok": 2, "failed": 2, "timeout": 1}  # kills still isolate cells
-        assert all(w.alive for w in pool) and {w.proc.pid for w in pool} != first  # the killed ones replaced
-        kept = [w.proc for w in pool]
-    assert all(p.wait(timeout=10) is not None for p in kept)  # every kept process has exited
-    # outside a block nothing is kept
-    run_study(tiny, RunOptions(root=tmp_path / "c", **opts))
-    for pid in set(study_results(tiny, tmp_path / "c")["prov_pid"]):
-        with pytest.raises(ProcessLookupError):
-            deadline = time.time() + 10
-            while time.time() < deadline:
-                os.kill(int(pid), 0)
-                time.sleep(0.1)
+    studies = [load_study(slow), load_study(misbehave), tiny]
+    stream = io.StringIO()
+    opts = RunOptions(workers=2, progress=True, cell_timeout=4.0, root=tmp_path / "runs")
+    runs = run_studies(studies, opts, stream=stream)
+    assert [r["counts"] for r in runs] == [{"ok": 2}, {"ok": 2, "failed": 2, "timeout": 1}, {"ok": 12}]
+    assert [r["store"].name for r in runs] == ["slow-end", "misbehave", "tiny-test"]
+    slow_rows = study_results(studies[0], tmp_path / "runs")
+    others = pd.concat([study_results(s, tmp_path / "runs") for s in studies[1:]])
+    long_end = pd.to_datetime(slow_rows["finished_at"]).max()
+    assert (pd.to_datetime(others["started_at"]) < long_end).any()  # the later studies did not wait for it
+    text = stream.getvalue()
+    for name in ("slow-end", "misbehave", "tiny-test"):
+        assert f"{name}: " in text and f"results in {tmp_path / 'runs' / name}" in text  # one summary each
+    assert "3 studies (local)" in text
+    ran = pd.concat([slow_rows, others])
+    pids = set(ran.loc[ran["status"] == "ok", "prov_pid"].astype(int))  # failure rows carry the runner's pid
+    assert len(pids) >= 2 and os.getpid() not in pids
+    deadline = time.time() + 10
+    while time.time() < deadline and any(_alive(pid) for pid in pids):
+        time.sleep(0.1)
+    assert not any(_alive(pid) for pid in pids)  # every cell process has exited
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
 
 
 def test_the_reproduction_runs_all_its_studies_in_one_set_of_cell_processes(tmp_path, monkeypatch):

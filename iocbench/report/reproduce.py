@@ -47,15 +47,12 @@ def reference_claims(root):
 
 
 def run_all(profile: str, options: RunOptions | None = None) -> dict:
-    """Run every study of the profile (:class:`RunOptions`); returns {role: run summary}."""
-    from iocbench.study import run_study  # the runner and its backends: only when running
-    from iocbench.study.backends import shared_workers
+    """Run every study of the profile as one stream of cells (:func:`~iocbench.study.runner.run_studies`,
+    :class:`RunOptions`); returns {role: run summary}."""
+    from iocbench.study.runner import run_studies  # the runner and its backends: only when running
 
-    out = {}
-    with shared_workers():  # one set of cell processes for every study
-        for study in report_studies(profile):
-            out[study.report["role"]] = run_study(study, options)
-    return out
+    studies = report_studies(profile)
+    return {s.report["role"]: run for s, run in zip(studies, run_studies(studies, options))}
 
 
 def build(

@@ -3,8 +3,8 @@
 - :func:`serial`: in this process, in order (debugging; a timeout cannot be enforced and a crashing
   cell takes the run down with it);
 - :func:`local`: ``workers`` persistent worker processes (:class:`~iocbench.study.isolate.Worker`),
-  each cell with a deadline enforced by SIGKILL, dead workers replaced; inside :func:`shared_workers`
-  the idle ones are kept for the next run (the studies of a reproduction start their processes once);
+  each cell with a deadline enforced by SIGKILL, dead workers replaced; a freed worker gets its next
+  cell before the finished cell's rows are handed on (the caller's store write does not idle it);
 - :func:`dask`: an existing Dask distributed scheduler; each task runs its cell in a persistent
   child process of the Dask worker with the same timeout and kill
   (:func:`~iocbench.study.isolate.run_isolated`); a task whose Dask worker dies is rescheduled by Dask.
@@ -19,7 +19,6 @@ from __future__ import annotations
 import time
 import traceback
 import uuid
-from contextlib import contextmanager
 from multiprocessing.connection import wait
 from typing import TYPE_CHECKING, cast
 
@@ -37,51 +36,38 @@ def serial(cells, timeout=None):
         yield cell, execute_cell(cell)
 
 
-#: the pools of idle workers kept by the open :func:`shared_workers` blocks (innermost last)
-_SHARED: list[list[Worker]] = []
-
-
-@contextmanager
-def shared_workers():
-    """Within the block, :func:`local` keeps its idle worker processes for the next run instead of closing
-    them (a new interpreter and its imports cost ~1.5 s of CPU per worker and run); closed at the end."""
-    pool: list[Worker] = []
-    _SHARED.append(pool)
-    try:
-        yield pool
-    finally:
-        _SHARED[:] = [p for p in _SHARED if p is not pool]  # by identity: two empty pools are equal lists
-        for w in pool:
-            w.close()
-
-
 def local(cells, workers: int, timeout: float | None = None):
     if workers < 1:
         raise ValueError(f"--workers {workers}: the local backend needs at least 1 worker")
     source, nxt = iter(cells), None
-    shared = _SHARED[-1] if _SHARED else None
-    idle: list[Worker] = shared if shared is not None else []
+    idle: list[Worker] = []
     busy: list[Worker] = []
+
+    def fill() -> None:  # a cell for every free worker slot, while there are cells
+        nonlocal nxt
+        while len(busy) < workers:
+            if nxt is None:
+                nxt = next(source, _END)
+            if nxt is _END:
+                return
+            w = idle.pop() if idle else Worker()
+            try:
+                w.submit(cast("Cell", nxt), timeout)  # not _END (checked above): a cell
+            except (BrokenPipeError, OSError):
+                w.close(kill=True)
+                continue
+            nxt = None
+            busy.append(w)
+
     try:
         while True:
-            while len(busy) < workers:
-                if nxt is None:
-                    nxt = next(source, _END)
-                if nxt is _END:
-                    break
-                w = idle.pop() if idle else Worker()
-                try:
-                    w.submit(cast("Cell", nxt), timeout)  # not _END (checked above): a cell
-                except (BrokenPipeError, OSError):
-                    w.close(kill=True)
-                    continue
-                nxt = None
-                busy.append(w)
+            fill()
             if not busy:
                 break
             deadlines = [w.deadline for w in busy if w.deadline is not None]
             wait_s = max(0.0, min(deadlines) - time.monotonic()) + 0.01 if deadlines else None
             wait([x for w in busy for x in w.waitables()], timeout=wait_s)
+            finished = []
             for w in list(busy):
                 cell = w.cell
                 rows = w.poll()
@@ -90,13 +76,14 @@ def local(cells, workers: int, timeout: float | None = None):
                 busy.remove(w)
                 if w.alive:
                     idle.append(w)
-                yield cell, rows
+                finished.append((cell, rows))
+            fill()  # the freed workers start their next cells before the caller stores these results
+            yield from finished
     finally:
         for w in busy:
             w.close(kill=True)
-        if shared is None:
-            for w in idle:
-                w.close()
+        for w in idle:
+            w.close()
 
 
 def dask(cells, scheduler: str, timeout: float | None = None):

@@ -111,6 +111,17 @@ class Progress:
             with self._lock:
                 print(self.line(), file=self.stream, flush=True)
 
+    def note(self, text: str) -> None:
+        """Print a line of news (e.g. a finished part of the work) above the bar, which is redrawn below it."""
+        if not self.enabled:
+            return
+        with self._lock:
+            if self.tty:
+                self.stream.write("\r\x1b[K")
+            print(text, file=self.stream, flush=True)
+        if self.tty and not self._stop.is_set():
+            self._draw()
+
     def summary(self) -> str:
         parts = ", ".join(f"{s} {self.counts[s]}" for s in ("ok", "skipped", "failed", "timeout"))
         if self.counts["elsewhere"]:

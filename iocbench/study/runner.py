@@ -14,6 +14,9 @@ from __future__ import annotations
 
 import os
 import sys
+import time
+from contextlib import ExitStack
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, TextIO
 
 from iocbench.core import limits
@@ -70,76 +73,147 @@ def run_study(study: Study, options: RunOptions | None = None, stream: TextIO | 
     """Run the cells of ``study`` that need it (``options``: :class:`RunOptions`, default: one process
     per core, resuming); returns {"total", "run", "counts", "store"}. Holds the store's lock shared from
     planning to the last stored cell (a compaction waits; one in progress is waited for)."""
+    return run_studies([study], options, stream)[0]
+
+
+def run_studies(studies: list[Study], options: RunOptions | None = None, stream: TextIO | None = None) -> list[dict]:
+    """Run several studies as one stream of cells on one backend (each study's cells in its order, the
+    studies one after the other): a worker that finishes a study's last cell starts the next study's
+    first while the others still run, so no study leaves workers idle at its end. Returns one
+    :func:`run_study` summary per study, in order; every store's lock is held shared for the whole run."""
     options = options or RunOptions()
     workers, scheduler, cell_timeout = options.workers, options.scheduler, options.cell_timeout
-    retry_failed, force, root, progress = options.retry_failed, options.force, options.root, options.progress
     stream = stream if stream is not None else sys.stderr
     if cell_timeout is not None:
         why = limits.check_real(cell_timeout, 0, limits.MAX_TIMEOUT, lo_open=True)
         if why:
             raise ValueError(f"--cell-timeout {cell_timeout!r}: {why} [s]")
     backend, workers = choose_backend(workers, scheduler)
-    store = Store(study.name, root)
-    with store.store_lock(exclusive=False):
-        return _run(study, store, backend, workers, scheduler, cell_timeout, retry_failed, force, progress, stream)
+    stores = [Store(study.name, options.root) for study in studies]
+    with ExitStack() as stack:
+        for store in stores:
+            stack.enter_context(store.store_lock(exclusive=False))
+        return _run(list(zip(studies, stores)), backend, workers, options, stream)
 
 
-def _run(study, store, backend, workers, scheduler, cell_timeout, retry_failed, force, progress, stream) -> dict:
-    cells, todo, _, stamps = plan_stamped(study, store, retry_failed, force)
-    if backend == "serial" and cell_timeout is not None and progress:
+@dataclass(eq=False)
+class _Plan:
+    """One study of a run: its store, its cells, the ones to run with their stamps, its progress."""
+
+    study: Study
+    store: Store
+    cells: list[Cell]
+    todo: list[Cell]
+    stamps: dict
+    bar: Progress
+    left: int = 0  # cells of ``todo`` not yet accounted for (stored, or taken by another runner)
+
+
+def _run(pairs, backend: str, workers: int, options: RunOptions, stream) -> list[dict]:
+    progress, single = options.progress, len(pairs) == 1
+    plans = []
+    for study, store in pairs:
+        cells, todo, _, stamps = plan_stamped(study, store, options.retry_failed, options.force)
+        # one study: its own live bar; several: one bar for the run, a summary line per study
+        bar = Progress(len(todo), f"{study.name} ({backend})", stream, enabled=progress and single)
+        plans.append(_Plan(study, store, cells, todo, stamps, bar, len(todo)))
+    if backend == "serial" and options.cell_timeout is not None and progress:
         print(
             "warning: --workers 0 runs cells in this process; --cell-timeout cannot be enforced "
             "and a crashing cell stops the run",
             file=stream,
         )
-    held: dict = {}
-    bar = Progress(len(todo), f"{study.name} ({backend})", stream, enabled=progress)
-    claimed = _claim(todo, store, stamps, held, bar)
+    n_todo = sum(len(p.todo) for p in plans)
+    label = f"{len(plans)} studies ({backend})"
+    overall = plans[0].bar if single else Progress(n_todo, label, stream, enabled=progress)
+    held: dict = {}  # id(cell) -> (plan, its lock)
+    claimed = _claim_all(plans, held, overall, single)
+    n = min(workers, max(n_todo, 1))
     if backend == "serial":
         gen = backends.serial(claimed)
     elif backend == "local":
-        gen = backends.local(claimed, min(workers, max(len(todo), 1)), cell_timeout)
+        gen = backends.local(claimed, n, options.cell_timeout)
     else:
-        assert scheduler is not None  # choose_backend picks dask only with a scheduler
-        gen = backends.dask(claimed, scheduler, cell_timeout)
+        assert options.scheduler is not None  # choose_backend picks dask only with a scheduler
+        gen = backends.dask(claimed, options.scheduler, options.cell_timeout)
     if progress:
-        print(
-            f"{study.name}: {len(cells)} cells, {len(cells) - len(todo)} already stored, "
-            f"{len(todo)} to run on {backend}" + (f" x{workers}" if backend == "local" else ""),
-            file=stream,
-            flush=True,
-        )
+        for p in plans:
+            print(
+                f"{p.study.name}: {len(p.cells)} cells, {len(p.cells) - len(p.todo)} already stored, "
+                f"{len(p.todo)} to run on {backend}" + (f" x{workers}" if backend == "local" else ""),
+                file=stream,
+                flush=True,
+            )
+    for p in plans:
+        if not p.left and not single:
+            _study_done(p, overall)
     try:
         for cell, rows in gen:
+            plan, _ = held[id(cell)]  # popped once stored: a failed write leaves it to the release below
             for r in rows:
                 r["prov_backend"] = backend
             try:
-                store.write(cell.key, rows)
+                plan.store.write(cell.key, rows)
             except OSError as exc:  # a full disk: name the cell file
                 if exc.filename is None and exc.errno is not None:
-                    raise OSError(exc.errno, exc.strerror, str(store.cell_path(cell.key))) from None
+                    raise OSError(exc.errno, exc.strerror, str(plan.store.cell_path(cell.key))) from None
                 raise
-            held.pop(cell.key).release()
-            bar.update(rows[0]["status"])
+            held.pop(id(cell))[1].release()
+            _account(plan, rows[0]["status"], overall, single)
     finally:
         gen.close()  # kills the workers of an interrupted run
-        for lock in held.values():
+        for _, lock in held.values():
             lock.release()
-    bar.finish(f"; results in {store.dir}")
-    return {"total": len(cells), "run": len(todo), "counts": dict(bar.counts), "store": store.dir}
+    if single:
+        plans[0].bar.finish(f"; results in {plans[0].store.dir}")
+    else:
+        overall.finish()
+    return [
+        {"total": len(p.cells), "run": len(p.todo), "counts": dict(p.bar.counts), "store": p.store.dir} for p in plans
+    ]
 
 
-def _claim(todo, store: Store, stamps: dict, held: dict, bar: Progress):
-    """The cells of ``todo`` this runner gets to compute, claimed lazily (when a worker is free)."""
+def _account(plan: _Plan, status: str, overall: Progress, single: bool) -> None:
+    """Count one cell of ``plan`` as ``status`` (its bar and, with several studies, the run's)."""
+    plan.bar.update(status)
+    plan.left -= 1
+    if not single:
+        overall.update(status)
+        if not plan.left:
+            _study_done(plan, overall)
+
+
+def _study_done(plan: _Plan, overall: Progress) -> None:
+    """A study of a several-study run is complete: its summary line, printed above the run's bar."""
+    plan.bar.finish()
+    overall.note(plan.bar.summary() + f"; results in {plan.store.dir}")
+
+
+def _claim_all(plans: list[_Plan], held: dict, overall: Progress, single: bool):
+    """The cells of every plan, in order, that this runner gets to compute (:func:`_claim`)."""
+    for plan in plans:
+        started = False
+        for cell, lock in _claim(plan.todo, plan.store, plan.stamps):
+            if lock is None:  # another runner is computing it or has stored it
+                _account(plan, "elsewhere", overall, single)
+                continue
+            if not started:  # the study's time counts from its first cell
+                plan.bar.t0, started = time.monotonic(), True
+            held[id(cell)] = (plan, lock)
+            yield cell
+
+
+def _claim(todo, store: Store, stamps: dict):
+    """(cell, lock) for every cell of ``todo`` in turn, claimed lazily (when a worker is free): the lock
+    is None when another runner is computing the cell or has stored it since planning."""
     for cell in todo:
         key = cell.key
         lock = store.lock(key)
         if lock is None:  # another runner is computing it
-            bar.update("elsewhere")
+            yield cell, None
             continue
         if store.stamp(key) != stamps[key]:  # another runner stored it since we planned
             lock.release()
-            bar.update("elsewhere")
+            yield cell, None
             continue
-        held[key] = lock
-        yield cell
+        yield cell, lock
