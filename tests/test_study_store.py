@@ -97,3 +97,23 @@ def test_tables_of_cells_with_mixed_parameter_types_can_be_stored(tmp_path):
     assert back["param_stride"].tolist()[:2] == ["select", "1"] and back["param_stride"].isna().tolist()[2]
     assert back["param_E"].tolist() == [1, 2, 3]
     assert df["param_stride"].tolist() == ["select", 1, None]  # the caller's frame is left alone
+
+
+def test_rows_joined_in_arrow_equal_pandas_concat_with_mixed_and_missing_columns():
+    """Store.load joins the cell files in Arrow; a column of several types (a parameter "select" in
+    one cell, 1 in another) and columns missing from some files come out as pandas.concat gives them."""
+    import pyarrow as pa
+
+    from iocbench.study.store import concat_frames, fast_frame
+
+    frames = [
+        pd.DataFrame({"key": ["a", "a"], "param_stride": ["select", "select"], "x": [1.0, 2.0], "ok": [True, False]}),
+        pd.DataFrame({"key": ["b"], "param_stride": [1], "y": ["only here"]}),
+        pd.DataFrame({"key": ["c"], "x": [3.0], "empty": [None]}),
+    ]
+    tables = [pa.Table.from_pandas(f, preserve_index=False) for f in frames]
+    got = concat_frames(tables)
+    pd.testing.assert_frame_equal(fast_frame(got), fast_frame(pd.concat(frames, ignore_index=True)), check_exact=True)
+    assert got["param_stride"].tolist()[:3] == ["select", "select", 1]  # values kept, not cast to text
+    uniform = concat_frames(tables[:1] + tables[2:])  # no mixed column: joined in Arrow alone
+    pd.testing.assert_frame_equal(fast_frame(uniform), fast_frame(pd.concat([frames[0], frames[2]], ignore_index=True)))

@@ -31,7 +31,9 @@ import warnings
 from pathlib import Path
 from types import ModuleType
 
+import numpy as np
 import pandas as pd
+import pyarrow as pa
 import pyarrow.parquet as pq
 
 from iocbench.atomic import atomic_path
@@ -114,8 +116,13 @@ class Store:
 
     def _read(self, path: Path, columns=None) -> pd.DataFrame | None:
         """The rows of a stored file, or None when it is gone or unreadable (then moved aside)."""
+        table = self._read_table(path, columns)
+        return None if table is None else table.to_pandas()
+
+    def _read_table(self, path: Path, columns=None) -> pa.Table | None:
+        """:meth:`_read` as an Arrow table."""
         try:
-            return pq.read_table(path, columns=columns).to_pandas()
+            return pq.read_table(path, columns=columns)
         except FileNotFoundError:
             return None
         except Exception as exc:  # noqa: BLE001 - pyarrow raises several kinds for a damaged file
@@ -173,19 +180,20 @@ class Store:
         return out
 
     def load(self) -> pd.DataFrame:
-        """All stored rows (cell files over the compacted table) as one DataFrame; unreadable files are
-        moved aside (a warning names each) and their cells left out."""
-        read = {p.stem: self._read(p) for p in self.cell_files()}
-        parts = [df for df in read.values() if df is not None]
-        loose = {k for k, df in read.items() if df is not None}
+        """All stored rows (cell files over the compacted table) as one DataFrame (text as Python strings:
+        :func:`fast_frame`); unreadable files are moved aside (a warning names each) and their cells left out."""
+        read = {p.stem: self._read_table(p) for p in self.cell_files()}
+        parts = [t for t in read.values() if t is not None]
+        loose = {k for k, t in read.items() if t is not None}
         if self.table_path.is_file():
-            table = self._read(self.table_path)
+            table = self._read_table(self.table_path)
             if table is not None:
-                parts.insert(0, table[~table["key"].isin(loose)])
-        parts = [p for p in parts if len(p)]
+                keep = [k not in loose for k in table.column("key").to_pylist()]  # a cell file wins
+                parts.insert(0, table.filter(pa.array(keep, pa.bool_())))
+        parts = [p for p in parts if p.num_rows]
         if not parts:
             return pd.DataFrame(columns=["key", "cell_id", "row", "status"])
-        return pd.concat(parts, ignore_index=True)
+        return fast_frame(concat_frames(parts))
 
     def compact(self) -> Path:
         """Merge every cell file into ``table.parquet`` (atomic), then remove the merged cell files;
@@ -214,6 +222,45 @@ class Store:
             self._exclusive = False
             lock.release()
         return self.table_path
+
+
+def concat_frames(tables: list[pa.Table]) -> pd.DataFrame:
+    """The rows of ``tables`` as one DataFrame, as ``pd.concat`` of their frames gives it (columns in
+    order of appearance, missing values NaN), but joined in Arrow and converted once: one conversion
+    per file cost ~6 ms (190 cell files of a quick reproduction: 1.7 s with the concat, 0.1 s this way).
+    A column whose type differs between files (a parameter that is "select" in one cell and 1 in
+    another) cannot be joined in Arrow: those columns alone go through pandas (object, values kept)."""
+    try:
+        return _missing_as_nan(pa.concat_tables(tables, promote_options="permissive").to_pandas(), tables)
+    except (pa.ArrowTypeError, pa.ArrowInvalid):
+        pass
+    order = list(dict.fromkeys(n for t in tables for n in t.column_names))
+    kinds: dict[str, set] = {}
+    for t in tables:
+        for f in t.schema:
+            if not pa.types.is_null(f.type):
+                kinds.setdefault(f.name, set()).add(f.type)
+    mixed = [n for n in order if len(kinds.get(n, ())) > 1]
+    rest = pa.concat_tables([t.drop_columns([n for n in mixed if n in t.column_names]) for t in tables],
+                            promote_options="permissive").to_pandas()  # fmt: skip
+    side = pd.concat(
+        [t.select([n for n in mixed if n in t.column_names]).to_pandas().set_axis(range(t.num_rows)) for t in tables],
+        ignore_index=True,
+    ).reindex(columns=mixed)
+    return _missing_as_nan(pd.concat([rest, side], axis=1)[order], tables)
+
+
+def _missing_as_nan(df: pd.DataFrame, tables: list[pa.Table]) -> pd.DataFrame:
+    """``df`` (the rows of ``tables`` in order) with NaN, as pandas fills them, in the rows of an object
+    column (e.g. a flag with missing values) that come from a table without that column (Arrow gives None)."""
+    starts = np.cumsum([0] + [t.num_rows for t in tables])
+    for j, col in enumerate(df.columns):
+        if not pd.api.types.is_object_dtype(df.dtypes.iloc[j]):
+            continue
+        rows = [np.arange(starts[i], starts[i + 1]) for i, t in enumerate(tables) if col not in t.column_names]
+        if rows:
+            df.iloc[np.concatenate(rows), j] = np.nan
+    return df
 
 
 def parquet_safe(df: pd.DataFrame) -> pd.DataFrame:
@@ -338,7 +385,17 @@ def study_results(study, root=None, all_rows: bool = False) -> pd.DataFrame:
         df = df[df["cell"].notna()]
     df = df.sort_values(["cell", "row"], na_position="last", kind="stable").reset_index(drop=True)
     df["cell"] = df["cell"].astype("Int64")
-    return df
+    return fast_frame(df)
+
+
+def fast_frame(df: pd.DataFrame) -> pd.DataFrame:
+    """``df`` with its text columns as Python objects (pandas' Arrow-backed strings, as parquet gives
+    them) and its columns consolidated into one block per type: the same values, but every row
+    selection copies a few numpy blocks instead of one Arrow array per column (measured on a
+    reproduction's 42-row, 133-column comparison study: 3.2 ms -> 0.2 ms per boolean selection; a
+    report makes thousands)."""
+    text = {c: object for c, t in df.dtypes.items() if isinstance(t, pd.StringDtype)}
+    return (df.astype(text) if text else df).copy()
 
 
 def comparable(df: pd.DataFrame) -> pd.DataFrame:
