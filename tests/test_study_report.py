@@ -100,7 +100,10 @@ def test_user_study_report_has_the_leaderboard_no_paper_claims_and_rebuilds_from
     table = table[: table.index("</table>")]
     places = re.findall(r"<tr><td class=\"num\">(\d)</td><td>([ABC])</td>", table)
     assert places == [("1", "A"), ("2", "B"), ("3", "C")]
-    assert "figure 1/2: performance_profiles_mine (drawn" in log and "figure 2/2" in log
+    # both drawn (by the figure processes, in the order they finish), each counted once
+    drawn = re.findall(r"figure ([12])/2: (\w+) \(drawn", log)
+    assert sorted(n for _, n in drawn) == ["critical_difference_mine", "performance_profiles_mine"]
+    assert sorted(k for k, _ in drawn) == ["1", "2"]
     assert (tmp_path / "a" / "figures" / "performance_profiles_mine.svg").is_file()
     # nothing changed: every figure from the cache, the same page (but for the build time)
     html2, log2 = build(known_rows(), tmp_path / "b" / "r.html")

@@ -245,6 +245,15 @@ def _section_figures(study, frames: dict, ctx: Context, paper: bool) -> list[tup
     return out
 
 
+def _board_figures(study, frames: dict, ctx: Context) -> list[tuple]:
+    """(stem, spec, rows, ctx) of the leaderboard figures of ``study`` (as :func:`_leaderboard` draws them)."""
+    role = study.report["role"]
+    rows, bctx = frames.get(role, pd.DataFrame()), Context(frames, role, ctx.styles)
+    from iocbench.report import board
+
+    return [(f"{name}_{role}", name, rows, bctx) for name in board.FIGURES]
+
+
 def _leaderboard(study, rows: pd.DataFrame, ctx: Context, draw, cache) -> dict | None:
     """The leaderboard section model of one study (None without rows)."""
     from iocbench.report import board
@@ -376,7 +385,8 @@ def build_report(
     bar = FigureProgress(n_figs, progress)
     store = ReportCache(frames, enabled=cache)
     jobs = {study.name: _section_figures(study, frames, ctx, paper) for study in studies}
-    with FigurePool([j for js in jobs.values() for j in js], store, figdir,
+    first = [j for study in studies if study.report["role"] in leaderboards for j in _board_figures(study, frames, ctx)]
+    with FigurePool(first + [j for js in jobs.values() for j in js], store, figdir,
                     default_workers() if workers is None else workers,
                     on_done=lambda stem, s: bar.tick(stem, False, s)) as pool:  # fmt: skip
         draw = _drawer(store, figdir, bar, pool)

@@ -65,7 +65,8 @@ def competitors(df: pd.DataFrame) -> pd.Series:
     params = [c for c in df.columns if c.startswith("param_")]
     out = label.copy()
     for name, g in df.groupby(label, sort=True):
-        varying = [c for c in params if g[c].astype(str).nunique() > 1]
+        counts = g[params].astype(str).nunique()
+        varying = [c for c in params if counts[c] > 1]
         if varying:
             suffix = [", ".join(f"{c[6:]}={_short(v)}" for c, v in zip(varying, r)) for r in g[varying].to_numpy()]
             out.loc[g.index] = [f"{name} ({x})" for x in suffix]
