@@ -22,13 +22,13 @@ NEAR = {"omega_i": 1.5, "omega_f": 2.5, "omega_s": 1.0}  # one Ipopt start near 
 _CACHE: dict = {}
 
 
-def problem(system_name="sys1", profile="theta_m1", noise=0.0, **system_params):
-    key = (system_name, profile, noise, tuple(sorted((k, tuple(v)) for k, v in system_params.items())))
+def problem(system_name="sys1", profile="theta_m1", noise=0.0, *, D_train=10, D_val=5, **system_params):
+    key = (system_name, profile, noise, D_train, D_val, tuple(sorted((k, tuple(v)) for k, v in system_params.items())))
     if key not in _CACHE:
         system = get_system(system_name, **system_params)
         prof = get_profile(profile)
-        train = generate_demos(system, prof, 0.1, 60, 10, seed=1, noise=noise)
-        val = generate_demos(system, prof, 0.1, 60, 5, seed=2, noise=noise)
+        train = generate_demos(system, prof, 0.1, 60, D_train, seed=1, noise=noise)
+        val = generate_demos(system, prof, 0.1, 60, D_val, seed=2, noise=noise)
         _CACHE[key] = Problem.build(system, train, val)
     return _CACHE[key]
 
@@ -162,7 +162,8 @@ def test_solvers_reach_the_same_lasso_optimum():
 
 @pytest.mark.slow
 def test_input_boxes_active_at_some_steps():
-    prob = problem(u_low=[-0.4] * 3, u_high=[0.4] * 3)
+    # 4 + 2 demos: the boxes are active at 6 % of the steps, in every demo (Ipopt's form takes 5 s, 17 s on 10 + 5)
+    prob = problem(u_low=[-0.4] * 3, u_high=[0.4] * 3, D_train=4, D_val=2)
     active = prob.kkt.active
     assert 0 < active.mean() < 0.2 and active.any(axis=(1, 2)).all()
     for solver, extra in (("varpro", {}), ("ipopt", NEAR)):

@@ -22,6 +22,7 @@ import struct
 import threading
 import time
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 
 import pandas as pd
@@ -351,7 +352,7 @@ def build_report(
     progress=None,
     cache: bool = True,
     banner: dict | None = None,
-    reference_claims: pd.DataFrame | None = None,
+    reference_claims: pd.DataFrame | Callable[[], pd.DataFrame] | None = None,
     workers: int | None = None,
 ) -> Path:
     """Write the report to ``out`` (an .html path); figures go to ``out.parent / 'figures'``.
@@ -364,8 +365,9 @@ def build_report(
     the top (default: the paper's comparison study, or every study when not ``paper``);
     ``progress``: a stream told about every figure; ``cache``: reuse figures whose rows and drawing
     code are unchanged (:mod:`iocbench.report.cache`); ``banner``: {"title", "text"} shown under the
-    header; ``reference_claims``: the claims of the committed reference, shown beside this report's
-    (:func:`reference_comparison`) after the leaderboards; ``workers``: processes drawing the figures
+    header; ``reference_claims``: the claims of the committed reference (or a function giving them, called
+    while the figures are drawn), shown beside this report's (:func:`reference_comparison`) after the
+    leaderboards; ``workers``: processes drawing the figures
     (default: the CPUs, at most 4; 1 draws them in this process; :mod:`iocbench.report.figurepool`).
     """
     from iocbench.report.cache import ReportCache
@@ -465,6 +467,8 @@ def build_report(
         if paper or not claims.empty:
             title_c = "The paper's claims" if paper else "Checks of the study files"
             toc.insert(claims_toc, {"id": "claims-section", "title": title_c})
+        if callable(reference_claims):  # computed here, while the figure processes draw
+            reference_claims = reference_claims()
         comparison = reference_comparison(claims, reference_claims) if reference_claims is not None else None
         counts = verdict_counts(claims)
         if summary is not None:

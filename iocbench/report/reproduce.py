@@ -6,6 +6,7 @@ and a claim function registered by name). Runs resume: rerunning computes only m
 from __future__ import annotations
 
 import time
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -83,7 +84,7 @@ def build(
     banner = {"title": "Smoke run.", "text": SMOKE} if profile == "quick" else None
     ref = None
     if profile == "quick" and not reference and (reference_root("quick") / "MANIFEST.sha256").is_file():
-        ref = reference_claims(reference_root("quick"))
+        ref = partial(reference_claims, reference_root("quick"))  # computed while the figures are drawn
     path = build_report(frames, Path(out), perf=perf, extra_provenance=extra, studies=studies, summary=summary,
                         progress=progress, cache=cache, banner=banner, reference_claims=ref)  # fmt: skip
     if progress is not None:

@@ -28,6 +28,7 @@ import json
 import os
 import time
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from types import ModuleType
 
@@ -37,6 +38,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from iocbench.atomic import atomic_path
+
+#: threads reading a store's cell files (each read is ~5 ms of pyarrow, mostly outside the GIL)
+READ_THREADS = 4
 
 fcntl: ModuleType | None
 try:
@@ -182,7 +186,9 @@ class Store:
     def load(self) -> pd.DataFrame:
         """All stored rows (cell files over the compacted table) as one DataFrame (text as Python strings:
         :func:`fast_frame`); unreadable files are moved aside (a warning names each) and their cells left out."""
-        read = {p.stem: self._read_table(p) for p in self.cell_files()}
+        files = self.cell_files()
+        with ThreadPoolExecutor(min(READ_THREADS, max(len(files), 1))) as pool:  # parquet reads release the GIL
+            read = dict(zip((p.stem for p in files), pool.map(self._read_table, files)))
         parts = [t for t in read.values() if t is not None]
         loose = {k for k, t in read.items() if t is not None}
         if self.table_path.is_file():
