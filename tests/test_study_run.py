@@ -151,11 +151,10 @@ def test_several_studies_run_as_one_stream_without_waiting_for_each_other(tiny, 
     from iocbench.study.runner import run_studies
 
     slow = tmp_path / "slow.toml"  # 2 cells; the second sleeps 2 s
-    slow.write_text(
-        TINY.replace('name = "tiny-test"', 'name = "slow-end"').replace("seeds = 3", "seeds = 1")
-        .replace('profiles = ["nonlin1", "constant"]', 'profiles = ["nonlin1"]').replace('"Ts, N" = [[0.1, 20], [0.05, 30]]', "Ts = 0.1\nN = 20")
-        .replace("sleep = 0.15", "sleep = [0.0, 2.0]").replace("evaluate = {N = [40]}", "")
-    )  # fmt: skip
+    text = TINY.replace('name = "tiny-test"', 'name = "slow-end"').replace("seeds = 3", "seeds = 1")
+    text = text.replace('profiles = ["nonlin1", "constant"]', 'profiles = ["nonlin1"]')
+    text = text.replace('"Ts, N" = [[0.1, 20], [0.05, 30]]', "Ts = 0.1\nN = 20").replace("evaluate = {N = [40]}", "")
+    slow.write_text(text.replace("sleep = 0.15", "sleep = [0.0, 2.0]"))
     misbehave = tmp_path / "misbehave.toml"
     misbehave.write_text(MISBEHAVE)
     studies = [load_study(slow), load_study(misbehave), tiny]

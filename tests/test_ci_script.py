@@ -1,0 +1,45 @@
+""".ci/run stops at the first failing check: lint, format and type errors fail CI before the tests run,
+and pytest's own exit status (5: no tests collected) fails it too. Run with stand-in tools on PATH."""
+
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+CI = Path(__file__).resolve().parent.parent / ".ci" / "run"
+
+
+def _run(tmp_path, fail: str | None, pytest_rc: int = 0):
+    bin_dir, log = tmp_path / "bin", tmp_path / "calls.log"
+    bin_dir.mkdir()
+    for name in ("chromium", "pip", "mypy", "ruff", "python"):
+        body = f'echo "{name} $*" >> "{log}"\n'
+        if name == "ruff" and fail in ("check", "format"):
+            body += f'[ "$1" = "{fail}" ] && exit 1\n'
+        elif name == fail:
+            body += "exit 1\n"
+        if name == "python":
+            body += f'[ "$1" = "-m" ] && [ "$2" = "pytest" ] && exit {pytest_rc}\n'
+        (bin_dir / name).write_text(f"#!/bin/sh\n{body}exit 0\n")
+        (bin_dir / name).chmod(0o755)
+    env = {**os.environ, "PATH": f"{bin_dir}:/usr/bin:/bin"}
+    proc = subprocess.run(["bash", str(CI)], env=env, capture_output=True, text=True, timeout=60)
+    return proc.returncode, log.read_text().splitlines() if log.exists() else []
+
+
+@pytest.mark.parametrize("fail", ["check", "format", "mypy"])
+def test_a_failing_check_fails_ci_before_the_tests(tmp_path, fail):
+    rc, calls = _run(tmp_path, fail)
+    assert rc != 0, calls
+    assert not any(c.startswith("python -m pytest") for c in calls), calls  # the tests never started
+
+
+def test_all_checks_passing_runs_the_readme_test_command(tmp_path):
+    rc, calls = _run(tmp_path, None)
+    assert rc == 0 and "python -m pytest" in calls, calls
+
+
+def test_no_tests_collected_fails_ci(tmp_path):
+    rc, calls = _run(tmp_path, None, pytest_rc=5)
+    assert rc == 1 and "python -m pytest" in calls, calls
