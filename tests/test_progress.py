@@ -51,3 +51,19 @@ def test_log_output_has_a_line_per_update_and_a_summary():
     assert "2/2 done, 1 failed" in lines[1]
     assert lines[-1].startswith("tiny: 2 cells in ")
     assert "(ok 1, skipped 0, failed 1, timeout 0); results in x" in lines[-1]
+
+
+def test_a_note_is_printed_above_the_bar_which_is_redrawn_below_it():
+    stream = FakeTTY()
+    bar = Progress(2, "2 studies (local)", stream, width=120, tick=100)
+    bar.update("ok")
+    bar.note("first: 1 cells in 0:00:01 (ok 1); results in R/first")
+    out = stream.getvalue()
+    before, note, after = out.rpartition("\r\x1b[K")[0], *out.rpartition("\r\x1b[K")[2].split("\n", 1)
+    assert note == "first: 1 cells in 0:00:01 (ok 1); results in R/first"  # on a line of its own, the bar cleared
+    assert "1/2 done" in before and after.startswith("\r2 studies (local)") and "1/2 done" in after
+    bar.finish()
+    log = io.StringIO()  # not a terminal: the note is one more line
+    plain = Progress(2, "x", log, heartbeat=0)
+    plain.note("hello")
+    assert log.getvalue() == "hello\n"
