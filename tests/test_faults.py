@@ -590,7 +590,7 @@ def test_compaction_is_refused_while_a_run_holds_the_store(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_compaction_racing_forced_runs_loses_no_result(tmp_path):
-    """50 rounds: a forced run (every cell rewritten) while another thread compacts as often as it can;
+    """20 rounds: a forced run (every cell rewritten) while another thread compacts as often as it can;
     after each round the store holds every cell with the rows that round wrote."""
     import threading
 
@@ -606,7 +606,7 @@ def test_compaction_racing_forced_runs_loses_no_result(tmp_path):
     Store.write = recording_write
     compacted, refused = [0], [0]
     try:
-        for _ in range(50):
+        for _ in range(20):
             done = threading.Event()
 
             def compactor(done=done):

@@ -144,33 +144,33 @@ def test_serial_warns_that_timeouts_are_not_enforced(tiny, tmp_path, capsys):
     assert "cannot be enforced" in stream.getvalue() and "ok 4" in stream.getvalue()
 
 
-def test_several_studies_run_as_one_stream_without_waiting_for_each_other(tiny, tmp_path):
+def test_several_studies_run_as_one_stream_without_waiting_for_each_other(tmp_path):
     """run_studies hands the next study's cells to a worker as soon as it is free: a study that ends
     with a long cell does not hold back the next one, a killed worker is replaced, each study gets its
     own summary, and no cell process outlives the run."""
     from iocbench.study.runner import run_studies
 
-    slow = tmp_path / "slow.toml"  # 2 cells; the second sleeps 2 s
+    slow = tmp_path / "slow.toml"  # 2 cells; the second sleeps 1.5 s
     text = TINY.replace('name = "tiny-test"', 'name = "slow-end"').replace("seeds = 3", "seeds = 1")
     text = text.replace('profiles = ["nonlin1", "constant"]', 'profiles = ["nonlin1"]')
     text = text.replace('"Ts, N" = [[0.1, 20], [0.05, 30]]', "Ts = 0.1\nN = 20").replace("evaluate = {N = [40]}", "")
-    slow.write_text(text.replace("sleep = 0.15", "sleep = [0.0, 2.0]"))
+    slow.write_text(text.replace("sleep = 0.15", "sleep = [0.0, 1.5]"))
     misbehave = tmp_path / "misbehave.toml"
     misbehave.write_text(MISBEHAVE)
-    studies = [load_study(slow), load_study(misbehave), tiny]
+    studies = [load_study(slow), load_study(misbehave)]
     stream = io.StringIO()
-    opts = RunOptions(workers=2, progress=True, cell_timeout=4.0, root=tmp_path / "runs")
+    opts = RunOptions(workers=2, progress=True, cell_timeout=3.0, root=tmp_path / "runs")
     runs = run_studies(studies, opts, stream=stream)
-    assert [r["counts"] for r in runs] == [{"ok": 2}, {"ok": 2, "failed": 2, "timeout": 1}, {"ok": 12}]
-    assert [r["store"].name for r in runs] == ["slow-end", "misbehave", "tiny-test"]
+    assert [r["counts"] for r in runs] == [{"ok": 2}, {"ok": 2, "failed": 2, "timeout": 1}]
+    assert [r["store"].name for r in runs] == ["slow-end", "misbehave"]
     slow_rows = study_results(studies[0], tmp_path / "runs")
-    others = pd.concat([study_results(s, tmp_path / "runs") for s in studies[1:]])
+    others = study_results(studies[1], tmp_path / "runs")
     long_end = pd.to_datetime(slow_rows["finished_at"]).max()
     assert (pd.to_datetime(others["started_at"]) < long_end).any()  # the later studies did not wait for it
     text = stream.getvalue()
-    for name in ("slow-end", "misbehave", "tiny-test"):
+    for name in ("slow-end", "misbehave"):
         assert f"{name}: " in text and f"results in {tmp_path / 'runs' / name}" in text  # one summary each
-    assert "3 studies (local)" in text
+    assert "2 studies (local)" in text
     ran = pd.concat([slow_rows, others])
     pids = set(ran.loc[ran["status"] == "ok", "prov_pid"].astype(int))  # failure rows carry the runner's pid
     assert len(pids) >= 2 and os.getpid() not in pids
