@@ -17,6 +17,7 @@ from pathlib import Path
 import pandas as pd
 import psutil
 import pytest
+from process_tree import stop_trees
 
 from iocbench import atomic, plugins
 from iocbench.cli import main
@@ -506,14 +507,7 @@ def test_killed_dask_worker_leaves_no_cell_process(tmp_path):
             runner.wait(30)
         if client is not None:
             client.close()
-        for p in reversed(procs):
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(15)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        stop_trees(procs)
 
 
 # ---- a store that recovers: unreadable files moved aside, compaction never beside a run ------------------

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from process_tree import stop_trees
 
 from iocbench import plugins
 from iocbench.study.cellspec import RunOptions
@@ -79,14 +80,7 @@ def cluster(tmp_path_factory):
         yield address, client
         client.close()
     finally:
-        for p in reversed(procs):
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(15)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        stop_trees(procs)
         for log in logs:
             log.close()
 
@@ -114,13 +108,19 @@ def test_dask_table_equals_serial(cluster, tiny, reference, tmp_path):
     pd.testing.assert_frame_equal(comparable(df), reference, check_exact=True)
 
 
-def test_dask_isolation_and_timeout(cluster, tmp_path):
+def test_dask_isolation_and_timeout_with_a_second_study_in_the_same_run(cluster, tiny, reference, tmp_path):
+    """Two studies as one stream on Dask (a reproduction's --scheduler run): the misbehaving cells stay
+    isolated and the second study's table equals the serial one."""
+    from iocbench.study.runner import run_studies
+
     address, _ = cluster
     path = tmp_path / "misbehave.toml"
     path.write_text(MISBEHAVE)
     study = load_study(path)
-    out = run_study(study, RunOptions(scheduler=address, cell_timeout=4.0, root=tmp_path / "runs", progress=False))
-    assert out["counts"] == {"ok": 2, "failed": 2, "timeout": 1}
+    opts = RunOptions(scheduler=address, cell_timeout=4.0, root=tmp_path / "runs", progress=False)
+    out, second = run_studies([study, tiny], opts)
+    assert out["counts"] == {"ok": 2, "failed": 2, "timeout": 1} and second["counts"] == {"ok": 12}
+    pd.testing.assert_frame_equal(comparable(study_results(tiny, tmp_path / "runs")), reference, check_exact=True)
     df = study_results(study, tmp_path / "runs").set_index("method")
     assert df.loc["test_raises", "status"] == "failed" and "always raises" in df.loc["test_raises", "reason"]
     assert df.loc["test_hangs", "status"] == "timeout"
