@@ -269,12 +269,19 @@ def _missing_as_nan(df: pd.DataFrame, tables: list[pa.Table]) -> pd.DataFrame:
     return df
 
 
+#: ``infer_dtype`` results of a column whose values all have one type (or none): nothing to convert
+_ONE_TYPE = frozenset({"string", "empty", "floating", "integer", "boolean", "bytes"})
+
+
 def parquet_safe(df: pd.DataFrame) -> pd.DataFrame:
     """``df`` with every text column that mixes strings and other values (a method parameter that is
     "select" in one cell and 1 in another, ``param_stride``) as text: one parquet column has one type.
     Cells are stored one per file, so only tables of several cells need it."""
     out = df
     for col in [c for c in df.columns if df[c].dtype.kind == "O"]:
+        # pandas' type inference (C) clears the common columns: all text, all numbers, all missing
+        if pd.api.types.infer_dtype(df[col], skipna=True) in _ONE_TYPE:
+            continue
         vals = df[col].dropna()
         if vals.map(type).nunique() > 1 and vals.map(lambda v: isinstance(v, str)).any():
             out = out if out is not df else df.copy()
