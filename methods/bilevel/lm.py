@@ -48,8 +48,11 @@ class LMResult:
     qp_steps: int = 0
 
 
-def constrained_step(M, g, mu, x, lo, hi, constraints=None):
-    """The damped step h (or None when the QP fails) of the module docstring, and whether a QP ran."""
+def constrained_step(M, g, mu, x, lo, hi, constraints=None, qp_cache=None):
+    """The damped step h (or None when the QP fails) of the module docstring, and whether a QP ran.
+    ``qp_cache``: the search's own dict of QP solvers (:func:`iocbench.core.qp.qp_solver`), so each step's
+    QP hot-starts from the previous step's active set (the steps of one search differ little: a cold
+    qpOASES solve of a 102-variable, 240-row step took ~350 working-set changes and 45-80 ms)."""
     diag = np.maximum(np.diag(M), 1e-12 * max(np.diag(M).max(), 1e-300))
     H = M + mu * np.diag(diag)
     try:
@@ -60,7 +63,7 @@ def constrained_step(M, g, mu, x, lo, hi, constraints=None):
     inside = h is not None and np.all(x + h >= lo) and np.all(x + h <= hi) and np.all(c + G @ h >= 0)
     if inside:
         return h, False
-    solver = qp_solver("qpoases", x.size, c.size)  # built silently (the qpOASES banner), cached
+    solver = qp_solver("qpoases", x.size, c.size, qp_cache)  # built silently (the qpOASES banner)
     res = solver(h=H, g=g, a=G, lba=-c, uba=np.full(c.size, np.inf), lbx=lo - x, ubx=hi - x)
     if not solver.stats().get("success", False):
         return None, True
@@ -88,6 +91,7 @@ def levenberg_marquardt(
         return LMResult(x, np.inf, f"forward solve failed at the initial point ({ev.status})", 0, 1, 1, False)
     g, M = linearize(x, ev)
     F, mu, nu = ev.cost, 1e-3, 2.0
+    qp_cache: dict = {}  # this search's QP solvers: hot starts follow its own steps only (reproducible)
     n_eval, n_fail, n_qp, consecutive, status, converged = 1, 0, 0, 0, "maximum iterations reached", False
     it = 0
     while it < max_iter:
@@ -95,7 +99,7 @@ def levenberg_marquardt(
         if not np.any(g) or F <= cost_floor:
             status, converged = "zero gradient" if F > cost_floor else "cost below the exact-data floor", True
             break
-        h, used_qp = constrained_step(M, g, mu, x, lo, hi, constraints)
+        h, used_qp = constrained_step(M, g, mu, x, lo, hi, constraints, qp_cache)
         n_qp += used_qp
         feasible = h is not None
         if feasible:  # the linearisation can miss the curvature in W: halve back into c >= 0
