@@ -106,7 +106,11 @@ class _Plan:
     todo: list[Cell]
     stamps: dict
     bar: Progress
-    left: int = 0  # cells of ``todo`` not yet accounted for (stored, or taken by another runner)
+
+    @property
+    def left(self) -> int:
+        """Cells of ``todo`` not yet accounted for (stored, or taken by another runner)."""
+        return len(self.todo) - self.bar.done
 
 
 def _run(pairs, backend: str, workers: int, options: RunOptions, stream) -> list[dict]:
@@ -116,7 +120,7 @@ def _run(pairs, backend: str, workers: int, options: RunOptions, stream) -> list
         cells, todo, _, stamps = plan_stamped(study, store, options.retry_failed, options.force)
         # one study: its own live bar; several: one bar for the run, a summary line per study
         bar = Progress(len(todo), f"{study.name} ({backend})", stream, enabled=progress and single)
-        plans.append(_Plan(study, store, cells, todo, stamps, bar, len(todo)))
+        plans.append(_Plan(study, store, cells, todo, stamps, bar))
     if backend == "serial" and options.cell_timeout is not None and progress:
         print(
             "warning: --workers 0 runs cells in this process; --cell-timeout cannot be enforced "
@@ -176,7 +180,6 @@ def _run(pairs, backend: str, workers: int, options: RunOptions, stream) -> list
 def _account(plan: _Plan, status: str, overall: Progress, single: bool) -> None:
     """Count one cell of ``plan`` as ``status`` (its bar and, with several studies, the run's)."""
     plan.bar.update(status)
-    plan.left -= 1
     if not single:
         overall.update(status)
         if not plan.left:

@@ -405,7 +405,7 @@ def fast_frame(df: pd.DataFrame) -> pd.DataFrame:
     """``df`` with its text columns as Python objects (pandas' Arrow-backed strings, as parquet gives
     them) and its columns consolidated into one block per type: the same values, but every row
     selection copies a few numpy blocks instead of one Arrow array per column (measured on a
-    reproduction's 42-row, 133-column comparison study: 3.2 ms -> 0.2 ms per boolean selection; a
+    reproduction's 42-row, 133-column comparison study: 5.3 ms -> 0.4 ms per boolean selection; a
     report makes thousands)."""
     text = {c: object for c, t in df.dtypes.items() if isinstance(t, pd.StringDtype)}
     return (df.astype(text) if text else df).copy()
