@@ -201,3 +201,35 @@ def test_the_reproduction_runs_all_its_studies_in_one_set_of_cell_processes(tmp_
     assert sorted(runs) == ["first", "second"] and all(r["counts"] == {"ok": 12} for r in runs.values())
     pids = [set(study_results(s, tmp_path / "runs")["prov_pid"]) for s in studies]
     assert len(pids[0]) == 2 and pids[0] == pids[1]  # the second study ran in the first one's processes
+
+
+def test_a_finished_study_can_be_compacted_while_the_run_goes_on(tmp_path, monkeypatch):
+    """A several-study run releases a study's store lock once its last cell is stored: compaction of
+    that study is possible while the next one runs (and refused for the one running)."""
+    from iocbench.study.runner import run_studies
+
+    paths = []
+    for name in ("first", "second"):
+        path = tmp_path / f"{name}.toml"
+        path.write_text(TINY.replace('name = "tiny-test"', f'name = "tiny-{name}"').replace("seeds = 3", "seeds = 1"))
+        paths.append(path)
+    studies = [load_study(p) for p in paths]
+    root = tmp_path / "runs"
+    seen = []
+    write = Store.write
+
+    def spying_write(self, key, rows):  # before each of the second study's cells is stored
+        if self.dir.name == "tiny-second":
+            free = [Store(s.name, root).store_lock(exclusive=True, wait=False) for s in studies]
+            seen.append([lock is not None for lock in free])
+            for lock in free:
+                if lock is not None:
+                    lock.release()
+        return write(self, key, rows)
+
+    monkeypatch.setattr(Store, "write", spying_write)
+    runs = run_studies(studies, RunOptions(workers=0, root=root, progress=False))
+    assert [r["counts"] for r in runs] == [{"ok": 4}, {"ok": 4}]
+    assert seen == [[True, False]] * 4  # the first study's store is free, the running one's is not
+    monkeypatch.setattr(Store, "write", write)
+    assert Store("tiny-second", root).store_lock(exclusive=True, wait=False) is not None  # all free at the end

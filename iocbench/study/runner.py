@@ -23,7 +23,7 @@ from iocbench.core import limits
 from iocbench.study import backends
 from iocbench.study.cellspec import Cell, RunOptions
 from iocbench.study.progress import Progress
-from iocbench.study.store import Store
+from iocbench.study.store import Store, StoreLock
 
 if TYPE_CHECKING:
     from iocbench.study.spec import Study
@@ -80,7 +80,8 @@ def run_studies(studies: list[Study], options: RunOptions | None = None, stream:
     """Run several studies as one stream of cells on one backend (each study's cells in its order, the
     studies one after the other): a worker that finishes a study's last cell starts the next study's
     first while the others still run, so no study leaves workers idle at its end. Returns one
-    :func:`run_study` summary per study, in order; every store's lock is held shared for the whole run."""
+    :func:`run_study` summary per study, in order. Each store's lock is held shared from planning until
+    the study's last cell is stored (then a compaction of that study can run while the others go on)."""
     options = options or RunOptions()
     workers, scheduler, cell_timeout = options.workers, options.scheduler, options.cell_timeout
     stream = stream if stream is not None else sys.stderr
@@ -91,17 +92,18 @@ def run_studies(studies: list[Study], options: RunOptions | None = None, stream:
     backend, workers = choose_backend(workers, scheduler)
     stores = [Store(study.name, options.root) for study in studies]
     with ExitStack() as stack:
-        for store in stores:
-            stack.enter_context(store.store_lock(exclusive=False))
-        return _run(list(zip(studies, stores)), backend, workers, options, stream)
+        locks = [stack.enter_context(store.store_lock(exclusive=False)) for store in stores]
+        return _run(list(zip(studies, stores, locks)), backend, workers, options, stream)
 
 
 @dataclass(eq=False)
 class _Plan:
-    """One study of a run: its store, its cells, the ones to run with their stamps, its progress."""
+    """One study of a run: its store and the store's shared lock, its cells, the ones to run with their
+    stamps, its progress."""
 
     study: Study
     store: Store
+    store_lock: StoreLock
     cells: list[Cell]
     todo: list[Cell]
     stamps: dict
@@ -116,11 +118,11 @@ class _Plan:
 def _run(pairs, backend: str, workers: int, options: RunOptions, stream) -> list[dict]:
     progress, single = options.progress, len(pairs) == 1
     plans = []
-    for study, store in pairs:
+    for study, store, store_lock in pairs:
         cells, todo, _, stamps = plan_stamped(study, store, options.retry_failed, options.force)
         # one study: its own live bar; several: one bar for the run, a summary line per study
         bar = Progress(len(todo), f"{study.name} ({backend})", stream, enabled=progress and single)
-        plans.append(_Plan(study, store, cells, todo, stamps, bar))
+        plans.append(_Plan(study, store, store_lock, cells, todo, stamps, bar))
     if backend == "serial" and options.cell_timeout is not None and progress:
         print(
             "warning: --workers 0 runs cells in this process; --cell-timeout cannot be enforced "
@@ -149,8 +151,8 @@ def _run(pairs, backend: str, workers: int, options: RunOptions, stream) -> list
                 flush=True,
             )
     for p in plans:
-        if not p.left and not single:
-            _study_done(p, overall)
+        if not p.left:
+            _study_done(p, overall, single)
     try:
         for cell, rows in gen:
             plan, _ = held[id(cell)]  # popped once stored: a failed write leaves it to the release below
@@ -182,14 +184,17 @@ def _account(plan: _Plan, status: str, overall: Progress, single: bool) -> None:
     plan.bar.update(status)
     if not single:
         overall.update(status)
-        if not plan.left:
-            _study_done(plan, overall)
+    if not plan.left:
+        _study_done(plan, overall, single)
 
 
-def _study_done(plan: _Plan, overall: Progress) -> None:
-    """A study of a several-study run is complete: its summary line, printed above the run's bar."""
-    plan.bar.finish()
-    overall.note(plan.bar.summary() + f"; results in {plan.store.dir}")
+def _study_done(plan: _Plan, overall: Progress, single: bool) -> None:
+    """Every cell of ``plan`` is accounted for: its store's lock is released (this run writes there no
+    more) and, in a several-study run, its summary line is printed above the run's bar."""
+    plan.store_lock.release()
+    if not single:
+        plan.bar.finish()
+        overall.note(plan.bar.summary() + f"; results in {plan.store.dir}")
 
 
 def _claim_all(plans: list[_Plan], held: dict, overall: Progress, single: bool):

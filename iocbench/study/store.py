@@ -11,10 +11,10 @@ Concurrent runners on one store share the work: a runner computes a cell only wh
 cell's lock (``fcntl.flock`` on ``cells/.<key>.lock``, released by the kernel when its process dies,
 so a killed runner leaves no stale claim), and only if the cell's stored file is still the one it
 planned with (:meth:`Store.stamp`); a cell another runner is computing or has stored meanwhile is
-left to it. Runners hold the store's lock (``ROOT/<study>/.store.lock``) shared for their whole run,
-compaction holds it exclusively, so compaction never runs beside a run (it is refused with
-:class:`StoreBusy` while one is going; a run waits for a compaction to end) and no stored result is
-lost between compaction's read and its removal of the merged cell files.
+left to it. Runners hold the store's lock (``ROOT/<study>/.store.lock``) shared from planning to
+their last stored cell of that study, compaction holds it exclusively, so compaction never runs
+beside a run (it is refused with :class:`StoreBusy` while one is going; a run waits for a compaction
+to end) and no stored result is lost between compaction's read and its removal of the merged cell files.
 
 A file that cannot be read (truncated, not parquet) is moved aside to ``ROOT/<study>/unreadable/``
 with a warning naming it, holding the cell's lock (the compacted table: holding the store's lock), and
