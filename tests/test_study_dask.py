@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -100,9 +101,13 @@ def reference(tiny, tmp_path_factory):
 
 
 def test_dask_table_equals_serial(cluster, tiny, reference, tmp_path):
+    """Same table as serial, and the closed client leaves no thread behind (a reproduction then forks
+    its figure processes: a fork beside live threads can inherit a held lock)."""
     address, _ = cluster
+    before = {t.ident for t in threading.enumerate()}
     out = run_study(tiny, RunOptions(scheduler=address, root=tmp_path, progress=False))
     assert out["counts"] == {"ok": 12}
+    assert [t.name for t in threading.enumerate() if t.ident not in before] == []
     df = study_results(tiny, tmp_path)
     assert set(df["prov_backend"]) == {"dask"}
     pd.testing.assert_frame_equal(comparable(df), reference, check_exact=True)
