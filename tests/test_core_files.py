@@ -194,9 +194,11 @@ def test_broken_files_rejected_naming_file_and_field(broken, sys1):
         assert "\n" not in msg, (name, msg)
 
 
-def test_good_files_pass_the_same_checks(good, sys1):
+def test_good_files_pass_the_same_checks(good, demos, sys1):
+    """The checks that reject every broken file above accept the files they were made from."""
     for path in good:
-        load_demos(path, system=sys1)
+        back = load_demos(path, system=sys1)
+        assert np.array_equal(back.x, demos.x) and np.array_equal(back.u, demos.u), path.name
 
 
 def test_cli_convert_broken_writes_nothing(tmp_path, broken, sys1, capsys):
