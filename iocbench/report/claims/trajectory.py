@@ -8,8 +8,9 @@ the loop) is not, at the price of forward solves. The claims compare them on the
 Errors: ``test_error`` (prediction error on the test demonstrations, state/input units) and
 ``weight_error_max`` (max |Theta_hat - Theta| relative to max |Theta|, dimensionless); cost:
 ``fit_wall_s`` [s]. Completeness: the study's grid points are the (system, noise, D_train, seed) of
-every row it stored; a needed method without an "ok" row at one of them (missing or failed) makes that
-point incomplete, and a claim with an incomplete point is at best "partly", with none complete "no data".
+every row it stored; a needed method without an "ok" row with a finite value at one of them (missing,
+failed, or an estimate that could not be scored, e.g. no forward solve succeeded) makes that point
+incomplete, and a claim with an incomplete point is at best "partly", with none complete "no data".
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ def noisy_rows(df: pd.DataFrame | None) -> pd.DataFrame:
 def paired(df: pd.DataFrame, a: str, b: str, column: str) -> tuple[pd.DataFrame, list]:
     """Per (system, noise): ``column`` of methods ``a`` and ``b`` side by side, one row per
     (D_train, seed) where both have a finite value in an "ok" row; and the (system, noise) points
-    where a grid (D_train, seed) of the study lacks one of them (missing or failed)."""
+    where a grid (D_train, seed) of the study lacks one of them (missing, failed or not scored)."""
     keys = POINT + [k for k in ("profile",) if k in df] + PAIR  # one profile per study here; pair within it
     grid = df[keys].drop_duplicates()
     ok = df[(df["status"] == "ok") & df["method"].isin([a, b]) & np.isfinite(df[column].astype(float))]
@@ -65,7 +66,7 @@ def paired(df: pd.DataFrame, a: str, b: str, column: str) -> tuple[pd.DataFrame,
 
 def gaps(df: pd.DataFrame, methods, column: str) -> list:
     """The (system, noise) points where one of ``methods`` lacks a finite ``column`` in an "ok" row
-    at a grid (D_train, seed) of the study (missing or failed)."""
+    at a grid (D_train, seed) of the study (missing, failed or not scored)."""
     out: set = set()
     for m in methods:
         out |= set(paired(df, m, m, column)[1])
@@ -89,7 +90,7 @@ def median_ratio(a, b) -> float:
 
 
 def verdict(flags: list[bool], incomplete: list) -> str:
-    """verdict_of(flags), but never "holds" while a needed cell is missing or failed."""
+    """verdict_of(flags), but never "holds" while a needed cell is missing, failed or not scored."""
     v = verdict_of(flags)
     return "partly" if v == "holds" and incomplete else v
 
@@ -104,7 +105,8 @@ def best_residual(df: pd.DataFrame) -> dict:
 def _missing_note(incomplete: list) -> str:
     if not incomplete:
         return ""
-    return "; incomplete (a needed cell missing or failed): " + ", ".join(f"{s} @ {n:g}" for s, n in incomplete)
+    points = ", ".join(f"{s} @ {n:g}" for s, n in incomplete)
+    return f"; incomplete (a needed cell missing, failed or not scored): {points}"
 
 
 def claim_beats_best_residual(frames) -> dict:
