@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from functools import cache
 
 import numpy as np
 import pandas as pd
@@ -190,6 +191,13 @@ def _with_selection(estimate: str, inside: bool) -> str:
 
 
 def fabricated_frames(ttd_wins: bool = True, seeds=SEEDS) -> dict:
+    """:func:`_fabricated_frames`, built once per process for each (ttd_wins, seeds): a fresh copy of
+    every frame on each call, so a test may change what it gets."""
+    return {role: df.copy() for role, df in _fabricated_frames(bool(ttd_wins), tuple(seeds)).items()}
+
+
+@cache
+def _fabricated_frames(ttd_wins: bool, seeds: tuple) -> dict:
     """Result frames for every report role, 5 seeds per cell; ``ttd_wins=False`` makes every claim
     fail: TTD-IOC loses every comparison, E = 3, 4 degrade, unused coefficients are large, the sliding
     window improves with nonlinearity, a method's weights are undetermined in every cell, beta hits

@@ -1,6 +1,7 @@
 """The layers of docs/design.md hold: imports point down only, and the package has no import cycle
 (function-level imports included, so a cycle cannot hide behind a lazy import)."""
 
+from functools import cache
 from pathlib import Path
 
 import pytest
@@ -57,7 +58,9 @@ def _modules() -> dict[str, Path]:
 MODULES = _modules()
 
 
+@cache
 def edges() -> dict[str, set[str]]:
+    """{module: the package modules it imports}, parsed once per test process (read-only)."""
     graph = {}
     for name, path in MODULES.items():
         is_pkg = path.name == "__init__.py"
