@@ -163,3 +163,16 @@ def test_source_scan_skips_only_files_that_cannot_declare_a_plugin(tmp_path):
         found += bool(full_parse(path))
     assert found >= 4 + 7  # the four spellings and the shipped methods/systems are all seen
     assert plugins._source_classes(tmp_path / "none.py") == []
+
+
+def test_a_path_plugin_is_imported_without_writing_bytecode_beside_it(tmp_path):
+    """With Python's bytecode cache on (the default; this suite may run with PYTHONDONTWRITEBYTECODE
+    set), importing a user's plugin file by path leaves its folder as it was: no ``__pycache__``."""
+    (tmp_path / "mine.py").write_text("from iocbench.system import System\nVALUE = 42\n")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    code = "import sys; from iocbench import plugins; print(plugins.load_object(sys.argv[1]))"
+    out = subprocess.run(
+        [sys.executable, "-c", code, f"{tmp_path / 'mine.py'}:VALUE"], env=env, capture_output=True, text=True
+    )
+    assert out.returncode == 0 and out.stdout.strip() == "42", out.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.py"]

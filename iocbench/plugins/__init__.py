@@ -20,6 +20,7 @@ from __future__ import annotations
 import ast
 import hashlib
 import importlib
+import importlib.machinery
 import importlib.metadata
 import importlib.util
 import re
@@ -57,10 +58,19 @@ _NESTED = {"iocbench.systems": {"profiles"}}
 
 
 # ---- loading one object ------------------------------------------------------------------------
+class _NoBytecodeLoader(importlib.machinery.SourceFileLoader):
+    """Imports a user's plugin file without writing ``__pycache__/*.pyc`` beside it: iocbench writes
+    nothing into the user's folders (which may be read-only or shared), and a plugin it rejects leaves
+    no file behind. A plugin file is compiled on each import instead (milliseconds)."""
+
+    def set_data(self, path, data, *, _mode=0o666) -> None:  # SourceLoader's bytecode write
+        return None
+
+
 def _import_file(path: Path):
     modname = USER_PREFIX + hashlib.sha1(str(path).encode()).hexdigest()[:12]
     if modname not in sys.modules:
-        spec = importlib.util.spec_from_file_location(modname, path)
+        spec = importlib.util.spec_from_file_location(modname, path, loader=_NoBytecodeLoader(modname, str(path)))
         if spec is None or spec.loader is None:  # not for a *.py path (load_object only passes those)
             raise ImportError(f"no import loader for {path}")
         module = importlib.util.module_from_spec(spec)
