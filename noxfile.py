@@ -1,5 +1,9 @@
 """nox sessions of iocbench: ``nox -s tests``, ``nox -s bench``, ``nox -s bench-history``,
-``nox -s bench-compare``, ``nox -s reproduce``, ``nox -s report``.
+``nox -s bench-compare``, ``nox -s reproduce``, ``nox -s report``, ``nox -s lock``.
+
+Every session installs the project with the lock of the development and CI environment
+(``constraints.txt``: every package of the extras and their dependencies, pinned), so a session runs the
+versions CI runs; ``nox -s lock`` regenerates that file from pyproject.toml with uv's resolver.
 
 Each session runs in its own virtualenv (nox's default venv backend, Python 3.11) with the project
 installed in editable mode with its test extras (which bring asv).
@@ -24,7 +28,9 @@ oversubscription), and the studies parallelise over cells instead.
 
 import os
 import subprocess
+import tempfile
 import time
+import tomllib
 
 import nox
 
@@ -33,13 +39,53 @@ PYTHON = "3.11"
 BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 EXISTING_CONF = "asv.existing.conf.json"
 BENCH_FACTOR = 1.5
+LOCK = "constraints.txt"
+"""The lock: ``pip install -c constraints.txt -e ".[test]"`` installs exactly what CI runs."""
 """bench-compare fails when HEAD's time of a benchmark exceeds the base's by more than this factor."""
 
 
 def _install(session):
     for var in BLAS_THREADS:
         session.env[var] = os.environ.get(var, "1")
-    session.install("-e", ".[test,bench]")
+    session.install("-c", LOCK, "-e", ".[test,bench]")
+
+
+@nox.session(python=PYTHON)
+def lock(session):
+    """Regenerate constraints.txt: uv's resolver over every extra of pyproject.toml and the build
+    requirements (setuptools), for Python 3.11 on every platform (``--universal``)."""
+    session.install("-c", LOCK, "uv")
+    with open("pyproject.toml", "rb") as f:
+        build = tomllib.load(f)["build-system"]["requires"]
+    with tempfile.NamedTemporaryFile("w", suffix=".in", delete=False) as req:
+        req.write("\n".join(build) + "\n")
+    try:
+        session.run(
+            "uv",
+            "pip",
+            "compile",
+            "pyproject.toml",
+            req.name,
+            "--all-extras",
+            "--universal",
+            "--python-version",
+            PYTHON,
+            "--no-header",
+            "--quiet",
+            "-o",
+            LOCK,
+        )
+    finally:
+        os.unlink(req.name)
+    with open(LOCK) as f:
+        body = f.read().replace(f"-r {req.name}", "[build-system] requires (pyproject.toml)")
+    head = (
+        "# The lock of iocbench's development and CI environment, made by `nox -s lock` (uv pip compile\n"
+        "# pyproject.toml + the build requirements, every extra, --universal, Python 3.11). Install with\n"
+        '#   pip install -c constraints.txt -e ".[test]"\n'
+    )
+    with open(LOCK, "w") as f:
+        f.write(head + body)
 
 
 @nox.session(python=PYTHON)

@@ -1,7 +1,7 @@
 """Provenance of every stored result (study rows and estimate files), computed once per process.
 
 prov_iocbench, prov_git_commit, prov_git_dirty (True/False, None outside a git checkout),
-prov_python, prov_casadi, prov_numpy, prov_machine (e.g. x86_64), prov_platform, prov_hostname,
+prov_python, prov_casadi, prov_numpy, prov_scipy, prov_pandas, prov_machine (e.g. x86_64), prov_platform, prov_hostname,
 prov_cpus.
 """
 
@@ -44,6 +44,8 @@ def git_state(status: str | None) -> tuple[str | None, bool | None]:
 def provenance() -> dict[str, Any]:
     import casadi
     import numpy
+    import pandas
+    import scipy
 
     commit, dirty = git_state(_git("status", "--porcelain=v2", "--branch", "--untracked-files=no"))
     return {
@@ -53,6 +55,8 @@ def provenance() -> dict[str, Any]:
         "prov_python": sys.version.split()[0],
         "prov_casadi": casadi.__version__,  # type: ignore[attr-defined]  # CasADi ships no type hints
         "prov_numpy": numpy.__version__,
+        "prov_scipy": scipy.__version__,
+        "prov_pandas": pandas.__version__,
         "prov_machine": platform.machine(),
         "prov_platform": platform.platform(),
         "prov_hostname": socket.gethostname(),

@@ -15,6 +15,8 @@ def _run(tmp_path, fail: str | None, pytest_rc: int = 0):
     bin_dir.mkdir()
     for name in ("chromium", "pip", "mypy", "ruff", "python"):
         body = f'echo "{name} $*" >> "{log}"\n'
+        if name == "python":  # what the tests run with: the bytecode cache setting
+            body += f'[ "$2" = "pytest" ] && echo "bytecode-off=${{PYTHONDONTWRITEBYTECODE:-unset}}" >> "{log}"\n'
         if name == "ruff" and fail in ("check", "format"):
             body += f'[ "$1" = "{fail}" ] && exit 1\n'
         elif name == fail:
@@ -23,7 +25,7 @@ def _run(tmp_path, fail: str | None, pytest_rc: int = 0):
             body += f'[ "$1" = "-m" ] && [ "$2" = "pytest" ] && exit {pytest_rc}\n'
         (bin_dir / name).write_text(f"#!/bin/sh\n{body}exit 0\n")
         (bin_dir / name).chmod(0o755)
-    env = {**os.environ, "PATH": f"{bin_dir}:/usr/bin:/bin"}
+    env = {**os.environ, "PATH": f"{bin_dir}:/usr/bin:/bin", "PYTHONDONTWRITEBYTECODE": "1"}
     proc = subprocess.run(["bash", str(CI)], env=env, capture_output=True, text=True, timeout=60)
     return proc.returncode, log.read_text().splitlines() if log.exists() else []
 
@@ -43,3 +45,25 @@ def test_all_checks_passing_runs_the_readme_test_command(tmp_path):
 def test_no_tests_collected_fails_ci(tmp_path):
     rc, calls = _run(tmp_path, None, pytest_rc=5)
     assert rc == 1 and "python -m pytest" in calls, calls
+
+
+def test_every_install_uses_the_lock_and_the_tests_write_bytecode(tmp_path):
+    rc, calls = _run(tmp_path, None)
+    installs = [c for c in calls if " install " in f" {c} "]
+    assert rc == 0 and len(installs) >= 2, calls
+    assert all("-c constraints.txt" in c for c in installs), installs
+    assert "bytecode-off=unset" in calls, calls  # the machine's PYTHONDONTWRITEBYTECODE=1 is not passed on
+
+
+def test_the_readme_test_command_is_what_ci_runs():
+    readme = (CI.parent.parent / "README.md").read_text()
+    command = 'pip install -c constraints.txt -e ".[test]" && python -m pytest'
+    assert command in readme
+    assert command in CI.read_text()
+
+
+def test_the_lock_pins_every_tool_ci_runs():
+    lock = (CI.parent.parent / "constraints.txt").read_text().splitlines()
+    pinned = {ln.split("==")[0].lower() for ln in lock if "==" in ln and not ln.startswith("#")}
+    for tool in ("ruff", "mypy", "pytest", "playwright", "casadi", "numpy", "scipy", "pandas", "setuptools"):
+        assert tool in pinned, tool

@@ -185,6 +185,7 @@ def _reproduce(args) -> int:
 
     from iocbench.commands.studies import failed_exit_code
     from iocbench.report.reproduce import build, run_all
+    from iocbench.report.studies import reference_root
 
     _check_out(args.out)  # before any cell runs
     t0 = time.perf_counter()
@@ -194,7 +195,17 @@ def _reproduce(args) -> int:
     with staged_report(args.out) as staged:
         build(args.profile, staged, args.results, extra, summary=summary, progress=sys.stderr)
     _where(args.out, summary)
+    _versions_note(reference_root(args.profile), f"the committed {args.profile} reference")
     return failed_exit_code(*runs.values())
+
+
+def _versions_note(ref_root, what: str) -> None:
+    """One line when the installed numeric stack differs from the one that computed the reference."""
+    from iocbench.report.refversions import reference_mismatch
+
+    line = reference_mismatch(ref_root, what)
+    if line:
+        print(line, file=sys.stderr)
 
 
 def _where(path, summary: dict) -> None:
@@ -273,6 +284,9 @@ def _report(args) -> int:
         with staged_report(args.out) as staged:
             build(profile, staged, root, reference=True, summary=summary, progress=sys.stderr, cache=not args.no_cache)
         print(f"report of the {profile} profile's committed reference results", file=sys.stderr)
+        _versions_note(
+            root, f"the {profile} reference at {root}" if args.results else f"the committed {profile} reference"
+        )
     else:
         from iocbench.report.reproduce import load_frames
 

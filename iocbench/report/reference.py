@@ -2,7 +2,8 @@
 
 Layout: ``results/reference/<profile>/<study>/table.parquet`` (the study store's compacted form, so
 the normal loaders read it) and ``results/reference/<profile>/MANIFEST.sha256`` (``sha256  path``
-lines, as ``sha256sum -c`` reads them). The committed reference the README and the tests cite is
+lines, as ``sha256sum -c`` reads them) beside ``versions.json`` (the numeric stack that computed it:
+:mod:`iocbench.report.refversions`). The committed reference the README and the tests cite is
 the ``full`` profile (REFERENCE_PROFILE: >= 5 seeds per cell, so the paired verdicts can be
 significant); the quick profile is the smoke run (``iocbench reference --profile quick`` still
 writes ``results/reference/quick``).
@@ -53,10 +54,14 @@ def slim(df):
 def save_reference(profile: str, ref_root: Path, root=None) -> Path:
     """Copy the current results of every paper study of ``profile`` (current code's keys only) to
     ``ref_root`` as compacted tables, then write the manifest; returns the manifest path."""
+    from iocbench.report.refversions import computed_with, write_versions
+
     ref_root = Path(ref_root)
     lines = []
+    frames = []
     for name in study_names(profile).values():
         df = study_results(load_study(name), root).drop(columns=["cell"])
+        frames.append(df)
         if df.empty:
             raise ValueError(f"study {name!r} has no results for the current code; run it first")
         out = ref_root / name / "table.parquet"
@@ -64,6 +69,7 @@ def save_reference(profile: str, ref_root: Path, root=None) -> Path:
         with atomic_path(out) as tmp:  # zstd at its strongest: the estimates' JSON dominates the size
             parquet_safe(slim(df)).to_parquet(tmp, index=False, compression="zstd", compression_level=19)
         lines.append(f"{sha256(out)}  {out.relative_to(ref_root).as_posix()}")
+    write_versions(ref_root, computed_with(frames))
     manifest = ref_root / MANIFEST
     write_text_atomic(manifest, "\n".join(lines) + "\n")
     return manifest

@@ -176,7 +176,7 @@ def _file_rows(path: Path, meta: dict, budget: int) -> list[dict]:
                 {
                     "benchmark": name,
                     "params": {k: _literal(v) for k, v in zip(names, combo)},
-                    "value": float(value) if status == "ok" else np.nan,
+                    "value": float(value) if status == "ok" and value is not None else np.nan,
                     "unit": info.get("unit"),
                     "commit": run.get("commit_hash"),
                     "date": date,
