@@ -42,10 +42,10 @@ def git_state(status: str | None) -> tuple[str | None, bool | None]:
 
 @cache
 def provenance() -> dict[str, Any]:
+    from importlib.metadata import version
+
     import casadi
     import numpy
-    import pandas
-    import scipy
 
     commit, dirty = git_state(_git("status", "--porcelain=v2", "--branch", "--untracked-files=no"))
     return {
@@ -55,8 +55,8 @@ def provenance() -> dict[str, Any]:
         "prov_python": sys.version.split()[0],
         "prov_casadi": casadi.__version__,  # type: ignore[attr-defined]  # CasADi ships no type hints
         "prov_numpy": numpy.__version__,
-        "prov_scipy": scipy.__version__,
-        "prov_pandas": pandas.__version__,
+        "prov_scipy": version("scipy"),  # from the metadata: a fit imports neither scipy's nor pandas' modules
+        "prov_pandas": version("pandas"),
         "prov_machine": platform.machine(),
         "prov_platform": platform.platform(),
         "prov_hostname": socket.gethostname(),
