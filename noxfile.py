@@ -1,5 +1,5 @@
 """nox sessions of iocbench: ``nox -s tests``, ``nox -s bench``, ``nox -s bench-history``,
-``nox -s bench-compare``, ``nox -s reproduce``, ``nox -s report``, ``nox -s lock``.
+``nox -s bench-compare``, ``nox -s reproduce``, ``nox -s report``, ``nox -s docs``, ``nox -s lock``.
 
 Every session installs the project with the lock of the development and CI environment
 (``constraints.txt``: every package of the extras and their dependencies, pinned), so a session runs the
@@ -20,6 +20,9 @@ installed in editable mode with its test extras (which bring asv).
   same run, full sampling, the key benchmarks of iocbench.report.perf.KEY_BENCHMARKS unless ``--bench`` is
   given) and exits non-zero when a time_* result of HEAD is slower than <base>'s by more than
   BENCH_FACTOR (1.5x) or newly fails (``iocbench perf --compare``).
+
+``docs`` builds the documentation site (Sphinx, docs/conf.py) into docs/_build/html with warnings as errors
+(``-W --keep-going``), executing the gallery's examples; further arguments go to ``sphinx-build``.
 
 Every session runs BLAS single-threaded unless OPENBLAS_NUM_THREADS/OMP_NUM_THREADS/MKL_NUM_THREADS
 are set: on the 2-core machines multi-threaded OpenBLAS made TTD-IOC fits 10-30x slower (thread
@@ -151,6 +154,19 @@ def reproduce(session):
     """The quick paper reproduction (``iocbench reproduce``)."""
     _install(session)
     session.run("iocbench", "reproduce", "--profile", "quick", *session.posargs)
+
+
+DOCS_BUILD = ("sphinx-build", "-W", "--keep-going", "-b", "html", "docs", "docs/_build/html")
+"""The documentation build: ``nox -s docs`` and .ci/run run exactly this command."""
+
+
+@nox.session(python=PYTHON)
+def docs(session):
+    """The documentation site: sphinx-build -W --keep-going -b html docs docs/_build/html."""
+    for var in BLAS_THREADS:
+        session.env[var] = os.environ.get(var, "1")
+    session.install("-c", LOCK, "-e", ".[docs]")
+    session.run(*DOCS_BUILD, *session.posargs)
 
 
 @nox.session(python=PYTHON)

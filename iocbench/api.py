@@ -115,7 +115,7 @@ def score(estimate, data, system=None, allow_path_plugins: bool = False) -> dict
     ``allow_path_plugins``: import the ``file.py:Class`` method or system an estimate file names (its code
     runs; without it such an estimate is refused before anything is imported).
     Returns {"error": e_v on ``data`` (state/input units; inf if a forward solve failed), "failed": number of
-    failed forward solves, "weight_error": {"max", "rms"} of |Theta_hat - Theta| relative to max |Theta|
+    failed forward solves, "weight_error": {"max", "rms"} of ``|Theta_hat - Theta|`` relative to ``max |Theta|``
     (None when the data carry no true weights), "fit_s": fit time [s] of the estimate}.
     """
     from iocbench.core.metrics import validation_report, weight_error

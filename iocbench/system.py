@@ -25,16 +25,17 @@ class System:
     """Base class of every system. Physical parameters are constructor keyword arguments.
 
     Class attributes a subclass sets:
-        name: registry name (str)
-        state_names, state_units, input_names, input_units: tuples of str
-        parameters: dict of physical parameter defaults {name: value}; documented in the docstring
-        weights: true constant weights {weight_name: value} (paper Table "Cost parameters");
-            the time-varying one holds its nominal value, used by profile ``constant``
-        varying: name of the time-varying weight
-        x0_low, x0_high: default initial-state range (n,) for demonstrations
-        u_low, u_high: input boxes (m,) or None (default: unconstrained); -inf/inf entries are free
-        discretization: "rk4" (default) or "euler"; ignored if ``discrete`` is overridden
-        positive: names of parameters that must be > 0 (masses, lengths)
+
+    - name: registry name (str)
+    - state_names, state_units, input_names, input_units: tuples of str
+    - parameters: dict of physical parameter defaults {name: value}; documented in the docstring
+    - weights: true constant weights {weight_name: value} (paper Table "Cost parameters");
+      the time-varying one holds its nominal value, used by profile ``constant``
+    - varying: name of the time-varying weight
+    - x0_low, x0_high: default initial-state range (n,) for demonstrations
+    - u_low, u_high: input boxes (m,) or None (default: unconstrained); -inf/inf entries are free
+    - discretization: "rk4" (default) or "euler"; ignored if ``discrete`` is overridden
+    - positive: names of parameters that must be > 0 (masses, lengths)
     """
 
     name: ClassVar[str] = "system"

@@ -79,14 +79,15 @@ def test_rerun_matches_reference(role, method, system, noise):
     assert json.loads(new["estimate"].iloc[0])["method"] == method
 
 
-def test_readme_claims_table_is_the_reference_one():
-    """README.md shows the claims computed from the committed reference (`iocbench reference`)."""
+def test_docs_claims_table_is_the_reference_one():
+    """docs/claims.md shows the claims computed from the committed reference (written between its markers by
+    `iocbench reference --readme docs/claims.md`)."""
     from pathlib import Path
 
     from iocbench.report.reference import claims_block
 
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
-    assert claims_block(PROFILE, REFERENCE_ROOT) in readme
+    page = (Path(__file__).resolve().parent.parent / "docs" / "claims.md").read_text()
+    assert claims_block(PROFILE, REFERENCE_ROOT) in page
 
 
 def test_update_readme_replaces_only_the_block(tmp_path):
@@ -100,13 +101,13 @@ def test_update_readme_replaces_only_the_block(tmp_path):
     assert not update_readme(path, "x") and path.read_text() == "no markers"
 
 
-def test_readme_noise_numbers_are_the_reference_ones():
-    """The README's sentence on the noise study quotes the reference run (sys1, theta_m1, median
+def test_docs_noise_numbers_are_the_reference_ones():
+    """docs/claims.md's sentence on the noise study quotes the reference run (sys1, theta_m1, median
     test error against the noise-free trajectories, 2 significant digits)."""
     import re
     from pathlib import Path
 
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    readme = (Path(__file__).resolve().parent.parent / "docs" / "claims.md").read_text()
     text = re.search(r"Held-out test error at noise std 1e-2 .*?training demos\s+(.*?)\.\n", readme, re.S).group(1)
     quoted = {
         name: [float(v) for v in pair]

@@ -17,8 +17,8 @@ def test_report_reference_ends_with_the_url_and_the_verdicts(tmp_path, monkeypat
     err = capsys.readouterr().err
     path = (tmp_path / "out" / "r.html").resolve()
     assert f"report: {path}" in err and f"open it: {path.as_uri()}" in err
-    # the same counts as the README's claims table, written from the reference by `iocbench reference`
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    # the same counts as the claims table of docs/claims.md, written from the reference by `iocbench reference`
+    readme = (Path(__file__).resolve().parent.parent / "docs" / "claims.md").read_text()
     block = readme[readme.index(README_MARKERS[0]) : readme.index(README_MARKERS[1])]
     # two tables: the paper's claims, then the suite's own checks, each counted on its own
     paper, suite = block.split("**The suite's own checks**")

@@ -1,4 +1,5 @@
-"""The README's worked examples ("Adding a system", "Adding a method") run as written.
+"""The documentation's worked examples run as written: docs/extending.md ("Adding a system", "Adding a
+method", the profile) and the Python API example of docs/api.md.
 
 Each ```python block whose first line is ``# <file>.py`` is written to that file in a temporary
 directory, and the ```bash block after it is run line by line through ``iocbench.cli.main`` there;
@@ -19,13 +20,15 @@ from iocbench.core.generate import generate_demos
 from iocbench.core.problem import Problem
 from iocbench.plugins import get_profile, get_system, method_class
 
-README = Path(__file__).resolve().parent.parent / "README.md"
+DOCS = Path(__file__).resolve().parent.parent / "docs"
+EXTENDING = DOCS / "extending.md"
+API_PAGE = DOCS / "api.md"
 BLOCK = re.compile(r"```(python|bash)\n(.*?)```", re.S)
 
 
 def examples() -> dict[str, tuple[str, list[str]]]:
     """{file name: (python source, [iocbench command lines of the following bash block])}."""
-    blocks = BLOCK.findall(README.read_text())
+    blocks = BLOCK.findall(EXTENDING.read_text())
     out = {}
     for (lang, code), nxt in zip(blocks, blocks[1:] + [("", "")]):
         first = code.splitlines()[0]
@@ -48,7 +51,7 @@ def run_lines(lines):
         assert main(shlex.split(line)[1:]) == 0, line
 
 
-def test_readme_has_both_examples():
+def test_extending_page_has_both_examples():
     ex = examples()
     assert {"my_pendulum.py", "my_method.py"} <= set(ex)
     assert all(lines for _, lines in ex.values())
@@ -82,15 +85,15 @@ def test_method_example(workdir):
     cls = method_class(str(workdir / "my_method.py") + ":RidgeConstant")
     with pytest.raises(ValueError, match=r"ridge=-1\.0"):
         cls(ridge=-1.0)
-    check_method(cls)  # the README's own example passes the public contract check
+    check_method(cls)  # the page's own example passes the public contract check
 
 
 def test_profile_example_is_a_profile():
-    """The README's profile block defines a Profile that a system can use."""
-    blocks = BLOCK.findall(README.read_text())
+    """The extending page's profile block defines a Profile that a system can use."""
+    blocks = BLOCK.findall(EXTENDING.read_text())
     code = next(c for lang, c in blocks if lang == "python" and "@profile(" in c)
     namespace = {}
-    exec(compile(code, "README profile example", "exec"), namespace)
+    exec(compile(code, "docs/extending.md profile example", "exec"), namespace)
     wave = namespace["my_wave"]
     assert wave.name == "my_wave" and wave.formula == "2 + 0.5 cos(t)"
     theta = get_system("sys1").true_theta(wave, [0.0, np.pi])
@@ -98,10 +101,9 @@ def test_profile_example_is_a_profile():
 
 
 def api_example() -> str:
-    """The ```python block of the README's "Python API" section."""
-    text = README.read_text()
-    section = text[text.index("\n## Python API") :]
-    section = section[: section.index("\n## ", 4)]
+    """The ```python block of docs/api.md before its first section."""
+    text = API_PAGE.read_text()
+    section = text[: text.index("\n## ")]
     blocks = [code for lang, code in BLOCK.findall(section) if lang == "python"]
     assert len(blocks) == 1
     return blocks[0]
@@ -112,7 +114,7 @@ def test_python_api_example_runs_verbatim(tmp_path, monkeypatch, capsys):
 
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("IOCBENCH_RESULTS", str(tmp_path / "runs"))
-    exec(compile(api_example(), "README.md (Python API)", "exec"), {"__name__": "readme_api"})
+    exec(compile(api_example(), "docs/api.md (Python API)", "exec"), {"__name__": "docs_api"})
     out = capsys.readouterr().out
     assert "(10, 61, 6) (10, 60, 3) (10, 60, 9)" in out
     assert "ttd.json: error on val.npz" in out and "spioc.json: error on val.npz" in out

@@ -1,0 +1,267 @@
+"""Pages generated from the code and the committed records before Sphinx reads the sources.
+
+- ``generated/study_keys.md``: every key a study file may have (the key sets of
+  :mod:`iocbench.study.spec`, with types, defaults and meanings; a key of the code without an entry here
+  stops the build, and so does an entry for a key the code does not have);
+- ``generated/results_columns.md``: the columns of a study's stored results, read from the schema of the
+  committed reference tables (``results/reference/full/*/table.parquet``);
+- ``generated/performance.md``: every committed benchmark record (``results/reference/perf/*.json``), each
+  number with the command that measured it.
+
+The functions are pure (text in, text out) so that tests/test_docs_site.py checks them without Sphinx.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parents[1]
+ROOT = DOCS.parent
+GENERATED = DOCS / "generated"
+
+#: {key: (TOML type, default, meaning)} of the top-level keys and axes of a study file
+STUDY_KEYS = {
+    "name": ("string `[A-Za-z0-9_-]+`", "required", "names the study and its results directory"),
+    "description": ("string", '`""`', "one line shown in listings and as the report section's title"),
+    "mode": (
+        "string",
+        '`"grid"`',
+        "`grid`: the cartesian product of every axis; `ablation`: the base point and every axis varied alone",
+    ),  # fmt: skip
+    "systems": (
+        "string or list of strings",
+        "required",
+        "system names, or `path/to/file.py:Class` relative to the study file (alias `system`)",
+    ),  # fmt: skip
+    "profiles": (
+        "string or list of strings",
+        "required",
+        "weight profile names, or `path/to/file.py:function` (alias `profile`)",
+    ),  # fmt: skip
+    "Ts": ("number or list", "required", "sampling time [s], > 0"),
+    "N": ("integer or list", "required", "horizon [steps], >= 2"),
+    "D_train": ("integer or list", "required", "number of training demonstrations, >= 1"),
+    "D_val": ("integer or list", "required", "number of validation demonstrations (model selection), >= 1"),
+    "D_test": ("integer or list", "required", "number of held-out test demonstrations, >= 1"),
+    "noise": (
+        "number or list",
+        "`0`",
+        "standard deviation of the observation noise on every recorded state and input (their units), >= 0",
+    ),  # fmt: skip
+    "seeds": ("integer or list of integers", "`[0]`", "a count (`3` means seeds 0, 1, 2) or explicit seeds >= 0"),
+    "methods": ("list of strings or of tables", "required", "`[[methods]]` tables (below), or plain method names"),
+    "evaluate": (
+        "table",
+        "none",
+        "also score every estimate on new demonstrations at other `Ts`, `N` or coupled "
+        '`"Ts, N"` values (a missing key means the training value)',
+    ),  # fmt: skip
+    "base": ("table", "none", "ablation mode only: the base value of every axis with several values"),
+    "report": ("table", "none", "the study's section in the report (keys below)"),
+}
+
+EXAMPLE = """\
+name = "my_study"
+description = "spIOC against TTD-IOC on my pendulum, with noise"
+systems = ["my_pendulum.py:DampedPendulum", "sys1"]
+profiles = ["theta_m1"]
+Ts = 0.1
+N = 30
+D_train = [5, 10]           # a list is a grid axis
+D_val = 3
+D_test = 3
+noise = [0.0, 0.01]
+seeds = 2
+evaluate = {"Ts, N" = [[0.05, 60]]}
+
+[[methods]]
+name = "spioc"
+
+[[methods]]
+name = "ttd-ioc"
+label = "TTD-IOC"
+E = [1, 2]                  # a method parameter; a list is a grid axis
+
+[report]
+title = "My pendulum"
+table = ["system", "noise"]
+"""
+
+
+def study_keys_page() -> str:
+    """The study-file reference (Markdown); raises ValueError when the code and STUDY_KEYS disagree."""
+    from iocbench.study import spec
+
+    code_keys = {k for k in spec.TOP_KEYS} | {spec.ALIASES.get(a, a) for a in spec.AXES}
+    code_keys = {({v: k for k, v in spec.ALIASES.items()}).get(k, k) for k in code_keys}
+    documented = set(STUDY_KEYS)
+    if code_keys != documented:
+        raise ValueError(
+            f"study keys of iocbench.study.spec and docs/_ext/iocbench_docs.py differ: undocumented "
+            f"{sorted(code_keys - documented)}, documented but unknown {sorted(documented - code_keys)}"
+        )
+    required = {({v: k for k, v in spec.ALIASES.items()}).get(k, k) for k in spec.REQUIRED} | {"name"}
+    for key, (_, default, _) in STUDY_KEYS.items():
+        if (default == "required") != (key in required) and key != "methods":
+            raise ValueError(f"study key {key!r}: required in the code is {key in required}, not in the docs")
+    rows = ["| key | type | default | meaning |", "|---|---|---|---|"]
+    rows += [f"| `{k}` | {t} | {d} | {m} |" for k, (t, d, m) in STUDY_KEYS.items()]
+    report = ["| key | meaning |", "|---|---|"]
+    report += [f"| `{k}` | {m} |" for k, m in spec.REPORT_KEYS.items()]
+    style = ", ".join(f"`{s}`" for s in spec.STYLE)
+    return "\n".join(
+        [
+            "# Study files",
+            "",
+            "A study is a TOML file; `iocbench studies` lists the shipped ones (`iocbench/shipped_studies/`), and",
+            "any path works. It is read and checked before anything runs: an unknown key, a value out of range or",
+            "a plugin that does not resolve ends the command with one line naming the file, the key and the value.",
+            "This page is generated from the key sets of `iocbench.study.spec` when the documentation is built.",
+            "",
+            "## An example",
+            "",
+            "```toml",
+            EXAMPLE.rstrip("\n"),
+            "```",
+            "",
+            "## Top-level keys and axes",
+            "",
+            "Every axis key takes a scalar or a list; a list is a grid axis. A *coupled* key names several axes "
+            'that vary together, `"Ts, N" = [[0.1, 20], [0.05, 40]]`, instead of the plain keys. Any other '
+            "top-level key is a method parameter for every method that has it.",
+            "",
+            *rows,
+            "",
+            f"Modes: {', '.join(f'`{m}`' for m in spec.MODES)}. Grid mode runs the cartesian product of every axis, "
+            "every method and its parameter grid, and every seed. Ablation mode runs the base point plus every "
+            "axis varied alone, method parameters included (their base is the method's default); seeds stay full "
+            "products.",
+            "",
+            "## Method tables",
+            "",
+            "Each `[[methods]]` table has a `name` (a registered method or `path/to/file.py:Class`, relative to "
+            f"the study file), optionally the display keys {style} (one method has one look in every figure), "
+            "and any of the method's parameters (see the parameter reference): a list is a grid axis, a "
+            "list-valued parameter is written as a list of lists, `[[1, 2]]`.",
+            "",
+            "## The `[report]` table",
+            "",
+            *report,
+            "",
+        ]
+    )
+
+
+#: one line per group of result columns, by prefix (the longest matching prefix wins; "" = the rest)
+COLUMN_GROUPS = {
+    "param_": "the method's parameter of that name in this cell",
+    "hash_": "content hashes that make the cell's key (code of the runner, method, system, profile; versions)",
+    "seed": "seeds of the cell and of each demonstration set",
+    "prov_": "provenance: package versions, git commit, machine, backend and process of the run",
+    "ident_": "identifiability of the weights from these demonstrations (rank, parameters, condition)",
+    "unc_": "standard errors of the weights and the coverage of their 95 % intervals",
+    "sel_": "the hyperparameter chosen on the validation demonstrations, its grid, whether it sits at an edge",
+    "eval_": "the score on new demonstrations at another Ts or N (rows with `evaluated_on` = `eval`)",
+    "method": "the method, its display look, its spec and parameters (JSON)",
+    "": "the cell's parameters, status and scores",
+}
+
+
+def results_columns_page(tables: list[Path]) -> str:
+    """The results columns: name, Arrow type and number of reference studies holding it, by group."""
+    import pyarrow.parquet as pq
+
+    types: dict[str, str] = {}
+    count: dict[str, int] = {}
+    for path in tables:
+        for fld in pq.read_schema(path):
+            types.setdefault(fld.name, str(fld.type) if str(fld.type) != "null" else "(all null here)")
+            count[fld.name] = count.get(fld.name, 0) + 1
+
+    def group(col: str) -> str:
+        return max((p for p in COLUMN_GROUPS if col.startswith(p)), key=len)
+
+    out = [
+        "# Results columns",
+        "",
+        "One row per cell and evaluation (`row` 0 is the held-out test score, further rows the `evaluate`",
+        "points), as `iocbench.study_results` returns them (a pandas DataFrame) and `iocbench results --csv`",
+        "writes them. This page is generated from the schema of the committed reference tables "
+        f"({len(tables)} studies); a column whose method parameters differ between studies exists only in some.",
+        "Errors are the paper's validation error (state and input RMSE, their units); weight errors are relative",
+        "to max |Theta|; times are in seconds.",
+        "",
+    ]
+    for prefix, meaning in COLUMN_GROUPS.items():
+        cols = [c for c in types if group(c) == prefix]
+        if not cols:
+            continue
+        out += [f"## `{prefix}*`" if prefix else "## Other columns", "", meaning[0].upper() + meaning[1:] + ".", ""]
+        out += ["| column | type | in studies |", "|---|---|---|"]
+        out += [f"| `{c}` | {types[c]} | {count[c]} of {len(tables)} |" for c in cols]
+        out.append("")
+    return "\n".join(out)
+
+
+def _cell(v) -> str:
+    if isinstance(v, float):
+        v = f"{v:.3g}"
+    return str(v).replace("|", "\\|").replace("\n", " ")
+
+
+def performance_page(records: list[Path]) -> str:
+    """Every committed benchmark record with the command that measured it (no number typed here)."""
+    out = [
+        "# Performance",
+        "",
+        "Generated from the committed benchmark records (`results/reference/perf/*.json`) when the",
+        "documentation is built: each number below comes from the record's run, with the command that",
+        "measured it and the machine it ran on. Nothing on this page is typed by hand; a record is",
+        "replaced by running its command again.",
+        "",
+    ]
+    if not records:
+        return "\n".join(out + ["No benchmark record is committed.", ""])
+    for path in records:
+        rec = json.loads(path.read_text())
+        scalars = {k: v for k, v in rec.items() if not isinstance(v, (list, dict))}
+        command = scalars.pop("command", None)
+        out += [f"## `{path.name}`", ""]
+        out += [f"Measured by `{command}`." if command else "The record names no command.", ""]
+        out += ["| field | value |", "|---|---|"]
+        out += [f"| {_cell(k)} | {_cell(v)} |" for k, v in scalars.items()]
+        out.append("")
+        for key, value in rec.items():
+            if isinstance(value, list) and value and all(isinstance(r, dict) for r in value):
+                cols = list(dict.fromkeys(c for r in value for c in r))
+                out += [f"`{key}`:", "", "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+                out += ["| " + " | ".join(_cell(r.get(c, "")) for c in cols) + " |" for r in value]
+                out.append("")
+            elif isinstance(value, list):
+                out += [f"`{key}`: " + ", ".join(f"`{v}`" for v in value), ""]
+            elif isinstance(value, dict):
+                out += [f"`{key}`:", "", "| key | value |", "|---|---|"]
+                out += [f"| {_cell(k)} | {_cell(v)} |" for k, v in value.items()]
+                out.append("")
+    return "\n".join(out)
+
+
+def write_if_changed(path: Path, text: str) -> None:
+    """Write ``text`` unless the file holds it already (Sphinx then rereads only what changed)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if not path.is_file() or path.read_text() != text:
+        path.write_text(text)
+
+
+def generate(_app=None) -> None:
+    write_if_changed(GENERATED / "study_keys.md", study_keys_page())
+    tables = sorted((ROOT / "results" / "reference" / "full").glob("*/table.parquet"))
+    write_if_changed(GENERATED / "results_columns.md", results_columns_page(tables))
+    records = sorted((ROOT / "results" / "reference" / "perf").glob("*.json"))
+    write_if_changed(GENERATED / "performance.md", performance_page(records))
+
+
+def setup(app):
+    app.connect("builder-inited", generate)
+    return {"parallel_read_safe": True, "parallel_write_safe": True}
