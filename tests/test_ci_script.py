@@ -13,7 +13,7 @@ CI = Path(__file__).resolve().parent.parent / ".ci" / "run"
 def _run(tmp_path, fail: str | None, pytest_rc: int = 0):
     bin_dir, log = tmp_path / "bin", tmp_path / "calls.log"
     bin_dir.mkdir()
-    for name in ("chromium", "pip", "mypy", "ruff", "python"):
+    for name in ("chromium", "pip", "mypy", "ruff", "python", "sphinx-build"):
         body = f'echo "{name} $*" >> "{log}"\n'
         if name == "python":  # what the tests run with: the bytecode cache setting
             body += f'[ "$2" = "pytest" ] && echo "bytecode-off=${{PYTHONDONTWRITEBYTECODE:-unset}}" >> "{log}"\n'
@@ -53,6 +53,37 @@ def test_every_install_uses_the_lock_and_the_tests_write_bytecode(tmp_path):
     assert rc == 0 and len(installs) >= 2, calls
     assert all("-c constraints.txt" in c for c in installs), installs
     assert "bytecode-off=unset" in calls, calls  # the machine's PYTHONDONTWRITEBYTECODE=1 is not passed on
+
+
+def test_ci_builds_the_docs_after_passing_tests_with_warnings_as_errors(tmp_path):
+    rc, calls = _run(tmp_path, None)
+    builds = [c for c in calls if c.startswith("sphinx-build ")]
+    assert rc == 0 and builds == ["sphinx-build -W --keep-going -b html docs docs/_build/html"], calls
+    assert calls.index(builds[0]) > max(i for i, c in enumerate(calls) if c.startswith("python -m pytest"))
+    docs_install = [c for c in calls if " install " in f" {c} " and ".[test,docs]" in c]
+    assert docs_install and calls.index(docs_install[0]) < calls.index(builds[0]), calls
+
+
+def test_a_failing_docs_build_fails_ci(tmp_path):
+    rc, calls = _run(tmp_path, "sphinx-build")
+    assert rc != 0 and any(c.startswith("sphinx-build ") for c in calls), calls
+
+
+def test_failing_tests_skip_the_docs_and_fail_ci(tmp_path):
+    rc, calls = _run(tmp_path, None, pytest_rc=1)
+    assert rc == 1 and not any(c.startswith("sphinx-build ") for c in calls), calls
+
+
+def test_ci_and_nox_build_the_docs_with_the_same_command():
+    import ast
+
+    tree = ast.parse((CI.parent.parent / "noxfile.py").read_text())
+    build = next(
+        ast.literal_eval(n.value)
+        for n in tree.body
+        if isinstance(n, ast.Assign) and any(getattr(t, "id", "") == "DOCS_BUILD" for t in n.targets)
+    )
+    assert " ".join(build) in CI.read_text()
 
 
 def test_the_readme_test_command_is_what_ci_runs():
