@@ -1,6 +1,6 @@
 """Fit speed where a user sees it: TTD-IOC's fast path, its scaling in D and N, per-step KKT, threads.
 
-Case (the README's acceptance case): sys1, theta_m1, Ts = 0.1 s, N = 60, D = 10 training demos (seed 1)
+Case (the acceptance case of tests/conftest.py): sys1, theta_m1, Ts = 0.1 s, N = 60, D = 10 training demos (seed 1)
 and 5 validation demos (seed 2), noise-free, method defaults (TTD-IOC: E = 2, varpro, 3 frequency
 starts, beta = 0, Theta >= 0).
 

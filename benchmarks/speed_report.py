@@ -1,4 +1,4 @@
-"""The speed numbers of the README's Performance section, measured in one process (a script, not asv).
+"""The speed numbers of the acceptance case (tests/conftest.py), measured in one process (a script, not asv).
 
     python benchmarks/speed_report.py [--repeat 5] [--skip-paper] [--skip-scale]
 

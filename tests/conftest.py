@@ -25,7 +25,7 @@ use_run_cache_dir()
 
 @pytest.fixture(scope="module")
 def acceptance_problem():
-    """The README's acceptance case: sys1, theta_m1, Ts = 0.1 s, N = 60, 10 training demos (seed 1) and
+    """The acceptance case: sys1, theta_m1, Ts = 0.1 s, N = 60, 10 training demos (seed 1) and
     5 validation demos (seed 2), noise-free."""
     from iocbench.core.generate import generate_demos
     from iocbench.core.problem import Problem

@@ -1,5 +1,5 @@
 """The fast paths give the optimum of the paths they replace (sys1, theta_m1, Ts = 0.1 s, N = 60,
-10 training demos seed 1, 5 validation demos seed 2; the README's acceptance case).
+10 training demos seed 1, 5 validation demos seed 2; the acceptance case of tests/conftest.py).
 
 - TTD-IOC: the compressed, D-independent inner system (methods/ttd_ioc/gram.py) against the D*Nm
   full rows, at a fixed W (objective, gradient, z) and for a whole varpro fit (W, Theta at the

@@ -134,7 +134,7 @@ def test_qp_path_equals_least_squares_when_nothing_binds():
     ids=["varpro", "ipopt-projected", "ipopt-multipliers"],
 )
 def test_recovers_theta_m1_exactly(solver, extra):
-    """Measured (the README's methods table): varpro frequencies to 1.4e-14 and max weight error 1.5e-13;
+    """Measured: varpro frequencies to 1.4e-14 and max weight error 1.5e-13;
     Ipopt weight error 1.7e-9. The bounds below are 100x those for varpro, 1e-6 for Ipopt."""
     prob = problem()
     est = TTD(E=2, solver=solver, **extra).fit(prob)

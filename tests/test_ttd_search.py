@@ -1,7 +1,7 @@
 """TTD-IOC's outer search and its exact, stateless inner pieces (methods/ttd_ioc/varpro.py, iocbench/core/lstsq.py).
 
 - the Gauss-Newton phase reaches the optimum of the L-BFGS-B search with fewer inner solves (sys1,
-  theta_m1, Ts = 0.1 s, N = 60, 10 training demos seed 1, 5 validation demos seed 2: the README's
+  theta_m1, Ts = 0.1 s, N = 60, 10 training demos seed 1, 5 validation demos seed 2: the
   acceptance case);
 - the (E+1)-row Gauss-Newton model equals the full-row one for every step;
 - the inequality-constrained least squares (Lawson-Hanson LSI -> NNLS) satisfies the KKT conditions,
