@@ -7,6 +7,7 @@ Needs Debian's chromium (/usr/bin/chromium, installed by .ci/run) and Playwright
 """
 
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -30,6 +31,14 @@ ARGS = [
     "--disable-sync",
 ]
 WIDTH = 1280
+#: the tables (by id or first header cell) inside a box, their own or an ancestor's, shorter than its content
+BOXED_JS = """els => els.filter(t => {
+  for (let e = t; e && e !== document.body; e = e.parentElement) {
+    const oy = getComputedStyle(e).overflowY;
+    if (oy !== 'visible' && e.scrollHeight > e.clientHeight + 1) return true;
+  }
+  return false;
+}).map(t => t.id || t.querySelector('th')?.textContent)"""
 
 
 def inspect_in_browser(path: Path, shots: Path, name: str) -> dict:
@@ -64,7 +73,17 @@ def inspect_in_browser(path: Path, shots: Path, name: str) -> dict:
             ),
             "csv_links": page.eval_on_selector_all("a[download]", "els => els.map(a => a.download)"),
             "toc_sticky": page.eval_on_selector("nav.toc", "e => getComputedStyle(e).position"),
+            # every table whose box, or a box around it, is shorter than its content (a scroll box)
+            "boxed": page.eval_on_selector_all("main table", BOXED_JS),
+            "captions": page.eval_on_selector_all("figcaption", "els => els.map(e => e.textContent.trim())"),
         }
+        page.emulate_media(media="print")
+        got["print_hidden"] = page.eval_on_selector_all(
+            "main table", "els => els.filter(t => t.getClientRects().length === 0 || t.offsetHeight === 0).length"
+        )
+        got["print_toc"] = page.eval_on_selector("nav.toc", "e => getComputedStyle(e).display")
+        page.pdf(path=str(shots / f"{name}.pdf"), format="A4", print_background=True)  # the supervisor's printout
+        page.emulate_media(media="screen")
         shots.mkdir(parents=True, exist_ok=True)
         page.screenshot(path=str(shots / f"{name}-first-screen.png"))
         page.screenshot(path=str(shots / f"{name}.png"), full_page=True)
@@ -83,7 +102,7 @@ def check(report: Path, n_claims: int, name: str, tmp_path: Path):
     if os.environ.get("IOCBENCH_ARTIFACTS"):
         dest = Path(os.environ["IOCBENCH_ARTIFACTS"])
         dest.mkdir(parents=True, exist_ok=True)
-        for png in (tmp_path / "shots").glob("*.png"):
+        for png in [*(tmp_path / "shots").glob("*.png"), *(tmp_path / "shots").glob("*.pdf")]:
             shutil.copyfile(png, dest / png.name)
     assert got["errors"] == [], got["errors"]
     assert got["failed"] == [] and got["outside"] == [], (got["failed"], got["outside"])
@@ -94,8 +113,14 @@ def check(report: Path, n_claims: int, name: str, tmp_path: Path):
     assert len(got["toc"]) >= 10 and all(found for _, found in got["toc"]), [h for h, ok in got["toc"] if not ok]
     assert got["figures"] and all(cap and alt for _, cap, alt in got["figures"]), got["figures"]
     assert got["toc_sticky"] == "sticky"
-    assert "profile" in got["header"] and "commit" in got["header"] and "holds" in got["header"]
+    assert "profile" in got["header"] and "commit" in got["header"] and "hold" in got["header"]
+    assert got["boxed"] == [], got["boxed"]  # every table at its full height, none in a scroll box
+    numbers = [re.match(r"Fig\. (\d+)\. ", c) for c in got["captions"]]
+    assert all(numbers), [c[:40] for c, m in zip(got["captions"], numbers) if not m]
+    assert [int(m.group(1)) for m in numbers] == list(range(1, len(numbers) + 1))  # numbered in order
+    assert got["print_hidden"] == 0 and got["print_toc"] == "none"  # printed: every table, folded ones too
     assert (tmp_path / "shots" / f"{name}.png").stat().st_size > 10_000
+    assert (tmp_path / "shots" / f"{name}.pdf").stat().st_size > 10_000
     return got
 
 

@@ -24,14 +24,16 @@ def test_report_header_toc_and_sections(tmp_path):
     html = build_report(frames, tmp_path / "r.html", extra_provenance={"profile": "quick"}).read_text()
     head = html[html.index("<header") : html.index("</header>")]
     assert "quick" in head and "abc" in head  # profile and the commit of the rows
-    assert re.search(r"\d+ holds", head) and "does not hold" in head
+    assert re.search(r"\b(1 holds|\d+ hold)\b", head) and "not hold" in head
+    assert not re.search(r"\b([02-9]|\d\d+) holds\b", head)  # "2 hold", never "2 holds"
     toc = re.findall(r'<nav class="toc".*?</nav>', html, re.S)[0]
     for anchor in re.findall(r'href="#([^"]+)"', toc):
         assert f'id="{anchor}"' in html, anchor
     studies = html[html.index('id="study-') : html.index('id="performance"')]
     assert "ttd-ioc</td>" not in studies and "TTD-IOC</td>" in studies  # labels, not ids, in result tables
     assert "one seed</td>" not in html
-    assert "<details>" in html  # the long transfer table is collapsed
+    assert '<details class="table">' in html  # the long transfer table is collapsed (printed in full)
+    assert "max-height:70vh" not in html and 'class="scroll"' not in html  # no table in a box shorter than itself
     assert "<script" not in html and "http://" not in html and "https://" not in html
     order = [html.index(f'id="{s}"') for s in ("claims-section", "study-sliding", "study-compare", "performance")]
     assert order == sorted(order)

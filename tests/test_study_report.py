@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 from leaderboard_fixtures import STUDY, known_rows
+from report_fixtures import fabricated_frames
 
 from iocbench.cli import main
 from iocbench.report.registry import Context
@@ -217,16 +218,16 @@ def test_smoke_banner_and_reference_section_render(tmp_path, monkeypatch):
     assert 'id="reference-comparison"' in html and 'href="#reference-comparison"' in html
 
 
-def test_figure_numbers_are_the_papers_or_stable_names():
-    from iocbench.report.html import figure_numbers
+def test_figures_are_numbered_in_order_and_keep_the_papers_number_in_the_caption(tmp_path):
+    """Fig. 1, Fig. 2, ... down the page (leaderboards, sections, performance); a figure the paper has names
+    the paper's number in its caption, never as its own number."""
+    import re
 
-    items = [
-        ("compare", "Held-out error (paper Fig. 3, left)"),
-        ("sliding_window_weights", "Max weight error (the counterpart of paper Fig. 1)."),
-        ("transfer_Ts_sys1", "Error at other Ts (paper Fig. 5)"),
-        ("transfer_Ts_sys2", "Error at other Ts (paper Fig. 5)"),
-        ("fit_time", "Fit wall time of every method."),
-    ]
-    assert figure_numbers(items) == ["Fig. 3", "Figure sliding_window_weights", "Fig. 5a", "Fig. 5b", "Figure fit_time"]
-    # a study that is not the paper's claims no paper numbers
-    assert figure_numbers(items[:1], paper=False) == ["Figure compare"]
+    from iocbench.report.html import build_report
+
+    html = build_report(fabricated_frames(True), tmp_path / "r.html").read_text()
+    caps = re.findall(r"<figcaption><b>(.*?)\.</b> (.*?)</figcaption>", html, re.S)
+    assert [n for n, _ in caps] == [f"Fig. {i}" for i in range(1, len(caps) + 1)]
+    compare = [c for n, c in caps if c.startswith("Held-out error of every method")]
+    assert compare and all("the paper's Fig. 3" in c or "the paper&#39;s Fig. 3" in c for c in compare)
+    assert not re.search(r"<b>Figure ", html)

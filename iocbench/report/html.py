@@ -79,6 +79,15 @@ def verdict_counts(claims: pd.DataFrame) -> dict[str, int]:
     return {v: int(got.get(v, 0)) for v in VERDICTS}
 
 
+#: how a count reads with each verdict ("1 holds", "2 hold")
+_PLURAL = {"holds": "hold", "does not hold": "do not hold"}
+
+
+def pill_text(verdict: str, count: int) -> str:
+    """``2 hold``, ``1 holds``, ``0 do not hold``, ``3 partly``, ``1 no data``."""
+    return f"{count} {verdict if count == 1 else _PLURAL.get(verdict, verdict)}"
+
+
 def verdict_summary(claims: pd.DataFrame) -> str:
     """One line, e.g. ``7 claims: 6 hold, 1 partly, 0 do not hold, 0 no data``."""
     c = verdict_counts(claims)
@@ -101,20 +110,43 @@ def _commit(frames: dict) -> str:
     return shown + (" (with uncommitted changes)" if dirty else "")
 
 
+#: claim columns the verdict lines and the rules show by name; any other non-empty column of a claims row
+#: (e.g. an adjusted p-value) is listed under the claim's rule as ``name: value``
+_CLAIM_SHOWN = {"id", "claim", "quote", "section", "measured", "verdict", "basis", "kind"}
+
+
+def _cell(v) -> str:
+    from iocbench.report.tables import fmt_number
+
+    if v is None or (isinstance(v, float) and v != v):
+        return ""
+    return fmt_number(v) if not isinstance(v, str) else v
+
+
 def _claim_rows(table: pd.DataFrame, hrefs: dict | None = None) -> list[dict]:
-    return [
-        {
-            "claim": r["claim"],
-            "quote": r.get("quote") or "",
-            "section": r.get("section") or "",
-            "measured": r["measured"],
-            "verdict": r["verdict"],
-            "basis": r["basis"],
-            "css": r["verdict"].replace(" ", "-"),
-            "href": (hrefs or {}).get(r["id"]),
-        }
-        for _, r in table.iterrows()
-    ]
+    """The template's claim rows: one line each (verdict, claim, measured) and the rule that judges it
+    (quote, section, basis, and every further column the claims rows carry)."""
+    out = []
+    for _, r in table.iterrows():
+        verdict = _cell(r.get("verdict")) or "no data"
+        out.append(
+            {
+                "claim": _cell(r.get("claim")),
+                "quote": _cell(r.get("quote")),
+                "section": _cell(r.get("section")),
+                "measured": _cell(r.get("measured")),
+                "verdict": verdict,
+                "basis": _cell(r.get("basis")),
+                "css": verdict.replace(" ", "-"),
+                "href": (hrefs or {}).get(r.get("id")),
+                "extra": [
+                    {"name": str(k), "value": _cell(v)}
+                    for k, v in r.items()
+                    if k not in _CLAIM_SHOWN and _cell(v) not in ("", "–")
+                ],
+            }
+        )
+    return out
 
 
 def _figure_specs(study) -> list[str]:
@@ -141,29 +173,16 @@ def _env():
     )
 
 
-def _paper_number(caption: str) -> str | None:
-    """The paper's figure number a caption cites (``paper Fig. 3``), or None."""
-    import re
+class FigureNumbers:
+    """``Fig. 1``, ``Fig. 2``, ... in the order the report shows its figures (leaderboards, study sections,
+    performance); a figure the paper has keeps the paper's number in its caption (``the paper's Fig. 3``)."""
 
-    m = re.search(r"(?<!counterpart of )paper Fig\. (\d+)", caption)
-    return m.group(1) if m else None
+    def __init__(self) -> None:
+        self.n = 0
 
-
-def figure_numbers(items: list[tuple[str, str]], paper: bool = True) -> list[str]:
-    """The label of each (stem, caption): the paper's number for a figure the paper has (``Fig. 3``;
-    panels of one paper figure drawn separately as ``Fig. 3a``, ``Fig. 3b``), every other figure by its
-    stable name (``Figure fit_time``), so numbers do not shift between profiles or studies."""
-    paper_no = [_paper_number(c) if paper else None for _, c in items]
-    counts = Counter(n for n in paper_no if n)
-    seen: Counter = Counter()
-    out = []
-    for (stem, _), n in zip(items, paper_no):
-        if n is None:
-            out.append(f"Figure {stem}")
-            continue
-        seen[n] += 1
-        out.append(f"Fig. {n}" + ("abcdefghijklmnopqrstuvwxyz"[seen[n] - 1] if counts[n] > 1 else ""))
-    return out
+    def next(self) -> str:
+        self.n += 1
+        return f"Fig. {self.n}"
 
 
 def _short(caption: str, words: int = 6) -> str:
@@ -255,7 +274,7 @@ def _board_figures(study, frames: dict, ctx: Context) -> list[tuple]:
     return [(f"{name}_{role}", name, rows, bctx) for name in board.FIGURES]
 
 
-def _leaderboard(study, rows: pd.DataFrame, ctx: Context, draw, cache) -> dict | None:
+def _leaderboard(study, rows: pd.DataFrame, ctx: Context, draw, cache, numbers: FigureNumbers) -> dict | None:
     """The leaderboard section model of one study (None without rows)."""
     from iocbench.report import board
 
@@ -271,7 +290,7 @@ def _leaderboard(study, rows: pd.DataFrame, ctx: Context, draw, cache) -> dict |
     for name in board.FIGURES:
         caption, drawn = draw(f"{name}_{ctx.role}", name, rows, ctx)
         for _suffix, png in drawn:
-            figs.append(figure_model(png.stem, caption, png, f"Figure {png.stem}"))
+            figs.append(figure_model(png.stem, caption, png, numbers.next()))
     title = study.report.get("title") or study.description or study.name
     return {
         "id": f"leaderboard-{ctx.role}",
@@ -392,12 +411,12 @@ def build_report(
                     default_workers() if workers is None else workers,
                     on_done=lambda stem, s: bar.tick(stem, False, s)) as pool:  # fmt: skip
         draw = _drawer(store, figdir, bar, pool)
-        boards = []
+        boards, numbers = [], FigureNumbers()
         for study in studies:
             role = study.report["role"]
             if role in leaderboards:
                 b = _leaderboard(study, frames.get(role, pd.DataFrame()), Context(frames, role, ctx.styles), draw,
-                                 store)  # fmt: skip
+                                 store, numbers)  # fmt: skip
                 if b is not None:
                     boards.append(b)
         sections, all_claims, hrefs = [], [], {}
@@ -418,8 +437,7 @@ def build_report(
                 for suffix, png in drawn:
                     caption = f"{caption0} ({suffix})" if suffix else caption0
                     drawn_figs.append((png.stem, caption, png))
-            numbers = figure_numbers([(stem, caption) for stem, caption, _ in drawn_figs], paper)
-            figs = [figure_model(stem, cap, png, no) for (stem, cap, png), no in zip(drawn_figs, numbers)]
+            figs = [figure_model(stem, cap, png, numbers.next()) for stem, cap, png in drawn_figs]
             specs = _claim_specs(study)
             sclaims = claims_mod.claims_table(
                 store.value(
@@ -458,8 +476,7 @@ def build_report(
             from iocbench.report import figures as F
         for stem, (fig, caption) in perf.get("figures", {}).items():
             t0 = time.perf_counter()
-            number = f"Figure {stem}"
-            perf_figs.append(figure_model(stem, caption, F.save(fig, figdir / stem)[1], number))
+            perf_figs.append(figure_model(stem, caption, F.save(fig, figdir / stem)[1], numbers.next()))
             bar.tick(stem, False, time.perf_counter() - t0)
         import markupsafe
 
@@ -506,13 +523,17 @@ def build_report(
             "cells": n_cells,
             "studies": sum(1 for df in frames.values() if df is not None and not df.empty),
             "verdict_line": verdict_summary(claims).split(":")[0],
-            "verdicts": [{"name": v, "count": counts[v], "css": v.replace(" ", "-")} for v in VERDICTS],
+            "verdicts": [
+                {"name": v, "count": counts[v], "text": pill_text(v, counts[v]), "css": v.replace(" ", "-")}
+                for v in VERDICTS
+            ],
             "groups": [
                 {
                     "title": claims_mod.KIND_TITLES[kind],
                     "line": verdict_summary(rows).split(":")[0],
                     "verdicts": [
-                        {"name": v, "count": n, "css": v.replace(" ", "-")} for v, n in verdict_counts(rows).items()
+                        {"name": v, "count": n, "text": pill_text(v, n), "css": v.replace(" ", "-")}
+                        for v, n in verdict_counts(rows).items()
                     ],
                 }
                 for kind, rows in claims_mod.by_kind(claims).items()

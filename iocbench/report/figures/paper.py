@@ -43,7 +43,7 @@ def _order(profile: str) -> float:
 
 @figure(
     "sliding_window",
-    "Validation error as the nonlinearity of the profile grows (paper Fig. 1, "
+    "Validation error as the nonlinearity of the profile grows (the paper's Fig. 1, "
     "'the effect of increasing nonlinearity'); dots are seeds, lines medians.",
 )
 def fig_sliding_window(df, ctx=None) -> plt.Figure:
@@ -122,7 +122,7 @@ def _compare(df, ctx, metric) -> plt.Figure:
 
 @figure(
     "compare",
-    "Held-out error of every method for each system and profile (paper Fig. 3, "
+    "Held-out error of every method for each system and profile (the paper's Fig. 3, "
     "'Comparison between the validation errors'; log scale; dots are seeds, bars medians).",
 )
 def fig_compare(df, ctx=None, metric="test_error") -> plt.Figure:
@@ -174,7 +174,7 @@ def fig_param_effect(df, ctx, param: str, what: str) -> plt.Figure:
 
 @figure(
     "effect_E",
-    "Effect of the number of frequencies E of the trigonometric model (paper Fig. 4, "
+    "Effect of the number of frequencies E of the trigonometric model (the paper's Fig. 4, "
     "'The effect of varying E'); methods without E as median lines.",
 )
 def fig_E(df, ctx=None) -> plt.Figure:
@@ -218,13 +218,13 @@ def fig_transfer(df, axis: str, ctx=None) -> plt.Figure:
 @figure(
     "transfer_Ts",
     "Estimates trained at one sampling time evaluated on new demonstrations at other "
-    "Ts (paper Fig. 5, 'varying in Ts').",
+    "Ts (the paper's Fig. 5, 'varying in Ts').",
 )
 def fig_transfer_Ts(df, ctx=None) -> plt.Figure:
     return fig_transfer(df, "Ts", ctx)
 
 
-@figure("transfer_N", "The same for other horizons N (paper Fig. 6, 'varying in N').")
+@figure("transfer_N", "The same for other horizons N (the paper's Fig. 6, 'varying in N').")
 def fig_transfer_N(df, ctx=None) -> plt.Figure:
     return fig_transfer(df, "N", ctx)
 

@@ -58,7 +58,7 @@ X_LABELS = {"profile": "true weight profile", "E": "number of frequencies E", "s
 
 @figure(
     "compare_weights",
-    "Max weight error of every method per system and profile (the weight-error counterpart of paper Fig. 3).",
+    "Max weight error of every method per system and profile (the weight-error counterpart of the paper's Fig. 3).",
 )
 def fig_compare_weights(df, ctx=None) -> dict:
     ctx = context(df, ctx)
@@ -73,7 +73,7 @@ def fig_compare_weights(df, ctx=None) -> dict:
 
 @figure(
     "sliding_window_weights",
-    "Max weight error against the order k of 3 + 1.5 sin(k t) (the counterpart of paper Fig. 1).",
+    "Max weight error against the order k of 3 + 1.5 sin(k t) (the counterpart of the paper's Fig. 1).",
 )
 def fig_sliding_weights(df, ctx=None):
     ctx = context(df, ctx)
@@ -102,7 +102,7 @@ def fig_selected_window(df, ctx=None):
     return fig
 
 
-@figure("effect_E_weights", "Max weight error against E (the counterpart of paper Fig. 4).")
+@figure("effect_E_weights", "Max weight error against E (the counterpart of the paper's Fig. 4).")
 def fig_E_weights(df, ctx=None):
     ctx = context(df, ctx)
     rows = ok_rows(df)
@@ -130,12 +130,18 @@ def _transfer_weights(df, ctx, axis: str):
     )
 
 
-@figure("transfer_Ts_weights", "Max weight error at the instants of new demos at other Ts (counterpart of Fig. 5).")
+@figure(
+    "transfer_Ts_weights",
+    "Max weight error at the instants of new demos at other Ts (the counterpart of the paper's Fig. 5).",
+)
 def fig_transfer_Ts_weights(df, ctx=None):
     return _transfer_weights(df, ctx, "Ts")
 
 
-@figure("transfer_N_weights", "Max weight error at the instants of new demos at other N (counterpart of Fig. 6).")
+@figure(
+    "transfer_N_weights",
+    "Max weight error at the instants of new demos at other N (the counterpart of the paper's Fig. 6).",
+)
 def fig_transfer_N_weights(df, ctx=None):
     return _transfer_weights(df, ctx, "N")
 
