@@ -39,3 +39,19 @@ def test_report_reference_without_reference_results_fails_in_one_line(tmp_path, 
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "no reference results" in err
     assert not (tmp_path / "r.html").exists()
+
+
+def test_the_last_line_says_pass_or_fail_first_and_explains_no_data():
+    from iocbench.commands.report import outcome_lines
+
+    summary = {
+        "line": "the paper's claims: 8 claims: 7 hold, 0 partly, 0 do not hold, 1 no data",
+        "reference_differs": 0,
+        "no_data": [{"claim": "A better estimate generalises better", "why": "12 cells, no group with 3 seeds"}],
+    }
+    lines = outcome_lines(summary)
+    assert lines[-1].startswith("PASS: 0 verdict(s) differ") and "8 claims" in lines[-1] and "no data" in lines[-1]
+    assert lines[0] == 'no data: "A better estimate generalises better": 12 cells, no group with 3 seeds'
+    assert outcome_lines({**summary, "reference_differs": 2})[-1].startswith("FAIL: 2 verdict(s) differ")
+    # not compared with a reference (the full profile, a user's study): the counts, no PASS/FAIL
+    assert outcome_lines({"line": "x: 1 claims"}) == ["claims: x: 1 claims"]

@@ -24,7 +24,8 @@ def test_dry_run_then_run_then_results(tmp_path, capsys):
     csv = tmp_path / "tiny.csv"
     assert main(["results", "tiny", "--results", root, "--csv", str(csv), "--compact"]) == 0
     out = capsys.readouterr().out
-    assert "tiny: 8 of 8 cells stored, 20 rows; {'ok': 8}" in out
+    assert "tiny: 8 of 8 cells stored, 20 rows" in out and "cells by status: ok 8" in out
+    assert "cells by method and status:" in out and "why cells did not give a result" not in out
     df = pd.read_csv(csv)
     assert len(df) == 20 and set(df["method_label"]) == {"spIOC", "per-step KKT"}
     assert {"val_error", "test_error", "eval_error", "weight_error_max", "prov_git_commit"} <= set(df.columns)
@@ -56,8 +57,18 @@ def test_failed_cells_give_exit_status_3(tmp_path, capsys):
     study.write_text(raises_only.replace('name = "misbehave"', 'name = "raises"', 1))
     assert main(["run", str(study), "--workers", "0", "--results", str(tmp_path / "runs")]) == EXIT_CELLS_FAILED
     assert "1 cell(s) failed or timed out" in (err := capsys.readouterr().err) and "exit status 3" in err
+    # the run says which cell failed and why (the reason's first line), and the command that shows the rest
+    line = next(ln for ln in err.splitlines() if ln.strip().startswith("failed: cell"))
+    assert "spring1" in line and "seed 0" in line and "this method always raises" in line, line
+    assert f"iocbench results {study} --failed --results {tmp_path / 'runs'}" in err
     assert main(["results", str(study), "--results", str(tmp_path / "runs")]) == 0
-    assert "failed" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "cells by status: failed 1" in out and "why cells did not give a result" in out
+    reason = next(ln for ln in out.splitlines() if ln.strip().startswith("1 cell(s): "))
+    assert reason.strip() != "1 cell(s): (no reason stored)", reason
+    assert main(["results", str(study), "--failed", "--results", str(tmp_path / "runs")]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("failed: cell") and "reason:" in out and "traceback:" in out
 
 
 def test_report_without_results_says_what_to_run(tmp_path, capsys):

@@ -209,18 +209,35 @@ def _versions_note(ref_root, what: str) -> None:
 
 
 def _where(path, summary: dict) -> None:
-    """The end-of-run message: where the report is (absolute path and file:// URL) and the verdicts."""
+    """The end-of-run message: where the report is (absolute path and file:// URL), the verdicts, and last
+    the outcome: PASS or FAIL first (a quick run: whether every verdict is the committed quick reference's),
+    then the counts, then what each "no data" verdict lacks."""
     from pathlib import Path
 
     path = Path(path).resolve()
     print(f"report: {path}\nopen it: {path.as_uri()}", file=sys.stderr)
-    if summary.get("line"):
-        print(f"claims: {summary['line']}", file=sys.stderr)
-    if summary.get("reference_differs") is not None:
-        print(
-            f"{summary['reference_differs']} verdict(s) differ from the committed quick reference's (see the report)",
-            file=sys.stderr,
-        )
+    for line in outcome_lines(summary):
+        print(line, file=sys.stderr)
+
+
+def outcome_lines(summary: dict) -> list[str]:
+    """The lines :func:`_where` ends with (see there); the last says PASS/FAIL first when the build was
+    compared with the committed quick reference, else starts with the claim counts."""
+    lines = []
+    for item in summary.get("no_data") or []:
+        lines.append(f'no data: "{item["claim"]}": {item["why"] or "no rows decide it"}')
+    counts = f"claims: {summary['line']}" if summary.get("line") else ""
+    differ = summary.get("reference_differs")
+    if differ is None:
+        if counts:
+            lines.append(counts)
+        return lines
+    verdict = "PASS" if differ == 0 else "FAIL"
+    tail = f"; {counts}" if counts else ""
+    n_none = len(summary.get("no_data") or [])
+    note = f" ({n_none} 'no data': see the lines above)" if n_none else ""
+    lines.append(f"{verdict}: {differ} verdict(s) differ from the committed quick reference's{tail}{note}")
+    return lines
 
 
 def _study_report(args) -> int:

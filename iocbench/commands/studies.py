@@ -2,7 +2,7 @@
 
     iocbench run STUDY [--workers N | --scheduler tcp://HOST:PORT] [--cell-timeout S]
                        [--retry-failed] [--force] [--dry-run] [--results DIR] [--quiet]
-    iocbench results STUDY [--csv PATH] [--all] [--compact] [--results DIR]
+    iocbench results STUDY [--csv PATH] [--all] [--compact] [--failed] [--results DIR]
     iocbench studies
 
 STUDY is a shipped study name (``iocbench studies``) or a path to a TOML file.
@@ -62,8 +62,10 @@ HELP = {
     ),
     "results": (
         (
-            "Print the stored results of a study, one row per cell and evaluation: parameters, status, "
-            "validation/test/transfer errors (state/input units), weight error and fit time [s]. --csv "
+            "Print the stored results of a study, one row per cell and evaluation, sorted by grid point and "
+            "method: parameters, status, validation/test/transfer errors (state/input units), weight error "
+            "and fit time [s]; then the cells by status and by method, and why cells failed (first line of "
+            "each reason; --failed prints each failed cell's whole reason and traceback). --csv "
             "writes every column; --compact merges the per-cell files into one table.parquet. Imports no "
             "plugin the study names by path (file.py:Class), so none of their code runs; for such a study"
             " stale rows cannot be told apart and every stored row is shown, unless --import-plugins. "
@@ -73,6 +75,7 @@ HELP = {
         [
             "iocbench results paper_compare_quick",
             "iocbench results tiny --csv tiny.csv",
+            "iocbench results tiny --failed",
             "iocbench results paper_E_quick --compact",
         ],
     ),
@@ -141,6 +144,9 @@ def register(sub) -> None:
     p.add_argument("--csv", metavar="PATH", help="write the full table (all columns) as CSV")
     p.add_argument("--all", action="store_true", help="include stale rows (old code or removed cells)")
     p.add_argument("--compact", action="store_true", help="merge the per-cell files into one table.parquet")
+    p.add_argument(
+        "--failed", action="store_true", help="print only the failed and timed-out cells, each with its whole reason"
+    )
     p.add_argument("--results", metavar="DIR", default=None, help="results root (default results/runs)")
     p.add_argument(
         "--import-plugins",
@@ -183,9 +189,123 @@ def cmd_run(args) -> int:
         )
         return 0
     summary = run_study(study, _args.run_options(args, progress=not args.quiet))
+    if summary["counts"].get("failed", 0) + summary["counts"].get("timeout", 0):
+        from iocbench.study.store import study_results
+
+        for line in failure_lines(study_results(study, args.results), results_command(args.study, args.results)):
+            print(line, file=sys.stderr)
     if not args.quiet:
         print(f"report it: {report_command(args.study, args.results)}", file=sys.stderr)
     return failed_exit_code(summary)
+
+
+#: statuses of a cell that did not give a result
+BAD = ("failed", "timeout")
+#: the columns that say where a cell is in its grid, in sort order
+WHERE = ["system", "profile", "Ts", "N", "D_train", "noise", "method_label", "seed"]
+
+
+def results_command(study: str, results=None) -> str:
+    """The shell command that prints every failed cell of ``study`` with its whole reason."""
+    import shlex
+
+    return (
+        "iocbench results "
+        + shlex.quote(str(study))
+        + " --failed"
+        + (f" --results {shlex.quote(str(results))}" if results else "")
+    )
+
+
+def first_line(text) -> str:
+    """The first non-empty line of a reason (``"(no reason stored)"`` when there is none)."""
+    lines = [ln.strip() for ln in str(text if isinstance(text, str) else "").splitlines() if ln.strip()]
+    return lines[0] if lines else "(no reason stored)"
+
+
+def _place(row) -> str:
+    """Where a cell is: ``cell 3 (sys1, theta_m1, noise=0.01, TTD-IOC, seed 0)``."""
+    parts = []
+    for c in WHERE:
+        v = row.get(c)
+        if v is None or (isinstance(v, float) and v != v) or str(v) in ("", "nan", "<NA>"):
+            continue
+        parts.append(f"{c}={v}" if c in ("Ts", "N", "D_train", "noise") else (f"seed {v}" if c == "seed" else str(v)))
+    cell = row.get("cell")
+    head = f"cell {cell}" if cell is not None and str(cell) not in ("", "nan", "<NA>") else "cell"
+    return f"{head} ({', '.join(parts)})"
+
+
+def failure_lines(df, command: str, limit: int = 20) -> list[str]:
+    """One line per failed or timed-out cell of ``df`` (its first row): where it is and the first line of its
+    reason; at most ``limit`` of them, then how many more; last, ``command`` (which shows every reason whole)."""
+    if df is None or df.empty or "status" not in df:
+        return []
+    first = df.drop_duplicates("key") if "key" in df else df
+    bad = first[first["status"].isin(BAD)]
+    if bad.empty:
+        return []
+    out = [f"{len(bad)} cell(s) did not give a result:"]
+    for _, r in bad.head(limit).iterrows():
+        out.append(f"  {r['status']}: {_place(r)}: {first_line(r.get('reason'))}")
+    if len(bad) > limit:
+        out.append(f"  ... and {len(bad) - limit} more")
+    out.append(f"the whole reasons: {command}")
+    return out
+
+
+def sort_results(df):
+    """Rows sorted by grid point, method and seed, each cell's rows kept in their order (a column whose
+    values cannot be compared, e.g. text beside numbers, is left out of the sort key)."""
+    by = []
+    for c in (c for c in WHERE if c in df.columns):
+        try:
+            df[c].sort_values()
+            by.append(c)
+        except TypeError:
+            continue
+    if not by:
+        return df
+    order = df.assign(_k=range(len(df))).sort_values([*by, "_k"], kind="stable", na_position="last")
+    return order.drop(columns="_k").reset_index(drop=True)
+
+
+def results_summary(df) -> list[str]:
+    """Lines after the results table: cells by status, cells by method and status, and each distinct first
+    line of the failed cells' reasons with how many cells gave it."""
+    import pandas as pd
+
+    first = df.drop_duplicates("key") if "key" in df else df
+    counts = first["status"].value_counts()
+    out = ["cells by status: " + ", ".join(f"{s} {n}" for s, n in counts.items())]
+    method = "method_label" if "method_label" in first else ("method" if "method" in first else None)
+    if method is not None and first[method].nunique() > 0:
+        table = pd.crosstab(first[method].fillna("?"), first["status"])
+        out.append("cells by method and status:")
+        out += ["  " + ln for ln in table.to_string().splitlines()]
+    bad = first[first["status"].isin(BAD)]
+    if not bad.empty:
+        reasons = bad.get("reason", pd.Series("", index=bad.index)).map(first_line).value_counts()
+        out.append("why cells did not give a result (first line of each reason; --failed for the whole reasons):")
+        out += [f"  {n} cell(s): {why}" for why, n in reasons.items()]
+    return out
+
+
+def print_failed(df) -> None:
+    """Every failed or timed-out cell: where it is, its whole reason and its traceback."""
+    first = df.drop_duplicates("key") if "key" in df else df
+    bad = first[first["status"].isin(BAD)]
+    if bad.empty:
+        print("no failed or timed-out cells")
+        return
+    for _, r in bad.iterrows():
+        print(f"{r['status']}: {_place(r)}")
+        for what in ("reason", "traceback"):
+            text = r.get(what)
+            if isinstance(text, str) and text.strip():
+                print(f"  {what}:")
+                print("\n".join("    " + ln for ln in text.rstrip().splitlines()))
+        print()
 
 
 def report_command(study: str, results=None) -> str:
@@ -204,7 +324,7 @@ def failed_exit_code(*summaries) -> int:
     bad = sum(s["counts"].get("failed", 0) + s["counts"].get("timeout", 0) for s in summaries)
     if bad:
         print(
-            f"iocbench: {bad} cell(s) failed or timed out (stored with their reason; "
+            f"FAIL: {bad} cell(s) failed or timed out (stored with their reason; "
             f"rerun with --retry-failed); exit status {EXIT_CELLS_FAILED}",
             file=sys.stderr,
         )
@@ -282,15 +402,20 @@ def cmd_results(args) -> int:
     if df.empty:
         print(f"{name}: no stored results under {store.dir}")
         return 0
+    df = sort_results(df)
+    if args.failed:
+        print_failed(df)
+        return 0
     with pd.option_context("display.max_rows", None, "display.width", 250, "display.precision", 4):
         varied = [c for c in df.columns if c.startswith("param_") and df[c].astype(str).nunique() > 1]
         shown = [c for c in SHOW if c in df.columns]
         if "method_label" in shown:
             shown[shown.index("method_label") + 1 : shown.index("method_label") + 1] = varied
         print(df[shown].to_string(index=False))
-    counts = df.drop_duplicates("key")["status"].value_counts().to_dict()
+    for line in results_summary(df):
+        print(line)
     of = f" of {n_cells}" if n_cells is not None else ""
-    print(f"{name}: {df['key'].nunique()}{of} cells stored, {len(df)} rows; {counts}")
+    print(f"{name}: {df['key'].nunique()}{of} cells stored, {len(df)} rows")
     return 0
 
 

@@ -123,6 +123,18 @@ def _cell(v) -> str:
     return fmt_number(v) if not isinstance(v, str) else v
 
 
+#: characters of the measured numbers shown on a claim's verdict line (the whole text is under its rule)
+HEADLINE = 70
+
+
+def headline(measured: str, width: int = HEADLINE) -> str:
+    """The measured numbers' first clause (up to the first ``;``), cut at a word to ``width`` characters with
+    an ellipsis; the whole text is shown under the claim's rule."""
+    first = measured.split("; ")[0]
+    cut = first if len(first) <= width else first[:width].rsplit(" ", 1)[0].rstrip(",:;(") + " …"
+    return cut + (" …" if cut == first and len(first) < len(measured) else "")
+
+
 def _claim_rows(table: pd.DataFrame, hrefs: dict | None = None) -> list[dict]:
     """The template's claim rows: one line each (verdict, claim, measured) and the rule that judges it
     (quote, section, basis, and every further column the claims rows carry)."""
@@ -135,6 +147,7 @@ def _claim_rows(table: pd.DataFrame, hrefs: dict | None = None) -> list[dict]:
                 "quote": _cell(r.get("quote")),
                 "section": _cell(r.get("section")),
                 "measured": _cell(r.get("measured")),
+                "headline": headline(_cell(r.get("measured"))),
                 "verdict": verdict,
                 "basis": _cell(r.get("basis")),
                 "css": verdict.replace(" ", "-"),
@@ -495,6 +508,11 @@ def build_report(
             )
             summary.update({"verdicts": counts, "line": line if paper else ""})
             summary["leaderboards"] = [b["id"] for b in boards]
+            summary["no_data"] = [
+                {"claim": r["claim"], "why": r["measured"] or r["basis"]}
+                for r in _claim_rows(claims)
+                if r["verdict"] == "no data"
+            ]
             if comparison is not None:
                 summary["reference_differs"] = comparison["differ"]
         from iocbench.report.cache import plugins_digest
