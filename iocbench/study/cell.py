@@ -34,9 +34,11 @@ Ts/N). Every row carries all parameters, the cell metrics and the eval metrics o
                               value is the grid's first/last ("" inside, None without a selection)
     unc_kind, unc_noise_std, unc_std   the estimate's ``uncertainty`` field (:mod:`iocbench.core.uncertainty`):
                               its kind, residual std and standard errors (JSON list; null = infinite)
-    unc_coverage, unc_n       the fraction of the unc_n (training instant, free weight) pairs whose true
-                              Theta lies in Theta_hat +- 1.96 std (the pointwise band for a time-varying
-                              model); NaN without standard errors. unc_undetermined, unc_poorly: names
+    unc_coverage, unc_n       the fraction of the unc_n (training instant, free weight) pairs with a FINITE
+                              standard error whose true Theta lies in Theta_hat +- 1.96 std (the pointwise
+                              band for a time-varying model); NaN without any finite one
+    unc_no_interval           the number of those pairs without an interval (std missing or infinite),
+                              never counted as covering. unc_undetermined, unc_poorly: names
     fit_wall_s [s], iterations, objective, method_status (from method.diagnostics_)
     estimate                  the estimate dict as JSON (diagnostics' wall_s removed: it is fit_wall_s;
                               provenance removed: the row's prov_* columns carry it)
@@ -63,7 +65,7 @@ from iocbench.core.metrics import validation_report, weight_error
 from iocbench.core.problem import Problem
 from iocbench.estimate import check_finite, to_dict
 from iocbench.provenance import provenance
-from iocbench.study.cellspec import Cell
+from iocbench.study.cellspec import Cell, data_parameters
 from iocbench.study.democache import demo_pair, truth_error
 from iocbench.study.keys import derive_seed
 
@@ -95,6 +97,7 @@ METRICS = (
     "unc_noise_std",
     "unc_coverage",
     "unc_n",
+    "unc_no_interval",
 )
 #: text columns (None until scored)
 TEXT = (
@@ -127,16 +130,12 @@ def _scalar(v):
 
 
 def demo_seed(cell: Cell, role: str, Ts=None, N=None) -> int:
-    """Seed of the demos of ``role`` (train/val/test/eval): data parameters only, never the method."""
-    return derive_seed(
-        "demos",
-        cell.system,
-        cell.profile,
-        float(cell.Ts if Ts is None else Ts),
-        int(cell.N if N is None else N),
-        cell.seed,
-        role,
-    )
+    """Seed of the demos of ``role`` (train/val/test, or "eval" at the evaluation point (Ts [s], N)):
+    a hash of the cell's data parameters (:func:`iocbench.study.cellspec.data_parameters`: every one
+    that defines its data, none under ``pairing = "common"``), its seed and the role; never the method.
+    So no two cells of a study share a draw unless the study asks for common random numbers."""
+    point = [] if role != "eval" else [float(Ts), int(N)]
+    return derive_seed("demos", data_parameters(cell), cell.seed, role, *point)
 
 
 def base_rows(cell: Cell) -> list[dict]:
@@ -306,16 +305,29 @@ def uncertainty_columns(system, profile, estimate: dict) -> dict:
     }
     t, hat = np.asarray(estimate["t"], float), np.asarray(estimate["theta"], float)
     q = hat.shape[1]
+    free = [j for j, w in enumerate(estimate["weight_names"]) if w != estimate["normalization"]["weight"]]
     if unc.get("band"):
         std = np.array([[np.inf if v is None else v for v in row] for row in unc["band"]["std"]], float)
     elif unc.get("std") is not None and len(unc["std"]) == q:
         std = np.tile([np.inf if v is None else v for v in unc["std"]], (t.size, 1)).astype(float)
-    else:
-        return out
-    free = [j for j, w in enumerate(estimate["weight_names"]) if w != estimate["normalization"]["weight"]]
-    inside = np.abs(hat - system.true_theta(profile, t)) <= Z95 * std
-    out.update(unc_coverage=float(inside[:, free].mean()), unc_n=float(inside[:, free].size))
-    return out
+    else:  # no standard errors at all: every pair is without an interval
+        std = np.full(hat.shape, np.inf)
+    return {**out, **coverage(hat[:, free], system.true_theta(profile, t)[:, free], std[:, free], Z95)}
+
+
+def coverage(hat: np.ndarray, true: np.ndarray, std: np.ndarray, z: float) -> dict:
+    """unc_coverage, unc_n, unc_no_interval of (instant, weight) arrays of one shape: the fraction of the
+    ``unc_n`` pairs with a FINITE standard error whose truth lies in hat +- z std, and the number of pairs
+    without an interval (std missing, infinite or NaN), which never count as covering. Coverage is NaN
+    when no pair has an interval."""
+    finite = np.isfinite(std)
+    inside = (np.abs(hat - true) <= z * std) & finite
+    n = int(finite.sum())
+    return {
+        "unc_coverage": float(inside.sum() / n) if n else math.nan,
+        "unc_n": float(n),
+        "unc_no_interval": float(finite.size - n),
+    }
 
 
 def run_cell(cell: Cell) -> list[dict]:

@@ -28,7 +28,14 @@ IDENTITY = (
     "method_spec",
     "method_params",
     "evaluate",
+    "pairing",
 )
+#: the identity keys that say how a cell fits and scores, not what its data are: every OTHER identity key
+#: (and any a study adds later) defines the demonstrations, see :func:`data_parameters`
+NOT_DATA = ("method", "method_spec", "method_params", "evaluate", "pairing", "seed")
+#: a study's ``pairing``: "independent" (default; every cell its own draw) or "common" (common random numbers:
+#: every cell at one seed shares the draw of each role, whatever its D_*, noise, system, profile, Ts, N)
+PAIRINGS = ("independent", "common")
 
 
 @dataclass(frozen=True)
@@ -36,7 +43,8 @@ class Cell:
     """One (system, profile, Ts, N, D_train, D_val, D_test, noise, seed, method, parameters) point.
 
     Units: ``Ts`` [s]; ``noise`` the standard deviation of the observation noise, in the states' and
-    inputs' units; ``evaluate`` the extra (Ts [s], N) points the estimate is re-scored at.
+    inputs' units; ``evaluate`` the extra (Ts [s], N) points the estimate is re-scored at;
+    ``pairing`` one of :data:`PAIRINGS` (how the demonstrations' seeds are derived, :func:`data_parameters`).
     ``system_ref`` / ``profile_ref`` / ``method_ref``: the resolved plugin specs (registry entry
     ``module:Attr`` or an absolute ``path.py:Name``) the cell process loads.
     """
@@ -58,6 +66,7 @@ class Cell:
     evaluate: tuple[tuple[float, int], ...] = ()
     method_color: str | None = None
     method_marker: str | None = None
+    pairing: str = "independent"
     system_ref: str = ""
     profile_ref: str = ""
     method_ref: str = ""
@@ -71,6 +80,15 @@ class Cell:
         out["evaluate"] = [list(p) for p in self.evaluate]
         out["method_params"] = dict(self.method_params)
         return out
+
+
+def data_parameters(cell: Cell) -> dict[str, Any]:
+    """The parameters that define a cell's demonstrations: every identity key not in :data:`NOT_DATA`
+    (system, profile, Ts, N, D_train, D_val, D_test, noise and whatever a study adds to the identity),
+    JSON-able. Under ``pairing = "common"`` none: the draws depend on the seed (and role) only."""
+    if cell.pairing == "common":
+        return {}
+    return {k: v for k, v in cell.identity().items() if k not in NOT_DATA}
 
 
 @dataclass(frozen=True)

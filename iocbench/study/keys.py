@@ -6,8 +6,9 @@
   :mod:`iocbench.study.modules`) and the versions of the numerical packages. A result is reused only when
   all of these match, so editing any file a cell imports, or upgrading numpy, reruns that cell.
 - ``derive_seed(*parts)``: a 63-bit seed from a hash of ``parts``; demonstrations use the data
-  parameters only (system, profile, Ts, N, seed, role), so every method of a study sees the same data
-  and nothing depends on run order.
+  parameters only (every parameter that defines the cell's data, the seed and the role:
+  :func:`iocbench.study.cell.demo_seed`), so every method of a study sees the same data, no two data
+  points share a draw (unless the study asks for ``pairing = "common"``) and nothing depends on run order.
 """
 
 from __future__ import annotations

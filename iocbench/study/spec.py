@@ -14,6 +14,9 @@ A study is a TOML file (shipped ones live in ``iocbench/shipped_studies/*.toml``
     D_test = 2
     noise = 0.0                        # std of observation noise (state and input units), default 0
     seeds = 3                          # a count (0, 1, 2) or a list of non-negative ints
+    pairing = "independent"            # default: every cell its own draw of demonstrations (seeds
+                                       #   hashed from all its data parameters); "common": common random
+                                       #   numbers, every cell at one seed shares the draw of each role
     "Ts, N" = [[0.1, 20], [0.05, 40]]  # coupled key: these vary together (instead of Ts, N)
     evaluate = {"Ts, N" = [[0.05, 20]]} # optional: also score the estimate on NEW demos there
 
@@ -47,14 +50,14 @@ from iocbench import plugins
 from iocbench.core import limits
 from iocbench.method import Method
 from iocbench.study import grid, keys
-from iocbench.study.cellspec import Cell
+from iocbench.study.cellspec import PAIRINGS, Cell
 
 SHIPPED_DIR = Path(__file__).resolve().parent.parent / "shipped_studies"
 
 AXES = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test", "noise")
 ALIASES = {"systems": "system", "profiles": "profile"}
 REQUIRED = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test")
-TOP_KEYS = {"name", "description", "mode", "seeds", "methods", "evaluate", "base", "report"}
+TOP_KEYS = {"name", "description", "mode", "seeds", "pairing", "methods", "evaluate", "base", "report"}
 MODES = ("grid", "ablation")
 #: display keys of a method block (not parameters)
 STYLE = ("label", "color", "marker")
@@ -149,6 +152,7 @@ class Study:
     evaluate: list[dict]  # [{"Ts": v|None, "N": v|None}, ...]
     resolved: dict = field(default_factory=dict)  # system/profile spec -> loadable spec
     report: dict = field(default_factory=dict)  # the [report] table (see REPORT_KEYS), {} if none
+    pairing: str = "independent"  # one of cellspec.PAIRINGS: how the cells' demonstration seeds derive
 
     def points(self) -> list[dict]:
         return grid.ablation(self.axes, self.base) if self.mode == "ablation" else grid.product(self.axes)
@@ -195,6 +199,7 @@ class Study:
                     method_label=m.label,
                     method_color=m.color,
                     method_marker=m.marker,
+                    pairing=self.pairing,
                     method_params=params,
                     evaluate=_eval_points(self.evaluate, Ts, N),
                     system_ref=self.resolved[point["system"]],
@@ -381,6 +386,9 @@ def parse_study(data: dict, path: Path) -> Study:
     if len(set(seeds)) != len(seeds):
         fail("seeds", seeds, "duplicate seeds")
 
+    pairing = data.get("pairing", "independent")
+    if not isinstance(pairing, str) or pairing not in PAIRINGS:
+        fail("pairing", pairing, f"choose one of {list(PAIRINGS)}")
     base = _parse_base(data.get("base"), axes, mode, fail)
     evaluate = _parse_evaluate(data.get("evaluate"), fail)
     methods = _parse_methods(data.get("methods"), base_dir, fail, shared)
@@ -389,7 +397,7 @@ def parse_study(data: dict, path: Path) -> Study:
     if too_big:
         fail("methods", None, too_big + " (study axes x seeds x method parameter grids)")
     report = _parse_report(data.get("report"), name, fail)
-    study = Study(name, path, description, mode, axes, base, seeds, methods, evaluate, resolved, report)
+    study = Study(name, path, description, mode, axes, base, seeds, methods, evaluate, resolved, report, pairing)
     # methods validate their hyperparameters in __init__ (no work there): try every combination
     for m in methods:
         for params in m.points(mode == "ablation"):
