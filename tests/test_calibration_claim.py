@@ -59,7 +59,7 @@ def test_methods_without_standard_errors_are_named():
     df = rows({"bilevel": 0.95})
     extra = df.iloc[:2].assign(method="other", unc_coverage=np.nan)
     out = claim_calibrated({"calibration": pd.concat([df, extra])})
-    assert out["verdict"] == "holds" and "no standard errors: other" in out["measured"]
+    assert out["verdict"] == "holds" and "no finite interval: other" in out["measured"]
     assert get_claim("intervals_calibrated").fn.__name__ == "_calibrated"
 
 
@@ -85,8 +85,37 @@ def test_cell_coverage_columns_from_the_estimate_alone():
     }
     cols = uncertainty_columns(s, get_profile("constant"), est)
     assert cols["unc_coverage"] == 6 / 8 and cols["unc_n"] == 16 and cols["unc_poorly"] == "x2"
+    assert cols["unc_no_interval"] == 0
     est["uncertainty"]["std"] = None
-    assert "unc_coverage" not in uncertainty_columns(s, get_profile("constant"), est)
+    cols = uncertainty_columns(s, get_profile("constant"), est)
+    assert np.isnan(cols["unc_coverage"]) and cols["unc_n"] == 0 and cols["unc_no_interval"] == 16
+
+
+def test_an_infinite_interval_never_covers_it_is_counted_as_no_interval():
+    """A cell whose every standard error is infinite (JSON null) and whose estimate is far off scores no
+    coverage (NaN, not 1.0): its 16 pairs are "no interval"; a cell with some infinite ones counts
+    only the finite ones."""
+    s = get_system("sys1")
+    truth = s.true_theta(get_profile("constant"), [0.0, 0.1])
+    est = {
+        "t": [0.0, 0.1],
+        "theta": (2 * truth).tolist(),  # weight error 1.0
+        "weight_names": list(s.weight_names),
+        "normalization": {"weight": "x1", "value": 7.0},
+        "uncertainty": {"kind": "test", "noise_std": 0.01, "std": [None] * s.q},
+    }
+    cols = uncertainty_columns(s, get_profile("constant"), est)
+    assert not cols["unc_coverage"] == 1.0 and np.isnan(cols["unc_coverage"])
+    assert cols["unc_n"] == 0 and cols["unc_no_interval"] == 16
+    est["uncertainty"]["std"] = [0.0] + [1e-3] * 4 + [None] * (s.q - 5)  # 4 finite, wrong; 4 infinite
+    cols = uncertainty_columns(s, get_profile("constant"), est)
+    assert cols["unc_coverage"] == 0.0 and cols["unc_n"] == 8 and cols["unc_no_interval"] == 8
+    # the claim pools finite intervals only and names the pairs without one
+    df = rows({"bilevel": 0.95}).assign(unc_no_interval=3.0)
+    df = pd.concat([df, df.iloc[:2].assign(unc_coverage=np.nan, unc_n=0.0, unc_no_interval=16.0)])
+    tab = coverage_table(df).set_index("method")
+    assert tab.loc["bilevel", "coverage"] == 0.95 and tab.loc["bilevel", "no_interval"] == 12 * 3 + 2 * 16
+    assert "68 pairs without one" in claim_calibrated({"calibration": df})["measured"]
 
 
 def test_a_method_run_in_two_settings_is_judged_per_setting():
