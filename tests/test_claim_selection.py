@@ -241,4 +241,12 @@ def test_report_shows_two_tables_and_two_banner_counts(base, tmp_path):
     assert paper.count('<tr class="claim') == 8 and "<q>In general, a better estimate" in paper
     suite = html[html.index('id="claims-suite"') : html.index("</section>", html.index('id="claims-suite"'))]
     assert "weights_identified" not in suite and re.search(r"determine every weight", suite)
-    assert summary["line"].startswith("the paper's claims: 8 claims: 8 hold")
+    # 5 seeds: the sign tests (p = 1/32 each) hold at the raw p; Holm's correction across the report's
+    # claims keeps the claims without a p-value and the strongest tests, the rest are "partly"
+    table = paper_claims(base)
+    paper_table = table[table["kind"] == "paper"]
+    assert (paper_table["verdict_raw"] == "holds").all()
+    holds = int((paper_table["verdict"] == "holds").sum())
+    line = f"the paper's claims: 8 claims: {holds} hold, {8 - holds} partly"
+    assert 0 < holds < 8 and summary["line"].startswith(line)
+    assert "p (Holm-adjusted)" in paper and "0.0312 (" in paper

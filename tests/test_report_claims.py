@@ -61,9 +61,25 @@ def test_one_row_per_claim(tables):
     assert set(win.index) == ALL_IDS and win.index.is_unique
 
 
-def test_all_claims_hold_when_ttd_wins(tables):
-    win, _ = tables
+def test_all_claims_hold_when_ttd_wins():
+    """With 8 seeds every sign test survives Holm's correction across the table (p = 1/256 each)."""
+    win = verdicts(fabricated_frames(True, seeds=range(8)))
     assert (win == "holds").all(), win[win != "holds"]
+
+
+def test_holm_turns_holds_at_the_raw_p_into_partly_when_the_adjusted_p_is_above_alpha(tables):
+    """5 seeds: every paired sign test gives p = 1/32 < 0.05, but not after Holm's correction across the
+    table's p-values: those claims are "holds" at the raw p and "partly" in the table."""
+    table = paper_claims(fabricated_frames(True))
+    tested = table[np.isfinite(table["p"].astype(float))]
+    assert len(tested) >= 5 and (tested["verdict_raw"] == "holds").all()
+    assert np.allclose(tested["p_holm"], S.holm(tested["p"]))
+    weak = tested[tested["p_holm"].astype(float) > S.ALPHA]
+    assert len(weak) and (weak["verdict"] == "partly").all()
+    strong = table[~table.index.isin(weak.index)]
+    assert (strong["verdict"] == strong["verdict_raw"]).all()
+    win, _ = tables
+    assert set(win[win == "partly"].index) == set(weak["id"])
 
 
 def test_verdicts_fail_when_ttd_loses(tables):

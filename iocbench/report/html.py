@@ -109,6 +109,7 @@ def _claim_rows(table: pd.DataFrame, hrefs: dict | None = None) -> list[dict]:
             "section": r.get("section") or "",
             "measured": r["measured"],
             "verdict": r["verdict"],
+            "p": claims_mod.p_text(r.get("p"), r.get("p_holm")),
             "basis": r["basis"],
             "css": r["verdict"].replace(" ", "-"),
             "href": (hrefs or {}).get(r["id"]),
@@ -424,9 +425,10 @@ def build_report(
             sclaims = claims_mod.claims_table(
                 store.value(
                     f"claims_{role}_{json.dumps(specs)}",
-                    lambda specs=specs, sctx=sctx: _jsonable(claims_mod.evaluate(specs, sctx)),
+                    lambda specs=specs, sctx=sctx: _jsonable([c.row() for c in claims_mod.evaluate(specs, sctx)]),
                     ";".join(specs),
-                )
+                ),
+                correct=False,  # Holm's correction runs once, across every claim of the report (below)
             )
             all_claims.append(sclaims)
             hrefs.update({cid: f"#{sid}" for cid in sclaims["id"]})
@@ -463,7 +465,11 @@ def build_report(
             bar.tick(stem, False, time.perf_counter() - t0)
         import markupsafe
 
-        claims = pd.concat(all_claims, ignore_index=True) if all_claims else claims_mod.claims_table([])
+        claims = claims_mod.claims_table(pd.concat(all_claims, ignore_index=True) if all_claims else [])
+        start = 0  # each section shows its rows of the corrected table (one family: the report's claims)
+        for section, part in zip(sections, all_claims):
+            section["claims"] = _claim_rows(claims.iloc[start : start + len(part)])
+            start += len(part)
         if paper or not claims.empty:
             title_c = "The paper's claims" if paper else "Checks of the study files"
             toc.insert(claims_toc, {"id": "claims-section", "title": title_c})

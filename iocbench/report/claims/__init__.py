@@ -2,47 +2,88 @@
 
 Claim functions live in the modules of this package, registered by name
 (:func:`iocbench.report.registry.claim`); a study file's ``[report]`` table lists the claims its
-results decide. Verdicts: "holds", "partly", "does not hold", "no data"; the rules (paired over
-seeds, ties, floors, missing cells) are in :mod:`iocbench.report.claims.stats` and each claim's
-``basis`` states its own.
+results decide. A claim is a :class:`~iocbench.report.claims.types.Claim` with a
+:class:`~iocbench.report.claims.types.Verdict` ("holds", "partly", "does not hold", "no data"); the rules
+(paired over independent draws, ties, floors, missing cells, Holm's correction across a claims table)
+are in :mod:`iocbench.report.claims.stats` and each claim's ``basis`` states its own.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 
+import numpy as np
 import pandas as pd
 
-COLUMNS = ["id", "claim", "measured", "verdict", "basis", "kind", "section", "quote"]
+from iocbench.report.claims.types import Claim, Verdict
+
+COLUMNS = ["id", "claim", "measured", "verdict", "basis", "kind", "section", "quote", "p", "p_holm", "verdict_raw"]
 KIND_TITLES = {"paper": "The paper's claims", "suite": "The suite's own checks"}
+#: the level a verdict decided by a p-value is tested at, after Holm's correction across the table
+ALPHA = 0.05
 
 
-def verdict_of(flags: list[bool]) -> str:
+def verdict_of(flags: list[bool]) -> Verdict:
     if not flags:
-        return "no data"
+        return Verdict.NODATA
     if all(flags):
-        return "holds"
-    return "partly" if any(flags) else "does not hold"
+        return Verdict.HOLDS
+    return Verdict.PARTLY if any(flags) else Verdict.FAILS
+
+
+def largest_p(pvalues: Iterable[float]) -> float:
+    """The p-value of a claim that holds only if every one of its tests does (an intersection-union
+    test: the largest of the tests' p-values, no correction needed within the claim); NaN without any."""
+    finite = [float(p) for p in pvalues if p is not None and math.isfinite(float(p))]
+    return max(finite) if finite else math.nan
 
 
 def fmt(x) -> str:
     return "nan" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.3g}"
 
 
-def evaluate(specs: list[str], ctx) -> list[dict]:
-    """Run the claim functions named in ``specs`` (registered names or file.py:function) on ``ctx``."""
+def evaluate(specs: list[str], ctx) -> list[Claim]:
+    """Run the claim functions named in ``specs`` (registered names or file.py:function) on ``ctx``;
+    each result (a Claim or a dict of its fields, or a list of them) checked by :meth:`Claim.of`."""
     from iocbench.report.claims.sources import annotate
     from iocbench.report.registry import get_claim
 
-    out: list[dict] = []
+    out: list[Claim] = []
     for spec in specs:
         result = get_claim(spec).fn(ctx)
-        out.extend(annotate(c) for c in (result if isinstance(result, list) else [result]))
+        out.extend(annotate(Claim.of(c)) for c in (result if isinstance(result, list) else [result]))
     return out
 
 
-def claims_table(claims: list[dict]) -> pd.DataFrame:
-    return pd.DataFrame(claims, columns=COLUMNS)
+def adjust(claims: list[Claim], alpha: float = ALPHA) -> list[Claim]:
+    """The claims with Holm-adjusted p-values across them (one family) and the verdicts those decide
+    (:meth:`Claim.adjusted`); claims without a p-value are unchanged."""
+    from iocbench.report.claims.stats import holm
+
+    adjusted = holm([c.p for c in claims])
+    return [c.adjusted(float(q), alpha) if np.isfinite(q) else c for c, q in zip(claims, adjusted)]
+
+
+def claims_table(claims: list[Claim] | list[dict] | pd.DataFrame, correct: bool = True) -> pd.DataFrame:
+    """The claims table: one row per claim (:data:`COLUMNS`); ``correct``: Holm's correction across
+    these claims (:func:`adjust`) decides the verdicts (re-applied from the raw p and raw verdict, so a
+    table concatenated from corrected tables is corrected as one family)."""
+    if isinstance(claims, pd.DataFrame):
+        records = claims.to_dict("records")
+    else:
+        records = [c.row() if isinstance(c, Claim) else dict(c) for c in claims]
+    typed = [Claim.of({k: _plain(k, v) for k, v in r.items() if k in COLUMNS}) for r in records]
+    if correct:
+        typed = adjust(typed)
+    return pd.DataFrame([c.row() for c in typed], columns=COLUMNS)
+
+
+def _plain(key: str, v):
+    """A table cell as a Claim field: pandas' missing values as None (p-values, raw verdict) or ""."""
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return None if key in ("p", "p_holm", "verdict_raw") else ""
+    return v
 
 
 def paper_claims(frames: dict, specs: dict | None = None, profile: str = "quick") -> pd.DataFrame:
@@ -54,6 +95,15 @@ def paper_claims(frames: dict, specs: dict | None = None, profile: str = "quick"
     specs = claim_specs(profile) if specs is None else specs
     styles = Context(frames).styles
     return claims_table([c for role in specs for c in evaluate(specs[role], Context(frames, role, styles))])
+
+
+def p_text(p, p_holm) -> str:
+    """``0.0156 (0.0312)``: the raw p of the test deciding a claim and its Holm-adjusted p; "-" without."""
+    p = math.nan if p is None else float(p)
+    if not math.isfinite(p):
+        return "-"
+    q = math.nan if p_holm is None else float(p_holm)
+    return f"{p:.3g} ({q:.3g})" if math.isfinite(q) else f"{p:.3g}"
 
 
 def by_kind(claims: pd.DataFrame) -> dict[str, pd.DataFrame]:
@@ -74,7 +124,8 @@ def counts_line(claims: pd.DataFrame) -> str:
 
 def claims_markdown(claims: pd.DataFrame) -> str:
     """Two GitHub markdown tables, the paper's claims (each with the sentence and section it checks)
-    and the suite's own checks, each headed by its verdict counts; for the README."""
+    and the suite's own checks, each headed by its verdict counts, with the raw and Holm-adjusted p of
+    the claims a p-value decides (corrected across the whole table); for the README."""
 
     def cell(text) -> str:
         return str(text).replace("|", "\\|").replace("\n", " ")
@@ -83,14 +134,21 @@ def claims_markdown(claims: pd.DataFrame) -> str:
     for kind, rows in by_kind(claims).items():
         out += [f"**{KIND_TITLES[kind]}** ({counts_line(rows)})", ""]
         if kind == "paper":
-            out += ["| The paper's sentence (section) | Checked as | Measured | Verdict |", "|---|---|---|---|"]
+            out += [
+                "| The paper's sentence (section) | Checked as | Measured | Verdict | p (Holm-adjusted) |",
+                "|---|---|---|---|---|",
+            ]
             out += [
                 f'| "{cell(r.quote)}" ({cell(r.section)}) | {cell(r.claim)} | {cell(r.measured)} | '
-                f"**{cell(r.verdict)}** |"
+                f"**{cell(r.verdict)}** | {p_text(getattr(r, 'p', None), getattr(r, 'p_holm', None))} |"
                 for r in rows.itertuples()
             ]
         else:
-            out += ["| Check | Measured | Verdict |", "|---|---|---|"]
-            out += [f"| {cell(r.claim)} | {cell(r.measured)} | **{cell(r.verdict)}** |" for r in rows.itertuples()]
+            out += ["| Check | Measured | Verdict | p (Holm-adjusted) |", "|---|---|---|---|"]
+            out += [
+                f"| {cell(r.claim)} | {cell(r.measured)} | **{cell(r.verdict)}** | "
+                f"{p_text(getattr(r, 'p', None), getattr(r, 'p_holm', None))} |"
+                for r in rows.itertuples()
+            ]
         out.append("")
     return "\n".join(out).rstrip("\n")

@@ -17,7 +17,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from iocbench.report.claims import fmt
+from iocbench.report.claims import fmt, largest_p
 from iocbench.report.claims import stats as S
 from iocbench.report.registry import claim
 
@@ -94,9 +94,10 @@ def claim_ttd_below_spioc(frames, system: str, role: str = "compare", profiles=P
     ttd, sp = _method(df, TTD), _method(df, SP)
     if profiles is None:
         profiles = sorted(df["profile"].unique()) if not df.empty else []
-    verdicts, texts, _ = below_by_group(ttd, sp, list(profiles), ["profile"])
+    verdicts, texts, results = below_by_group(ttd, sp, list(profiles), ["profile"])
     return {
         "id": f"ttd_below_spioc_{system}",
+        "p": largest_p(r["p"] for r in results),
         "claim": f"TTD-IOC has a lower validation error than spIOC on {system} for theta_m1..m3",
         "measured": "median TTD vs spIOC; " + "; ".join(texts),
         "verdict": S.combine(verdicts),
@@ -116,7 +117,7 @@ def claim_sliding_window_degrades(frames, method: str = SW, baseline: str = SP, 
     ``metric``: the held-out test error (the validation demos chose the window, overlap and noise)."""
     df = only(noise_free(_rows(frames, "sliding")), system="spring1")
     sw, base = _method(df, method), _method(df, baseline)
-    verdict, measured = S.NODATA, "-"
+    verdict, measured, p_claim = S.NODATA, "-", math.nan
     ok = sw[S.usable(sw, metric)] if not sw.empty else sw
     orders = sorted({_order(p) for p in df["profile"]}) if not df.empty else []
     if len(ok) and ok["profile"].nunique() >= 2:
@@ -135,6 +136,7 @@ def claim_sliding_window_degrades(frames, method: str = SW, baseline: str = SP, 
                 r_order += [_order(prof)] * len(pr["a"])
         rho_r, p_r = S.spearman(r_order, ratios)
         relative = bool(rho_r > 0 and p_r <= S.ALPHA)
+        p_claim = largest_p([p_rho, p_r])
         missing = (sw["profile"].nunique() < len(orders)) or (len(ok) < len(sw))
         verdict = S.HOLDS if trend and relative else S.FAILS if not (trend or relative) else S.PARTLY
         if missing and verdict == S.HOLDS:
@@ -153,6 +155,7 @@ def claim_sliding_window_degrades(frames, method: str = SW, baseline: str = SP, 
         "id": "sliding_window_degrades",
         "claim": "The sliding-window Kalman approach degrades as the nonlinearity of Theta(t) increases",
         "measured": measured,
+        "p": p_claim,
         "verdict": verdict,
         "basis": f"{NOISE_FREE}, spring1, profiles nonlin0..4 (3 + 1.5 sin(k t)); held-out test error (the "
         "validation demos chose the window, overlap, smoother and process noise) of every cell against the order k: "
@@ -229,6 +232,7 @@ def claim_smaller_E(frames) -> dict:
         "measured": f"median E=1: {med(e1)}, E=2: {med(e2)}, spIOC: {med(sp)}; E=2 below E=1: {worse['verdict']} "
         f"({worse['text']}); E=1 below spIOC: {beats['verdict']} ({beats['text']})",
         "verdict": S.combine([worse["verdict"], beats["verdict"]]),
+        "p": largest_p([worse["p"], beats["p"]]),
         "basis": f"{E_CELLS}; two paired comparisons of the held-out test error (E = 2 below E = 1, and E = 1 "
         f"below spIOC), {PAIR_BASIS}",
     }
@@ -236,13 +240,14 @@ def claim_smaller_E(frames) -> dict:
 
 def claim_generalises(frames) -> dict:
     df = frames.get("transfer")
-    verdicts, parts = [], []
+    verdicts, parts, p_claim = [], [], math.nan
     if df is not None and not df.empty:
         df = only(noise_free(df.drop(columns=[c for c in ("estimate", "traceback") if c in df])), system="sys1")
         ev = df[(df["evaluated_on"] == "eval") & ((df["eval_Ts"] != df["Ts"]) | (df["eval_N"] != df["N"]))]
         points = sorted({(p, ts, n) for p in PROFILES for ts, n in zip(ev["eval_Ts"], ev["eval_N"])})
         ttd, sp = _method(ev, TTD), _method(ev, SP)
-        verdicts, texts, _ = below_by_group(ttd, sp, points, ["profile", "eval_Ts", "eval_N"], "eval_error")
+        verdicts, texts, results = below_by_group(ttd, sp, points, ["profile", "eval_Ts", "eval_N"], "eval_error")
+        p_claim = largest_p(r["p"] for r in results)
         n_hold = sum(v == S.HOLDS for v in verdicts)
         parts.append(f"TTD-IOC below spIOC (significant) at {n_hold} of {len(points)} (profile, Ts, N) points")
         if len(ttd) and len(sp):
@@ -252,6 +257,7 @@ def claim_generalises(frames) -> dict:
             parts.append("not holding: " + "; ".join(weak[:6]) + (" ..." if len(weak) > 6 else ""))
     return {
         "id": "generalises_Ts_N",
+        "p": p_claim,
         "claim": "TTD-IOC estimates trained at Ts = 0.1, N = 60 generalise to other Ts and N",
         "measured": "; ".join(parts) or "-",
         "verdict": S.combine(verdicts),
@@ -345,7 +351,7 @@ def claim_validation_predicts_transfer(frames, min_seeds: int = 3) -> dict:
     does not hold if the median rho is <= 0; partly otherwise, or with a failed cell or a group of too
     few seeds. (Across methods the rank correlation only says that methods differ.)"""
     df = frames.get("transfer")
-    verdict, measured = S.NODATA, "-"
+    verdict, measured, p = S.NODATA, "-", math.nan
     if df is not None and not df.empty:
         df = only(noise_free(df.drop(columns=[c for c in ("estimate", "traceback") if c in df])), system="sys1")
         first = df[df["evaluated_on"] == "test"].set_index("cell_id")
@@ -382,6 +388,7 @@ def claim_validation_predicts_transfer(frames, min_seeds: int = 3) -> dict:
             measured = f"{len(cells)} cells, no (method, profile) group with {min_seeds} seeds"
     return {
         "id": "validation_predicts_transfer",
+        "p": p,
         "claim": "A better estimate in terms of validation error results in better generalisation",
         "measured": measured,
         "verdict": verdict,

@@ -9,6 +9,10 @@ the selection grids) is one of the suite's own checks.
 
 from __future__ import annotations
 
+import dataclasses
+
+from iocbench.report.claims.types import Claim
+
 PAPER_KIND, SUITE_KIND = "paper", "suite"
 
 _DISCUSSION = "Results, Discussion"
@@ -58,8 +62,9 @@ PAPER = {
 }
 
 
-def annotate(claim: dict) -> dict:
-    """``claim`` with "kind" (paper / suite), "section" and "quote" ("" for the suite's checks)."""
-    section, quote = PAPER.get(claim.get("id", ""), ("", ""))  # no id: not the paper's
-    kind = PAPER_KIND if claim.get("id") in PAPER else SUITE_KIND
-    return {**claim, "kind": claim.get("kind", kind), "section": section, "quote": quote}
+def annotate(claim: Claim) -> Claim:
+    """``claim`` with its kind (paper / suite, unless it names one), section and quote ("" for the
+    suite's checks)."""
+    section, quote = PAPER.get(claim.id, ("", ""))
+    kind = claim.kind or (PAPER_KIND if claim.id in PAPER else SUITE_KIND)
+    return dataclasses.replace(claim, kind=kind, section=section, quote=quote)

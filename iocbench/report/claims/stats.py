@@ -15,6 +15,9 @@ profile, seed and data parameters see the same demonstrations (seeds derive from
   (ties dropped, scipy ``binomtest``). holds: p <= ALPHA; does not hold: wins <= half the pairs;
   partly: otherwise (favourable, too few seeds to be significant: with 5 seeds all must win, p = 1/32).
   With the median of the ratios max(a, floor) / max(b, floor) and a distribution-free interval.
+- Multiplicity: a claim states the raw p of the test deciding it (``p``); the claims table adjusts
+  them by :func:`holm` across the table, and a "holds" decided at ALPHA stands only if the adjusted p
+  is at most ALPHA (:meth:`iocbench.report.claims.types.Claim.adjusted`).
 - Missing: a pair whose other half is missing, failed, skipped or NaN counts as missing; a group
   or claim with missing pairs is never "holds" (at best "partly"), one without any pair "no data".
 """
@@ -22,14 +25,33 @@ profile, seed and data parameters see the same demonstrations (seeds derive from
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
 
+from iocbench.report.claims.types import Verdict
+
 ALPHA = 0.05
 TIE_RTOL = 1e-3
 FALLBACK_FLOOR = float(np.sqrt(np.finfo(float).eps))
-HOLDS, PARTLY, FAILS, NODATA = "holds", "partly", "does not hold", "no data"
+HOLDS, PARTLY, FAILS, NODATA = Verdict.HOLDS, Verdict.PARTLY, Verdict.FAILS, Verdict.NODATA
+
+
+def holm(pvalues) -> np.ndarray:
+    """Holm's step-down adjusted p-values (S. Holm, "A simple sequentially rejective multiple test
+    procedure", Scandinavian Journal of Statistics, 1979): with the m finite p-values sorted ascending,
+    p~_(i) = max_{j <= i} min(1, (m - j + 1) p_(j)); rejecting where p~ <= alpha controls the
+    family-wise error rate at alpha. NaN entries are no hypothesis: they stay NaN and do not count in m."""
+    p = np.asarray(pvalues, float).ravel()
+    out = np.full(p.shape, math.nan)
+    idx = np.flatnonzero(np.isfinite(p))
+    m = idx.size
+    if m:
+        order = idx[np.argsort(p[idx], kind="stable")]
+        steps = np.minimum(1.0, (m - np.arange(m)) * p[order])
+        out[order] = np.maximum.accumulate(steps)
+    return out
 
 
 def floors(df: pd.DataFrame) -> np.ndarray:
@@ -133,7 +155,7 @@ def below(p: dict) -> dict:
     return {**out, "wins": wins, "losses": losses, "ties": ties, "p": pv, "verdict": verdict, "text": text}
 
 
-def combine(verdicts: list[str], missing_groups: int = 0) -> str:
+def combine(verdicts: Sequence[str], missing_groups: int = 0) -> Verdict:
     """One verdict from group verdicts: holds if all hold, does not hold if more than half do not,
     else partly; a missing group (or a "no data" one) is never "holds"."""
     have = [v for v in verdicts if v != NODATA]

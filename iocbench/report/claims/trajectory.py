@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import binomtest
 
-from iocbench.report.claims import fmt, verdict_of
+from iocbench.report.claims import fmt, largest_p, verdict_of
 from iocbench.report.registry import claim
 
 ROLE = "bilevel"
@@ -112,7 +112,7 @@ def _missing_note(incomplete: list) -> str:
 def claim_beats_best_residual(frames) -> dict:
     """(a) Where trajectory matching beats the best residual method in prediction error."""
     df = noisy_rows(frames.get(ROLE))
-    flags, parts, incomplete = [], [], []
+    flags, parts, incomplete, pvalues = [], [], [], []
     if not df.empty:
         best = best_residual(df)
         residual = [m for m in RESIDUAL if m in set(df["method"])]
@@ -130,12 +130,14 @@ def claim_beats_best_residual(frames) -> dict:
             wins, losses, ties, p = sign_test(pairs[BILEVEL], pairs[rival])
             ratio = median_ratio(pairs[BILEVEL], pairs[rival])
             flags.append(bool(p < ALPHA and ratio < 1))
+            pvalues.append(p)
             parts.append(
                 f"{system} @ {noise:g}: vs {rival} {wins} wins / {losses} losses / {ties} ties, "
                 f"p {fmt(p)}, median ratio {fmt(ratio)}"
             )
     return {
         "id": "bilevel_beats_best_residual",
+        "p": largest_p(pvalues),
         "claim": "Trajectory matching (bilevel) predicts the test demonstrations better than the best "
         "KKT-residual method under observation noise",
         "measured": ("; ".join(parts) or "-") + _missing_note(incomplete),
