@@ -102,3 +102,30 @@ def test_evaluate_types_what_a_claim_file_returns(tmp_path):
     assert isinstance(c, Claim) and c.verdict is Verdict.HOLDS and c.kind == "suite" and c.p == 0.01
     with pytest.raises(ValueError, match="verdict 'true' is not one of"):
         evaluate([f"{good}:bad"], Context({}))
+
+
+def test_paired_sign_test_counts_a_shared_draw_once():
+    """stats.pair + below: 6 rows per method at 3 seeds x 2 settings; with their own draws 6 wins
+    (p = 1/64, holds), sharing one draw per seed (pairing = "common") 3 pairs (p = 1/8, not significant)."""
+    from iocbench.report.claims import stats as S
+
+    def side(err, common):
+        out = []
+        for seed in range(3):
+            for D in (3, 6):
+                draw = seed if common else 10 * seed + D
+                out.append(
+                    {"seed": seed, "D_train": D, "status": "ok", "test_error": err * (1 + 0.1 * seed + 0.01 * D)}
+                )
+                out[-1].update({"seed_train": draw, "seed_val": draw + 1, "seed_test": draw + 2})
+        return pd.DataFrame(out)
+
+    for common, n, verdict in ((False, 6, "holds"), (True, 3, "partly")):
+        p = S.pair(side(1e-3, common), side(1e-2, common), "test_error", keys=("seed", "D_train"))
+        res = S.below(p)
+        assert res["n"] == n and p["rows"] == 6 and res["wins"] == n and res["verdict"] == verdict
+        assert np.isclose(res["p"], 0.5**n)
+    assert (
+        "3 sharing a draw"
+        in S.below(S.pair(side(1e-3, True), side(1e-2, True), "test_error", ("seed", "D_train")))["text"]
+    )

@@ -147,3 +147,29 @@ def test_registered_under_the_names_the_study_lists():
     names = [n for n in listed if n.startswith("bilevel_")]
     ctx = Context({"bilevel": rows()}, "bilevel")
     assert [get_claim(n).fn(ctx)["verdict"] for n in names] == ["holds"] * 3
+
+
+def with_draws(df: pd.DataFrame, common: bool) -> pd.DataFrame:
+    """The rows with the seed columns a study stores: independent draws per (system, noise, D_train,
+    seed), or under common random numbers one draw per seed (shared by both D_train and noise levels)."""
+    parts = ["seed"] if common else ["system", "noise", "D_train", "seed"]
+    ident = df[parts].astype(str).agg("/".join, axis=1)
+    return df.assign(**{f"seed_{r}": ident.map(lambda s, r=r: hash((s, r)) & 0xFFFF) for r in ("train", "val", "test")})
+
+
+def test_paired_tests_count_independent_draws_only():
+    """3 seeds x 2 D_train: 6 independent pairs give p = 1/64 < 0.05; the same 6 pairs sharing 3 draws
+    (pairing = "common") are 3 pairs, p = 1/8: the sign test must not count a draw twice."""
+    own = tc.claim_beats_best_residual({"bilevel": with_draws(rows(), common=False)})
+    assert own["verdict"] == "holds" and "6 wins / 0 losses" in own["measured"]
+    shared = tc.claim_beats_best_residual({"bilevel": with_draws(rows(), common=True)})
+    assert shared["verdict"] == "does not hold" and "3 wins / 0 losses" in shared["measured"]
+    assert "p 0.125" in shared["measured"] and shared["p"] == 0.125
+    here = with_draws(rows(), common=True).query("system == 'sys1' and noise == 0.01")
+    pairs, _ = tc.paired(here, "bilevel", "ttd-ioc", "test_error")
+    assert len(pairs) == 6 and len(tc.once(pairs, "bilevel", "ttd-ioc")) == 3
+    for name in ("cost", "weights"):  # the other claims count draws the same way: "partly" texts aside, 3 pairs
+        out = CLAIMS[name]({"bilevel": with_draws(rows(), common=True)})
+        assert out["verdict"] == "holds"
+    cost = tc.claim_gain_and_cost({"bilevel": with_draws(rows(), common=True)})["measured"]
+    assert "(3 pairs)" in cost and "(12 pairs)" in tc.claim_gain_and_cost({"bilevel": rows()})["measured"]

@@ -16,7 +16,16 @@ one of them lacks an "ok" row is incomplete: at best "partly").
 from __future__ import annotations
 
 from iocbench.report.claims import fmt
-from iocbench.report.claims.trajectory import POINT, ROLE, _missing_note, median_ratio, noisy_rows, paired, verdict
+from iocbench.report.claims.trajectory import (
+    POINT,
+    ROLE,
+    _missing_note,
+    median_ratio,
+    noisy_rows,
+    once,
+    paired,
+    verdict,
+)
 from iocbench.report.registry import claim
 
 SINGLE, BILEVEL = "single-level", "bilevel"
@@ -33,6 +42,7 @@ def claim_accuracy(frames) -> dict:
     if not df.empty:
         pairs, incomplete = paired(df, SINGLE, BILEVEL, "weight_error_max")
         for (system, noise), g in pairs.groupby(POINT):
+            g = once(g, SINGLE, BILEVEL)
             r = median_ratio(g[SINGLE], g[BILEVEL])
             flags.append(bool(r <= ACCURACY_FACTOR))
             parts.append(

@@ -1,7 +1,10 @@
-"""Verdict rules that can fail: paired comparisons over seeds, ties, floors and missing cells.
+"""Verdict rules that can fail: paired comparisons over independent draws, ties, floors and missing cells.
 
 Every comparison pairs two methods (or two settings) on the SAME data: rows with the same system,
 profile, seed and data parameters see the same demonstrations (seeds derive from the data only).
+A paired test counts independent draws only: pairs whose rows share the draw of their demonstrations
+(the same ``seed_train``, ``seed_val``, ``seed_test``: a study with ``pairing = "common"``, where every
+cell at one seed has the same draw) are one pair, the median of theirs (:func:`independent`).
 
 - Ties: two errors a, b are tied when |a - b| <= TIE_RTOL max(a, b), or when both are below the
   error floor. TIE_RTOL = 1e-3 is the tolerance within which a rerun of the same cell on another
@@ -69,18 +72,42 @@ def usable(df: pd.DataFrame, metric: str) -> pd.Series:
     return ok & np.isfinite(pd.to_numeric(df[metric], errors="coerce").astype(float))
 
 
+#: the row columns that identify a cell's draw of demonstrations
+DRAWS = ("seed_train", "seed_val", "seed_test")
+
+
+def independent(
+    pairs: pd.DataFrame, draws: Sequence[str], values: Sequence[str], floor: str | None = None
+) -> pd.DataFrame:
+    """One row per independent draw: the rows of ``pairs`` with equal ``draws`` columns (which share
+    their demonstrations) collapsed to the median of each ``values`` column (the largest ``floor``, the
+    first row's other columns); ``pairs`` unchanged without draw columns (rows from before the seeds
+    were stored) or when no two rows share a draw."""
+    draws = [d for d in draws if d in pairs]
+    if not draws or pairs.empty or not pairs.duplicated(subset=draws).any():
+        return pairs
+    agg: dict = {c: "first" for c in pairs.columns if c not in draws}  # the first row's other columns
+    agg.update({v: "median" for v in values})
+    if floor is not None:
+        agg[floor] = "max"
+    return pairs.groupby(draws, sort=False, dropna=False).agg(agg).reset_index()[list(pairs.columns)]
+
+
 def pair(a: pd.DataFrame, b: pd.DataFrame, metric: str, keys=("seed",), metric_b: str | None = None) -> dict:
-    """Pair rows of ``a`` and ``b`` on ``keys``: {"a", "b", "floor" arrays over complete pairs,
-    "missing": keys present in either side (any status) without a usable partner}."""
+    """Pair rows of ``a`` and ``b`` on ``keys``: {"a", "b", "floor" arrays over complete pairs of
+    independent draws (:func:`independent`), "rows": the complete pairs before that, "missing": keys
+    present in either side (any status) without a usable partner}."""
     metric_b = metric_b or metric
     keys = list(keys)
+    draws = [d for d in DRAWS if d not in keys and a is not None and d in a and b is not None and d in b]
 
     def side(df, m):
         if df is None or df.empty:
-            return pd.DataFrame(columns=[*keys, "v", "f", "ok"])
+            return pd.DataFrame(columns=[*keys, *draws, "v", "f", "ok"])
         return pd.DataFrame(
             {
                 **{k: df[k].to_numpy() for k in keys},
+                **{d: df[d].to_numpy() for d in draws},
                 "v": pd.to_numeric(df[m], errors="coerce").to_numpy(float),
                 "f": floors(df),
                 "ok": usable(df, m).to_numpy(bool),
@@ -89,12 +116,15 @@ def pair(a: pd.DataFrame, b: pd.DataFrame, metric: str, keys=("seed",), metric_b
 
     both = side(a, metric).merge(side(b, metric_b), on=keys, how="outer", suffixes=("_a", "_b"))
     good = both["ok_a"].eq(True) & both["ok_b"].eq(True)
-    done = both[good]
+    done = both[good].assign(f=lambda d: np.maximum(d["f_a"].to_numpy(float), d["f_b"].to_numpy(float)))
     missing = [tuple(r) for r in both.loc[~good, keys].itertuples(index=False)]
+    ids = [f"{d}_{side}" for d in draws for side in ("a", "b")]
+    free = independent(done, ids, ["v_a", "v_b"], "f")
     return {
-        "a": done["v_a"].to_numpy(float),
-        "b": done["v_b"].to_numpy(float),
-        "floor": np.maximum(done["f_a"].to_numpy(float), done["f_b"].to_numpy(float)),
+        "a": free["v_a"].to_numpy(float),
+        "b": free["v_b"].to_numpy(float),
+        "floor": free["f"].to_numpy(float),
+        "rows": len(done),
         "missing": missing,
     }
 
@@ -147,8 +177,10 @@ def below(p: dict) -> dict:
         verdict = PARTLY
     if p["missing"] and verdict == HOLDS:
         verdict = PARTLY
+    shared = p.get("rows", n) - n
     text = (
         f"{wins} wins, {ties} ties, {losses} losses of {n} pairs"
+        + (f" of independent draws ({p['rows']} paired rows, {shared} sharing a draw)" if shared else "")
         + (f", {len(p['missing'])} missing" if p["missing"] else "")
         + f", sign test p = {pv:.2g}; median ratio {med:.3g} [{lo:.3g}, {hi:.3g}]"
     )

@@ -22,6 +22,7 @@ import pandas as pd
 from scipy.stats import binomtest
 
 from iocbench.report.claims import fmt, largest_p, verdict_of
+from iocbench.report.claims.stats import DRAWS, independent
 from iocbench.report.registry import claim
 
 ROLE = "bilevel"
@@ -51,8 +52,9 @@ def noisy_rows(df: pd.DataFrame | None) -> pd.DataFrame:
 
 def paired(df: pd.DataFrame, a: str, b: str, column: str) -> tuple[pd.DataFrame, list]:
     """Per (system, noise): ``column`` of methods ``a`` and ``b`` side by side, one row per
-    (D_train, seed) where both have a finite value in an "ok" row; and the (system, noise) points
-    where a grid (D_train, seed) of the study lacks one of them (missing, failed or not scored)."""
+    (D_train, seed) where both have a finite value in an "ok" row, with its draw's seed columns (a
+    test counts pairs sharing a draw once: :func:`once`); and the (system, noise) points where a grid
+    (D_train, seed) of the study lacks one of them (missing, failed or not scored)."""
     keys = POINT + [k for k in ("profile",) if k in df] + PAIR  # one profile per study here; pair within it
     grid = df[keys].drop_duplicates()
     ok = df[(df["status"] == "ok") & df["method"].isin([a, b]) & np.isfinite(df[column].astype(float))]
@@ -61,7 +63,17 @@ def paired(df: pd.DataFrame, a: str, b: str, column: str) -> tuple[pd.DataFrame,
         vals = ok[ok["method"] == m].groupby(keys)[column].first().rename(m)
         wide = wide.merge(vals.reset_index(), on=keys, how="left") if m not in wide else wide
     incomplete = sorted(set(map(tuple, wide[wide[[a, b]].isna().any(axis=1)][POINT].to_numpy().tolist())))
-    return wide.dropna(subset=[a, b]), incomplete
+    done = wide.dropna(subset=[a, b])
+    draws = [d for d in DRAWS if d in df]
+    if draws and not done.empty:  # which draw of demonstrations each pair saw (see :func:`once`)
+        done = done.merge(ok.groupby(keys)[draws].first().reset_index(), on=keys, how="left")
+    return done, incomplete
+
+
+def once(pairs: pd.DataFrame, a: str, b: str) -> pd.DataFrame:
+    """The pairs of one test with those sharing a draw of demonstrations (a study with
+    ``pairing = "common"``) counted once, their median (:func:`iocbench.report.claims.stats.independent`)."""
+    return independent(pairs, DRAWS, [a, b])
 
 
 def gaps(df: pd.DataFrame, methods, column: str) -> list:
@@ -124,6 +136,7 @@ def claim_beats_best_residual(frames) -> dict:
                 incomplete.append((system, noise))
                 continue
             pairs, missing = paired(here, BILEVEL, rival, "test_error")
+            pairs = once(pairs, BILEVEL, rival)
             incomplete += sorted(set(missing) | set(gaps(here, residual, "test_error")))
             if pairs.empty:
                 continue
@@ -158,6 +171,7 @@ def claim_gain_and_cost(frames) -> dict:
             here = df[df["system"] == system]
             err, miss_e = paired(here, BILEVEL, TTD, "test_error")
             cost, miss_c = paired(here, BILEVEL, TTD, "fit_wall_s")
+            err, cost = once(err, BILEVEL, TTD), once(cost, BILEVEL, TTD)
             incomplete += sorted(set(miss_e) | set(miss_c))
             if err.empty or cost.empty:
                 continue
@@ -185,6 +199,7 @@ def claim_weight_error(frames) -> dict:
     if not df.empty:
         pairs, incomplete = paired(df, BILEVEL, TTD, "weight_error_max")
         for (system, noise), g in pairs.groupby(POINT):
+            g = once(g, BILEVEL, TTD)
             r = median_ratio(g[BILEVEL], g[TTD])
             flags.append(bool(r <= WEIGHT_FACTOR))
             parts.append(f"{system} @ {noise:g}: {fmt(g[BILEVEL].median())} vs {fmt(g[TTD].median())} (ratio {fmt(r)})")
