@@ -3,7 +3,8 @@
 ``path/to/file.py:function`` in a study file's ``[report]`` table.
 
 A figure function: ``fn(df, ctx) -> Figure | {stem suffix: Figure}`` (``df`` the study's rows).
-A claim function: ``fn(ctx) -> dict | list[dict]``, each dict with id, claim, measured, verdict, basis.
+A claim function: ``fn(ctx) -> Claim | list[Claim]`` (:mod:`iocbench.report.claims.types`; a dict of
+its fields, at least id, claim, measured, verdict, basis, is checked and converted).
 ``ctx`` is a :class:`Context`: the study's rows, every study's rows by role, and the method styles.
 """
 
