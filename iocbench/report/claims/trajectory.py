@@ -23,6 +23,7 @@ from scipy.stats import binomtest
 
 from iocbench.report.claims import fmt, largest_p, verdict_of
 from iocbench.report.claims.stats import DRAWS, independent
+from iocbench.report.claims.types import Verdict
 from iocbench.report.registry import claim
 
 ROLE = "bilevel"
@@ -101,10 +102,10 @@ def median_ratio(a, b) -> float:
     return float(np.median(a / b)) if a.size else math.nan
 
 
-def verdict(flags: list[bool], incomplete: list) -> str:
+def verdict(flags: list[bool], incomplete: list) -> Verdict:
     """verdict_of(flags), but never "holds" while a needed cell is missing, failed or not scored."""
     v = verdict_of(flags)
-    return "partly" if v == "holds" and incomplete else v
+    return Verdict.PARTLY if v == Verdict.HOLDS and incomplete else v
 
 
 def best_residual(df: pd.DataFrame) -> dict:
