@@ -1,7 +1,10 @@
-"""Verdict rules that can fail: paired comparisons over seeds, ties, floors and missing cells.
+"""Verdict rules that can fail: paired comparisons over independent draws, ties, floors and missing cells.
 
 Every comparison pairs two methods (or two settings) on the SAME data: rows with the same system,
 profile, seed and data parameters see the same demonstrations (seeds derive from the data only).
+A paired test counts independent draws only: pairs whose rows share the draw of their demonstrations
+(the same ``seed_train``, ``seed_val``, ``seed_test``: a study with ``pairing = "common"``, where every
+cell at one seed has the same draw) are one pair, the median of theirs (:func:`independent`).
 
 - Ties: two errors a, b are tied when |a - b| <= TIE_RTOL max(a, b), or when both are below the
   error floor. TIE_RTOL = 1e-3 is the tolerance within which a rerun of the same cell on another
@@ -15,6 +18,9 @@ profile, seed and data parameters see the same demonstrations (seeds derive from
   (ties dropped, scipy ``binomtest``). holds: p <= ALPHA; does not hold: wins <= half the pairs;
   partly: otherwise (favourable, too few seeds to be significant: with 5 seeds all must win, p = 1/32).
   With the median of the ratios max(a, floor) / max(b, floor) and a distribution-free interval.
+- Multiplicity: a claim states the raw p of the test deciding it (``p``); the claims table adjusts
+  them by :func:`holm` across the table, and a "holds" decided at ALPHA stands only if the adjusted p
+  is at most ALPHA (:meth:`iocbench.report.claims.types.Claim.adjusted`).
 - Missing: a pair whose other half is missing, failed, skipped or NaN counts as missing; a group
   or claim with missing pairs is never "holds" (at best "partly"), one without any pair "no data".
 """
@@ -22,14 +28,33 @@ profile, seed and data parameters see the same demonstrations (seeds derive from
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
 
+from iocbench.report.claims.types import Verdict
+
 ALPHA = 0.05
 TIE_RTOL = 1e-3
 FALLBACK_FLOOR = float(np.sqrt(np.finfo(float).eps))
-HOLDS, PARTLY, FAILS, NODATA = "holds", "partly", "does not hold", "no data"
+HOLDS, PARTLY, FAILS, NODATA = Verdict.HOLDS, Verdict.PARTLY, Verdict.FAILS, Verdict.NODATA
+
+
+def holm(pvalues) -> np.ndarray:
+    """Holm's step-down adjusted p-values (S. Holm, "A simple sequentially rejective multiple test
+    procedure", Scandinavian Journal of Statistics, 1979): with the m finite p-values sorted ascending,
+    p~_(i) = max_{j <= i} min(1, (m - j + 1) p_(j)); rejecting where p~ <= alpha controls the
+    family-wise error rate at alpha. NaN entries are no hypothesis: they stay NaN and do not count in m."""
+    p = np.asarray(pvalues, float).ravel()
+    out = np.full(p.shape, math.nan)
+    idx = np.flatnonzero(np.isfinite(p))
+    m = idx.size
+    if m:
+        order = idx[np.argsort(p[idx], kind="stable")]
+        steps = np.minimum(1.0, (m - np.arange(m)) * p[order])
+        out[order] = np.maximum.accumulate(steps)
+    return out
 
 
 def floors(df: pd.DataFrame) -> np.ndarray:
@@ -47,18 +72,42 @@ def usable(df: pd.DataFrame, metric: str) -> pd.Series:
     return ok & np.isfinite(pd.to_numeric(df[metric], errors="coerce").astype(float))
 
 
+#: the row columns that identify a cell's draw of demonstrations
+DRAWS = ("seed_train", "seed_val", "seed_test")
+
+
+def independent(
+    pairs: pd.DataFrame, draws: Sequence[str], values: Sequence[str], floor: str | None = None
+) -> pd.DataFrame:
+    """One row per independent draw: the rows of ``pairs`` with equal ``draws`` columns (which share
+    their demonstrations) collapsed to the median of each ``values`` column (the largest ``floor``, the
+    first row's other columns); ``pairs`` unchanged without draw columns (rows from before the seeds
+    were stored) or when no two rows share a draw."""
+    draws = [d for d in draws if d in pairs]
+    if not draws or pairs.empty or not pairs.duplicated(subset=draws).any():
+        return pairs
+    agg: dict = {c: "first" for c in pairs.columns if c not in draws}  # the first row's other columns
+    agg.update({v: "median" for v in values})
+    if floor is not None:
+        agg[floor] = "max"
+    return pairs.groupby(draws, sort=False, dropna=False).agg(agg).reset_index()[list(pairs.columns)]
+
+
 def pair(a: pd.DataFrame, b: pd.DataFrame, metric: str, keys=("seed",), metric_b: str | None = None) -> dict:
-    """Pair rows of ``a`` and ``b`` on ``keys``: {"a", "b", "floor" arrays over complete pairs,
-    "missing": keys present in either side (any status) without a usable partner}."""
+    """Pair rows of ``a`` and ``b`` on ``keys``: {"a", "b", "floor" arrays over complete pairs of
+    independent draws (:func:`independent`), "rows": the complete pairs before that, "missing": keys
+    present in either side (any status) without a usable partner}."""
     metric_b = metric_b or metric
     keys = list(keys)
+    draws = [d for d in DRAWS if d not in keys and a is not None and d in a and b is not None and d in b]
 
     def side(df, m):
         if df is None or df.empty:
-            return pd.DataFrame(columns=[*keys, "v", "f", "ok"])
+            return pd.DataFrame(columns=[*keys, *draws, "v", "f", "ok"])
         return pd.DataFrame(
             {
                 **{k: df[k].to_numpy() for k in keys},
+                **{d: df[d].to_numpy() for d in draws},
                 "v": pd.to_numeric(df[m], errors="coerce").to_numpy(float),
                 "f": floors(df),
                 "ok": usable(df, m).to_numpy(bool),
@@ -67,12 +116,15 @@ def pair(a: pd.DataFrame, b: pd.DataFrame, metric: str, keys=("seed",), metric_b
 
     both = side(a, metric).merge(side(b, metric_b), on=keys, how="outer", suffixes=("_a", "_b"))
     good = both["ok_a"].eq(True) & both["ok_b"].eq(True)
-    done = both[good]
+    done = both[good].assign(f=lambda d: np.maximum(d["f_a"].to_numpy(float), d["f_b"].to_numpy(float)))
     missing = [tuple(r) for r in both.loc[~good, keys].itertuples(index=False)]
+    ids = [f"{d}_{side}" for d in draws for side in ("a", "b")]
+    free = independent(done, ids, ["v_a", "v_b"], "f")
     return {
-        "a": done["v_a"].to_numpy(float),
-        "b": done["v_b"].to_numpy(float),
-        "floor": np.maximum(done["f_a"].to_numpy(float), done["f_b"].to_numpy(float)),
+        "a": free["v_a"].to_numpy(float),
+        "b": free["v_b"].to_numpy(float),
+        "floor": free["f"].to_numpy(float),
+        "rows": len(done),
         "missing": missing,
     }
 
@@ -125,15 +177,17 @@ def below(p: dict) -> dict:
         verdict = PARTLY
     if p["missing"] and verdict == HOLDS:
         verdict = PARTLY
+    shared = p.get("rows", n) - n
     text = (
         f"{wins} wins, {ties} ties, {losses} losses of {n} pairs"
+        + (f" of independent draws ({p['rows']} paired rows, {shared} sharing a draw)" if shared else "")
         + (f", {len(p['missing'])} missing" if p["missing"] else "")
         + f", sign test p = {pv:.2g}; median ratio {med:.3g} [{lo:.3g}, {hi:.3g}]"
     )
     return {**out, "wins": wins, "losses": losses, "ties": ties, "p": pv, "verdict": verdict, "text": text}
 
 
-def combine(verdicts: list[str], missing_groups: int = 0) -> str:
+def combine(verdicts: Sequence[str], missing_groups: int = 0) -> Verdict:
     """One verdict from group verdicts: holds if all hold, does not hold if more than half do not,
     else partly; a missing group (or a "no data" one) is never "holds"."""
     have = [v for v in verdicts if v != NODATA]
