@@ -117,7 +117,7 @@ def check_fit(cls, problem: Problem | None = None) -> Method:
     q = problem.system.q
     for attr in ("theta_t_", "theta_", "diagnostics_"):
         if not hasattr(est, attr):
-            _fail(cls, f"fit must set {attr} (call self._finish(problem, start, ...))")
+            _fail(cls, f"fit must set {attr} (the base class sets it when fit returns self)")
     for key in ("status", "iterations", "objective", "wall_s"):
         if key not in est.diagnostics_:
             _fail(cls, f"diagnostics_ lacks {key!r}")

@@ -15,8 +15,12 @@ point of group ``iocbench.methods``, or ``file.py:ClassName``, subclassing :clas
     __init__(**hyperparameters)  validation only (specs, then ``_validate`` for relations), no work
     get_params() / set_params(**p) / clone(est)   scikit-learn style
     skip(problem) -> (bool, reason)
-    fit(problem) -> self; fitted state ends in "_" and ``theta_t_`` (training instants),
-        ``theta_`` (Theta_hat there, (len, q)) and ``diagnostics_`` (status, iterations, objective, wall_s)
+    fit(problem) -> self; fitted state ends in "_". The base class times ``fit`` and finishes the
+        estimate itself after it returns: ``theta_t_`` (training instants), ``theta_`` (Theta_hat there,
+        (len, q)), ``weight_names_``, ``system_``, ``normalization_``, ``provenance_`` and
+        ``diagnostics_`` (status "ok", iterations, objective, then whatever the plugin's ``fit`` put in
+        ``self.diagnostics_``, then wall_s [s], the time of the whole ``fit``). A plugin writes ``fit``,
+        ``theta``, ``get_state`` and ``set_state``, nothing else
     theta(t) -> (len(t), q) Theta_hat at any times t [s]
     get_state() / set_state(dict): the model-specific JSON fields (frequencies, A, windows...)
     quantities(model) -> dict: method-specific numbers a claim may need, from a stored model dict
@@ -31,7 +35,9 @@ checks a class against this contract.
 from __future__ import annotations
 
 import copy
+import functools
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, ClassVar, Self
 
 import numpy as np
@@ -61,6 +67,9 @@ class Method:
         super().__init_subclass__(**kwargs)
         if "parameters" in cls.__dict__:
             cls.parameters, cls.parameter_specs = split(cls.__dict__["parameters"])
+        fit = cls.__dict__.get("fit")
+        if callable(fit) and not getattr(fit, "_timed", False):
+            cls.fit = _timed(fit)  # type: ignore[method-assign]
 
     def __init__(self, **params: Any) -> None:
         unknown = sorted(set(params) - set(self.parameters))
@@ -140,7 +149,8 @@ class Method:
 
     # -- shared ------------------------------------------------------------------------
     def _finish(self, problem: Problem, start: float, **diagnostics: Any) -> Self:
-        """Record the common fitted state at the end of ``fit``."""
+        """Record the common fitted state at the end of ``fit`` (done by the base class after every
+        ``fit``; a plugin that still calls it gets the same result)."""
         self.weight_names_ = tuple(problem.system.weight_names)
         self.system_ = problem.system.describe()
         self.normalization_ = problem.normalization
@@ -155,6 +165,35 @@ class Method:
         self.theta_ = self.theta(self.theta_t_)
         self.provenance_ = {k.removeprefix("prov_"): v for k, v in provenance().items()}
         return self
+
+
+#: the instance attribute that marks a fit under way (a subclass's ``fit`` calling ``super().fit``
+#: is finished once, by the outermost call)
+_FITTING = "_iocbench_fitting"
+
+
+def _timed(fit: Callable[..., Any]) -> Callable[..., Any]:
+    """``fit`` timed and finished by :meth:`Method._finish` with the diagnostics the plugin left in
+    ``self.diagnostics_`` (a stale one from an earlier fit is removed first)."""
+
+    @functools.wraps(fit)
+    def timed_fit(self: Method, problem: Problem, *args: Any, **kwargs: Any) -> Any:
+        if self.__dict__.get(_FITTING):
+            return fit(self, problem, *args, **kwargs)
+        self.__dict__.pop("diagnostics_", None)
+        self.__dict__[_FITTING] = True
+        start = time.perf_counter()
+        try:
+            out = fit(self, problem, *args, **kwargs)
+        finally:
+            del self.__dict__[_FITTING]
+        if out is not self:  # a contract violation check_method names ("fit must return self")
+            return out
+        diag = self.__dict__.get("diagnostics_")
+        return self._finish(problem, start, **(dict(diag) if isinstance(diag, dict) else {}))
+
+    timed_fit._timed = True  # type: ignore[attr-defined]
+    return timed_fit
 
 
 def clone(est: Method) -> Method:

@@ -33,8 +33,6 @@ held outside it, instead of the expansion's decay to the constant c).
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from scipy.linalg import cholesky
 
@@ -130,7 +128,6 @@ class KernelKKT(Method):
         return False, ""
 
     def fit(self, problem) -> KernelKKT:
-        start = time.perf_counter()
         skip, reason = self.skip(problem)
         if skip:
             raise ValueError(f"method {self.name!r}: {reason}")
@@ -165,9 +162,7 @@ class KernelKKT(Method):
         self.centres_, self.h_, self.coef_ = model["centres"], model["h"], model["coef"]
         self.norm_index_, self.value_ = j0, v
         self.bandwidth_, self.reg_, self.selection_ = hr, reg, table
-        return self._finish(
-            problem,
-            start,
+        self.diagnostics_ = dict(
             iterations=len(table),
             bandwidth=hr,
             bandwidth_s=model["h"],
@@ -175,6 +170,7 @@ class KernelKKT(Method):
             val_error=None if np.isnan(e) else float(e),
             n_centres=int(centres.size),
         )
+        return self
 
     def _candidate(self, A, b, C, centres, h: float, reg: float, q: int, j0: int, v: float) -> dict:
         """The model of one (bandwidth h [s], reg) candidate; ValueError when its least squares fails."""

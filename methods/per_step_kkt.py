@@ -33,7 +33,6 @@ weight, the entries the data do not determine (step 0's state weights) named und
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -207,7 +206,6 @@ class PerStepKKT(Method):
             return self._fit(problem)
 
     def _fit(self, problem) -> PerStepKKT:
-        start = time.perf_counter()
         t_steps = step_times(problem.train)
         kkt, q, j0, v = problem.kkt, problem.system.q, problem.norm_index, problem.normalization.value
         D, N = kkt.D, kkt.N
@@ -220,7 +218,7 @@ class PerStepKKT(Method):
         if C.shape[1] == 0 and float(self.params["smooth"]) == 0:
             fast = gram_lstsq(kkt, free, A, b)
             if fast is not None and (not self.params["nonneg"] or np.all(fast[0][fast[1]] >= 0)):
-                return self._store(problem, start, t_steps, fast[0], fast[1], fast[2], 0.0, 0, 0, "gram")
+                return self._store(problem, t_steps, fast[0], fast[1], fast[2], 0.0, 0, 0, "gram")
         Ap = without_multipliers(A, kkt.Gp)
         known = identifiable(A, Ap)
         p = A.shape[1]
@@ -241,9 +239,9 @@ class PerStepKKT(Method):
         sol[use] = comp.solve(bounded[use])
         obj = comp.objective(sol[use])
         deficit = self._rank_deficit(comp, Ap, A, known) if s == 0 else None
-        return self._store(problem, start, t_steps, sol[:p], known | (s > 0), obj, s, int(C.shape[1]), deficit, "qr")
+        return self._store(problem, t_steps, sol[:p], known | (s > 0), obj, s, int(C.shape[1]), deficit, "qr")
 
-    def _store(self, problem, start, t_steps, y, known, obj, s, n_active, deficit, solver) -> PerStepKKT:
+    def _store(self, problem, t_steps, y, known, obj, s, n_active, deficit, solver) -> PerStepKKT:
         """Keep theta per step (free weights y (N (q-1),), the normalised one fixed, unknown entries
         copied from the nearest known step) and finish with the diagnostics (``solver``: "gram", the
         Gram-preconditioned least squares, or "qr", the factorised rows)."""
@@ -259,9 +257,7 @@ class PerStepKKT(Method):
         basis, offset, names = self.linear_basis({}, problem.train.t[:, :-1], q, j0, v, problem.system.weight_names)
         boot = int(self.params["bootstrap"])
         self.uncertainty_ = kkt_regression(problem, self.theta, basis, names, offset, boot)
-        return self._finish(
-            problem,
-            start,
+        self.diagnostics_ = dict(
             objective=obj,
             smoothing_weight=s,
             unidentified=int((~known_full).sum()),
@@ -269,6 +265,7 @@ class PerStepKKT(Method):
             rank_deficit=deficit,
             solver=solver,
         )
+        return self
 
     @staticmethod
     def _rank_deficit(comp: Compressed, Ap, A, known) -> int:

@@ -50,8 +50,6 @@ Extension: piecewise constant per phase; before the first / after the last phase
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from iocbench.core.data import step_times
@@ -194,7 +192,6 @@ class RecoveryMatrix(Method):
         return False, ""
 
     def fit(self, problem) -> RecoveryMatrix:
-        start = time.perf_counter()
         skip, reason = self.skip(problem)
         if skip:
             raise ValueError(f"method {self.name!r}: {reason}")
@@ -244,9 +241,7 @@ class RecoveryMatrix(Method):
             "min_window_steps": int(min((w["length"] for w in passed), default=N)),
             "max_window_steps": int(max((w["length"] for w in passed), default=N)),
         }
-        return self._finish(
-            problem,
-            start,
+        self.diagnostics_ = dict(
             iterations=len(windows),
             n_phases=int(self.phase_theta_.shape[0]),
             phase_tol=tol,
@@ -257,6 +252,7 @@ class RecoveryMatrix(Method):
             windows_passed=len(passed),
             windows_declined=len(windows) - len(passed),
         )
+        return self
 
     @staticmethod
     def _t_bounds(t_steps, bounds) -> list[float]:

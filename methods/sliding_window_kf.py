@@ -45,8 +45,6 @@ training span this is the window containing t; outside it, the first or last win
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
@@ -234,7 +232,6 @@ class SlidingWindowKF(Method):
         return False, ""
 
     def fit(self, problem) -> SlidingWindowKF:
-        start = time.perf_counter()
         skip, reason = self.skip(problem)
         if skip:
             raise ValueError(f"method {self.name!r}: {reason}")
@@ -273,9 +270,7 @@ class SlidingWindowKF(Method):
         self.window_, self.q_process_ = best["window"], best["q_process"]
         self.stride_, self.smoother_ = best["stride"], best["smoother"]
         self.selection_ = table
-        return self._finish(
-            problem,
-            start,
+        self.diagnostics_ = dict(
             iterations=int(self.window_starts_.size),
             n_windows=int(self.window_starts_.size),
             window=self.window_,
@@ -286,6 +281,7 @@ class SlidingWindowKF(Method):
             n_candidates=len(table),
             n_active=best["n_active"],
         )
+        return self
 
     def _measurements(self, problem, M: int, stride: int) -> dict:
         """Per-window compressed measurements (z_w, H_w) of the windows of M steps (module doc)."""

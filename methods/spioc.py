@@ -15,8 +15,6 @@ with ``bootstrap`` = B > 0 the scatter over B resamples of the demonstrations.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from iocbench.core.lstsq import bounded_lstsq
@@ -39,7 +37,6 @@ class SpIOC(Method):
     extension = "constant weights: theta(t) is the same vector at every t"
 
     def fit(self, problem) -> SpIOC:
-        start = time.perf_counter()
         kkt, q, j0 = problem.kkt, problem.system.q, problem.norm_index
         free = [j for j in range(q) if j != j0]
         A, b, C = kkt.constant_system(j0, problem.normalization.value)
@@ -51,13 +48,12 @@ class SpIOC(Method):
         self.theta_const_ = theta
         self.lam_ = sol[q - 1 :]
         self.uncertainty_ = kkt_regression(problem, self.theta, bootstrap=int(self.params["bootstrap"]))
-        return self._finish(
-            problem,
-            start,
+        self.diagnostics_ = dict(
             objective=obj,
             relative_residual=float(np.sqrt(obj) / max(np.linalg.norm(b), 1e-300)),
             n_active=int(C.shape[1]),
         )
+        return self
 
     def theta(self, t) -> np.ndarray:
         t = np.asarray(t, dtype=float).reshape(-1)

@@ -32,8 +32,6 @@ before/after them.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from iocbench.core.data import step_times
@@ -145,7 +143,6 @@ class WindowedIOC(Method):
         return False, ""
 
     def fit(self, problem) -> WindowedIOC:
-        start = time.perf_counter()
         skip, reason = self.skip(problem)
         if skip:
             raise ValueError(f"method {self.name!r}: {reason}")
@@ -182,9 +179,7 @@ class WindowedIOC(Method):
         self.t_steps_, self.theta_steps_ = t_steps, theta
         self.starts_, self.accepted_ = np.asarray(starts, int), np.asarray(ok, bool)
         self.window_, self.overlap_, self.selection_ = M, o, table
-        return self._finish(
-            problem,
-            start,
+        self.diagnostics_ = dict(
             iterations=len(table),
             window=M,
             overlap=o,
@@ -193,6 +188,7 @@ class WindowedIOC(Method):
             windows_declined=n_w - n_ok,
             val_error=None if not np.isfinite(e) else e,
         )
+        return self
 
     @staticmethod
     def _interp(t_steps, theta, t) -> np.ndarray:

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from iocbench.core import trig
@@ -316,7 +314,6 @@ class Bilevel(Method):
             return self._fit(problem)
 
     def _fit(self, problem: Problem) -> Bilevel:
-        start = time.perf_counter()
         p = self.params
         if len(p["prox_grid"]) > 1 and problem.val is None:
             raise ValueError(
@@ -362,9 +359,7 @@ class Bilevel(Method):
             ratio = chosen["data_cost"] / floor
             if ratio > float(p["poor_fit_ratio"]):  # a search that did not converge says why in brackets
                 status = "poor-fit" if status == "ok" else f"poor-fit ({status})"
-        return self._finish(
-            problem,
-            start,
+        self.diagnostics_ = dict(
             status=status,
             iterations=int(sum(r["iterations"] for r in all_runs)),
             objective=chosen["cost"],
@@ -381,6 +376,7 @@ class Bilevel(Method):
             failed_solves=int(sum(r["failed_solves"] for r in all_runs)),
             search=chosen["status"],
         )
+        return self
 
     def _select(self, problem: Problem, best: dict) -> tuple[str, dict]:
         """(kind, record) of the chosen model: validation error when problem.val is given, else BIC."""

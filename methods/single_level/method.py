@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from iocbench.core.problem import Problem
@@ -146,7 +144,6 @@ class SingleLevel(Method):
 
     # -- fitting ----------------------------------------------------------------------
     def fit(self, problem: Problem) -> SingleLevel:
-        start = time.perf_counter()
         prm = self.params
         grid = sorted((float(v) for v in prm["prox_grid"]), reverse=True)
         if len(grid) > 1 and problem.val is None:
@@ -234,9 +231,7 @@ class SingleLevel(Method):
         status = chosen["status"]
         if len(grid) > 1 and chosen["val_error"] is None:
             status = "every validation forward solve failed"
-        return self._finish(
-            problem,
-            start,
+        self.diagnostics_ = dict(
             status=status,
             iterations=int(sum(r["iterations"] for r in runs)),
             objective=chosen["cost"],
@@ -246,6 +241,7 @@ class SingleLevel(Method):
             solver=chosen["solver"],
             noise_std=self.uncertainty_["noise_std"],
         )
+        return self
 
     def _start_trajectories(self, problem, model, p0):
         """(X (D, N+1, n), U (D, N, m), L (D, N, n)): the recorded samples ("recorded") or the forward

@@ -40,8 +40,6 @@ pointwise band of Theta(t).
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from iocbench.core import trig
@@ -204,7 +202,6 @@ class TTDIOC(Method):
             return self._fit(problem)
 
     def _fit(self, problem: Problem) -> TTDIOC:
-        start = time.perf_counter()
         p = self.params
         betas = self.betas()
         if len(betas) > 1 and problem.val is None:
@@ -255,9 +252,7 @@ class TTDIOC(Method):
         status = best_run["status"]
         if len(betas) > 1 and not np.isfinite(best_e):
             status = "every validation forward solve failed"
-        return self._finish(
-            problem,
-            start,
+        self.diagnostics_ = dict(
             status=status,
             iterations=int(sum(r["iterations"] for b in per_beta for r in b["starts"])),
             objective=chosen["objective"],
@@ -266,6 +261,7 @@ class TTDIOC(Method):
             n_starts=len(starts),
             n_betas=len(betas),
         )
+        return self
 
     def _solve(self, problem, setup, joint, starts, lw):
         """One beta: (W, A, lam, objective, per-start diagnostics) of the best start."""
