@@ -11,7 +11,11 @@ from iocbench.study.modules import _imports
 
 PKG = Path(iocbench.__file__).resolve().parent
 ROOT = PKG.parent
-FOLDERS = {"iocbench.methods": ROOT / "methods", "iocbench.systems": ROOT / "systems"}
+FOLDERS = {
+    "iocbench.methods": ROOT / "methods",
+    "iocbench.systems": ROOT / "systems",
+    "iocbench.metrics": ROOT / "metrics",
+}
 
 #: layer of each module (prefix match, longest first); docs/design.md, "Layers" is checked against it
 LAYERS = {
@@ -19,6 +23,8 @@ LAYERS = {
     "iocbench.system": 1,
     "iocbench.profile": 1,
     "iocbench.method": 1,
+    "iocbench.metric": 1,
+    "iocbench.scoring": 1,
     "iocbench.params": 1,
     "iocbench.pluginspec": 1,
     "iocbench.provenance": 1,
@@ -29,6 +35,7 @@ LAYERS = {
     "iocbench.estimate": 3,
     "iocbench.checks": 3,
     "iocbench.methods": 3,
+    "iocbench.metrics": 3,
     "iocbench.systems": 3,
     "iocbench.study": 4,
     "iocbench.shipped_studies": 4,
@@ -44,7 +51,7 @@ LAYERS = {
 def _modules() -> dict[str, Path]:
     out = {}
     for path in PKG.rglob("*.py"):
-        if path.is_relative_to(PKG / "methods") or path.is_relative_to(PKG / "systems"):
+        if any(path.is_relative_to(PKG / f) for f in ("methods", "systems", "metrics")):
             continue  # symlinked plugin folders in some layouts; taken from FOLDERS below
         rel = path.relative_to(ROOT).with_suffix("").parts
         out[".".join(p for p in rel if p != "__init__")] = path

@@ -3,6 +3,7 @@
     iocbench run STUDY [--workers N | --scheduler tcp://HOST:PORT] [--cell-timeout S]
                        [--retry-failed] [--force] [--dry-run] [--results DIR] [--quiet]
     iocbench results STUDY [--csv PATH] [--all] [--compact] [--results DIR]
+    iocbench results --columns
     iocbench studies
 
 STUDY is a shipped study name (``iocbench studies``) or a path to a TOML file.
@@ -38,6 +39,10 @@ SHOW = [
     "test_error",
     "eval_error",
     "weight_error_max",
+    "weight_error_scale_free",
+    "regret",
+    "transfer_error",
+    "fit_converged",
     "fit_wall_s",
 ]
 
@@ -63,8 +68,10 @@ HELP = {
     "results": (
         (
             "Print the stored results of a study, one row per cell and evaluation: parameters, status, "
-            "validation/test/transfer errors (state/input units), weight error and fit time [s]. --csv "
-            "writes every column; --compact merges the per-cell files into one table.parquet. Imports no "
+            "validation/test/transfer errors (state/input units), weight errors, regret and fit time [s]. "
+            "--csv writes every column; --columns prints what every column means (name, dtype, unit, "
+            "whether lower is better; the declarations of iocbench.scoring.columns); --compact merges the "
+            "per-cell files into one table.parquet. Imports no "
             "plugin the study names by path (file.py:Class), so none of their code runs; for such a study"
             " stale rows cannot be told apart and every stored row is shown, unless --import-plugins. "
             "Registered plugins (the package's own and installed entry points) are imported to expand the"
@@ -73,6 +80,7 @@ HELP = {
         [
             "iocbench results paper_compare_quick",
             "iocbench results tiny --csv tiny.csv",
+            "iocbench results --columns",
             "iocbench results paper_E_quick --compact",
         ],
     ),
@@ -137,7 +145,8 @@ def register(sub) -> None:
         help="table of a study's stored results",
         **help_texts(HELP, "results"),
     )
-    p.add_argument("study", help="shipped study name or path/to/study.toml")
+    p.add_argument("study", nargs="?", help="shipped study name or path/to/study.toml")
+    p.add_argument("--columns", action="store_true", help="print the result columns' glossary (Markdown) and exit")
     p.add_argument("--csv", metavar="PATH", help="write the full table (all columns) as CSV")
     p.add_argument("--all", action="store_true", help="include stale rows (old code or removed cells)")
     p.add_argument("--compact", action="store_true", help="merge the per-cell files into one table.parquet")
@@ -253,6 +262,13 @@ def cmd_results(args) -> int:
     from iocbench.atomic import atomic_path
     from iocbench.study.store import Store, study_results
 
+    if args.columns:
+        from iocbench.scoring.columns import glossary_markdown
+
+        print(glossary_markdown(), end="")
+        return 0
+    if not args.study:
+        raise ValueError("iocbench results: give a STUDY (shipped name or path/to/study.toml), or --columns")
     csv = Path(args.csv) if args.csv else None
     if csv is not None and not csv.parent.is_dir():
         raise ValueError(f"--csv {args.csv!r}: directory {str(csv.parent)!r} does not exist")

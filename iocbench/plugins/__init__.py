@@ -1,11 +1,12 @@
-"""Plugin discovery for methods, systems and profiles; no central list anywhere.
+"""Plugin discovery for methods, systems, profiles and metrics; no central list anywhere.
 
-Where plugins come from, for each kind (``method``, ``system``, ``profile``):
+Where plugins come from, for each kind (``method``, ``system``, ``profile``, ``metric``):
 
-- the plugin folder (``methods/``, ``systems/``, ``systems/profiles/``, installed as
-  ``iocbench.methods`` / ``iocbench.systems`` / ``iocbench.systems.profiles``): a file per plugin (or
-  per profile family), or a package whose modules define it;
-- entry points of the groups ``iocbench.methods``, ``iocbench.systems``, ``iocbench.profiles``
+- the plugin folder (``methods/``, ``systems/``, ``systems/profiles/``, ``metrics/``, installed as
+  ``iocbench.methods`` / ``iocbench.systems`` / ``iocbench.systems.profiles`` / ``iocbench.metrics``):
+  a file per plugin (or per profile family), or a package whose modules define it;
+- entry points of the groups ``iocbench.methods``, ``iocbench.systems``, ``iocbench.profiles``,
+  ``iocbench.metrics``
   (``name = "package.module:Attr"``), for plugins distributed as their own packages;
 - by path, ``path/to/file.py:Name``, or a dotted ``package.module:Name`` given by the user.
 
@@ -30,6 +31,7 @@ from functools import cache
 from pathlib import Path
 
 from iocbench.method import Method
+from iocbench.metric import Metric
 from iocbench.plugins.scancache import ScanCache
 from iocbench.pluginspec import USER_PREFIX, plugin_spec  # noqa: F401 - re-exported
 from iocbench.profile import Profile, as_callable
@@ -42,7 +44,7 @@ class PluginError(ValueError):
 
 @dataclass(frozen=True)
 class Kind:
-    name: str  # "method", "system", "profile"
+    name: str  # "method", "system", "profile", "metric"
     package: str  # the plugin folder's package
     group: str  # entry-point group
     base: type
@@ -52,6 +54,7 @@ KINDS = {
     "method": Kind("method", "iocbench.methods", "iocbench.methods", Method),
     "system": Kind("system", "iocbench.systems", "iocbench.systems", System),
     "profile": Kind("profile", "iocbench.systems.profiles", "iocbench.profiles", Profile),
+    "metric": Kind("metric", "iocbench.metrics", "iocbench.metrics", Metric),
 }
 #: packages inside a plugin folder that hold another kind's plugins
 _NESTED = {"iocbench.systems": {"profiles"}}
@@ -292,6 +295,16 @@ def systems() -> dict[str, type[System]]:
 def profiles() -> dict[str, Profile]:
     """All registered profiles by name."""
     return registered("profile")
+
+
+def metrics() -> dict[str, type[Metric]]:
+    """All registered metric classes by name (imports them): every cell is scored by each."""
+    return registered("metric")
+
+
+def metric_class(spec) -> type[Metric]:
+    """A metric class from a registered name or a ``file.py:Class`` / ``module:Class`` spec."""
+    return resolve("metric", spec)
 
 
 def method_class(spec) -> type[Method]:

@@ -43,7 +43,11 @@ def defines(spec: str, classes_only: bool = False) -> bool:
 
 #: the contract a path plugin of each kind must subclass: the base class's name, and the installed
 #: plugin packages whose classes already fulfil it (a subclass of a shipped method or system)
-CONTRACTS = {"method": ("Method", ("iocbench.methods",)), "system": ("System", ("iocbench.systems",))}
+CONTRACTS = {
+    "method": ("Method", ("iocbench.methods",)),
+    "system": ("System", ("iocbench.systems",)),
+    "metric": ("Metric", ("iocbench.metrics",)),
+}
 
 
 def _dotted(node) -> str | None:

@@ -1,5 +1,6 @@
 """The leaderboard of one study as the report shows it: tables (display names, formatted numbers) and the
-names of its figures; the statistics are :mod:`iocbench.report.leaderboard`'s."""
+names of its figures; the statistics are :mod:`iocbench.report.leaderboard`'s. ``report``: the study's
+``[report]`` table (its ``primary`` metric and ``nonconverged`` choice; None: the defaults)."""
 
 from __future__ import annotations
 
@@ -28,26 +29,49 @@ def _interval(rank: float, lo: float, hi: float) -> str:
     return f"{rank:.2f} [{lo:.2f}, {hi:.2f}]"
 
 
-def leaderboard_frame(df: pd.DataFrame, n_boot: int = L.BOOTSTRAP) -> pd.DataFrame:
-    """The leaderboard with display columns (one row per competitor, best first)."""
-    lb = L.leaderboard(df, n_boot)
+def _ranking(df: pd.DataFrame, report: dict | None) -> tuple[str, bool]:
+    return L.primary_metric(df, report), L.counts_nonconverged(report)
+
+
+def leaderboard_frame(df: pd.DataFrame, n_boot: int = L.BOOTSTRAP, report: dict | None = None) -> pd.DataFrame:
+    """The leaderboard with display columns (one row per competitor, best first by the primary metric)."""
+    metric, nonconv = _ranking(df, report)
+    lb = L.leaderboard(df, n_boot, metric, nonconv)
     if lb.empty:
         return lb
     out = pd.DataFrame({"place": range(1, len(lb) + 1), "method": lb["competitor"]})
-    out["mean rank [95 % bootstrap interval]"] = [
+    out[f"mean rank of {L.metric_name(metric)} [95 % bootstrap interval]"] = [
         _interval(r, lo, hi) for r, lo, hi in zip(lb["rank"], lb["rank_low"], lb["rank_high"])
     ]
-    for m, name in L.METRICS.items():
+    for m, name in L.SHOWN.items():
         out[f"{name}: median (IQR)"] = [_spread(a, b) for a, b in zip(lb[f"{m}_median"], lb[f"{m}_iqr"])]
     out["seeds"] = lb["seeds"].astype(int)
     out["runs"] = lb["runs"].astype(int)
     out["failed runs"] = lb["failures"].astype(int)
+    out["non-converged runs"] = lb["nonconverged"].astype(int)
     return out
 
 
-def wtl_frame(df: pd.DataFrame) -> pd.DataFrame:
-    """Wins / ties / losses of each method (row) against each other (column), in leaderboard order."""
-    table = L.problem_table(df, L.RANK_METRIC)
+def metric_ranks_frame(df: pd.DataFrame, report: dict | None = None, n_boot: int = L.BOOTSTRAP) -> pd.DataFrame:
+    """Mean rank of every competitor by each metric of :data:`L.METRICS`, in the headline order."""
+    metric, nonconv = _ranking(df, report)
+    ranks = L.metric_ranks(df, nonconv, n_boot)
+    if ranks.empty:
+        return ranks
+    order = list(L.mean_rank(L.problem_table(df, metric, nonconv), n_boot=1)["competitor"])
+    ranks = ranks.reindex([c for c in order if c in ranks.index])
+    out = pd.DataFrame({"method": ranks.index})
+    for m, name in L.METRICS.items():
+        cols = [f"{m}_rank", f"{m}_low", f"{m}_high"]
+        out[f"rank by {name}"] = [_interval(*v) for v in ranks[cols].to_numpy(float)]
+    return out
+
+
+def wtl_frame(df: pd.DataFrame, report: dict | None = None) -> pd.DataFrame:
+    """Wins / ties / losses of each method (row) against each other (column) by the primary metric, in
+    leaderboard order."""
+    metric, nonconv = _ranking(df, report)
+    table = L.problem_table(df, metric, nonconv)
     if not table["names"]:
         return pd.DataFrame()
     order = list(L.mean_rank(table, n_boot=1)["competitor"])
@@ -63,54 +87,83 @@ def _wtl(cell) -> str:
     return f"{w} / {t} / {lo}" + (f" ({m} missing)" if m else "")
 
 
-def cell_frame(df: pd.DataFrame) -> pd.DataFrame:
-    """The per-(system, profile, grid point) table with display names."""
-    t = L.cell_table(df)
+def cell_frame(df: pd.DataFrame, report: dict | None = None) -> pd.DataFrame:
+    """The per-(system, profile, grid point) table with display names (ranks by the primary metric)."""
+    t = L.cell_table(df, *_ranking(df, report))
     if t.empty:
         return t
-    names = {f"{m}_median": f"{n} (median)" for m, n in L.METRICS.items()}
+    names = {f"{m}_median": f"{n} (median)" for m, n in L.SHOWN.items()}
     names.update({"competitor": "method", "failures": "failed runs"})
     return t.rename(columns=names)
 
 
-def friedman_text(df: pd.DataFrame) -> str:
-    """One sentence: the Friedman test's result and the critical difference, or why there is none."""
-    res = L.friedman(L.problem_table(df, L.RANK_METRIC))
+def friedman_text(df: pd.DataFrame, report: dict | None = None) -> str:
+    """One sentence: the Friedman test's result on the primary metric and the critical difference, or
+    why there is none."""
+    metric, nonconv = _ranking(df, report)
+    res = L.friedman(L.problem_table(df, metric, nonconv))
     if not math.isfinite(res["p"]):
         return res["note"] + "." if res["note"] else ""
     verdict = "the methods' ranks differ significantly" if res["p"] <= L.ALPHA else "no significant difference"
     return (
-        f"Friedman test over {res['blocks']} grid points and {res['k']} methods: chi2 = {res['statistic']:.2f}, "
+        f"Friedman test of the ranks by {L.metric_name(metric)} over {res['blocks']} grid points and "
+        f"{res['k']} methods: chi2 = {res['statistic']:.2f}, "
         f"p = {res['p']:.2g} ({verdict} at alpha = {L.ALPHA}); Nemenyi critical difference CD = {res['cd']:.2f} "
         "mean-rank units."
     )
 
 
-def leaderboard_tables(df: pd.DataFrame, key: str) -> list[dict]:
+def ranking_sentence(df: pd.DataFrame, report: dict | None = None) -> str:
+    """Which metric the headline ranking uses, and why (the study's choice or the default)."""
+    metric, nonconv = _ranking(df, report)
+    why = (
+        "the study's [report] primary"
+        if (report or {}).get("primary")
+        else "the default where the true weights are known"
+        if metric == L.DEFAULT_PRIMARY
+        else "the default where no true weights are known"
+    )
+    fails = "count as failures" if nonconv else "are ranked by their values"
+    return f"Ranked by {L.metric_name(metric)} ({why}); non-converged fits {fails}."
+
+
+def leaderboard_tables(df: pd.DataFrame, key: str, report: dict | None = None) -> list[dict]:
     """The table models of one study's leaderboard (``key``: a unique id prefix)."""
-    lb = leaderboard_frame(df)
+    lb = leaderboard_frame(df, report=report)
     if lb.empty:
         return []
+    metric, nonconv = _ranking(df, report)
+    name = L.metric_name(metric)
+    fails = "a failed or non-converged run ranks last" if nonconv else "a failed run ranks last"
     return [
         table_model(
             lb,
-            "Methods by mean rank of held-out test error over grid points (1 = best; ties shared; a failed run "
-            "ranks last); medians and interquartile ranges over the runs that finished",
+            f"{ranking_sentence(df, report)} Methods by mean rank of {name} over grid points (1 = best; ties "
+            f"shared; {fails}); medians and interquartile ranges over the runs that finished",
             table_id=f"{key}-leaderboard",
             collapse=50,
             csv_name=f"{key}-leaderboard.csv",
         ),
         table_model(
-            wtl_frame(df),
+            metric_ranks_frame(df, report),
+            "Mean rank of every method by each metric (1 = best; 95 % bootstrap interval over seeds), in the "
+            "headline order: a method that predicts well but does not recover the weights shows it here",
+            heading="Ranks by metric",
+            table_id=f"{key}-ranks",
+            collapse=50,
+            csv_name=f"{key}-ranks-by-metric.csv",
+        ),
+        table_model(
+            wtl_frame(df, report),
             "Wins / ties / losses of the row's method against the column's on the same problems (grid point "
-            "and seed), held-out test error; ties as the claims define them",
+            f"and seed), {name}; ties as the claims define them",
             heading="Head to head",
             table_id=f"{key}-wtl",
             collapse=50,
             csv_name=f"{key}-head-to-head.csv",
         ),
         table_model(
-            cell_frame(df),
+            cell_frame(df, report),
             "Per grid point: mean rank over seeds and medians of every method",
             heading="By system, profile and grid point",
             table_id=f"{key}-cells",

@@ -262,7 +262,10 @@ def _leaderboard(study, rows: pd.DataFrame, ctx: Context, draw, cache) -> dict |
     key = f"lb-{ctx.role}"
     model = cache.value(
         f"leaderboard_{ctx.role}",
-        lambda: {"tables": board.leaderboard_tables(rows, key), "friedman": board.friedman_text(rows)},
+        lambda: {
+            "tables": board.leaderboard_tables(rows, key, study.report),
+            "friedman": board.friedman_text(rows, study.report),
+        },
     )
     tables = model["tables"]
     if not tables:

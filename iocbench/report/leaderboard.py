@@ -1,7 +1,11 @@
 """Who wins a study: ranks, paired wins/ties/losses, the Friedman test and performance profiles.
 
 Pure functions over a study's result rows (the runner's schema; only each cell's training-point row,
-``evaluated_on == "test"``, is used). Terms:
+``evaluated_on == "test"``, is used). A leaderboard ranks by one metric: the study's ``[report]
+primary`` column, by default the scale-free weight error where the truth is known, else the held-out
+test error (:func:`primary_metric`); :data:`METRICS` are the metrics every study is ranked by beside it.
+A fit whose ``fit_converged`` is False (its method_status says max-iter, ABNORMAL, poor-fit...) counts
+as a failure unless the study sets ``[report] nonconverged = "ranked"``. Terms:
 
 - competitor: a method as the study shows it (its label; with the method parameters that vary
   under one label appended, e.g. ``TTD-IOC (E=2)``).
@@ -9,7 +13,8 @@ Pure functions over a study's result rows (the runner's schema; only each cell's
   every competitor sees the same demonstrations. A grid point (``cell`` below) groups its seeds.
 - ties: as the claims define them (:func:`iocbench.report.claims.stats.outcomes`): |a - b| <=
   TIE_RTOL max(a, b), or both below the rows' error floor (fit times have no floor).
-- failures: a run that failed, timed out, was skipped or has no finite value. In a problem it ranks
+- failures: a run that failed, timed out, was skipped, has no finite value or (by default) did not
+  converge. In a problem it ranks
   last (tied with the other failures); in a performance profile its ratio is infinite; in the
   wins/ties/losses it is a missing pair (as in the claims), counted in the ``missing`` column.
 
@@ -22,7 +27,9 @@ JMLR 7 (2006): blocks are the grid points every competitor ran, each block's val
 Performance profiles as in Dolan and Moré, "Benchmarking optimization software with performance
 profiles", Math. Programming 91 (2002): rho_s(tau) = fraction of problems where competitor s is
 within a factor tau of the best, with errors floored at the rows' error floor (an exact fit and a
-floor-level one are equally good).
+floor-level one are equally good). Floors by the metric's unit (:mod:`iocbench.scoring.columns`): the
+rows' ``error_floor`` for trajectory errors, sqrt(eps) for relative ones (weight errors, regret), 0 for
+times.
 """
 
 from __future__ import annotations
@@ -33,16 +40,25 @@ import numpy as np
 import pandas as pd
 
 from iocbench.report.claims.stats import FALLBACK_FLOOR, outcomes
+from iocbench.scoring import columns
 
 #: grid axes that define a problem (with the seed); the ones a frame lacks are left out
 CELL_AXES = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test", "noise")
-#: metric column -> display name with unit; test error decides the ranks
+#: the metrics every study is ranked by (rank table, critical-difference diagram, performance profile):
+#: column -> display name with unit
 METRICS = {
+    "weight_error_scale_free": "scale-free weight error [relative]",
+    "regret": "regret [relative true cost]",
     "test_error": "test error e_v [state/input units]",
-    "weight_error_max": "max weight error [relative]",
     "fit_wall_s": "fit time [s]",
 }
+#: columns whose medians the leaderboard shows: the ranked ones and the unscaled weight error
+SHOWN = {**METRICS, "weight_error_max": "max weight error [relative]"}
+#: the headline ranking where the truth is known, and where it is not
+DEFAULT_PRIMARY = "weight_error_scale_free"
 RANK_METRIC = "test_error"
+#: ``[report] nonconverged`` values: non-converged fits rank as failures, or by their values
+NONCONVERGED = ("failure", "ranked")
 #: statuses counted as failures in the leaderboard (skipped is counted too, as not run)
 BOOTSTRAP = 2000
 ALPHA = 0.05
@@ -79,18 +95,51 @@ def _short(v) -> str:
     return f"{v:g}" if isinstance(v, float) else str(v)
 
 
+def primary_metric(df: pd.DataFrame | None, report: dict | None = None) -> str:
+    """The column the headline leaderboard ranks by: the study's ``[report] primary``, else
+    :data:`DEFAULT_PRIMARY` when some run has a finite value of it (the truth is known), else the
+    held-out test error."""
+    chosen = (report or {}).get("primary")
+    if chosen:
+        return str(chosen)
+    rows = training_rows(df)
+    if DEFAULT_PRIMARY in rows and np.isfinite(pd.to_numeric(rows[DEFAULT_PRIMARY], errors="coerce")).any():
+        return DEFAULT_PRIMARY
+    return RANK_METRIC
+
+
+def counts_nonconverged(report: dict | None = None) -> bool:
+    """True (the default) when a non-converged fit ranks as a failure (``[report] nonconverged``)."""
+    return (report or {}).get("nonconverged", "failure") == "failure"
+
+
+def metric_name(metric: str) -> str:
+    """The display name of a metric column (with its unit)."""
+    if metric in SHOWN:
+        return SHOWN[metric]
+    c = columns.column(metric)
+    return f"{metric} [{c.unit}]" if c is not None and c.unit else metric
+
+
+def _floor_kind(metric: str) -> str:
+    """ "time", "error" (the rows' error floor applies) or "relative" (sqrt(eps)), by the column's unit."""
+    c = columns.column(metric)
+    unit = c.unit if c is not None else ""
+    return "time" if unit == "s" else "error" if unit == columns.E9 else "relative"
+
+
 def cell_axes(df: pd.DataFrame) -> list[str]:
     """The grid axes the rows carry (those of :data:`CELL_AXES`)."""
     return [c for c in CELL_AXES if c in df.columns]
 
 
-def problem_table(df: pd.DataFrame, metric: str) -> dict:
+def problem_table(df: pd.DataFrame, metric: str, nonconverged: bool = True) -> dict:
     """The runs as matrices over problems x competitors.
 
     Returns {"index": DataFrame of the problems' cell axes and seed, "names": competitor names (sorted),
-    "value": (P, K) metric values (NaN where the run failed or has no finite value), "present": (P, K)
-    a run exists (any status), "floor": (P,) the largest error floor of the problem's runs (0 for fit
-    time), "method": {competitor: method id}}."""
+    "value": (P, K) metric values (NaN where the run failed, has no finite value or, with
+    ``nonconverged``, did not converge), "present": (P, K) a run exists (any status), "floor": (P,) the
+    problem's floor (module docstring), "method": {competitor: method id}}."""
     rows = training_rows(df)
     if rows.empty:
         return {"index": pd.DataFrame(), "names": [], "value": np.zeros((0, 0)), "present": np.zeros((0, 0), bool),
@@ -99,9 +148,14 @@ def problem_table(df: pd.DataFrame, metric: str) -> dict:
     axes = [*cell_axes(rows), "seed"]
     value = pd.to_numeric(rows[metric], errors="coerce").astype(float) if metric in rows else np.nan
     ok = rows["status"].eq("ok") if "status" in rows else True
+    if nonconverged and "fit_converged" in rows:
+        ok = ok & ~rows["fit_converged"].eq(False)
     rows = rows.assign(_v=np.where(ok & np.isfinite(value), value, np.nan))
-    if metric == "fit_wall_s":
+    kind = _floor_kind(metric)
+    if kind == "time":
         rows = rows.assign(_f=0.0)
+    elif kind == "relative":
+        rows = rows.assign(_f=FALLBACK_FLOOR)
     elif "error_floor" in rows:
         f = pd.to_numeric(rows["error_floor"], errors="coerce").astype(float)
         rows = rows.assign(_f=np.where(np.isfinite(f) & (f > 0), f, FALLBACK_FLOOR))
@@ -294,10 +348,14 @@ def _median_iqr(values) -> tuple[float, float]:
     return float(med), float(q3 - q1)
 
 
-def leaderboard(df: pd.DataFrame, n_boot: int = BOOTSTRAP) -> pd.DataFrame:
-    """One row per competitor, best mean rank first: rank and its interval, median and IQR of each of
-    :data:`METRICS`, runs, seeds and failures (runs not ``ok``)."""
-    table = problem_table(df, RANK_METRIC)
+def leaderboard(
+    df: pd.DataFrame, n_boot: int = BOOTSTRAP, metric: str | None = None, nonconverged: bool = True
+) -> pd.DataFrame:
+    """One row per competitor, best mean rank of ``metric`` (default :func:`primary_metric`) first: rank
+    and its interval, median and IQR of each of :data:`SHOWN` over the runs that finished, runs, seeds,
+    failures (runs not ``ok``) and non-converged runs (``fit_converged`` False)."""
+    metric = metric or primary_metric(df)
+    table = problem_table(df, metric, nonconverged)
     ranks = mean_rank(table, n_boot)
     if ranks.empty:
         return ranks
@@ -309,20 +367,33 @@ def leaderboard(df: pd.DataFrame, n_boot: int = BOOTSTRAP) -> pd.DataFrame:
         ok = g[g["status"] == "ok"] if "status" in g else g
         entry = {"competitor": rec.competitor, "method": table["method"].get(rec.competitor),
                  "rank": rec.rank, "rank_low": rec.rank_low, "rank_high": rec.rank_high}  # fmt: skip
-        for m in METRICS:
+        for m in SHOWN:
             vals = pd.to_numeric(ok[m], errors="coerce") if m in ok else pd.Series(dtype=float)
             entry[f"{m}_median"], entry[f"{m}_iqr"] = _median_iqr(vals)
         entry["runs"] = len(g)
         entry["seeds"] = int(g["seed"].nunique()) if "seed" in g else 0
         entry["failures"] = int((g["status"] != "ok").sum()) if "status" in g else 0
+        entry["nonconverged"] = int(ok["fit_converged"].eq(False).sum()) if "fit_converged" in ok else 0
         out.append(entry)
     return pd.DataFrame(out)
 
 
-def cell_table(df: pd.DataFrame) -> pd.DataFrame:
-    """Per grid point and competitor: mean rank over seeds, median test error, weight error and fit
-    time, seeds and failures; grid axes that take one value in the whole study are left out."""
-    table = problem_table(df, RANK_METRIC)
+def metric_ranks(df: pd.DataFrame, nonconverged: bool = True, n_boot: int = BOOTSTRAP) -> pd.DataFrame:
+    """Per competitor (rows, sorted) and metric of :data:`METRICS`: its mean rank by that metric
+    (columns ``{metric}_rank``, ``{metric}_low``, ``{metric}_high``)."""
+    out = None
+    for m in METRICS:
+        r = mean_rank(problem_table(df, m, nonconverged), n_boot).set_index("competitor")
+        r = r.rename(columns={"rank": f"{m}_rank", "rank_low": f"{m}_low", "rank_high": f"{m}_high"})
+        out = r if out is None else out.join(r, how="outer")
+    return pd.DataFrame() if out is None else out.sort_index()
+
+
+def cell_table(df: pd.DataFrame, metric: str | None = None, nonconverged: bool = True) -> pd.DataFrame:
+    """Per grid point and competitor: mean rank over seeds of ``metric`` (default
+    :func:`primary_metric`), medians of :data:`SHOWN`, seeds and failures; grid axes that take one value
+    in the whole study are left out."""
+    table = problem_table(df, metric or primary_metric(df), nonconverged)
     if not table["names"]:
         return pd.DataFrame()
     crank = cell_ranks(table)
@@ -346,7 +417,7 @@ def cell_table(df: pd.DataFrame) -> pd.DataFrame:
             ok = g[g["status"] == "ok"]
             entry = {a: point[a] for a in varying}
             entry.update({"competitor": name, "mean rank": crank[ci, k]})
-            for m in METRICS:
+            for m in SHOWN:
                 entry[f"{m}_median"] = float(pd.to_numeric(ok[m], errors="coerce").median()) if m in ok else math.nan
             entry["seeds"], entry["failures"] = int(g["seed"].nunique()), int((g["status"] != "ok").sum())
             out.append(entry)

@@ -52,6 +52,7 @@ import datetime as _dt
 import json
 import math
 import os
+import re
 import time
 import traceback as _tb
 
@@ -62,60 +63,19 @@ from iocbench.core.identifiability import diagnose, weights_of
 from iocbench.core.metrics import validation_report, weight_error
 from iocbench.core.problem import Problem
 from iocbench.estimate import check_finite, to_dict
+from iocbench.metric import ScoringCell, ScoringDemos
 from iocbench.provenance import provenance
+from iocbench.scoring import columns
 from iocbench.study.cellspec import Cell
 from iocbench.study.democache import demo_pair, truth_error
 from iocbench.study.keys import derive_seed
+from iocbench.study.scoring import evaluate_metrics, metric_columns
 
-METRICS = (
-    "val_error",
-    "test_error",
-    "test_error_observed",
-    "test_error_truth",
-    "error_floor",
-    "noise_floor",
-    "weight_error_max",
-    "weight_error_rms",
-    "weight_error_varying",
-    "weight_error_const",
-    "eval_error",
-    "eval_weight_error_max",
-    "eval_weight_error_rms",
-    "iterations",
-    "objective",
-    "ident_const_rank",
-    "ident_const_p",
-    "ident_const_cond",
-    "ident_const_smin",
-    "ident_model_rank",
-    "ident_model_p",
-    "ident_model_cond",
-    "ident_model_smin",
-    "ident_model_unseen_count",
-    "unc_noise_std",
-    "unc_coverage",
-    "unc_n",
-)
-#: text columns (None until scored)
-TEXT = (
-    "score_reason",
-    "ident_const_null",
-    "ident_const_weak",
-    "ident_model_null",
-    "ident_model_null_weights",
-    "ident_model_unseen",
-    "ident_model_weak",
-    "ident_model_weak_weights",
-    "sel_param",
-    "sel_value",
-    "sel_grid",
-    "sel_at_edge",
-    "unc_kind",
-    "unc_std",
-    "unc_undetermined",
-    "unc_poorly",
-)
-TIMING_COLUMNS = ("fit_wall_s", "cell_wall_s", "started_at", "finished_at")
+#: numeric score columns (NaN until scored), text columns (None until scored), timings: as declared in
+#: :mod:`iocbench.scoring.columns`
+METRICS = columns.of_dtype("float", ("score", "metric", "identifiability", "uncertainty"))
+TEXT = ("score_reason", *columns.of_dtype("str", ("identifiability", "selection", "uncertainty")))
+TIMING_COLUMNS = columns.TIMING_COLUMNS
 
 
 def _now() -> str:
@@ -170,7 +130,10 @@ def base_rows(cell: Cell) -> list[dict]:
         "traceback": "",
         **{m: math.nan for m in METRICS},
         **{c: None for c in TEXT},
+        **{c.name: c.missing for c in _metric_columns(cell)},
+        "metric_reason": None,
         "method_status": None,
+        "fit_converged": None,
         "estimate": None,
         "fit_wall_s": math.nan,
         "cell_wall_s": math.nan,
@@ -203,6 +166,27 @@ def base_rows(cell: Cell) -> list[dict]:
     return rows
 
 
+def _metric_columns(cell: Cell) -> tuple:
+    """The cell's metric columns; () when a study's metric plugin cannot be loaded (the cell's own
+    failure says why)."""
+    try:
+        return metric_columns(cell)
+    except Exception:  # noqa: BLE001 - a metric plugin may raise anything on import
+        return ()
+
+
+#: a ``method_status`` that means the fit did not converge (case-insensitive search)
+NOT_CONVERGED = re.compile(
+    r"max|abnormal|poor-fit|fail|stopped|infeasible|error|exceeded|restoration|not converged|diverg|nan", re.I
+)
+
+
+def fit_converged(status) -> bool:
+    """False when the method's status says its fit did not converge (:data:`NOT_CONVERGED`: max-iter,
+    ABNORMAL, poor-fit, failed solves...); True for none, "ok" and any other status."""
+    return status is None or not NOT_CONVERGED.search(str(status))
+
+
 def failure_rows(
     cell: Cell, status: str, reason: str, traceback: str = "", started_at=None, wall=math.nan
 ) -> list[dict]:
@@ -219,10 +203,11 @@ def failure_rows(
     return rows
 
 
-def _scores(system, profile, demos, theta_fn) -> tuple[float, dict, str]:
-    """(e_v, weight errors, reason e_v is NaN or "") of ``theta_fn`` on ``demos``."""
+def _scores(system, profile, demos, theta_fn, rep=None) -> tuple[float, dict, str]:
+    """(e_v, weight errors, reason e_v is NaN or "") of ``theta_fn`` on ``demos`` (``rep``: their
+    :func:`validation_report`, when already computed)."""
     t = np.unique(demos.t[:, :-1].ravel())
-    rep = validation_report(system, demos, theta_fn)
+    rep = validation_report(system, demos, theta_fn) if rep is None else rep
     true = system.true_theta(profile, t)
     w = weight_error(theta_fn(t), true)
     hat = np.asarray(theta_fn(t), float)
@@ -348,7 +333,8 @@ def run_cell(cell: Cell) -> list[dict]:
         estimate["diagnostics"].pop("wall_s", None)
         estimate.pop("provenance", None)  # the row's prov_* columns carry it
         val_err, _, val_reason = _scores(system, profile, demos["val"], method.theta)
-        test_err, test_w, test_reason = _scores(system, profile, clean_test, method.theta)
+        test_rep = validation_report(system, clean_test, method.theta)
+        test_err, test_w, test_reason = _scores(system, profile, clean_test, method.theta, test_rep)
         observed = test_err if noise == 0 else _scores(system, profile, demos["test"], method.theta)[0]
         truth = truth_error(*refs, Ts, N, cell.D_test, rows[0]["seed_test"])
         reasons = [f"{what}: {why}" for what, why in (("validation", val_reason), ("test", test_reason)) if why]
@@ -371,6 +357,13 @@ def run_cell(cell: Cell) -> list[dict]:
             "iterations": _num(diag.get("iterations")),
             "objective": _num(diag.get("objective")),
             "method_status": None if diag.get("status") is None else str(diag.get("status")),
+            "fit_converged": fit_converged(diag.get("status")),
+            **evaluate_metrics(
+                cell,
+                ScoringCell(cell, system, profile, _scoring_options(cell), demo_seed(cell, "transfer")),
+                method,
+                ScoringDemos(demos["train"], demos["val"], demos["test"], clean_test, test_rep),
+            ),
             "estimate": json.dumps(estimate, sort_keys=True),
             "fit_wall_s": fit_wall,
         }
@@ -385,9 +378,16 @@ def run_cell(cell: Cell) -> list[dict]:
             if e_why and r["evaluated_on"] == "eval":
                 r["score_reason"] = "; ".join(filter(None, [r["score_reason"], f"eval: {e_why}"]))
     wall, finished = time.perf_counter() - t0, _now()
+    extra = _metric_columns(cell)
     for r in rows:
         r.update(started_at=started, finished_at=finished, cell_wall_s=wall)
+        columns.check_row(r, extra)  # every column declared, of its dtype
     return rows
+
+
+def _scoring_options(cell: Cell) -> dict:
+    """The cell's study ``[scoring]`` table ({} without one)."""
+    return dict(getattr(cell, "scoring", None) or {})
 
 
 def _num(v) -> float:

@@ -46,7 +46,7 @@ from typing import Any, NoReturn
 from iocbench import plugins
 from iocbench.core import limits
 from iocbench.method import Method
-from iocbench.study import grid, keys
+from iocbench.study import grid, keys, scoring
 from iocbench.study.cellspec import Cell
 
 SHIPPED_DIR = Path(__file__).resolve().parent.parent / "shipped_studies"
@@ -54,7 +54,7 @@ SHIPPED_DIR = Path(__file__).resolve().parent.parent / "shipped_studies"
 AXES = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test", "noise")
 ALIASES = {"systems": "system", "profiles": "profile"}
 REQUIRED = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test")
-TOP_KEYS = {"name", "description", "mode", "seeds", "methods", "evaluate", "base", "report"}
+TOP_KEYS = {"name", "description", "mode", "seeds", "methods", "evaluate", "base", "report", "scoring"}
 MODES = ("grid", "ablation")
 #: display keys of a method block (not parameters)
 STYLE = ("label", "color", "marker")
@@ -149,6 +149,7 @@ class Study:
     evaluate: list[dict]  # [{"Ts": v|None, "N": v|None}, ...]
     resolved: dict = field(default_factory=dict)  # system/profile spec -> loadable spec
     report: dict = field(default_factory=dict)  # the [report] table (see REPORT_KEYS), {} if none
+    scoring: dict = field(default_factory=dict)  # the [scoring] table (iocbench.study.scoring), {} if none
 
     def points(self) -> list[dict]:
         return grid.ablation(self.axes, self.base) if self.mode == "ablation" else grid.product(self.axes)
@@ -201,7 +202,9 @@ class Study:
                     profile_ref=self.resolved[point["profile"]],
                     method_ref=m.resolved,
                 )
+                cell = scoring.with_scoring(cell, self.scoring)
                 code = keys.code_hashes(cell.method_ref, cell.system_ref, cell.profile_ref, uses)
+                code = {**code, **scoring.metric_code(self.scoring)}
                 cell = replace(cell, code=code, cell_id=keys.cell_id(cell), key=keys.content_key(cell, code))
                 if cell.cell_id not in seen:
                     seen.add(cell.cell_id)
@@ -388,8 +391,10 @@ def parse_study(data: dict, path: Path) -> Study:
     too_big = check_grid_size(axes + [((), [()] * method_points)], len(seeds))
     if too_big:
         fail("methods", None, too_big + " (study axes x seeds x method parameter grids)")
+    scoring_table = scoring.parse_scoring(data.get("scoring"), lambda v: resolve_spec(v, base_dir), fail)
     report = _parse_report(data.get("report"), name, fail)
-    study = Study(name, path, description, mode, axes, base, seeds, methods, evaluate, resolved, report)
+    _check_ranking(report, scoring_table, fail)
+    study = Study(name, path, description, mode, axes, base, seeds, methods, evaluate, resolved, report, scoring_table)
     # methods validate their hyperparameters in __init__ (no work there): try every combination
     for m in methods:
         for params in m.points(mode == "ablation"):
@@ -410,6 +415,10 @@ REPORT_KEYS = {
     "table": "columns the section's result table groups by",
     "metrics": "row columns the section's result table shows per group (median, and the interval for errors), "
     "e.g. test_error beside weight_error_max and the identifiability columns ident_*; default: the report's",
+    "primary": "the result column the headline leaderboard ranks by (a score of iocbench.scoring.columns or of the "
+    "study's [scoring] metrics); default weight_error_scale_free where the truth is known, else test_error",
+    "nonconverged": '"failure" (default): a fit whose method_status says it did not converge ranks as a failure; '
+    '"ranked": it is ranked by its values',
     "reproduction": "false keeps a shipped *_quick / *_full study out of its profile's reproduction (iocbench "
     "reproduce) while its own report (iocbench report STUDY) shows its section and claims; default true",
 }
@@ -427,13 +436,33 @@ def _parse_report(report, name: str, fail) -> dict:
             isinstance(value, list) and all(isinstance(v, str) and v for v in value)
         ):
             fail(f"report.{key}", value, "must be a list of names")
-        if key in ("role", "title") and not (isinstance(value, str) and value):
+        if key in ("role", "title", "primary", "nonconverged") and not (isinstance(value, str) and value):
             fail(f"report.{key}", value, "must be a non-empty string")
         if key == "order" and not _is_num(value):
             fail(f"report.{key}", value, "must be a number")
         if key == "reproduction" and not isinstance(value, bool):
             fail(f"report.{key}", value, "must be true or false")
     return {"role": name, "order": 100, "figures": [], "claims": [], "table": [], **report}
+
+
+#: values of ``[report] nonconverged``
+NONCONVERGED = ("failure", "ranked")
+
+
+def _check_ranking(report: dict, scoring_table: dict, fail) -> None:
+    """``[report] primary`` names a rankable result column; ``nonconverged`` is one of :data:`NONCONVERGED`."""
+    from iocbench.scoring.columns import rankable
+
+    if "primary" in report:
+        extra = scoring.declared_columns(scoring_table)
+        if report["primary"] not in rankable(extra):
+            fail(
+                "report.primary",
+                report["primary"],
+                f"not a rankable result column; choose one of {list(rankable(extra))}",
+            )
+    if "nonconverged" in report and report["nonconverged"] not in NONCONVERGED:
+        fail("report.nonconverged", report["nonconverged"], f"choose one of {list(NONCONVERGED)}")
 
 
 def _parse_base(base, axes, mode, fail) -> dict:

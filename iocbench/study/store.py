@@ -413,7 +413,7 @@ def fast_frame(df: pd.DataFrame) -> pd.DataFrame:
 
 def comparable(df: pd.DataFrame) -> pd.DataFrame:
     """``df`` without timings and provenance columns (what must agree across backends and runs)."""
-    from iocbench.study.cell import TIMING_COLUMNS  # the cell runner's imports (CasADi): not for reading results
+    from iocbench.scoring.columns import TIMING_COLUMNS
 
     drop = [c for c in df.columns if c in TIMING_COLUMNS or c.startswith("prov_")]
     return df.drop(columns=drop).reset_index(drop=True)

@@ -1,7 +1,9 @@
 """Figures of the leaderboard (:mod:`iocbench.report.leaderboard`): performance profiles (Dolan and
-Moré, Math. Programming 91, 2002) for test error, weight error and fit time, and the critical-difference
-diagram of the mean ranks (Demšar, JMLR 7, 2006). Every competitor in its method's colour and marker;
-variants of one method (several parameter values under one label) in line styles of that colour.
+Moré, Math. Programming 91, 2002) and critical-difference diagrams of the mean ranks (Demšar, JMLR 7,
+2006), one panel per metric of :data:`iocbench.report.leaderboard.METRICS` (scale-free weight error,
+regret, test error, fit time), each titled with the metric it ranks by. Every competitor in its
+method's colour and marker; variants of one method (several parameter values under one label) in line
+styles of that colour.
 """
 
 from __future__ import annotations
@@ -46,13 +48,14 @@ def _tau_grid(ratios: np.ndarray) -> np.ndarray:
 
 @figure(
     "performance_profiles",
-    "Performance profiles (Dolan and Moré 2002): for each method the fraction of problems (grid point and "
-    "seed) on which its test error, weight error or fit time is within a factor tau of the best method's; "
+    "Performance profiles (Dolan and Moré 2002), one panel per metric (scale-free weight error, regret, test "
+    "error, fit time): for each method the fraction of problems (grid point and seed) on which its value is "
+    "within a factor tau of the best method's; "
     "higher is better, the value at tau = 1 is the share of problems it wins or ties, failed runs never "
-    "count. Errors below the error floor count as equal.",
+    "count, nor do non-converged fits. Errors below the error floor count as equal.",
 )
 def fig_performance_profiles(df, ctx=None):
-    """Three panels (test error, max weight error, fit time): rho(tau) against tau (log axis)."""
+    """One panel per metric of L.METRICS: rho(tau) against tau (log axis)."""
     ctx = context(df, ctx)
     tables = {m: L.problem_table(df, m) for m in L.METRICS}
     if not tables[L.RANK_METRIC]["names"]:
@@ -101,23 +104,38 @@ def cd_groups(ranks: dict[str, float], cd: float) -> list[list[str]]:
 
 @figure(
     "critical_difference",
-    "Mean rank of each method over the grid points every method ran (1 = best; test error, ties shared), "
+    "Mean rank of each method over the grid points every method ran (1 = best; ties shared; failed and "
+    "non-converged runs last), one panel per metric (scale-free weight error, regret, test error, fit time), "
     "with the Friedman test and the Nemenyi critical difference CD at alpha = 0.05 (Demšar 2006): methods "
     "joined by a bar do not differ significantly.",
 )
 def fig_critical_difference(df, ctx=None):
-    """Critical-difference diagram: a rank axis 1..k, each competitor at its mean rank, bars over groups
-    closer than CD."""
+    """Critical-difference diagrams, one per metric of L.METRICS: a rank axis 1..k, each competitor at
+    its mean rank, bars over groups closer than CD."""
     ctx = context(df, ctx)
-    table = L.problem_table(df, L.RANK_METRIC)
-    res = L.friedman(table)
-    if not res["ranks"]:
+    tables = {m: L.problem_table(df, m) for m in L.METRICS}
+    results = {m: L.friedman(t) for m, t in tables.items()}
+    if not any(r["ranks"] for r in results.values()):
         return empty("critical-difference diagram")
+    k_max = max(len(r["ranks"]) for r in results.values())
+    rows = max((k_max + 1) // 2, k_max - (k_max + 1) // 2)
+    height = max(0.9 + 0.3 * rows, 0.45 * PANEL_H) + 0.5
+    fig, axes = plt.subplots(len(tables), 1, figsize=(2 * PANEL_W, height * len(tables)), squeeze=False)
+    for ax, (metric, title) in zip(axes[:, 0], L.METRICS.items()):
+        _cd_panel(ax, tables[metric], results[metric], ctx, title)
+    return fig
+
+
+def _cd_panel(ax, table: dict, res: dict, ctx, title: str) -> None:
+    """One critical-difference diagram on ``ax`` (``res``: :func:`L.friedman` of ``table``)."""
+    if not res["ranks"]:
+        ax.set_axis_off()
+        ax.text(0.5, 0.5, f"{title}: no results", ha="center", va="center", transform=ax.transAxes)
+        return
     ranks, k, cd = res["ranks"], res["k"], res["cd"]
     names = sorted(ranks, key=lambda n: (ranks[n], n))
     half = (len(names) + 1) // 2
     rows = max(half, len(names) - half)
-    fig, ax = plt.subplots(figsize=(2 * PANEL_W, max(0.9 + 0.3 * rows, 0.45 * PANEL_H) + 0.5))
     left, right = 0.32, 0.68  # the rank axis spans the middle; names sit left and right of it
 
     def x(r):
@@ -152,5 +170,4 @@ def fig_critical_difference(df, ctx=None):
         what = f"Friedman chi2 = {res['statistic']:.2f}, p = {res['p']:.2g} over {res['blocks']} grid points"
     else:
         what = res["note"]
-    ax.set_title(what)
-    return fig
+    ax.set_title(f"ranked by {title}\n{what}")

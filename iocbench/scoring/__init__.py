@@ -1,0 +1,1 @@
+"""The scoring contract: every result column declared once (:mod:`iocbench.scoring.columns`)."""
