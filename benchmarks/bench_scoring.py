@@ -6,13 +6,32 @@ The cell is :data:`benchmarks.bench_study.QUICK_CELL` (sys1 / sys2, theta_m1, Ts
 10/5/5 demos, noise-free): the quick profile's cell size. ``metrics = "none"`` replaces the metric
 step by nothing (the rows keep their declared, empty metric columns): the cell as it ran before the
 metrics. The regret reuses the test error's forward solutions; the transfer error solves its own
-tasks (2 horizons x 2 demos by default), so its share is what the comparison shows. Forward solvers
+tasks (2 horizons x 1 demo by default), so its share is what the comparison shows. Forward solvers
 and the transfer tasks are built in setup by running the cell once.
 """
 
-from .bench_study import quick_cell
+from pathlib import Path
+
+from .bench_study import QUICK_CELL
 
 METHODS = ("spioc", "ttd-ioc")
+
+
+def quick_cell(method: str, system_name: str):
+    """The cell of :data:`QUICK_CELL` for one method and system (E = 2 only for a method that has E);
+    NotImplementedError if the metric plugins or the method are not available."""
+    try:
+        from iocbench import plugins
+        from iocbench.study.spec import parse_study
+
+        cls = plugins.method_class(method)
+        plugins.metrics()
+    except (ImportError, ValueError, AttributeError) as exc:
+        raise NotImplementedError(f"scored cell for {method!r} not available: {exc}") from None
+    data = {k: v for k, v in QUICK_CELL.items() if k != "E" or "E" in cls.parameters}
+    study = parse_study({**data, "systems": [system_name], "methods": [method]}, Path(__file__).resolve())
+    (cell,) = study.cells()
+    return cell
 
 
 class CellScoring:
@@ -44,16 +63,16 @@ class CellScoring:
 
 
 class Metrics:
-    """Each metric plugin alone on a fitted spIOC estimate of the quick sys1 cell."""
+    """Each metric plugin alone on a fitted spIOC estimate of the quick cell."""
 
-    params = (["weight_error_scale_free", "regret", "transfer_error"],)
-    param_names = ["metric"]
+    params = (["weight_error_scale_free", "regret", "transfer_error"], ["sys1", "sys2"])
+    param_names = ["metric", "system"]
     timeout = 600
     number = 1
     repeat = (1, 5, 30.0)
     warmup_time = 0
 
-    def setup(self, metric):
+    def setup(self, metric, system_name):
         from iocbench import plugins
         from iocbench.core.metrics import validation_report
         from iocbench.core.problem import Problem
@@ -61,7 +80,7 @@ class Metrics:
         from iocbench.study.cell import demo_seed
         from iocbench.study.democache import demo_pair
 
-        cell = quick_cell("spioc", "sys1")
+        cell = quick_cell("spioc", system_name)
         system, profile = plugins.get_system(cell.system_ref), plugins.get_profile(cell.profile_ref)
         pairs = {
             r: demo_pair(
@@ -83,5 +102,5 @@ class Metrics:
         self.metric = plugins.metrics()[metric]()
         self.metric.evaluate(self.cell, self.estimate, self.demos)
 
-    def time_evaluate(self, metric):
+    def time_evaluate(self, metric, system_name):
         self.metric.evaluate(self.cell, self.estimate, self.demos)

@@ -25,7 +25,7 @@ from iocbench.study.cellspec import Cell
 SCORING_KEYS = {
     "metrics": "metric plugins (registered names or path/to/file.py:Class) beyond the registered ones",
     "transfer_horizons": "horizons of the transfer tasks, as factors of the training N (default [0.5, 1.5])",
-    "transfer_tasks": "transfer demonstrations per horizon (default 2)",
+    "transfer_tasks": "transfer demonstrations per horizon (default 1)",
 }
 
 
