@@ -118,9 +118,10 @@ def test_qp_path_equals_least_squares_when_nothing_binds():
     setup = TTDSetup.from_problem(problem(), 2)
     W = np.array([2.1, 2.8])
     ls = inner_solve(setup, W, 0.0, False)
-    qp = inner_solve(setup, W, 1e-300, False)  # positive lasso weight forces the QP path
-    assert ls.method == "lstsq" and qp.method == "qpoases"
-    np.testing.assert_allclose(qp.z, ls.z, rtol=0, atol=1e-7 * np.abs(ls.z).max())
+    for solver in ("active-set", "qpoases"):
+        qp = inner_solve(setup, W, 1e-300, False, qp=solver)  # positive lasso weight forces the QP path
+        assert ls.method == "lstsq" and qp.method == solver
+        np.testing.assert_allclose(qp.z, ls.z, rtol=0, atol=1e-7 * np.abs(ls.z).max())
 
 
 # -- acceptance: exact recovery of theta_m1 -----------------------------------------------
@@ -258,7 +259,7 @@ def test_rejected_hyperparameters_name_parameter_and_value(bad):
 
 def test_fit_prints_nothing_to_stdout(capsys):
     """qpOASES' licence banner (printed whenever a CasADi qpOASES solver is built) is swallowed."""
-    est = TTD(beta_i=0.01, beta_f=0.01).fit(problem())
+    est = TTD(beta_i=0.01, beta_f=0.01, qp_solver="qpoases").fit(problem())
     assert any(r["inner"].startswith("qpoases") for r in est.per_beta_[0]["starts"])  # a QP was built
     assert capsys.readouterr().out == ""
 

@@ -182,12 +182,13 @@ def test_skipped_polish_is_exactly_where_l_bfgs_b_stops_at_its_first_evaluation(
         assert res.message == varpro.LBFGSB_CONVERGED
 
 
-def test_inner_solve_with_theta_nonneg_uses_the_exact_solver_and_matches_the_qp(prob):
+@pytest.mark.parametrize("solver", ["active-set", "qpoases"])
+def test_inner_solve_with_theta_nonneg_uses_the_exact_solver_and_matches_the_qp(prob, solver):
     setup = varpro.TTDSetup.from_problem(prob, 2)
     W = [0.5, 1.5]  # far from the truth: the least squares violates Theta >= 0
     lsi = varpro.inner_solve(setup, W, 0.0, True)
-    qp = varpro.inner_solve(setup, W, 1e-300, True)  # a positive lasso weight forces the QP path
-    assert lsi.method == "lsi+nonneg" and qp.method.startswith("qpoases")
+    qp = varpro.inner_solve(setup, W, 1e-300, True, qp=solver)  # a positive lasso weight forces the QP path
+    assert lsi.method == "lsi+nonneg" and qp.method.startswith(solver)
     assert lsi.objective <= qp.objective * (1 + 1e-9)
     np.testing.assert_allclose(lsi.objective, qp.objective, rtol=1e-6)
     np.testing.assert_allclose(lsi.grad, qp.grad, rtol=1e-4, atol=1e-8 * np.abs(qp.grad).max())

@@ -58,6 +58,7 @@ class CompressedSystem:
     c: np.ndarray
     const: float
     t: np.ndarray
+    exact: bool = False  # True: from a QR of the rows themselves (:meth:`from_rows`), always trusted
 
     @classmethod
     def build(cls, kkt, norm_index: int, value: float) -> CompressedSystem | None:
@@ -88,6 +89,26 @@ class CompressedSystem:
         const = _residual2(kkt, y, free, norm_index, value)
         return cls(Rt, np.ascontiguousarray(RT[ny:].T), c, const, np.asarray(kkt.t[0], dtype=float).copy())
 
+    @classmethod
+    def from_rows(cls, X: np.ndarray, C: np.ndarray, b: np.ndarray, t: np.ndarray) -> CompressedSystem | None:
+        """The same least squares from a thin Householder QR of the rows themselves, [X, C] = Q R: X
+        (rows, N (q-1)) the projected per-step free-weight Jacobians stacked over the demos (columns in
+        (i, c) order), C (rows, n_active), b (rows,), t (N,) [s] the shared stage times. Then
+        ||[X T(W) z + C lam] - b||^2 = ||R [T(W) z; lam] - Q^T b||^2 + ||b - Q Q^T b||^2 exactly for every
+        W (Q has orthonormal columns), and QR does not square cond(K) as the Gram does: the result is
+        the full rows' least squares with min(rows, columns) rows, trusted everywhere (``exact``).
+        None when there are no more rows than columns (nothing to gain)."""
+        K = np.hstack([X, C]) if C.shape[1] else X
+        if K.shape[0] <= K.shape[1]:
+            return None
+        Q, R = np.linalg.qr(K, mode="reduced")
+        c = Q.T @ b
+        res = b - Q @ c
+        N = t.size
+        ny = X.shape[1]
+        RT = np.ascontiguousarray(R.T)  # (ncols, k): row j is column j of R
+        return cls(RT[:ny].reshape(N, -1), np.ascontiguousarray(R[:, ny:]), c, float(res @ res), t.copy(), True)
+
     @property
     def rank(self) -> int:
         return self.c.size
@@ -116,8 +137,11 @@ class CompressedSystem:
 
     def trusted(self, W, gram: np.ndarray | None = None) -> bool:
         """cond(K_c(W)) <= MAX_COND: the compressed normal equations are accurate at W (module docstring).
-        From the eigenvalues of K_c^T K_c (``gram`` when at hand; squared singular values; their rounding,
-        ~eps max, is far below the 1/MAX_COND^2 = 1e-6 relative level tested)."""
+        Always True for an ``exact`` system (:meth:`from_rows`). From the eigenvalues of K_c^T K_c
+        (``gram`` when at hand; squared singular values; their rounding, ~eps max, is far below the
+        1/MAX_COND^2 = 1e-6 relative level tested)."""
+        if self.exact:
+            return True
         if gram is None:
             K = self.system(W)[0]
             gram = K.T @ K

@@ -88,7 +88,12 @@ class TTDIOC(Method):
         "omega_min": Param(0.05, "float", low=0, low_open=True, unit="rad/s", doc="lower bound of every frequency"),
         "omega_max": Param(5.0, "float", low=0, low_open=True, unit="rad/s", doc="upper bound of every frequency"),
         "nonneg": Param(True, "bool", doc="keep Theta(t) >= 0 at the training instants (the paper's convexity remark)"),
-        "qp_solver": Param("qpoases", "str", choices=QP_SOLVERS, doc="QP solver of the lasso's inner problem"),
+        "qp_solver": Param(
+            "active-set",
+            "str",
+            choices=QP_SOLVERS,
+            doc="QP solver of the lasso's inner problem (active-set: exact, dense)",
+        ),
         "ipopt_form": Param(
             "projected", "str", choices=IPOPT_FORMS, doc="Ipopt NLP with nu projected out, or nu as variables"
         ),

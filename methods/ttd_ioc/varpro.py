@@ -10,8 +10,13 @@ the data):
 with z_L the lasso entries (the paper's A(2:2E+1, 2:q)). It is solved exactly: by least squares when
 every beta_l = 0 and the least-squares solution is feasible (then it is the QP optimum); with
 Theta >= 0 binding and no lasso as a least squares with linear inequalities
-(:func:`iocbench.core.lstsq.inequality_lstsq`); with a lasso as a QP (L1 via slacks s >= |z_L|) with a
-CasADi conic solver owned by the fit. The outer problem min_W V(W) over W in [omega_min, omega_max]^E
+(:func:`iocbench.core.lstsq.inequality_lstsq`); with a lasso as a QP, by default (``qp="active-set"``)
+with every Theta >= 0 row at once by the exact dense active-set solver
+:func:`iocbench.core.active_set.lasso_qp` (L1 on its orthants, started from the fit's previous solution:
+the optimum is unique, so the start only saves iterations; it falls back to qpOASES when it declines), or
+(L1 via slacks s >= |z_L|, cutting planes on the Theta >= 0 rows) with a CasADi conic solver owned by the
+fit. Without the Gram-compressed system (or where it is untrusted) the D*Nm rows enter through their thin
+QR, computed once per fit (:meth:`TTDSetup.exact`): the same least squares with N (q-1) + n_active rows. The outer problem min_W V(W) over W in [omega_min, omega_max]^E
 is E-dimensional: multi-start from the frequency grid, each start a Gauss-Newton phase (no lasso)
 then L-BFGS-B with the envelope (Danskin) gradient dV/dW = d/dW L(z*, lam*, mu*; W)
 (:func:`local_search`).
@@ -30,10 +35,17 @@ from scipy.linalg import lapack, solve_triangular
 from scipy.optimize import least_squares, minimize
 
 from iocbench.core import trig
+from iocbench.core.active_set import lasso_qp
 from iocbench.core.kkt import backprop
 from iocbench.core.lstsq import inequality_lstsq, triangular_reduce
-from iocbench.core.qp import QP_SOLVERS, qp_solver  # noqa: F401 - QP_SOLVERS re-exported for the method
-from iocbench.methods.ttd_ioc.gram import CompressedSystem
+from iocbench.core.qp import QP_SOLVERS as CASADI_QP_SOLVERS
+from iocbench.core.qp import qp_solver
+from iocbench.methods.ttd_ioc.gram import CompressedSystem, shared_grid
+
+ACTIVE_SET = "active-set"  # the exact dense solver of iocbench.core.active_set (no CasADi)
+QP_SOLVERS = (ACTIVE_SET, *CASADI_QP_SOLVERS)
+#: entries of the dense per-step Jacobians (8 bytes each) above which A(W) goes through adjoint sweeps
+MAX_DENSE = 4_000_000
 
 
 @dataclass(eq=False)
@@ -78,9 +90,26 @@ class TTDSetup:
         comp = CompressedSystem.build(kkt, j0, float(norm.value)) if compress else None
         return cls(E, q, j0, float(norm.value), t, tu, b, C, kkt, scale, trig.free_columns(q, j0), comp)
 
+    exact_cache: dict = field(default_factory=dict)  # the exact rows' QR system, built once per fit
+
     def exact(self) -> TTDSetup:
-        """This setup without the compressed system (every inner solve on the D*Nm rows)."""
-        return replace(self, compressed=None)
+        """This setup without the Gram-compressed system: every inner solve on the D*Nm rows' least
+        squares, by their QR (:meth:`CompressedSystem.from_rows`, built once per fit) when the demos share
+        a time grid and the dense Jacobians are at hand, else on the rows themselves."""
+        if "qr" not in self.exact_cache:
+            dense = self.dense_jacobians
+            qr = None
+            if dense is not None and shared_grid(self.t):
+                D, N = self.t.shape
+                X = dense[0].reshape(D, self.kkt.Nm, self.q - 1, N).transpose(0, 1, 3, 2).reshape(D * self.kkt.Nm, -1)
+                qr = CompressedSystem.from_rows(X, self.C, self.b, self.t[0])
+            self.exact_cache["qr"] = qr
+        return replace(self, compressed=self.exact_cache["qr"])
+
+    @property
+    def approximate(self) -> bool:
+        """True when the inner solves use the Gram-compressed system (trusted only where well conditioned)."""
+        return self.compressed is not None and not self.compressed.exact
 
     def lasso_weights(self, beta: float, relative: bool) -> np.ndarray:
         """Raw lasso weight per lasso entry (mask order).
@@ -100,10 +129,32 @@ class TTDSetup:
     def n_active(self) -> int:
         return self.C.shape[1]
 
+    @property
+    def dense_jacobians(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The projected per-step feature Jacobians ``kkt.Mp`` (D, Nm, N, q) in the two layouts that
+        :meth:`matrix` and :meth:`d_matrix_z` multiply: free columns (D, Nm (q-1), N) and all columns
+        (D, Nm, N q); None above :data:`MAX_DENSE` entries (then both go through adjoint sweeps)."""
+        if "dense" not in self.exact_cache:  # shared by the setups replace() derives from this one
+            kkt = self.kkt
+            D, N, q, Nm = kkt.D, kkt.N, kkt.q, kkt.Nm
+            dense = None
+            if D * Nm * N * q <= MAX_DENSE:
+                Mp = kkt.Mp
+                free = np.ascontiguousarray(Mp[..., self.free].transpose(0, 1, 3, 2)).reshape(D, Nm * (q - 1), N)
+                dense = (free, Mp.reshape(D, Nm, N * q))
+            self.exact_cache["dense"] = dense
+        return self.exact_cache["dense"]
+
     def matrix(self, W) -> np.ndarray:
-        """A(W) (D*Nm, p): the columns of ``kkt.linear_system(trig.basis_map(W, ...))``."""
+        """A(W) (D*Nm, p): the columns of ``kkt.linear_system(trig.basis_map(W, ...))``. With the dense
+        Jacobians (:attr:`dense_jacobians`) A_d(W)[:, c (2E+1) + r] = sum_i Mp_d[:, i, free_c] Omega(W, t_di)[r]:
+        one batched product (the same sums as the adjoint sweep, in another order)."""
         kkt = self.kkt
         D, N = self.t.shape
+        dense = self.dense_jacobians
+        if dense is not None:
+            Om = trig.omega(W, self.t.ravel()).reshape(D, N, -1)
+            return (dense[0] @ Om).reshape(D * kkt.Nm, self.p)
         Om = trig.omega(W, self.t.ravel()).reshape(D, N, 1, 1, -1)
         # the seeds px_i^T basis_i as outer products px_i[free_c]^T Omega(W, t_i)[r] (the basis is mostly zeros)
         cx = (kkt.px[:, :, self.free].transpose(0, 1, 3, 2)[..., None] * Om).reshape(D, N, -1, self.p)
@@ -150,6 +201,10 @@ class TTDSetup:
     def d_matrix_z(self, W, A) -> np.ndarray:
         """d(A(W) z)/d w_e at fixed A (2E+1, q): (E, D*Nm)."""
         dth = trig.dtheta_dW(W, self.t, A)  # (E, D, N, q)
+        dense = self.dense_jacobians
+        if dense is not None:
+            D, N = self.t.shape
+            return (dense[1] @ dth.transpose(1, 2, 3, 0).reshape(D, -1, self.E)).reshape(-1, self.E).T
         g = self.kkt.project(self.kkt.gradients(dth.transpose(1, 2, 3, 0)))  # (D, Nm, E)
         return g.reshape(-1, self.E).T
 
@@ -191,7 +246,7 @@ def inner_solve(
     W,
     lw,
     nonneg: bool,
-    qp: str = "qpoases",
+    qp: str = ACTIVE_SET,
     want_grad: bool = True,
     tol: float = 1e-12,
     want_jac: bool = False,
@@ -232,7 +287,15 @@ def inner_solve(
             v = None
         elif not lam_ok:
             w = None
-    if w is None:  # lasso, or a multiplier came out negative
+    if w is None and lasso and qp == ACTIVE_SET:  # every Theta >= 0 row at once: no cutting planes
+        every = np.arange(setup.tu.size * (setup.q - 1)) if nonneg else rows
+        out = _active_set(setup, W, fac, lw, every, mask)
+        if out is not None:
+            w, mu = out
+            rows, method = every, ACTIVE_SET
+        else:
+            qp = "qpoases"  # the dense solver declined (singular KKT system, iteration limit)
+    if w is None:  # lasso, or a multiplier came out negative (or the dense solver declined)
         w, mu, status, method = _constrained(setup, W, fac, lw, rows, qp, mask, lasso)
         v = violated(w)
         if not v.size:
@@ -259,7 +322,7 @@ def inner_solve(
             grad += setup.d_nonneg(W, A)[:, rows] @ mu / s
         if want_jac:
             r_gn, J_gn = _gauss_newton_rows(_vp_jacobian(fac, d), r, const, s)
-    gram = fac.gram() if setup.compressed is not None else None  # for CompressedSystem.trusted
+    gram = fac.gram() if setup.approximate else None  # for CompressedSystem.trusted
     return InnerSolution(z, lam, float(obj), float(np.sqrt(rr)), grad, method, status, r_gn, J_gn, gram)
 
 
@@ -392,8 +455,45 @@ def _constrained(setup, W, fac: _Factor, lw, rows, qp, mask, lasso: bool):
         if out is not None:
             w, lam = out
             return w, -lam[: len(rows)], "ok", "lsi"  # mu in the QP's sign (f + mu^T G z)
+    if qp == ACTIVE_SET:
+        qp = "qpoases"  # the dense solver serves the lasso (inner_solve); a rank-deficient K without one
     w, mu, status = _qp(setup, W, K, b, lw, rows, qp, mask)
     return w, mu, status, qp
+
+
+def _active_set(setup, W, fac: _Factor, lw, rows, mask):
+    """The QP of :func:`_qp` by :func:`iocbench.core.active_set.lasso_qp` on x = [z, lam] (no slacks):
+    (w, mu) with mu for the nonneg rows ``rows`` in :func:`_qp`'s sign, or None when it declines. The
+    working set of the fit's previous solve (``setup.qp_cache``; rows by their index into
+    ``setup.nonneg_rows``) is the start: the optimum is unique, so it only saves iterations."""
+    p, na = setup.p, setup.n_active
+    K, b = fac.K, fac.b
+    lasso = np.flatnonzero(mask)[: lw.size]
+    lasso = lasso[np.asarray(lw)[: lasso.size] > 0]
+    G = np.zeros((len(rows), p + na))
+    if len(rows):
+        G[:, :p] = setup.nonneg_rows(W)[rows]
+    warm = setup.qp_cache.get(ACTIVE_SET)
+    rows = np.asarray(rows, dtype=int)
+    if warm is not None and warm.rows:  # the working rows by their index into nonneg_rows -> into G
+        at = np.searchsorted(rows, warm.rows)
+        ok = (at < rows.size) & (rows[np.minimum(at, rows.size - 1)] == warm.rows) if rows.size else at < 0
+        warm = replace(warm, rows=at[ok].tolist())
+    lwf = np.zeros(p + na)
+    lwf[np.flatnonzero(mask)[: lw.size]] = lw
+    x0 = setup.qp_cache.get(ACTIVE_SET + ":x")
+    if x0 is not None and x0.size == p + na and len(rows):  # feasible start: raise each weight's constant
+        x0 = x0.copy()  # term (its Omega column is 1) until Theta >= 0 on the rows used here
+        theta = np.full((setup.tu.size, setup.q - 1), np.inf).ravel()
+        theta[rows] = G @ x0
+        lift = np.maximum(-theta.reshape(setup.tu.size, setup.q - 1).min(axis=0), 0.0)
+        x0[np.arange(setup.q - 1) * (2 * setup.E + 1)] += lift
+    sol = lasso_qp(fac.gram(), K.T @ b, lasso, lwf[lasso], p + np.arange(na), G, warm, x0=x0)
+    if sol is None:
+        return None
+    setup.qp_cache[ACTIVE_SET] = replace(sol.active, rows=rows[sol.active.rows].tolist())
+    setup.qp_cache[ACTIVE_SET + ":x"] = sol.x
+    return sol.x, -sol.nu
 
 
 def _qp(setup, W, K, b, lw, rows, qp, mask):
@@ -471,7 +571,7 @@ def local_search(
     nonneg: bool,
     lo: float,
     hi: float,
-    qp: str = "qpoases",
+    qp: str = ACTIVE_SET,
     max_iter: int = 500,
     gauss_newton: bool = True,
 ) -> StartResult:
@@ -529,9 +629,9 @@ def local_search(
         W, nit, message, success = res.x, int(res.nit), str(res.message), bool(res.success)
     W = np.sort(W)  # V is symmetric in W: keep it sorted, re-solve there
     inner = solve(W)
-    if setup.compressed is not None and not setup.compressed.trusted(W, inner.gram):
+    if setup.approximate and setup.compressed is not None and not setup.compressed.trusted(W, inner.gram):
         return local_search(setup.exact(), W0, lw, nonneg, lo, hi, qp, max_iter, gauss_newton)
-    rows = "compressed" if setup.compressed is not None else "full"
+    rows = "compressed" if setup.approximate else "full"
     return StartResult(np.asarray(W0, float), W, inner, n_gn + nit, message, success, rows)
 
 
@@ -553,7 +653,7 @@ def fit_varpro(
     nonneg: bool,
     lo: float,
     hi: float,
-    qp: str = "qpoases",
+    qp: str = ACTIVE_SET,
     max_iter: int = 500,
     gauss_newton: bool = True,
 ) -> tuple[StartResult, list]:
@@ -562,7 +662,7 @@ def fit_varpro(
     results = []
     for W0 in starts:
         results.append(local_search(setup, W0, lw, nonneg, lo, hi, qp, max_iter, gauss_newton))
-        if setup.compressed is not None and results[-1].rows == "full":
+        if setup.approximate and results[-1].rows == "full":
             setup = setup.exact()
     best = min(results, key=lambda r: r.inner.objective if np.isfinite(r.inner.objective) else np.inf)
     return best, results

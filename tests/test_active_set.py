@@ -1,0 +1,85 @@
+"""The exact dense lasso QP solver (iocbench.core.active_set) against qpOASES, and its refusals."""
+
+import numpy as np
+import pytest
+
+from iocbench.core.active_set import ActiveSet, lasso_qp
+from iocbench.core.qp import qp_solver
+
+
+def _random_qp(seed, n=14, m=12, k=8, nb=2):
+    rng = np.random.default_rng(seed)
+    K = rng.standard_normal((3 * n, n))
+    b = rng.standard_normal(3 * n)
+    G = rng.standard_normal((m, n))
+    lasso = np.arange(k)
+    lw = np.full(k, 0.5 + rng.random())
+    nonneg = np.arange(n - nb, n)
+    return K.T @ K, K.T @ b, lasso, lw, nonneg, G
+
+
+def _qpoases(H, f, lasso, lw, nonneg, G):
+    """The same QP with slacks s >= |x_L| solved by qpOASES (the TTD-IOC path before the dense solver)."""
+    n, k, m = H.shape[0], lasso.size, G.shape[0]
+    N = n + k
+    HH = np.zeros((N, N))
+    HH[:n, :n] = 2 * H
+    g = np.r_[-2 * f, lw]
+    L = np.eye(n)[lasso]
+    A = np.vstack([np.hstack([G, np.zeros((m, k))]), np.hstack([-L, np.eye(k)]), np.hstack([L, np.eye(k)])])
+    lbx = np.full(N, -np.inf)
+    lbx[nonneg] = 0.0
+    sol = qp_solver("qpoases", N, A.shape[0])(
+        h=HH, g=g, a=A, lba=np.zeros(A.shape[0]), uba=np.full(A.shape[0], np.inf), lbx=lbx, ubx=np.full(N, np.inf)
+    )
+    return np.asarray(sol["x"]).ravel()[:n], -np.asarray(sol["lam_a"]).ravel()[:m]
+
+
+def _objective(H, f, lasso, lw, x):
+    return x @ H @ x - 2 * f @ x + lw @ np.abs(x[lasso])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_lasso_qp_matches_qpoases(seed):
+    H, f, lasso, lw, nonneg, G = _random_qp(seed)
+    sol = lasso_qp(H, f, lasso, lw, nonneg, G)
+    assert sol is not None
+    x_ref, nu_ref = _qpoases(H, f, lasso, lw, nonneg, G)
+    scale = np.abs(x_ref).max()
+    np.testing.assert_allclose(sol.x, x_ref, rtol=0, atol=1e-8 * scale)
+    np.testing.assert_allclose(sol.nu, nu_ref, rtol=0, atol=1e-7 * max(1.0, np.abs(nu_ref).max()))
+    assert _objective(H, f, lasso, lw, sol.x) <= _objective(H, f, lasso, lw, x_ref) + 1e-12 * abs(f @ x_ref)
+    assert np.all(G @ sol.x >= -1e-12 * scale) and np.all(sol.x[nonneg] >= 0)
+    assert np.all(sol.nu >= 0)
+    # some constraint of each kind binds, so the test exercises every branch
+    assert np.any(sol.x[lasso] == 0) or np.any(sol.nu > 0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_warm_start_and_start_point_do_not_change_the_solution(seed):
+    H, f, lasso, lw, nonneg, G = _random_qp(seed)
+    cold = lasso_qp(H, f, lasso, lw, nonneg, G)
+    H2, f2 = H * (1 + 1e-3), f * (1 - 2e-3)  # a nearby problem, started from the first one's working set
+    ref = lasso_qp(H2, f2, lasso, lw, nonneg, G)
+    warm = lasso_qp(H2, f2, lasso, lw, nonneg, G, cold.active, x0=cold.x)
+    np.testing.assert_allclose(warm.x, ref.x, rtol=0, atol=1e-12 * np.abs(ref.x).max())
+    assert warm.iterations <= ref.iterations
+    wrong = ActiveSet(~cold.active.fixed, -cold.active.sign, list(range(G.shape[0])))  # a bad guess
+    np.testing.assert_allclose(lasso_qp(H2, f2, lasso, lw, nonneg, G, wrong).x, ref.x, atol=1e-12 * np.abs(ref.x).max())
+    infeasible = -10 * np.abs(ref.x) - 1.0  # ignored: not a feasible start
+    out = lasso_qp(H2, f2, lasso, lw, nonneg, G, x0=infeasible)
+    np.testing.assert_allclose(out.x, ref.x, rtol=0, atol=1e-12 * np.abs(ref.x).max())
+
+
+def test_lasso_qp_declines_a_singular_problem():
+    H, f, lasso, lw, nonneg, G = _random_qp(0)
+    H = H.copy()
+    H[:, -3] = H[-3, :] = 0.0  # a free direction without curvature: the optimum is not unique
+    assert lasso_qp(H, f, lasso, lw, np.zeros(0, int), G[:, :0].reshape(0, H.shape[0])) is None
+
+
+def test_lasso_qp_without_constraints_is_the_least_squares():
+    H, f, *_ = _random_qp(3)
+    sol = lasso_qp(H, f, np.zeros(0, int), np.zeros(0), np.zeros(0, int), np.zeros((0, H.shape[0])))
+    np.testing.assert_allclose(sol.x, np.linalg.solve(H, f), rtol=1e-10)
+    assert sol.iterations == 1
