@@ -12,7 +12,7 @@ N m), inputs [tau1dot, tau2dot] (N m/s), the torque rates; tau_dot = u, so the t
 of the input and the arm's acceleration qddot(q, qdot, tau) a function of the state.
 
 Candidate cost terms (q = 6 features, each summed over both joints or both hand coordinates):
-    hand_error    |p(q) - p_goal|^2        (m^2; p the hand position, p_goal = (0.05, 0.45) m)
+    hand_error    |p(q) - p_goal|^2 / d^2  (1; p the hand position, p_goal = (0.05, 0.45) m, d = 0.1 m)
     joint_vel     |qdot|^2                 ((rad/s)^2)
     joint_acc     |qddot|^2                ((rad/s^2)^2)
     torque        |tau|^2                  ((N m)^2)
@@ -20,7 +20,7 @@ Candidate cost terms (q = 6 features, each summed over both joints or both hand 
     hand_vel      |J(q) qdot|^2            ((m/s)^2; the end-effector speed)
 with p(q) = (l1 cos q1 + l2 cos(q1 + q2), l1 sin q1 + l2 sin(q1 + q2)) and J = dp/dq. The goal term makes
 the free-terminal forward problem (the demonstrations' generator) a reach; the true weights below are
-chosen so that every term matters over a reach of about 1 s (not taken from a study). The weight of
+chosen so that every term matters over a reach of 1-2 s (not taken from a study). The weight of
 ``hand_vel`` varies (the phase profiles of ``systems/profiles/switching.py``); its nominal value 4.
 Initial states: the hand 0.15-0.3 m from the goal, at rest up to small velocities and torques.
 """
@@ -31,6 +31,7 @@ from iocbench.system import System
 from iocbench.systems.robotarm import RobotArm
 
 GOAL = (0.05, 0.45)
+SCALE = 0.1  # [m]: the hand error is measured in units of 10 cm, so its weight is of the others' order
 
 
 class PlanarReach(System):
@@ -42,7 +43,7 @@ class PlanarReach(System):
     parameters = {"l1": 0.25, "m1": 0.9, "l2": 0.35, "m2": 1.1}
     positive = ("l1", "m1", "l2", "m2")
     weights = {
-        "hand_error": 100.0,
+        "hand_error": 1.0,
         "joint_vel": 0.5,
         "joint_acc": 0.02,
         "torque": 2.0,
@@ -73,7 +74,7 @@ class PlanarReach(System):
         qddot = self._arm().dynamics(x[0:4], x[4:6])[2:4]
         v = ca.jtimes(p, x[0:2], x[2:4])  # J(q) qdot
         return ca.vertcat(
-            ca.sumsqr(p - ca.DM(GOAL)),
+            ca.sumsqr(p - ca.DM(GOAL)) / SCALE**2,
             ca.sumsqr(x[2:4]),
             ca.sumsqr(qddot),
             ca.sumsqr(x[4:6]),

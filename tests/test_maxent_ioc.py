@@ -152,7 +152,7 @@ def test_rejects_frequencies_of_the_wrong_length():
 
 def test_recovers_constant_weights_of_planar_reach_noise_free():
     system = get_system("planar-reach")
-    problem = Problem.build(system, generate_demos(system, None, 0.05, 30, 10, 1))
+    problem = Problem.build(system, generate_demos(system, None, 0.1, 20, 10, 1))
     est = MaxEntIOC(init="uniform").fit(problem)
     t = problem.train.t[0, :-1]
     err = weight_error(est.theta(t), system.true_theta(None, t))

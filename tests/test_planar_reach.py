@@ -11,7 +11,7 @@ from iocbench.core.metrics import weight_error
 from iocbench.core.problem import Problem
 from iocbench.methods.spioc import SpIOC
 from iocbench.plugins import get_profile, get_system
-from iocbench.systems.planar_reach import GOAL
+from iocbench.systems.planar_reach import GOAL, SCALE
 
 
 def test_contract():
@@ -47,7 +47,7 @@ def test_features_are_the_candidate_terms():
             [l1 * np.cos(q1) + l2 * np.cos(q1 + q2), l2 * np.cos(q1 + q2)],
         ]
     )
-    assert np.isclose(phi[0], np.sum((hand - np.array(GOAL)) ** 2))
+    assert np.isclose(phi[0], np.sum((hand - np.array(GOAL)) ** 2) / SCALE**2)
     assert np.isclose(phi[1], 0.3**2 + 0.2**2)
     assert phi[2] > 0  # velocity-product terms accelerate the arm at zero torque
     assert phi[3] == 0.0
@@ -60,9 +60,9 @@ def test_demonstrations_reach_and_spioc_recovers_the_weights():
     demos = generate_demos(system, None, 0.05, 30, 5, 3)
     xs, us = ca.SX.sym("x", 6), ca.SX.sym("u", 2)
     F = ca.Function("phi", [xs, us], [system.features(xs, us)])
-    start = np.sqrt([float(F(demos.x[d, 0], [0, 0])[0]) for d in range(5)])
-    end = np.sqrt([float(F(demos.x[d, -1], [0, 0])[0]) for d in range(5)])
-    assert np.all(start > 0.05) and np.all(end < 0.2 * start)
+    start = SCALE * np.sqrt([float(F(demos.x[d, 0], [0, 0])[0]) for d in range(5)])
+    end = SCALE * np.sqrt([float(F(demos.x[d, -1], [0, 0])[0]) for d in range(5)])
+    assert np.all(start > 0.05) and np.all(end < 0.2 * start)  # [m]
     problem = Problem.build(system, demos)
     t = demos.t[0, :-1]
     est = SpIOC().fit(problem)
@@ -71,10 +71,10 @@ def test_demonstrations_reach_and_spioc_recovers_the_weights():
 
 def test_phase_profiles_switch():
     brake = get_profile("reach_brake")
-    assert np.array_equal(brake(np.array([0.0, 0.49, 0.5, 1.0])), [2.0, 2.0, 6.0, 6.0])
-    assert get_profile("reach_launch")(np.array([0.0, 1.0])).tolist() == [6.0, 2.0]
+    assert np.array_equal(brake(np.array([0.0, 0.99, 1.0, 2.0])), [2.0, 2.0, 6.0, 6.0])
+    assert get_profile("reach_launch")(np.array([0.0, 1.5])).tolist() == [6.0, 2.0]
     step = get_profile("step2to6")
     assert step.switch_time == 3.0 and step(np.array([2.9, 3.0])).tolist() == [2.0, 6.0]
     system = get_system("planar-reach")
-    theta = system.true_theta(brake, np.array([0.0, 1.0]))
+    theta = system.true_theta(brake, np.array([0.0, 1.5]))
     assert theta[:, system.weight_names.index("hand_vel")].tolist() == [2.0, 6.0]
