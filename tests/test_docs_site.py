@@ -151,6 +151,9 @@ def test_performance_page_gives_every_record_with_its_command(tmp_path):
     bare = tmp_path / "bare.json"
     bare.write_text(json.dumps({"cells": 3}))
     assert "The record names no command." in iocbench_docs.performance_page([bare])
+    rows = tmp_path / "rows.json"
+    rows.write_text(json.dumps([{"case": "a", "wall_s": 1.23456}]))
+    assert "| a | 1.23 |" in iocbench_docs.performance_page([rows])
 
 
 def test_results_columns_page_has_every_stored_column():

@@ -225,6 +225,8 @@ def performance_page(records: list[Path]) -> str:
         return "\n".join(out + ["No benchmark record is committed.", ""])
     for path in records:
         rec = json.loads(path.read_text())
+        if not isinstance(rec, dict):  # a bare list of rows
+            rec = {"rows": rec}
         scalars = {k: v for k, v in rec.items() if not isinstance(v, (list, dict))}
         command = scalars.pop("command", None)
         out += [f"## `{path.name}`", ""]
