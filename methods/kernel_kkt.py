@@ -1,10 +1,16 @@
-"""Non-parametric (kernel) inverse KKT over time.
+"""Time-kernel inverse KKT: the suite's own method (registry name ``kernel-kkt``, kept for the studies and
+stored results that name it).
 
-Englert, Vien, Toussaint, "Inverse KKT: learning cost functions of manipulation tasks from
-demonstrations", IJRR 2017: the inverse-KKT loss (the squared norm of the Lagrangian's gradient at the
-demonstrations, minimised over the weights and the multipliers) with the cost given by a kernel
-expansion and the RKHS norm as regulariser (their non-parametric variant: a kernel ridge regression of
-the KKT residual). Here the kernel is over time: for every weight j except the normalised one,
+It borrows the construction of Englert, Vien, Toussaint, "Inverse KKT: learning cost functions of
+manipulation tasks from demonstrations", IJRR 2017: the inverse-KKT loss (the squared norm of the
+Lagrangian's gradient at the demonstrations, minimised over the weights and the multipliers) with the
+cost given by a kernel expansion and the RKHS norm as regulariser (their non-parametric variant: a
+kernel ridge regression of the KKT residual). Their kernel is over the state / features (the cost is a
+non-parametric function of where the system is); this method's kernel is over *time* instead (the
+weights are a non-parametric function of when), which is not theirs: it models time-varying weights on
+the features of the system. With a bandwidth under one step and no regularisation it is per-step KKT
+(the selection-edge check of ``iocbench.report.claims.grids`` flags that choice as degenerate). For
+every weight j except the normalised one,
 
     Theta_j(t) = c_j + sum_c alpha_{j,c} k(t, t_c),   k(t, t') = exp(-(t - t')^2 / (2 h^2)),
 
@@ -95,10 +101,10 @@ def solve(A, b, C, K, reg: float, G: np.ndarray | None):
 
 
 class KernelKKT(Method):
-    """Englert et al.'s non-parametric inverse KKT with a Gaussian kernel over time."""
+    """Inverse KKT with a Gaussian kernel over time (the suite's own, after Englert et al.'s kernel form)."""
 
     name = "kernel-kkt"
-    label, color, marker = "kernel KKT", "tab:olive", "v"
+    label, color, marker = "time-kernel KKT", "tab:olive", "v"
     parameters = {
         "bandwidth": Param(
             None, "float", low=0, low_open=True, optional=True, unit="share of the training span", doc="kernel width"

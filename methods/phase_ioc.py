@@ -77,7 +77,7 @@ class PhaseIOC(Method):
     docstring; the suite's own method)."""
 
     name = "phase-ioc"
-    label, color, marker = "phase IOC", "tab:cyan", "X"
+    label, color, marker = "phase IOC", "tab:cyan", "h"
     parameters = {
         "window": Param(12, "int", low=0, doc="most steps the switch-time descent moves from the detected one"),
         "max_iter": Param(30, "int", low=1, doc="Levenberg-Marquardt iterations per refit"),

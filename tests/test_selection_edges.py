@@ -104,3 +104,31 @@ def test_the_papers_own_grid_is_reported_not_judged():
 def test_no_selection_is_no_data():
     df = rows(0).assign(estimate=json.dumps({"model": {"A": [[1.0]]}}))
     assert claim_selection_edges({"E": df}, "E")["verdict"] == "no data"
+
+
+def kernel_rows(n_degenerate, n=10, N=60):
+    """Kernel-kkt test rows: n_degenerate cells choose bandwidth 0.01 (under one step for N = 60) with
+    reg 0 (per-step KKT), the others bandwidth 0.1 with reg 1e-4 (the interior minimum, a tie in reg)."""
+    out = []
+    for k in range(n):
+        deg = k < n_degenerate
+        errs = {(0.01, 0.0): 1.0, (0.1, 0.0): 2.0, (0.01, 1e-4): 2.0} if deg else {(0.1, 1e-4): 1.0, (0.1, 0.0): 1.0}
+        est = kernel_estimate(0.01, 0.0, errs) if deg else kernel_estimate(0.1, 1e-4, errs)
+        out.append({"method": "kernel-kkt", "status": "ok", "evaluated_on": "test", "N": N, "system": "sys1"})
+        out[-1] |= {"estimate": json.dumps(est), "seed": k}
+    return pd.DataFrame(out)
+
+
+def test_a_selection_that_degenerates_into_per_step_kkt_is_flagged():
+    from iocbench.report.claims.grids import degenerates_into
+
+    assert degenerates_into({"bandwidth": 0.01, "reg": 0.0}, 60) == ("bandwidth", "per-step-kkt")
+    assert degenerates_into({"bandwidth": 0.01, "reg": 1e-4}, 60) is None  # smoothed: not per-step KKT
+    assert degenerates_into({"bandwidth": 0.01, "reg": 0.0}, 200) is None  # two steps wide
+    assert degenerates_into({"beta": 0.0}, 60) is None
+    table = edge_table(kernel_rows(3))
+    bw = table[table["param"] == "bandwidth"].iloc[0]
+    assert (bw["cells"], bw["low"], bw["degenerate"], bw["fraction"]) == (10, 0, 3, 0.3)
+    result = claim_selection_edges({"E": kernel_rows(3)}, "E")
+    assert result["verdict"] == "does not hold" and "degenerate 3: another method" in result["measured"]
+    assert claim_selection_edges({"E": kernel_rows(0)}, "E")["verdict"] == "holds"

@@ -62,7 +62,7 @@ class MaxEntIOC(Method):
     """
 
     name = "maxent-ioc"
-    label, color, marker = "MaxEnt IOC", "tab:olive", "P"
+    label, color, marker = "MaxEnt IOC", "goldenrod", "*"
     parameters = {
         "model": Param("constant", "str", choices=MODELS, doc="weight model: constant or TTD-IOC's trig basis"),
         "E": Param(2, "int", low=1, high=6, doc="number of frequencies of the trig model"),

@@ -16,8 +16,13 @@ From each estimate's record of its candidates (TTD-IOC's ``per_beta``, the slidi
   step (stride 1) or by a whole window (disjoint blocks); with one window of the whole horizon the
   process noise and the stride select nothing (no walk between windows) and are not counted.
 
-Verdict per study: holds when every (method, parameter) has its choice at an edge in fewer than
-EDGE_LIMIT of its cells; does not hold otherwise.
+A natural bound can still be a degenerate choice: a selection that turns the method into another one
+(:func:`degenerates_into`; the kernel KKT's bandwidth of at most one step with no regularisation is
+per-step KKT) is flagged "degenerate" and counted like an edge: the grid then selected a different
+method, not a hyperparameter of this one.
+
+Verdict per study: holds when every (method, parameter) has its choice at an edge or degenerate in
+fewer than EDGE_LIMIT of its cells; does not hold otherwise.
 """
 
 from __future__ import annotations
@@ -73,6 +78,19 @@ def _natural(param: str, value, N: int | None, min_window: int | None, window=No
     return param == "stride" and (int(value) == 1 or (window is not None and int(value) >= int(window)))
 
 
+def degenerates_into(model: dict, N: int | None) -> tuple[str, str] | None:
+    """(parameter, the method the choice turns this one into) when a stored model's selected
+    hyperparameters make it another method, else None. Kernel KKT (a ``bandwidth`` as a share of the
+    span and a ``reg``): a kernel no wider than one step, bandwidth (N - 1) <= 1, with reg = 0 leaves
+    every step its own weights unsmoothed: per-step KKT."""
+    h, reg = model.get("bandwidth"), model.get("reg")
+    if N is None or h is None or reg is None or isinstance(h, bool) or isinstance(reg, bool):
+        return None
+    if float(reg) == 0 and float(h) * (int(N) - 1) <= 1:
+        return "bandwidth", "per-step-kkt"
+    return None
+
+
 def edges(cands: list[dict], chosen: dict, N: int | None = None, min_window: int | None = None) -> dict[str, str]:
     """{param: "low" / "high" / ""} for every selected parameter of one estimate (module docstring);
     N: the horizon, min_window: the shortest informative window (M m > n)."""
@@ -117,29 +135,36 @@ def edge_table(df: pd.DataFrame) -> pd.DataFrame:
     """One row per (method, param) of the "ok" test rows of ``df`` with a selection: cells, at the low
     edge, at the high edge, fraction at an edge, the grid (values seen)."""
     rows = []
+    cols = ["method", "param", "cells", "low", "high", "degenerate", "fraction", "grid"]
     if df is None or df.empty or "estimate" not in df:
-        return pd.DataFrame(columns=["method", "param", "cells", "low", "high", "fraction", "grid"])
+        return pd.DataFrame(columns=cols)
     sub = df[(df["evaluated_on"] == "test") if "evaluated_on" in df else slice(None)]
     sub = sub[sub["status"] == "ok"] if "status" in sub else sub
     for r in sub.itertuples(index=False):
         if not isinstance(r.estimate, str):
             continue
-        cands, chosen = candidates(json.loads(r.estimate))
+        est = json.loads(r.estimate)
+        cands, chosen = candidates(est)
         if not cands:
             continue
-        for param, side in edges(cands, chosen, getattr(r, "N", None), _min_window(getattr(r, "system", None))).items():
+        N = getattr(r, "N", None)
+        deg = degenerates_into(est.get("model") or {}, N)
+        for param, side in edges(cands, chosen, N, _min_window(getattr(r, "system", None))).items():
             grid = sorted({c[param] for c in cands if c.get(param) is not None})
+            if deg is not None and param == deg[0] and not side:
+                side = "degenerate"
             rows.append({"method": r.method, "param": param, "side": side, "grid": json.dumps(grid)})
     if not rows:
-        return pd.DataFrame(columns=["method", "param", "cells", "low", "high", "fraction", "grid"])
+        return pd.DataFrame(columns=cols)
     t = pd.DataFrame(rows)
     out = t.groupby(["method", "param"]).agg(
         cells=("side", "size"),
         low=("side", lambda s: int((s == "low").sum())),
         high=("side", lambda s: int((s == "high").sum())),
+        degenerate=("side", lambda s: int((s == "degenerate").sum())),
         grid=("grid", lambda g: " / ".join(sorted(set(g)))[:160]),
     )
-    out["fraction"] = (out["low"] + out["high"]) / out["cells"]
+    out["fraction"] = (out["low"] + out["high"] + out["degenerate"]) / out["cells"]
     return out.reset_index()
 
 
@@ -157,8 +182,10 @@ def claim_selection_edges(frames, role: str) -> dict:
     fixed = _papers_grid(df)
     table = edge_table(df[~fixed] if fixed.any() else df)
     parts = [
-        f"{r.method} {r.param}: {r.low + r.high} of {r.cells} cells at an edge ({r.fraction:.0%}; low {r.low}, "
-        f"high {r.high}) of {r.grid}"
+        f"{r.method} {r.param}: {r.low + r.high} of {r.cells} cells at an edge ({r.fraction:.0%} with the "
+        f"degenerate; low {r.low}, high {r.high}"
+        + (f", degenerate {r.degenerate}: another method" if r.degenerate else "")
+        + f") of {r.grid}"
         for r in table.itertuples()
     ]
     if fixed.any():
@@ -181,9 +208,11 @@ def claim_selection_edges(frames, role: str) -> dict:
         "natural bounds (beta, prox, process noise or kernel regularisation 0, a process noise of "
         f"{INDEPENDENT_Q:g} or more: independent windows, a kernel bandwidth of one step or less, a window of "
         "the whole horizon or the shortest informative one, stride 1 or a whole window) are not "
-        "edges; "
-        f"holds: every (method, parameter) at an edge in fewer than {EDGE_LIMIT:.0%} of its cells; the paper's "
-        "own grids (the literal study's paper settings) are reported, not judged: they are the setting under test",
+        "edges, unless the choice makes the method another one (degenerate: a kernel bandwidth of one step or "
+        "less with no regularisation is per-step KKT), which counts like an edge; "
+        f"holds: every (method, parameter) at an edge or degenerate in fewer than {EDGE_LIMIT:.0%} of its cells; "
+        "the paper's own grids (the literal study's paper settings) are reported, not judged: they are the "
+        "setting under test",
     }
 
 
