@@ -69,7 +69,7 @@ def test_hessian_matches_a_direct_shooting_hessian():
     U0 = demos.u[0].reshape(-1)
     gJ = np.asarray(grad_fn(U0)).ravel()
     nu_ls = np.linalg.lstsq(kkt.JN[0].T, -gJ, rcond=None)[0]
-    Z = reduced_basis(kkt.JN[0], kkt.Ga[0])
+    Z = reduced_basis(kkt.Q[0], kkt.Ga[0])
     H_direct = Z.T @ np.asarray(hess_fn(U0, nu_ls)) @ Z
     assert np.max(np.abs(H_chain - H_direct)) < 1e-8 * np.max(np.abs(H_direct))
     # the costate curvature matters on this system: without it the Hessians differ
@@ -101,7 +101,7 @@ def _model_samples(problem, theta, beta, rng):
     for d in range(demos.D):
         Hd = terms.H0[d] + np.tensordot(z, terms.H[d], axes=1)
         Lc = np.linalg.cholesky(Hd)
-        Z = reduced_basis(problem.kkt.JN[d], problem.kkt.Ga[d])
+        Z = reduced_basis(problem.kkt.Q[d], problem.kkt.Ga[d])
         dU = Z @ np.linalg.solve(Lc.T, rng.standard_normal(Z.shape[1])) / np.sqrt(beta)
         Uo[d] = demos.u[d] + dU.reshape(demos.N, system.m)
         for i in range(demos.N):
@@ -157,3 +157,13 @@ def test_recovers_constant_weights_of_planar_reach_noise_free():
     t = problem.train.t[0, :-1]
     err = weight_error(est.theta(t), system.true_theta(None, t))
     assert err["max"] < 1e-4, err
+
+
+def test_recovers_weights_on_a_state_manifold():
+    """quadrotor: the unit quaternion makes J_N rank-deficient; the reduced set removes the KKT
+    structure's n directions, so the reduced gradient vanishes at the truth."""
+    system = get_system("quadrotor")
+    problem = Problem.build(system, generate_demos(system, None, TS, 25, 3, 1))
+    est = MaxEntIOC(init="uniform").fit(problem)
+    t = problem.train.t[0, :-1]
+    assert weight_error(est.theta(t), system.true_theta(None, t))["max"] < 1e-4

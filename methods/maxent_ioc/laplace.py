@@ -12,7 +12,8 @@ approximate log-likelihood, with the reward r = -beta J) gives per demonstration
 
 g_d = Z_d^T dJ/dU (k_d,) the reduced gradient and H_d = Z_d^T (d^2 L / dU^2) Z_d (k_d, k_d) the reduced
 Hessian of the Lagrangian L = J + nu^T x_N(U) (Z_d (N m, k_d) an orthonormal basis of the inputs'
-directions that keep x_N and the active bounds, k_d = N m - n - a_d). This is the paper's
+directions that keep x_N and the active bounds, k_d = N m - n - a_d; the n directions of x_N are the
+KKT structure's, as every residual method removes them). This is the paper's
 1/2 g^T H^{-1} g + 1/2 log|-H| - (k/2) log 2 pi for its reward -beta J.
 
 How g and H are obtained. As the suite's KKT structure does (``iocbench.core.kkt``): every derivative is
@@ -45,7 +46,7 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve, solve_triangular
+from scipy.linalg import cho_factor, cho_solve, qr, solve_triangular
 
 from iocbench.core.discretize import discrete_function, symbols
 
@@ -96,12 +97,15 @@ class LaplaceTerms:
         return int(self.G[0].shape[1])
 
 
-def reduced_basis(JN: np.ndarray, Ga: np.ndarray) -> np.ndarray:
-    """Z (Nm, k): an orthonormal basis of the complement of range([J_N^T, Ga]) (JN (n, Nm), Ga (Nm, a))."""
-    C = np.hstack([JN.T, Ga])
-    Qf, R = np.linalg.qr(C, mode="complete")
+def reduced_basis(Qd: np.ndarray, Ga: np.ndarray) -> np.ndarray:
+    """Z (Nm, k): an orthonormal basis of the complement of range([Qd, Ga]), Qd (Nm, n) the KKT
+    structure's orthonormal basis of range(J_N^T) (n directions, as every residual method removes; on a
+    state manifold J_N loses rank and Qd's extra direction is removed too), Ga (Nm, a) the active bounds'
+    Jacobians; the rank of [Qd, Ga] from a column-pivoted QR (relative tolerance 1e-10)."""
+    C = np.hstack([Qd, Ga])
+    Qf, R, _ = qr(C, mode="full", pivoting=True)
     d = np.abs(np.diag(R)) if R.size else np.zeros(0)
-    rank = int(np.sum(d > 1e-12 * max(float(d.max(initial=0.0)), 1e-300)))
+    rank = int(np.sum(d > 1e-10 * max(float(d.max(initial=0.0)), 1e-300)))
     return Qf[:, rank:]
 
 
@@ -131,7 +135,7 @@ def laplace_terms(problem, basis: np.ndarray, offset: np.ndarray) -> LaplaceTerm
     g0, G, H0, H = [], [], [], []
     ref = 0.0
     for d in range(D):
-        Z = reduced_basis(kkt.JN[d], kkt.Ga[d])
+        Z = reduced_basis(kkt.Q[d], kkt.Ga[d])
         k = Z.shape[1]
         Zs = Z.reshape(N, m, k)
         # T_i = [dx_i/dU Z; du_i/dU Z]  (N, n + m, k) by a forward sweep of the linearised dynamics
