@@ -28,8 +28,6 @@ which weight varies). Extension: the phase of t (theta_a before tau, theta_b aft
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from iocbench.core.data import step_times
@@ -126,7 +124,6 @@ class PhaseIOC(Method):
         return float(res.cost), np.asarray(res.x, float), res.status, int(res.iterations)
 
     def fit(self, problem) -> PhaseIOC:
-        start = time.perf_counter()
         t_steps = step_times(problem.train)
         N = t_steps.size
         s0 = self._detect(problem, t_steps)
@@ -154,9 +151,7 @@ class PhaseIOC(Method):
         self.p_ = p
         self.norm_ = (problem.norm_index, float(problem.normalization.value))
         self.q_ = problem.system.q
-        return self._finish(
-            problem,
-            start,
+        self.diagnostics_ = dict(
             status="ok" if np.isfinite(cost) else "failed",
             iterations=iters,
             objective=cost if np.isfinite(cost) else None,
@@ -164,6 +159,7 @@ class PhaseIOC(Method):
             detected_switch_time=float(t_steps[s0]),
             lm_status=status,
         )
+        return self
 
     def theta(self, t) -> np.ndarray:
         return PhaseModel(self.q_, self.norm_[0], self.norm_[1], self.switch_time_).theta(self.p_, t)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from scipy.optimize import minimize
 
@@ -125,7 +123,6 @@ class MaxEntIOC(Method):
             return self._fit(problem)
 
     def _fit(self, problem) -> MaxEntIOC:
-        start = time.perf_counter()
         t = problem.train.t[:, :-1]
         basis, offset = self._basis(problem, t)
         terms = laplace_terms(problem, basis, offset)
@@ -167,9 +164,7 @@ class MaxEntIOC(Method):
         self.beta_ = self._beta(terms)
         self.uncertainty_ = self._uncertainty(problem, terms)
         status = "ok" if res.success or np.isfinite(res.fun) else "failed"
-        return self._finish(
-            problem,
-            start,
+        self.diagnostics_ = dict(
             status=status,
             iterations=int(res.nit),
             objective=float(value) if np.isfinite(value) else None,
@@ -177,6 +172,7 @@ class MaxEntIOC(Method):
             dimension=terms.K,
             temperature=1.0 / self.beta_ if self.beta_ > 0 else None,
         )
+        return self
 
     @staticmethod
     def _reweight(terms: LaplaceTerms, z: np.ndarray, bounded: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
