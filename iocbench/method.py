@@ -52,6 +52,10 @@ class Method:
     parameter_specs: ClassVar[dict[str, Param]] = {}
     invalid_parameters: ClassVar[list[dict[str, Any]]] = []
     extension: ClassVar[str] = "theta(t) is defined for all t"
+    #: capabilities (iocbench.scenario.capabilities): what the method needs of the observed data
+    needs_full_state: ClassVar[bool] = True
+    needs_inputs: ClassVar[bool] = True
+    needs_uniform_grid: ClassVar[bool] = True
     #: display label, matplotlib colour and marker (None: derived from the name by the report)
     label: ClassVar[str | None] = None
     color: ClassVar[str | None] = None

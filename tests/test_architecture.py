@@ -30,6 +30,7 @@ LAYERS = {
     "iocbench.checks": 3,
     "iocbench.methods": 3,
     "iocbench.systems": 3,
+    "iocbench.scenario": 3,
     "iocbench.study": 4,
     "iocbench.shipped_studies": 4,
     "iocbench.report": 5,

@@ -3,7 +3,8 @@
 NPZ schema (exactly these keys):
     x (D, N+1, n), u (D, N, m), t (D, N+1) float arrays [SI units, t in s];
     state_names (n,), input_names (m,) string arrays; Ts () float [s];
-    optionally theta (D, N, q) float with weight_names (q,) string array (both or neither).
+    optionally theta (D, N, q) float with weight_names (q,) string array (both or neither);
+    optionally mask (D, N+1, n) bool: the observed state entries (in ``meta["mask"]``).
 CSV schema (tidy, one row per demo and step):
     columns ``demo, k, t, <state names...>, <input names...>``; k = 0..N per demo, rows of a demo
     contiguous and ordered by k; the input cells are empty on the row k = N. Floats are written with
@@ -40,7 +41,7 @@ if TYPE_CHECKING:
 Header = tuple[tuple[int, ...], np.dtype[Any]]
 
 REQUIRED_KEYS = ("x", "u", "t", "state_names", "input_names", "Ts")
-OPTIONAL_KEYS = ("theta", "weight_names")
+OPTIONAL_KEYS = ("theta", "weight_names", "mask")
 SUFFIXES = (".npz", ".csv")
 T_RTOL = 1e-6
 """Allowed relative deviation of each time step t[k+1] - t[k] from Ts."""
@@ -202,6 +203,8 @@ def save_npz(demos: Demonstrations, path: StrPath) -> Path:
     if demos.theta is not None:
         arrays["theta"] = demos.theta
         arrays["weight_names"] = np.array(demos.weight_names, dtype=str)
+    if demos.meta.get("mask") is not None:
+        arrays["mask"] = np.asarray(demos.meta["mask"], dtype=bool)
     _atomic_write(path, lambda fh: np.savez(fh, **arrays), binary=True)
     return path
 
@@ -236,11 +239,13 @@ def _check_headers(source: object, headers: dict[str, Header]) -> None:
     u (D, N, m), t (D, N+1), state_names (n,), input_names (m,), Ts (), theta (D, N, q), weight_names
     (q,)), with D N within ``limits.MAX_POINTS``. So a small file claiming (or inflating to) large or
     mismatched arrays is refused from its headers alone."""
-    kinds = {k: "US" if k.endswith("_names") else "fiu" for k in headers}
-    ranks = {"x": 3, "u": 3, "t": 2, "Ts": 0, "theta": 3, "state_names": 1, "input_names": 1, "weight_names": 1}
+    kinds = {k: "US" if k.endswith("_names") else "b" if k == "mask" else "fiu" for k in headers}
+    ranks = {"x": 3, "u": 3, "t": 2, "Ts": 0, "theta": 3, "mask": 3, "state_names": 1, "input_names": 1}
+    ranks["weight_names"] = 1
     for key, (shape, dtype) in headers.items():
         if dtype.kind not in kinds[key]:
-            _fail(source, key, f"has dtype {dtype}, expected {'strings' if kinds[key] == 'US' else 'numbers'}")
+            expected = {"US": "strings", "b": "booleans"}.get(kinds[key], "numbers")
+            _fail(source, key, f"has dtype {dtype}, expected {expected}")
         if len(shape) != ranks[key]:
             what = {0: "be a scalar", 1: "be a 1-D string array"}.get(ranks[key], f"have {ranks[key]} dimensions")
             _fail(source, key, f"must {what}, got shape {shape}")
@@ -259,6 +264,8 @@ def _check_headers(source: object, headers: dict[str, Header]) -> None:
     if "theta" in headers:
         q = headers["weight_names"][0][0]
         want["theta"] = (D, N, q)
+    if "mask" in headers:
+        want["mask"] = (D, N + 1, n)
     for key, shape in want.items():
         if headers[key][0] != shape:
             _fail(
@@ -348,7 +355,10 @@ def _read_members(path: Path, data: NpzFile) -> Demonstrations:
     if "theta" in keys:
         theta = _npz_array(path, data, "theta", num).astype(float, copy=False)
         wn = _npz_names(path, data, "weight_names")
-    return Demonstrations(x, u, t, sn, un, float(Ts), theta, wn, {"file": str(path)})
+    meta: dict[str, Any] = {"file": str(path)}
+    if "mask" in keys:
+        meta["mask"] = np.asarray(data["mask"], dtype=bool)
+    return Demonstrations(x, u, t, sn, un, float(Ts), theta, wn, meta)
 
 
 # ---- CSV ----------------------------------------------------------------------------------------

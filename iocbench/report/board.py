@@ -88,9 +88,20 @@ def friedman_text(df: pd.DataFrame) -> str:
 
 def leaderboard_tables(df: pd.DataFrame, key: str) -> list[dict]:
     """The table models of one study's leaderboard (``key``: a unique id prefix)."""
-    lb = leaderboard_frame(df)
-    if lb.empty:
+    lb, na = leaderboard_frame(df), L.not_applicable(df)
+    if lb.empty and na.empty:
         return []
+    na_tables = [
+        table_model(
+            na.rename(columns={"competitor": "method", "runs": "runs not applicable"}),
+            "Runs whose method cannot run on the cell's data (what is observed, the grid): not ranked, not failures",
+            heading="Not applicable",
+            table_id=f"{key}-not-applicable",
+            csv_name=f"{key}-not-applicable.csv",
+        )
+    ] if not na.empty else []  # fmt: skip
+    if lb.empty:
+        return na_tables
     return [
         table_model(
             lb,
@@ -116,4 +127,4 @@ def leaderboard_tables(df: pd.DataFrame, key: str) -> list[dict]:
             table_id=f"{key}-cells",
             csv_name=f"{key}-grid-points.csv",
         ),
-    ]
+    ] + na_tables

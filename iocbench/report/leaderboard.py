@@ -9,6 +9,8 @@ Pure functions over a study's result rows (the runner's schema; only each cell's
   every competitor sees the same demonstrations. A grid point (``cell`` below) groups its seeds.
 - ties: as the claims define them (:func:`iocbench.report.claims.stats.outcomes`): |a - b| <=
   TIE_RTOL max(a, b), or both below the rows' error floor (fit times have no floor).
+- not applicable: a run whose method cannot run on the cell's data (status "not applicable", with the
+  reason): left out of ranks and failures, listed by :func:`not_applicable`.
 - failures: a run that failed, timed out, was skipped or has no finite value. In a problem it ranks
   last (tied with the other failures); in a performance profile its ratio is infinite; in the
   wins/ties/losses it is a missing pair (as in the claims), counted in the ``missing`` column.
@@ -35,7 +37,7 @@ import pandas as pd
 from iocbench.report.claims.stats import FALLBACK_FLOOR, outcomes
 
 #: grid axes that define a problem (with the seed); the ones a frame lacks are left out
-CELL_AXES = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test", "noise")
+CELL_AXES = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test", "noise", "scenario")
 #: metric column -> display name with unit; test error decides the ranks
 METRICS = {
     "test_error": "test error e_v [state/input units]",
@@ -46,6 +48,25 @@ RANK_METRIC = "test_error"
 #: statuses counted as failures in the leaderboard (skipped is counted too, as not run)
 BOOTSTRAP = 2000
 ALPHA = 0.05
+#: the status of a run whose method cannot run on the data (not a failure)
+NOT_APPLICABLE = "not applicable"
+
+
+def applicable(rows: pd.DataFrame) -> pd.DataFrame:
+    """``rows`` without the not-applicable runs."""
+    return rows[rows["status"] != NOT_APPLICABLE].reset_index(drop=True) if "status" in rows else rows
+
+
+def not_applicable(df: pd.DataFrame | None) -> pd.DataFrame:
+    """Per competitor: its not-applicable runs and their reasons ("; "-joined, each once)."""
+    rows = training_rows(df)
+    if rows.empty or "status" not in rows:
+        return pd.DataFrame()
+    rows = rows.assign(_who=competitors(rows))
+    rows = rows[rows["status"] == NOT_APPLICABLE]
+    out = [{"competitor": who, "runs": len(g), "reason": "; ".join(dict.fromkeys(g["reason"].astype(str)))}
+           for who, g in rows.groupby("_who", sort=True)]  # fmt: skip
+    return pd.DataFrame(out)
 
 
 def training_rows(df: pd.DataFrame | None) -> pd.DataFrame:
@@ -91,7 +112,7 @@ def problem_table(df: pd.DataFrame, metric: str) -> dict:
     "value": (P, K) metric values (NaN where the run failed or has no finite value), "present": (P, K)
     a run exists (any status), "floor": (P,) the largest error floor of the problem's runs (0 for fit
     time), "method": {competitor: method id}}."""
-    rows = training_rows(df)
+    rows = applicable(training_rows(df))
     if rows.empty:
         return {"index": pd.DataFrame(), "names": [], "value": np.zeros((0, 0)), "present": np.zeros((0, 0), bool),
                 "floor": np.zeros(0), "method": {}}  # fmt: skip
@@ -301,7 +322,7 @@ def leaderboard(df: pd.DataFrame, n_boot: int = BOOTSTRAP) -> pd.DataFrame:
     ranks = mean_rank(table, n_boot)
     if ranks.empty:
         return ranks
-    rows = training_rows(df)
+    rows = applicable(training_rows(df))
     rows = rows.assign(_who=competitors(rows))
     out = []
     for rec in ranks.itertuples(index=False):
@@ -329,7 +350,7 @@ def cell_table(df: pd.DataFrame) -> pd.DataFrame:
     idx = table["index"]
     axes = [c for c in idx.columns if c != "seed"]
     cells = _cells(table)
-    rows = training_rows(df)
+    rows = applicable(training_rows(df))
     rows = rows.assign(_who=competitors(rows))
     varying = [a for a in axes if rows[a].astype(str).nunique() > 1] or axes[:1]
     out = []

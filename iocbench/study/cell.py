@@ -63,6 +63,7 @@ from iocbench.core.metrics import validation_report, weight_error
 from iocbench.core.problem import Problem
 from iocbench.estimate import check_finite, to_dict
 from iocbench.provenance import provenance
+from iocbench.scenario import capabilities, celldata
 from iocbench.study.cellspec import Cell
 from iocbench.study.democache import demo_pair, truth_error
 from iocbench.study.keys import derive_seed
@@ -153,6 +154,7 @@ def base_rows(cell: Cell) -> list[dict]:
         "D_val": cell.D_val,
         "D_test": cell.D_test,
         "noise": cell.noise,
+        "scenario": celldata.scenario_column(dict(cell.scenario)),
         "seed": cell.seed,
         "method": cell.method,
         "method_label": cell.method_label,
@@ -326,12 +328,22 @@ def run_cell(cell: Cell) -> list[dict]:
     profile = plugins.get_profile(cell.profile_ref)
     Ts, N, noise = cell.Ts, cell.N, cell.noise
     refs = (cell.system_ref, cell.profile_ref)
-    pairs = {
+    scn = None  # the scenario stages (iocbench.scenario.celldata) draw the data of a scenario cell
+    if cell.scenario:
+        seeds = {role: rows[0][f"seed_{role}"] for role in ("train", "val", "test")}
+        scn = celldata.draw(cell, system, profile, seeds, lambda *a: demo_pair(*refs, *a))
+    pairs = scn.pairs if scn else {
         role: demo_pair(*refs, Ts, N, getattr(cell, f"D_{role}"), rows[0][f"seed_{role}"], noise)
         for role in ("train", "val", "test")
-    }
+    }  # fmt: skip
     demos = {role: pair[1] for role, pair in pairs.items()}
     clean_test = pairs["test"][0]
+    why_na = capabilities.not_applicable(plugins.method_class(cell.method_ref), demos["train"]) if scn else ""
+    if why_na:
+        for r in rows:
+            r.update(status=capabilities.NOT_APPLICABLE, reason=why_na, started_at=started, finished_at=_now())
+            r.update(cell_wall_s=time.perf_counter() - t0)
+        return rows
     problem = Problem.build(system, demos["train"], demos["val"])
     method = plugins.method_class(cell.method_ref)(**cell.method_params)
     skip, reason = method.skip(problem)
@@ -350,7 +362,7 @@ def run_cell(cell: Cell) -> list[dict]:
         val_err, _, val_reason = _scores(system, profile, demos["val"], method.theta)
         test_err, test_w, test_reason = _scores(system, profile, clean_test, method.theta)
         observed = test_err if noise == 0 else _scores(system, profile, demos["test"], method.theta)[0]
-        truth = truth_error(*refs, Ts, N, cell.D_test, rows[0]["seed_test"])
+        truth = scn.truth_error if scn else truth_error(*refs, Ts, N, cell.D_test, rows[0]["seed_test"])
         reasons = [f"{what}: {why}" for what, why in (("validation", val_reason), ("test", test_reason)) if why]
         common = {
             "status": "ok",
@@ -374,6 +386,8 @@ def run_cell(cell: Cell) -> list[dict]:
             "estimate": json.dumps(estimate, sort_keys=True),
             "fit_wall_s": fit_wall,
         }
+        if scn:  # a recorded file's weight truth (or none), floors
+            common.update(scn.columns(method.theta, error_floor(0.0, clean_test)))
         for r in rows:
             r.update(common)
             if r["evaluated_on"] == "test":

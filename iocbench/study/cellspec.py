@@ -64,12 +64,16 @@ class Cell:
     code: Mapping[str, str] = field(default_factory=dict)
     cell_id: str = ""
     key: str = ""
+    #: the scenario stages (:mod:`iocbench.scenario.studykeys`); {} = the generator's world
+    scenario: Mapping[str, Any] = field(default_factory=dict)
 
     def identity(self) -> dict[str, Any]:
         """The parameters that identify the cell (:data:`iocbench.study.keys.IDENTITY`), JSON-able."""
         out = {k: getattr(self, k) for k in IDENTITY}
         out["evaluate"] = [list(p) for p in self.evaluate]
         out["method_params"] = dict(self.method_params)
+        if self.scenario:  # only then: the cells without a scenario keep their identities
+            out["scenario"] = {k: v for k, v in self.scenario.items() if k != "data_path"}
         return out
 
 

@@ -124,6 +124,8 @@ class Progress:
 
     def summary(self) -> str:
         parts = ", ".join(f"{s} {self.counts[s]}" for s in ("ok", "skipped", "failed", "timeout"))
+        if self.counts["not applicable"]:
+            parts += f", not applicable {self.counts['not applicable']}"
         if self.counts["elsewhere"]:
             parts += f", elsewhere {self.counts['elsewhere']} (taken by another runner)"
         return f"{self.label}: {self.done} cells in {_hms(time.monotonic() - self.t0)} ({parts})"

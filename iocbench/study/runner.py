@@ -28,7 +28,7 @@ from iocbench.study.store import Store, StoreLock
 if TYPE_CHECKING:
     from iocbench.study.spec import Study
 
-FINAL = ("ok", "skipped")
+FINAL = ("ok", "skipped", "not applicable")
 
 
 def plan(

@@ -46,6 +46,7 @@ from typing import Any, NoReturn
 from iocbench import plugins
 from iocbench.core import limits
 from iocbench.method import Method
+from iocbench.scenario import ScenarioError, studykeys
 from iocbench.study import grid, keys
 from iocbench.study.cellspec import Cell
 
@@ -55,6 +56,7 @@ AXES = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test", "noise")
 ALIASES = {"systems": "system", "profiles": "profile"}
 REQUIRED = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test")
 TOP_KEYS = {"name", "description", "mode", "seeds", "methods", "evaluate", "base", "report"}
+TOP_KEYS |= set(studykeys.STAGES)  # the scenario tables and ``data`` (parsed by _parse_scenario)
 MODES = ("grid", "ablation")
 #: display keys of a method block (not parameters)
 STYLE = ("label", "color", "marker")
@@ -200,6 +202,7 @@ class Study:
                     system_ref=self.resolved[point["system"]],
                     profile_ref=self.resolved[point["profile"]],
                     method_ref=m.resolved,
+                    scenario=studykeys.scenario_of(point, self.path.parent),
                 )
                 code = keys.code_hashes(cell.method_ref, cell.system_ref, cell.profile_ref, uses)
                 cell = replace(cell, code=code, cell_id=keys.cell_id(cell), key=keys.content_key(cell, code))
@@ -383,6 +386,10 @@ def parse_study(data: dict, path: Path) -> Study:
 
     base = _parse_base(data.get("base"), axes, mode, fail)
     evaluate = _parse_evaluate(data.get("evaluate"), fail)
+    axes, base = _parse_scenario(data, path, axes, base, resolved, evaluate)
+    too_big = check_grid_size(axes, len(seeds))
+    if too_big:
+        fail("(grid)", None, too_big)
     methods = _parse_methods(data.get("methods"), base_dir, fail, shared)
     method_points = sum(math.prod(len(points) for _, points in m.axes) for m in methods)
     too_big = check_grid_size(axes + [((), [()] * method_points)], len(seeds))
@@ -546,3 +553,19 @@ def _parse_methods(methods, base_dir, fail, shared: dict) -> list[MethodEntry]:
             known = sorted(TOP_KEYS | set(AXES) | set(ALIASES))
             fail(key, value, f"unknown key {key!r}: not a study key ({known}) nor a parameter of a listed method")
     return out
+
+
+# ---- scenario keys (iocbench.scenario): their own block -----------------------------------------
+def _parse_scenario(data: dict, path: Path, axes: list, base: dict, resolved: dict, evaluate: list):
+    """(axes, base) with the scenario axes ([demonstrator], [mismatch], [observation], data) appended,
+    every scenario point checked against every system and grid point (StudyError naming the file,
+    the key and the value). An ablation varies them around their first value."""
+    try:
+        extra = studykeys.parse(data, path)
+        if not extra:
+            return axes, base
+        systems = {spec: plugins.get_system(resolved[spec]) for spec in {p["system"] for p in grid.product(axes)}}
+        studykeys.validate(extra, grid.product(axes), systems, path, path.parent, evaluate)
+    except ScenarioError as exc:
+        raise StudyError(str(exc)) from None
+    return axes + extra, {**base, **{names: points[0] for names, points in extra}}
