@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -34,13 +34,17 @@ class CellData:
     truth_error: float
     truth: np.ndarray | None = None  # recorded: the file's true weights of the test demos (D, N, q)
     recorded: bool = False
-    notes: list[str] = field(default_factory=list)
+    #: the observation's own noise stds ((n,), (m,)), None when the generator's noise is the observed one
+    noise_std: tuple[np.ndarray, np.ndarray] | None = None
 
     def columns(self, theta_fn: Callable[[np.ndarray], np.ndarray], error_floor: float) -> dict:
         """Row columns that replace the generated-data ones: for recorded data the weight errors
-        against the file's truth (n/a without it), the truth error and the noise floor (unknown)."""
+        against the file's truth (n/a without it), the truth error and the noise floor (unknown); for an
+        observation with its own noise the noise floor sqrt(sum of the channels' variances)."""
         if not self.recorded:
-            return {}
+            if self.noise_std is None:
+                return {}
+            return {"noise_floor": float(np.sqrt(np.sum(self.noise_std[0] ** 2) + np.sum(self.noise_std[1] ** 2)))}
         out: dict[str, Any] = {"test_error_truth": math.nan, "noise_floor": math.nan, "error_floor": error_floor}
         nan = dict.fromkeys(("weight_error_max", "weight_error_rms", "weight_error_varying", "weight_error_const"))
         if self.truth is None:
@@ -86,4 +90,5 @@ def draw(cell: Any, system: Any, profile: Any, seeds: dict[str, int], demo_pair:
             pair = (pair[0], observation.observe(pair[0], pair[1], obs, system, rng))
         pairs[role] = pair
     truth = validation_report(system, pairs["test"][0], lambda t: system.true_theta(profile, t))["error"]
-    return CellData(pairs, truth)
+    std = observation.channel_std(obs, system.state_names, system.input_names) if obs and "noise" in obs else None
+    return CellData(pairs, truth, noise_std=std)

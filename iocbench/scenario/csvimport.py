@@ -86,7 +86,7 @@ def read(path: str | Path, system: Any, Ts: float | None = None) -> Demonstratio
     lengths = {d: len(r) for d, r in demos.items()}
     if demos:
         first = next(iter(demos))
-        Ts = infer_Ts(np.array([r[1] for r in demos[first]])) if Ts is None else float(Ts)
+        Ts = infer_Ts(np.array([[r[1] for r in demos[first]]])) if Ts is None else float(Ts)
         for d, rows in demos.items():
             if lengths[d] != lengths[first]:
                 errors.append(

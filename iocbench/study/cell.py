@@ -361,7 +361,11 @@ def run_cell(cell: Cell) -> list[dict]:
         estimate.pop("provenance", None)  # the row's prov_* columns carry it
         val_err, _, val_reason = _scores(system, profile, demos["val"], method.theta)
         test_err, test_w, test_reason = _scores(system, profile, clean_test, method.theta)
-        observed = test_err if noise == 0 else _scores(system, profile, demos["test"], method.theta)[0]
+        observed = (
+            test_err
+            if noise == 0 and not (scn and scn.noise_std)
+            else _scores(system, profile, demos["test"], method.theta)[0]
+        )
         truth = scn.truth_error if scn else truth_error(*refs, Ts, N, cell.D_test, rows[0]["seed_test"])
         reasons = [f"{what}: {why}" for what, why in (("validation", val_reason), ("test", test_reason)) if why]
         common = {
