@@ -51,6 +51,9 @@ def demos_file(tmp_path, name="rec.npz", system="sys1", count=8, N=12):
         ('[demonstrator]\nkind = "mpc"\nhorizon = -2\n', "demonstrator.horizon", "-2"),
         ("[mismatch]\nmass = 1.2\n", "mismatch.mass", "1.2"),
         ('data = "nothere.npz"\n', "data", "'.*nothere.npz'"),
+        ("noise = 0.01\n[observation]\nnoise = 0.02\n", "observation.noise", "0.02"),
+        ('data = "rec.npz"\n[mismatch]\nm1 = 1.2\n', "data", "'rec.npz'"),
+        ("evaluate = {N = [20]}\n[mismatch]\nm1 = 1.2\n", "evaluate", r"\[\{'N': 20\}\]"),
     ],
 )
 def test_bad_scenario_values_fail_at_load_in_one_line(tmp_path, body, key, value):
@@ -211,3 +214,11 @@ def test_observation_noise_per_channel_sets_the_noise_floor_and_the_observed_err
     row = run_cell(cells[0])[0]
     assert row["status"] == "ok" and row["noise_floor"] == pytest.approx((0.01**2 + 0.02**2) ** 0.5)
     assert row["test_error_observed"] != row["test_error"] and row["scenario"].startswith('{"observation"')
+
+
+def test_an_ablation_varies_a_scenario_axis_around_its_first_value(tmp_path):
+    body = "[base]\nN = 12\n[observation]\nevery = [1, 2]\n"
+    path = study(tmp_path, "abl", body)
+    path.write_text(path.read_text().replace("N = 12\n", 'mode = "ablation"\nN = [12, 16]\n', 1))
+    cells = [c for c in load_study(path).cells() if c.method == "spioc"]
+    assert [(c.N, c.scenario["observation"]["every"]) for c in cells] == [(12, 1), (16, 1), (12, 2)]

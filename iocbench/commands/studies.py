@@ -175,6 +175,10 @@ def cmd_run(args) -> int:
         df = pd.DataFrame(
             [{**{k: getattr(c, k) for k in cols}, "stored": stored.get(c.key, "-"), "run": c.key in run} for c in cells]
         )
+        if any(c.scenario for c in cells):  # the scenario stages of each cell
+            from iocbench.scenario.celldata import scenario_column
+
+            df.insert(len(cols), "scenario", [scenario_column(dict(c.scenario)) for c in cells])
         with pd.option_context("display.max_rows", None, "display.width", 200, "display.max_colwidth", 40):
             print(df.to_string())
         print(

@@ -27,6 +27,21 @@ A study is a TOML file (shipped ones live in ``iocbench/shipped_studies/*.toml``
     marker = "o"
     E = [1, 2]                         # any parameter: a list is a grid axis; a list-valued one: [[1, 2]]
 
+Scenario keys (:mod:`iocbench.scenario`; any value may be a list, a grid axis; stored in the cells'
+``scenario`` column; checked against every system before any cell runs)::
+
+    data = "demos.npz"                 # recorded demos (relative to this file; Ts and N must be the
+                                       #   file's; profiles is still required and names the rows);
+                                       #   a top-level key, before any table; not with the stages below
+    [demonstrator]                     # kind = "optimal" (default), "mpc" (horizon = k steps) or
+    kind = "mpc"                       #   "noisy" (actuation_noise = std, closed loop, re-planned)
+    horizon = [5, 10]
+    [mismatch]                         # demonstrations from these parameters x factor; methods get
+    m1 = 1.2                           #   the nominal model
+    [observation]                      # states = [...] observed (default all), inputs = true|false,
+    states = ["x1", "x2", "x3"]        #   every = k, missing = f, noise = number or {channel = std},
+    every = [1, 2]                     #   outliers = {fraction = f, scale = s}
+
 Grid mode: the cartesian product of all axes x methods x method grids x seeds. Ablation mode: the
 base point plus every axis varied alone, method parameters included (their base is the method's
 default); seeds stay full products.
