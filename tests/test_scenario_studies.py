@@ -10,6 +10,7 @@ import pytest
 
 from iocbench.cli import main
 from iocbench.core.demofiles import DataError, load_npz
+from iocbench.scenario import capabilities, recorded
 from iocbench.study.spec import StudyError, load_study
 
 HEAD = """
@@ -121,6 +122,9 @@ def test_import_csv_writes_a_masked_npz(tmp_path, capsys):
     d = load_npz(tmp_path / "rec.npz")
     assert (d.D, d.N, d.Ts) == (2, 4, 0.1) and d.theta is None
     assert d.meta["mask"].sum() == d.meta["mask"].size - 1 and not d.meta["mask"][0, 1, 1]
+    seen = recorded.load(tmp_path / "rec.npz")  # what a study's cells get: the masked entry is NaN
+    assert np.isnan(seen.x[0, 1, 1]) and np.isfinite(np.delete(seen.x.reshape(-1), 7)).all()
+    assert capabilities.not_applicable(object, seen) == "needs the full state; not observed: x1dot"
 
 
 def test_import_reports_every_malformed_row_in_one_line_each(tmp_path, capsys):
@@ -155,6 +159,7 @@ def _rows(root, name):
     return df[df["evaluated_on"] == "test"]
 
 
+@pytest.mark.slow
 def test_scenario_studies_run_end_to_end_into_a_report_with_a_leaderboard(tmp_path, capsys):
     demos_file(tmp_path)
     studies = {
