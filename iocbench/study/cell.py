@@ -43,7 +43,8 @@ Ts/N). Every row carries all parameters, the cell metrics and the eval metrics o
 
 Noise (if any) is applied to the observed demonstrations (training, validation, test); the test
 errors and weight errors compare with the truth. ``execute_cell`` never raises: exceptions become
-``failed`` rows.
+``failed`` rows. A cell with a scenario draws its data through :mod:`iocbench.scenario.celldata`; a
+method that cannot run on what is observed gives ``not applicable`` rows with the reason.
 """
 
 from __future__ import annotations
