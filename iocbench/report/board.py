@@ -129,9 +129,20 @@ def ranking_sentence(df: pd.DataFrame, report: dict | None = None) -> str:
 
 def leaderboard_tables(df: pd.DataFrame, key: str, report: dict | None = None) -> list[dict]:
     """The table models of one study's leaderboard (``key``: a unique id prefix)."""
-    lb = leaderboard_frame(df, report=report)
-    if lb.empty:
+    lb, na = leaderboard_frame(df, report=report), L.not_applicable(df)
+    if lb.empty and na.empty:
         return []
+    na_tables = [
+        table_model(
+            na.rename(columns={"competitor": "method", "runs": "runs not applicable"}),
+            "Runs whose method cannot run on the cell's data (what is observed, the grid): not ranked, not failures",
+            heading="Not applicable",
+            table_id=f"{key}-not-applicable",
+            csv_name=f"{key}-not-applicable.csv",
+        )
+    ] if not na.empty else []  # fmt: skip
+    if lb.empty:
+        return na_tables
     metric, nonconv = _ranking(df, report)
     name = L.metric_name(metric)
     fails = "a failed or non-converged run ranks last" if nonconv else "a failed run ranks last"
@@ -169,4 +180,4 @@ def leaderboard_tables(df: pd.DataFrame, key: str, report: dict | None = None) -
             table_id=f"{key}-cells",
             csv_name=f"{key}-grid-points.csv",
         ),
-    ]
+    ] + na_tables

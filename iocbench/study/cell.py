@@ -45,7 +45,8 @@ Ts/N). Every row carries all parameters, the cell metrics and the eval metrics o
 
 Noise (if any) is applied to the observed demonstrations (training, validation, test); the test
 errors and weight errors compare with the truth. ``execute_cell`` never raises: exceptions become
-``failed`` rows.
+``failed`` rows. A cell with a scenario draws its data through :mod:`iocbench.scenario.celldata`; a
+method that cannot run on what is observed gives ``not applicable`` rows with the reason.
 """
 
 from __future__ import annotations
@@ -67,6 +68,7 @@ from iocbench.core.problem import Problem
 from iocbench.estimate import check_finite, to_dict
 from iocbench.metric import ScoringCell, ScoringDemos
 from iocbench.provenance import provenance
+from iocbench.scenario import capabilities, celldata
 from iocbench.scoring import columns
 from iocbench.study.cellspec import Cell, data_parameters
 from iocbench.study.democache import demo_pair, truth_error
@@ -111,6 +113,7 @@ def base_rows(cell: Cell) -> list[dict]:
         "D_val": cell.D_val,
         "D_test": cell.D_test,
         "noise": cell.noise,
+        "scenario": celldata.scenario_column(dict(cell.scenario)),
         "seed": cell.seed,
         "method": cell.method,
         "method_label": cell.method_label,
@@ -322,12 +325,22 @@ def run_cell(cell: Cell) -> list[dict]:
     profile = plugins.get_profile(cell.profile_ref)
     Ts, N, noise = cell.Ts, cell.N, cell.noise
     refs = (cell.system_ref, cell.profile_ref)
-    pairs = {
+    scn = None  # the scenario stages (iocbench.scenario.celldata) draw the data of a scenario cell
+    if cell.scenario:
+        seeds = {role: rows[0][f"seed_{role}"] for role in ("train", "val", "test")}
+        scn = celldata.draw(cell, system, profile, seeds, lambda *a: demo_pair(*refs, *a))
+    pairs = scn.pairs if scn else {
         role: demo_pair(*refs, Ts, N, getattr(cell, f"D_{role}"), rows[0][f"seed_{role}"], noise)
         for role in ("train", "val", "test")
-    }
+    }  # fmt: skip
     demos = {role: pair[1] for role, pair in pairs.items()}
     clean_test = pairs["test"][0]
+    why_na = capabilities.not_applicable(plugins.method_class(cell.method_ref), demos["train"]) if scn else ""
+    if why_na:
+        for r in rows:
+            r.update(status=capabilities.NOT_APPLICABLE, reason=why_na, started_at=started, finished_at=_now())
+            r.update(cell_wall_s=time.perf_counter() - t0)
+        return rows
     problem = Problem.build(system, demos["train"], demos["val"])
     method = plugins.method_class(cell.method_ref)(**cell.method_params)
     skip, reason = method.skip(problem)
@@ -346,8 +359,12 @@ def run_cell(cell: Cell) -> list[dict]:
         val_err, _, val_reason = _scores(system, profile, demos["val"], method.theta)
         test_rep = validation_report(system, clean_test, method.theta)
         test_err, test_w, test_reason = _scores(system, profile, clean_test, method.theta, test_rep)
-        observed = test_err if noise == 0 else _scores(system, profile, demos["test"], method.theta)[0]
-        truth = truth_error(*refs, Ts, N, cell.D_test, rows[0]["seed_test"])
+        observed = (
+            test_err
+            if noise == 0 and not (scn and scn.noise_std)
+            else _scores(system, profile, demos["test"], method.theta)[0]
+        )
+        truth = scn.truth_error if scn else truth_error(*refs, Ts, N, cell.D_test, rows[0]["seed_test"])
         reasons = [f"{what}: {why}" for what, why in (("validation", val_reason), ("test", test_reason)) if why]
         common = {
             "status": "ok",
@@ -378,6 +395,8 @@ def run_cell(cell: Cell) -> list[dict]:
             "estimate": json.dumps(estimate, sort_keys=True),
             "fit_wall_s": fit_wall,
         }
+        if scn:  # a recorded file's weight truth (or none), floors
+            common.update(scn.columns(method.theta, error_floor(0.0, clean_test)))
         for r in rows:
             r.update(common)
             if r["evaluated_on"] == "test":

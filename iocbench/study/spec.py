@@ -30,6 +30,21 @@ A study is a TOML file (shipped ones live in ``iocbench/shipped_studies/*.toml``
     marker = "o"
     E = [1, 2]                         # any parameter: a list is a grid axis; a list-valued one: [[1, 2]]
 
+Scenario keys (:mod:`iocbench.scenario`; any value may be a list, a grid axis; stored in the cells'
+``scenario`` column; checked against every system before any cell runs)::
+
+    data = "demos.npz"                 # recorded demos (relative to this file; Ts and N must be the
+                                       #   file's; profiles is still required and names the rows);
+                                       #   a top-level key, before any table; not with the stages below
+    [demonstrator]                     # kind = "optimal" (default), "mpc" (horizon = k steps) or
+    kind = "mpc"                       #   "noisy" (actuation_noise = std, closed loop, re-planned)
+    horizon = [5, 10]
+    [mismatch]                         # demonstrations from these parameters x factor; methods get
+    m1 = 1.2                           #   the nominal model
+    [observation]                      # states = [...] observed (default all), inputs = true|false,
+    states = ["x1", "x2", "x3"]        #   every = k, missing = f, noise = number or {channel = std},
+    every = [1, 2]                     #   outliers = {fraction = f, scale = s}
+
 Grid mode: the cartesian product of all axes x methods x method grids x seeds. Ablation mode: the
 base point plus every axis varied alone, method parameters included (their base is the method's
 default); seeds stay full products.
@@ -49,6 +64,7 @@ from typing import Any, NoReturn
 from iocbench import plugins
 from iocbench.core import limits
 from iocbench.method import Method
+from iocbench.scenario import ScenarioError, studykeys
 from iocbench.study import grid, keys, scoring
 from iocbench.study.cellspec import PAIRINGS, Cell
 
@@ -58,6 +74,7 @@ AXES = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test", "noise")
 ALIASES = {"systems": "system", "profiles": "profile"}
 REQUIRED = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test")
 TOP_KEYS = {"name", "description", "mode", "seeds", "pairing", "methods", "evaluate", "base", "report", "scoring"}
+TOP_KEYS |= set(studykeys.STAGES)  # the scenario tables and ``data`` (parsed by _parse_scenario)
 MODES = ("grid", "ablation")
 #: display keys of a method block (not parameters)
 STYLE = ("label", "color", "marker")
@@ -206,6 +223,7 @@ class Study:
                     system_ref=self.resolved[point["system"]],
                     profile_ref=self.resolved[point["profile"]],
                     method_ref=m.resolved,
+                    scenario=studykeys.scenario_of(point, self.path.parent),
                 )
                 cell = scoring.with_scoring(cell, self.scoring)
                 code = keys.code_hashes(cell.method_ref, cell.system_ref, cell.profile_ref, uses)
@@ -394,6 +412,10 @@ def parse_study(data: dict, path: Path) -> Study:
         fail("pairing", pairing, f"choose one of {list(PAIRINGS)}")
     base = _parse_base(data.get("base"), axes, mode, fail)
     evaluate = _parse_evaluate(data.get("evaluate"), fail)
+    axes, base = _parse_scenario(data, path, axes, base, resolved, evaluate)
+    too_big = check_grid_size(axes, len(seeds))
+    if too_big:
+        fail("(grid)", None, too_big)
     methods = _parse_methods(data.get("methods"), base_dir, fail, shared)
     method_points = sum(math.prod(len(points) for _, points in m.axes) for m in methods)
     too_big = check_grid_size(axes + [((), [()] * method_points)], len(seeds))
@@ -585,3 +607,19 @@ def _parse_methods(methods, base_dir, fail, shared: dict) -> list[MethodEntry]:
             known = sorted(TOP_KEYS | set(AXES) | set(ALIASES))
             fail(key, value, f"unknown key {key!r}: not a study key ({known}) nor a parameter of a listed method")
     return out
+
+
+# ---- scenario keys (iocbench.scenario): their own block -----------------------------------------
+def _parse_scenario(data: dict, path: Path, axes: list, base: dict, resolved: dict, evaluate: list):
+    """(axes, base) with the scenario axes ([demonstrator], [mismatch], [observation], data) appended,
+    every scenario point checked against every system and grid point (StudyError naming the file,
+    the key and the value). An ablation varies them around their first value."""
+    try:
+        extra = studykeys.parse(data, path)
+        if not extra:
+            return axes, base
+        systems = {spec: plugins.get_system(resolved[spec]) for spec in {p["system"] for p in grid.product(axes)}}
+        studykeys.validate(extra, grid.product(axes), systems, path, path.parent, evaluate)
+    except ScenarioError as exc:
+        raise StudyError(str(exc)) from None
+    return axes + extra, {**base, **{names: points[0] for names, points in extra}}
