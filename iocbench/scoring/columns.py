@@ -63,6 +63,7 @@ PARAMETERS = _cols(
     ("D_val", "int", "demos", None, "validation demonstrations"),
     ("D_test", "int", "demos", None, "held-out test demonstrations"),
     ("noise", "float", E9, None, "standard deviation of the observation noise"),
+    ("scenario", "str", "", None, "the cell's data stages (observation, demonstrator, mismatch, data: JSON; '' none)"),
     ("seed", "int", "", None, "the replicate's seed"),
     ("method", "str", "", None, "the method's registry name"),
     ("method_label", "str", "", None, "the method as figures and tables show it"),
@@ -83,7 +84,7 @@ PARAMETERS = _cols(
 )
 OUTCOME = _cols(
     "outcome",
-    ("status", "str", "", None, 'the run: "ok", "failed", "timeout" or "skipped"'),
+    ("status", "str", "", None, 'the run: "ok", "failed", "timeout", "skipped" or "not applicable"'),
     ("reason", "str", "", None, "why the run failed or was skipped"),
     ("traceback", "str", "", None, "the failed run's traceback"),
     ("method_status", "str", "", None, "the method's own status (diagnostics_['status'], e.g. max-iter, ABNORMAL)"),
