@@ -35,7 +35,7 @@ def rows(coverage: dict, noise=(0.01, 0.03), seeds=3, n=80) -> pd.DataFrame:
 
 
 def verdict(df) -> str:
-    return claim_calibrated({"calibration": df})["verdict"]
+    return claim_calibrated({"calibration": df}).verdict
 
 
 def test_verdict_follows_the_coverage_and_can_fail():
@@ -59,7 +59,7 @@ def test_methods_without_standard_errors_are_named():
     df = rows({"bilevel": 0.95})
     extra = df.iloc[:2].assign(method="other", unc_coverage=np.nan)
     out = claim_calibrated({"calibration": pd.concat([df, extra])})
-    assert out["verdict"] == "holds" and "no finite interval: other" in out["measured"]
+    assert out.verdict == "holds" and "no finite interval: other" in out.measured
     assert get_claim("intervals_calibrated").fn.__name__ == "_calibrated"
 
 
@@ -115,7 +115,7 @@ def test_an_infinite_interval_never_covers_it_is_counted_as_no_interval():
     df = pd.concat([df, df.iloc[:2].assign(unc_coverage=np.nan, unc_n=0.0, unc_no_interval=16.0)])
     tab = coverage_table(df).set_index("method")
     assert tab.loc["bilevel", "coverage"] == 0.95 and tab.loc["bilevel", "no_interval"] == 12 * 3 + 2 * 16
-    assert "68 pairs without one" in claim_calibrated({"calibration": df})["measured"]
+    assert "68 pairs without one" in claim_calibrated({"calibration": df}).measured
 
 
 def test_a_method_run_in_two_settings_is_judged_per_setting():
@@ -126,5 +126,5 @@ def test_a_method_run_in_two_settings_is_judged_per_setting():
         ]
     )
     out = claim_calibrated({"calibration": df})
-    assert out["verdict"] == "partly" and "spioc bootstrap=200 0.94" in out["measured"]
-    assert "spioc bootstrap=0 0.5" in out["measured"]
+    assert out.verdict == "partly" and "spioc bootstrap=200 0.94" in out.measured
+    assert "spioc bootstrap=0 0.5" in out.measured

@@ -48,16 +48,16 @@ def rows(err=0.8, weight=1.2, time=3.0, jitter=0.05) -> pd.DataFrame:
 
 def verdicts(df) -> dict:
     frames = {} if df is None else {"bilevel": df}
-    return {name: fn(frames)["verdict"] for name, fn in CLAIMS.items()}
+    return {name: fn(frames).verdict for name, fn in CLAIMS.items()}
 
 
 def test_every_claim_holds_when_bilevel_wins_cheaply():
     out = {name: fn({"bilevel": rows()}) for name, fn in CLAIMS.items()}
-    assert {k: v["verdict"] for k, v in out.items()} == dict.fromkeys(CLAIMS, "holds"), out
+    assert {k: v.verdict for k, v in out.items()} == dict.fromkeys(CLAIMS, "holds"), out
     # the measured text carries the rows' numbers: 6 of 6 paired wins (2 D_train x 3 seeds), ratio ~0.8
-    assert "vs ttd-ioc 6 wins / 0 losses / 0 ties" in out["beats"]["measured"]
-    assert "median ratio 0.8" in out["beats"]["measured"]
-    assert "fit-time ratio 3 " in out["cost"]["measured"]
+    assert "vs ttd-ioc 6 wins / 0 losses / 0 ties" in out["beats"].measured
+    assert "median ratio 0.8" in out["beats"].measured
+    assert "fit-time ratio 3 " in out["cost"].measured
 
 
 def test_every_claim_fails_when_bilevel_is_worse_and_slow():
@@ -72,9 +72,9 @@ def test_the_cost_limit_alone_can_fail_the_cost_claim():
 def test_ties_within_the_tolerance_are_not_wins():
     """Bilevel 0.5 % below TTD-IOC everywhere: inside the 1 % tie band, so no point is won and no gain."""
     out = tc.claim_beats_best_residual({"bilevel": rows(err=0.995, jitter=0.0)})
-    assert out["verdict"] == "does not hold", out
-    assert "0 wins / 0 losses / 6 ties" in out["measured"]
-    assert tc.claim_gain_and_cost({"bilevel": rows(err=0.995)})["verdict"] == "does not hold"
+    assert out.verdict == "does not hold", out
+    assert "0 wins / 0 losses / 6 ties" in out.measured
+    assert tc.claim_gain_and_cost({"bilevel": rows(err=0.995)}).verdict == "does not hold"
 
 
 def test_too_few_pairs_do_not_pass_the_sign_test():
@@ -91,7 +91,7 @@ def test_a_better_residual_method_is_the_rival():
     sp = df["method"] == "spioc"
     df.loc[sp, "test_error"] = df.loc[sp, "test_error"] / 10  # spIOC now 0.3x noise: below bilevel's 0.8x
     out = tc.claim_beats_best_residual({"bilevel": df})
-    assert out["verdict"] == "does not hold" and "vs spioc 0 wins / 6 losses" in out["measured"], out
+    assert out.verdict == "does not hold" and "vs spioc 0 wins / 6 losses" in out.measured, out
 
 
 def test_only_some_points_won_is_partly():
@@ -113,8 +113,8 @@ def test_a_failed_or_missing_cell_never_holds(how):
     else:
         df.loc[cell, ["test_error", "weight_error_max", "fit_wall_s"]] = np.nan
     out = {name: fn({"bilevel": df}) for name, fn in CLAIMS.items()}
-    assert {k: v["verdict"] for k, v in out.items()} == dict.fromkeys(CLAIMS, "partly"), out
-    assert all("sys1 @ 0.01" in v["measured"].split("incomplete")[1] for v in out.values())
+    assert {k: v.verdict for k, v in out.items()} == dict.fromkeys(CLAIMS, "partly"), out
+    assert all("sys1 @ 0.01" in v.measured.split("incomplete")[1] for v in out.values())
 
 
 def test_a_failed_residual_rival_also_makes_it_incomplete():
@@ -146,7 +146,7 @@ def test_registered_under_the_names_the_study_lists():
     assert "selection_edges" in listed  # the grids' edge check (tests/test_selection_edges.py)
     names = [n for n in listed if n.startswith("bilevel_")]
     ctx = Context({"bilevel": rows()}, "bilevel")
-    assert [get_claim(n).fn(ctx)["verdict"] for n in names] == ["holds"] * 3
+    assert [get_claim(n).fn(ctx).verdict for n in names] == ["holds"] * 3
 
 
 def with_draws(df: pd.DataFrame, common: bool) -> pd.DataFrame:
@@ -161,15 +161,15 @@ def test_paired_tests_count_independent_draws_only():
     """3 seeds x 2 D_train: 6 independent pairs give p = 1/64 < 0.05; the same 6 pairs sharing 3 draws
     (pairing = "common") are 3 pairs, p = 1/8: the sign test must not count a draw twice."""
     own = tc.claim_beats_best_residual({"bilevel": with_draws(rows(), common=False)})
-    assert own["verdict"] == "holds" and "6 wins / 0 losses" in own["measured"]
+    assert own.verdict == "holds" and "6 wins / 0 losses" in own.measured
     shared = tc.claim_beats_best_residual({"bilevel": with_draws(rows(), common=True)})
-    assert shared["verdict"] == "does not hold" and "3 wins / 0 losses" in shared["measured"]
-    assert "p 0.125" in shared["measured"] and shared["p"] == 0.125
+    assert shared.verdict == "does not hold" and "3 wins / 0 losses" in shared.measured
+    assert "p 0.125" in shared.measured and shared.p == 0.125
     here = with_draws(rows(), common=True).query("system == 'sys1' and noise == 0.01")
     pairs, _ = tc.paired(here, "bilevel", "ttd-ioc", "test_error")
     assert len(pairs) == 6 and len(tc.once(pairs, "bilevel", "ttd-ioc")) == 3
     for name in ("cost", "weights"):  # the other claims count draws the same way: "partly" texts aside, 3 pairs
         out = CLAIMS[name]({"bilevel": with_draws(rows(), common=True)})
-        assert out["verdict"] == "holds"
-    cost = tc.claim_gain_and_cost({"bilevel": with_draws(rows(), common=True)})["measured"]
-    assert "(3 pairs)" in cost and "(12 pairs)" in tc.claim_gain_and_cost({"bilevel": rows()})["measured"]
+        assert out.verdict == "holds"
+    cost = tc.claim_gain_and_cost({"bilevel": with_draws(rows(), common=True)}).measured
+    assert "(3 pairs)" in cost and "(12 pairs)" in tc.claim_gain_and_cost({"bilevel": rows()}).measured

@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from iocbench.report.claims import fmt, verdict_of
+from iocbench.report.claims.types import Claim
 from iocbench.report.registry import claim
 
 ROLE = "calibration"
@@ -67,7 +68,7 @@ def setting_labels(d: pd.DataFrame) -> pd.Series:
     return out
 
 
-def claim_calibrated(frames) -> dict:
+def claim_calibrated(frames) -> Claim:
     """Pooled coverage of every method's 95 % intervals within BAND."""
     df = frames.get(ROLE)
     tab = coverage_table(df)
@@ -81,17 +82,17 @@ def claim_calibrated(frames) -> dict:
     if df is not None and not df.empty and "method" in df:
         without = sorted(set(df["method"]) - {str(m).split(" ")[0] for m in tab["method"]})
     note = f"; no finite interval: {', '.join(without)}" if without else ""
-    return {
-        "id": "intervals_calibrated",
-        "claim": f"The 95 % intervals of the weights are calibrated: coverage within [{BAND[0]:g}, {BAND[1]:g}]",
-        "measured": ("; ".join(parts) or "-") + note,
-        "verdict": verdict_of(flags),
-        "basis": "per method, the fraction of (training instant, free weight) pairs of its noisy cells "
+    return Claim(
+        id="intervals_calibrated",
+        claim=f"The 95 % intervals of the weights are calibrated: coverage within [{BAND[0]:g}, {BAND[1]:g}]",
+        measured=("; ".join(parts) or "-") + note,
+        verdict=verdict_of(flags),
+        basis="per method, the fraction of (training instant, free weight) pairs of its noisy cells "
         "(noise > 0, status ok) with a finite standard error whose true weight lies in estimate +- 1.96 standard "
         "errors, pooled over "
         f"seeds, noise levels and systems; holds when every method is within [{BAND[0]:g}, {BAND[1]:g}], "
         "partly when some are",
-    }
+    )
 
 
 @claim("intervals_calibrated")

@@ -23,7 +23,7 @@ from scipy.stats import binomtest
 
 from iocbench.report.claims import fmt, largest_p, verdict_of
 from iocbench.report.claims.stats import DRAWS, independent
-from iocbench.report.claims.types import Verdict
+from iocbench.report.claims.types import Claim, Verdict
 from iocbench.report.registry import claim
 
 ROLE = "bilevel"
@@ -122,7 +122,7 @@ def _missing_note(incomplete: list) -> str:
     return f"; incomplete (a needed cell missing, failed or not scored): {points}"
 
 
-def claim_beats_best_residual(frames) -> dict:
+def claim_beats_best_residual(frames) -> Claim:
     """(a) Where trajectory matching beats the best residual method in prediction error."""
     df = noisy_rows(frames.get(ROLE))
     flags, parts, incomplete, pvalues = [], [], [], []
@@ -149,21 +149,21 @@ def claim_beats_best_residual(frames) -> dict:
                 f"{system} @ {noise:g}: vs {rival} {wins} wins / {losses} losses / {ties} ties, "
                 f"p {fmt(p)}, median ratio {fmt(ratio)}"
             )
-    return {
-        "id": "bilevel_beats_best_residual",
-        "p": largest_p(pvalues),
-        "claim": "Trajectory matching (bilevel) predicts the test demonstrations better than the best "
+    return Claim(
+        id="bilevel_beats_best_residual",
+        p=largest_p(pvalues),
+        claim="Trajectory matching (bilevel) predicts the test demonstrations better than the best "
         "KKT-residual method under observation noise",
-        "measured": ("; ".join(parts) or "-") + _missing_note(incomplete),
-        "verdict": verdict(flags, incomplete),
-        "basis": f"per (system, noise > 0): best residual method = lowest median test_error there; "
+        measured=("; ".join(parts) or "-") + _missing_note(incomplete),
+        verdict=verdict(flags, incomplete),
+        basis=f"per (system, noise > 0): best residual method = lowest median test_error there; "
         f"paired over (D_train, seed), a win is bilevel below it by more than {RTOL:g} relative (closer "
         f"is a tie, dropped); beats = one-sided sign test p < {ALPHA:g} (scipy.stats.binomtest) and "
         f"median ratio < 1; holds: beats at every point",
-    }
+    )
 
 
-def claim_gain_and_cost(frames) -> dict:
+def claim_gain_and_cost(frames) -> Claim:
     """(b) By how much trajectory matching lowers TTD-IOC's prediction error, and at what fit-time cost."""
     df = noisy_rows(frames.get(ROLE))
     flags, parts, incomplete = [], [], []
@@ -179,19 +179,19 @@ def claim_gain_and_cost(frames) -> dict:
             r_err, r_cost = median_ratio(err[BILEVEL], err[TTD]), median_ratio(cost[BILEVEL], cost[TTD])
             flags.append(bool(r_err < 1 - RTOL and r_cost <= COST_FACTOR))
             parts.append(f"{system}: error ratio {fmt(r_err)}, fit-time ratio {fmt(r_cost)} ({len(err)} pairs)")
-    return {
-        "id": "bilevel_gain_and_cost",
-        "claim": f"Under noise, bilevel lowers TTD-IOC's prediction error for at most {COST_FACTOR:g}x its fit time",
-        "measured": ("; ".join(parts) or "-") + _missing_note(incomplete),
-        "verdict": verdict(flags, incomplete),
-        "basis": "per system over its noisy cells, paired per (noise, D_train, seed): median of "
+    return Claim(
+        id="bilevel_gain_and_cost",
+        claim=f"Under noise, bilevel lowers TTD-IOC's prediction error for at most {COST_FACTOR:g}x its fit time",
+        measured=("; ".join(parts) or "-") + _missing_note(incomplete),
+        verdict=verdict(flags, incomplete),
+        basis="per system over its noisy cells, paired per (noise, D_train, seed): median of "
         f"bilevel / TTD-IOC test_error below 1 - {RTOL:g} (closer is a tie, as in the sign test) and "
         "median of bilevel / TTD-IOC fit_wall_s at most "
         f"{COST_FACTOR:g} (bilevel's fit time includes its TTD-IOC start); holds: every system",
-    }
+    )
 
 
-def claim_weight_error(frames) -> dict:
+def claim_weight_error(frames) -> Claim:
     """(c) Trajectory matching's weight error is no worse than TTD-IOC's by more than WEIGHT_FACTOR."""
     df = noisy_rows(frames.get(ROLE))
     flags: list[bool] = []
@@ -204,15 +204,15 @@ def claim_weight_error(frames) -> dict:
             r = median_ratio(g[BILEVEL], g[TTD])
             flags.append(bool(r <= WEIGHT_FACTOR))
             parts.append(f"{system} @ {noise:g}: {fmt(g[BILEVEL].median())} vs {fmt(g[TTD].median())} (ratio {fmt(r)})")
-    return {
-        "id": "bilevel_weight_error",
-        "claim": f"Bilevel's weight error is no worse than TTD-IOC's by more than {WEIGHT_FACTOR:g}x under noise",
-        "measured": ("; ".join(parts) or "-") + _missing_note(incomplete),
-        "verdict": verdict(flags, incomplete),
-        "basis": "per (system, noise > 0): median over (D_train, seed) of the paired ratio bilevel / "
+    return Claim(
+        id="bilevel_weight_error",
+        claim=f"Bilevel's weight error is no worse than TTD-IOC's by more than {WEIGHT_FACTOR:g}x under noise",
+        measured=("; ".join(parts) or "-") + _missing_note(incomplete),
+        verdict=verdict(flags, incomplete),
+        basis="per (system, noise > 0): median over (D_train, seed) of the paired ratio bilevel / "
         f"TTD-IOC weight_error_max (floored at {FLOOR:g}) at most {WEIGHT_FACTOR:g}; measured: the "
         "medians of bilevel vs TTD-IOC; holds: every point",
-    }
+    )
 
 
 @claim("bilevel_beats_residual")
