@@ -79,6 +79,9 @@ def test_the_table_corrects_as_one_family_even_when_concatenated_from_corrected_
     assert (three.set_index("id")["verdict"] == "partly").all()  # 0.06, 0.06, 0.06 > alpha
     raw = claims_table([claim(id="a", p=0.02), claim(id="b", p=0.03), claim(id="c", p=0.04)], correct=False)
     assert (raw["verdict"] == "holds").all() and raw["p_holm"].isna().all()
+    kinds = claims_table([claim(id="a", p=0.02, kind="paper"), claim(id="b", p=0.03), claim(id="c", p=0.04)])
+    assert list(kinds["verdict"]) == ["holds", "partly", "partly"]  # a family per table: a alone, b and c
+    assert np.allclose(kinds["p_holm"], [0.02, 0.06, 0.06])
     md = claims_markdown(three.assign(kind="suite"))
     assert "| p (Holm-adjusted) |" in md and "0.02 (0.06)" in md
 

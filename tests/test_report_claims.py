@@ -73,7 +73,8 @@ def test_holm_turns_holds_at_the_raw_p_into_partly_when_the_adjusted_p_is_above_
     table = paper_claims(fabricated_frames(True))
     tested = table[np.isfinite(table["p"].astype(float))]
     assert len(tested) >= 5 and (tested["verdict_raw"] == "holds").all()
-    assert np.allclose(tested["p_holm"], S.holm(tested["p"]))
+    for _, g in tested.groupby("kind"):  # one family per table: the paper's claims, the suite's checks
+        assert np.allclose(g["p_holm"], S.holm(g["p"]))
     weak = tested[tested["p_holm"].astype(float) > S.ALPHA]
     assert len(weak) and (weak["verdict"] == "partly").all()
     strong = table[~table.index.isin(weak.index)]

@@ -428,7 +428,7 @@ def build_report(
                     lambda specs=specs, sctx=sctx: _jsonable([c.row() for c in claims_mod.evaluate(specs, sctx)]),
                     ";".join(specs),
                 ),
-                correct=False,  # Holm's correction runs once, across every claim of the report (below)
+                correct=False,  # Holm's correction runs once, across each claims table of the report (below)
             )
             all_claims.append(sclaims)
             hrefs.update({cid: f"#{sid}" for cid in sclaims["id"]})
@@ -466,7 +466,7 @@ def build_report(
         import markupsafe
 
         claims = claims_mod.claims_table(pd.concat(all_claims, ignore_index=True) if all_claims else [])
-        start = 0  # each section shows its rows of the corrected table (one family: the report's claims)
+        start = 0  # each section shows its rows of the corrected tables (a family: the report's claims of one kind)
         for section, part in zip(sections, all_claims):
             section["claims"] = _claim_rows(claims.iloc[start : start + len(part)])
             start += len(part)

@@ -57,18 +57,24 @@ def evaluate(specs: list[str], ctx) -> list[Claim]:
 
 
 def adjust(claims: list[Claim], alpha: float = ALPHA) -> list[Claim]:
-    """The claims with Holm-adjusted p-values across them (one family) and the verdicts those decide
-    (:meth:`Claim.adjusted`); claims without a p-value are unchanged."""
+    """The claims with Holm-adjusted p-values and the verdicts those decide (:meth:`Claim.adjusted`);
+    one family per table the claims are shown in: the claims of one ``kind`` (the paper's claims, the
+    suite's own checks: :data:`KIND_TITLES`). Claims without a p-value are unchanged."""
     from iocbench.report.claims.stats import holm
 
-    adjusted = holm([c.p for c in claims])
-    return [c.adjusted(float(q), alpha) if np.isfinite(q) else c for c, q in zip(claims, adjusted)]
+    out = list(claims)
+    for kind in dict.fromkeys(c.kind for c in claims):
+        idx = [i for i, c in enumerate(claims) if c.kind == kind]
+        for i, q in zip(idx, holm([claims[i].p for i in idx])):
+            if np.isfinite(q):
+                out[i] = claims[i].adjusted(float(q), alpha)
+    return out
 
 
 def claims_table(claims: list[Claim] | list[dict] | pd.DataFrame, correct: bool = True) -> pd.DataFrame:
     """The claims table: one row per claim (:data:`COLUMNS`); ``correct``: Holm's correction across
-    these claims (:func:`adjust`) decides the verdicts (re-applied from the raw p and raw verdict, so a
-    table concatenated from corrected tables is corrected as one family)."""
+    these claims, per kind (:func:`adjust`), decides the verdicts (re-applied from the raw p and raw
+    verdict, so a table concatenated from corrected tables is corrected as one family)."""
     if isinstance(claims, pd.DataFrame):
         records = claims.to_dict("records")
     else:
@@ -125,7 +131,7 @@ def counts_line(claims: pd.DataFrame) -> str:
 def claims_markdown(claims: pd.DataFrame) -> str:
     """Two GitHub markdown tables, the paper's claims (each with the sentence and section it checks)
     and the suite's own checks, each headed by its verdict counts, with the raw and Holm-adjusted p of
-    the claims a p-value decides (corrected across the whole table); for the README."""
+    the claims a p-value decides (corrected across each table); for the README."""
 
     def cell(text) -> str:
         return str(text).replace("|", "\\|").replace("\n", " ")

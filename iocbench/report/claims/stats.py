@@ -19,8 +19,9 @@ cell at one seed has the same draw) are one pair, the median of theirs (:func:`i
   partly: otherwise (favourable, too few seeds to be significant: with 5 seeds all must win, p = 1/32).
   With the median of the ratios max(a, floor) / max(b, floor) and a distribution-free interval.
 - Multiplicity: a claim states the raw p of the test deciding it (``p``); the claims table adjusts
-  them by :func:`holm` across the table, and a "holds" decided at ALPHA stands only if the adjusted p
-  is at most ALPHA (:meth:`iocbench.report.claims.types.Claim.adjusted`).
+  them by :func:`holm` across the table (each kind: the paper's claims, the suite's checks), and a
+  "holds" decided at ALPHA stands only if the adjusted p is at most ALPHA
+  (:meth:`iocbench.report.claims.types.Claim.adjusted`).
 - Missing: a pair whose other half is missing, failed, skipped or NaN counts as missing; a group
   or claim with missing pairs is never "holds" (at best "partly"), one without any pair "no data".
 """

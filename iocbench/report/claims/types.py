@@ -4,7 +4,7 @@
 A claim function returns a :class:`Claim` (or a dict with the same fields, converted and checked by
 :meth:`Claim.of`). ``p`` is the raw p-value of the test that decided the verdict at the 5 % level
 (NaN when no p-value decides it, e.g. a threshold on a median); ``p_holm`` its Holm-adjusted value
-across the claims table it is in (:func:`iocbench.report.claims.stats.holm`), set by
+across the claims table it is in (the claims of its kind: :func:`iocbench.report.claims.adjust`), set by
 :meth:`Claim.adjusted`. ``verdict_raw`` is the verdict at the raw p, ``verdict`` the one the table shows.
 """
 
