@@ -3,9 +3,10 @@ with other initial states (their own seed) and other horizons than the training 
 
 The study's ``[scoring]`` table sets the tasks: ``transfer_horizons`` (factors of the training N,
 default [0.5, 1.5]; each task's horizon is round(factor N), at least 2 steps) and ``transfer_tasks``
-(demonstrations per horizon, default 1: one shorter and one longer task, so the quick profile stays quick), at the training Ts. Each task is the first N' steps of an
-optimal trajectory of the true weights (as every demonstration), scored as the test error is. NaN with
-a reason where a forward solve under the estimate fails.
+(demonstrations per horizon, default 1: one shorter and one longer task, so the quick profile stays
+quick), at the training Ts. Each task is the first N' steps of an optimal trajectory of the true
+weights (as every demonstration), scored as the test error is. NaN with a reason where a forward solve
+under the estimate fails.
 """
 
 from __future__ import annotations
