@@ -24,14 +24,22 @@ DEFAULT_TASKS = 1
 _TASKS: dict = {}
 
 
-def transfer_tasks(system, profile, profile_key: str, Ts: float, N: int, count: int, seed: int):
-    """The noise-free transfer demonstrations of horizon N (generated once per process and arguments;
-    ``profile_key`` names the profile)."""
-    key = (system.key(), profile_key, float(Ts), int(N), int(count), int(seed))
+def tail_for(N: int, horizon: int) -> int:
+    """The steps past the task's N that its generating solve optimises over: 2 horizon - N when that is
+    positive, so the generating problem has the training demos' length (2 x the training horizon) and
+    its solver, built for them, is reused; else N (the default). The task is optimal between its own
+    endpoints either way (a part of an optimal trajectory is optimal)."""
+    return 2 * horizon - N if N < 2 * horizon else N
+
+
+def transfer_tasks(system, profile, profile_key: str, Ts: float, N: int, count: int, seed: int, horizon: int):
+    """The noise-free transfer demonstrations of N steps (generated once per process and arguments;
+    ``profile_key`` names the profile, ``horizon`` is the training N)."""
+    key = (system.key(), profile_key, float(Ts), int(N), int(count), int(seed), int(horizon))
     if key not in _TASKS:
         if len(_TASKS) > 64:
             _TASKS.clear()
-        _TASKS[key] = generate_demo_pair(system, profile, Ts, N, count, seed)[0]
+        _TASKS[key] = generate_demo_pair(system, profile, Ts, N, count, seed, tail=tail_for(N, horizon))[0]
     return _TASKS[key]
 
 
@@ -49,7 +57,9 @@ class TransferError(Metric):
         errors, why = [], []
         for i, f in enumerate(horizons):
             n = max(2, round(float(f) * N))
-            tasks = transfer_tasks(cell.system, cell.profile, str(cell.spec.profile_ref), Ts, n, count, cell.seed + i)
+            tasks = transfer_tasks(
+                cell.system, cell.profile, str(cell.spec.profile_ref), Ts, n, count, cell.seed + i, N
+            )
             rep = validation_report(cell.system, tasks, estimate.theta)
             errors.append(rep["error"])
             if rep["reason"]:

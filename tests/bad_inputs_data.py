@@ -497,13 +497,11 @@ class Exits(_Const):
         sys.exit(0)
 
 
-class ThetaList(_Const):
+class ThetaList(_Const):  # theta(t) returns nested lists: theta_ (set by the base class) is not JSON-able
     name = "theta-list"
 
-    def fit(self, problem):
-        out = super().fit(problem)
-        self.theta_ = self.theta_.tolist()
-        return out
+    def theta(self, t):
+        return super().theta(t).tolist()
 
 
 class NotJSONState(_Const):

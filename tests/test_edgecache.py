@@ -24,10 +24,10 @@ def project_files() -> dict[str, Path]:
     """{module name: file} of the package and its plugin folders."""
     out = {}
     for base, prefix in ((ROOT / "iocbench", "iocbench"), (ROOT / "methods", "iocbench.methods"),
-                         (ROOT / "systems", "iocbench.systems")):  # fmt: skip
+                         (ROOT / "systems", "iocbench.systems"), (ROOT / "metrics", "iocbench.metrics")):  # fmt: skip
         for path in sorted(base.rglob("*.py")):
             rel = path.relative_to(base).with_suffix("").parts
-            if prefix == "iocbench" and rel[0] in ("methods", "systems"):
+            if prefix == "iocbench" and rel[0] in ("methods", "systems", "metrics"):
                 continue  # the plugin folders' symlinks: listed from their folders
             out[".".join([prefix, *[p for p in rel if p != "__init__"]])] = path
     return out

@@ -51,19 +51,23 @@ def test_leaderboard_figures_fit_their_canvas_with_integer_rank_ticks_and_method
     ctx = Context({"mine": df}, "mine")
     pp = fig_performance_profiles(df, ctx)
     assert [ax.get_title() for ax in pp.axes] == [
+        "scale-free weight error [relative]",
+        "regret [relative true cost]",
         "test error e_v [state/input units]",
-        "max weight error [relative]",
         "fit time [s]",
     ]
-    assert all(ax.get_xlabel() and ax.get_ylabel() == "fraction of problems" for ax in pp.axes)
-    colours = {ln.get_label(): ln.get_color() for ln in pp.axes[0].get_lines()}
+    # the rows have no scale-free weight error or regret: those panels say so, the others are drawn
+    assert [t.get_text() for t in pp.axes[0].texts] == ["no results"]
+    assert all(ax.get_xlabel() and ax.get_ylabel() == "fraction of problems" for ax in pp.axes[2:])
+    colours = {ln.get_label(): ln.get_color() for ln in pp.axes[2].get_lines()}
     assert colours == {"A": ctx.style("spioc").color, "B": ctx.style("per-step-kkt").color,
                        "C": ctx.style("ttd-ioc").color}  # fmt: skip
     assert len(set(colours.values())) == 3
     cd = fig_critical_difference(df, ctx)
-    ticks = [t.get_text() for t in cd.axes[0].texts if re.fullmatch(r"\d+", t.get_text())]
+    assert [t.get_text() for t in cd.axes[0].texts] == ["scale-free weight error [relative]: no results"]
+    ticks = [t.get_text() for t in cd.axes[2].texts if re.fullmatch(r"\d+", t.get_text())]
     assert ticks == ["1", "2", "3"]  # ranks 1..k, integers only
-    assert "Friedman" in cd.axes[0].get_title()
+    assert cd.axes[2].get_title().startswith("ranked by test error") and "Friedman" in cd.axes[2].get_title()
     for fig in (pp, cd):
         assert outside_canvas(fig) == []
         plt.close(fig)

@@ -127,8 +127,9 @@ def fig_critical_difference(df, ctx=None):
 
 
 def _cd_panel(ax, table: dict, res: dict, ctx, title: str) -> None:
-    """One critical-difference diagram on ``ax`` (``res``: :func:`L.friedman` of ``table``)."""
-    if not res["ranks"]:
+    """One critical-difference diagram on ``ax`` (``res``: :func:`L.friedman` of ``table``); "no results"
+    when no run has a finite value of the metric (every competitor would tie as a failure)."""
+    if not res["ranks"] or not np.isfinite(table["value"]).any():
         ax.set_axis_off()
         ax.text(0.5, 0.5, f"{title}: no results", ha="center", va="center", transform=ax.transAxes)
         return
