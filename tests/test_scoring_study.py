@@ -116,6 +116,10 @@ def test_nonconverged_fits_rank_as_failures_unless_the_study_says_otherwise(tmp_
     stalled = df.assign(fit_converged=~spioc, method_status=np.where(spioc, "max-iter", "ok"))
     assert L.leaderboard(stalled, 50, "weight_error_scale_free")["competitor"].iloc[0] == "per-step KKT"
     assert L.leaderboard(stalled, 50)["nonconverged"].max() == 8
+    as_read = stalled.assign(fit_converged=pd.array([*stalled["fit_converged"][:-1], None], dtype="boolean"))
+    assert (
+        L.leaderboard(as_read, 50, "weight_error_scale_free")["competitor"].iloc[0] == "per-step KKT"
+    )  # NA: not a failure
     ranked = L.leaderboard(stalled, 50, "weight_error_scale_free", nonconverged=False)
     assert ranked["competitor"].iloc[0] == "spIOC"
     study = load_study(_write(tmp_path, report='[report]\nnonconverged = "ranked"\n'))

@@ -113,6 +113,13 @@ def counts_nonconverged(report: dict | None = None) -> bool:
     return (report or {}).get("nonconverged", "failure") == "failure"
 
 
+def not_converged(rows: pd.DataFrame) -> np.ndarray:
+    """(len(rows),) True where ``fit_converged`` is False (missing, None or NA: not known to have failed)."""
+    if "fit_converged" not in rows:
+        return np.zeros(len(rows), bool)
+    return np.array([v is not None and v is not pd.NA and not bool(v) for v in rows["fit_converged"]], bool)
+
+
 def metric_name(metric: str) -> str:
     """The display name of a metric column (with its unit)."""
     if metric in SHOWN:
@@ -148,8 +155,8 @@ def problem_table(df: pd.DataFrame, metric: str, nonconverged: bool = True) -> d
     axes = [*cell_axes(rows), "seed"]
     value = pd.to_numeric(rows[metric], errors="coerce").astype(float) if metric in rows else np.nan
     ok = rows["status"].eq("ok") if "status" in rows else True
-    if nonconverged and "fit_converged" in rows:
-        ok = ok & ~rows["fit_converged"].eq(False)
+    if nonconverged:
+        ok = ok & ~not_converged(rows)
     rows = rows.assign(_v=np.where(ok & np.isfinite(value), value, np.nan))
     kind = _floor_kind(metric)
     if kind == "time":
@@ -373,7 +380,7 @@ def leaderboard(
         entry["runs"] = len(g)
         entry["seeds"] = int(g["seed"].nunique()) if "seed" in g else 0
         entry["failures"] = int((g["status"] != "ok").sum()) if "status" in g else 0
-        entry["nonconverged"] = int(ok["fit_converged"].eq(False).sum()) if "fit_converged" in ok else 0
+        entry["nonconverged"] = int(not_converged(ok).sum())
         out.append(entry)
     return pd.DataFrame(out)
 
