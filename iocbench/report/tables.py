@@ -161,7 +161,7 @@ def median_ci(values, level: float = 0.9) -> tuple[float, float, float]:
     return float(x[k - 1]), float(x[n - k]), float(1 - 2 * binom.cdf(k - 1, n, 0.5))
 
 
-DEFAULT_METRICS = ("val_error", "test_error", "weight_error_max", "fit_wall_s")
+DEFAULT_METRICS = ("val_error", "test_error", "weight_error_max", "weight_error_scale_free", "regret", "fit_wall_s")
 
 
 def _labels(values) -> str:
