@@ -116,6 +116,10 @@ def test_nonconverged_fits_rank_as_failures_unless_the_study_says_otherwise(tmp_
     stalled = df.assign(fit_converged=~spioc, method_status=np.where(spioc, "max-iter", "ok"))
     assert L.leaderboard(stalled, 50, "weight_error_scale_free")["competitor"].iloc[0] == "per-step KKT"
     assert L.leaderboard(stalled, 50)["nonconverged"].max() == 8
+    as_read = stalled.assign(fit_converged=pd.array([*stalled["fit_converged"][:-1], None], dtype="boolean"))
+    assert (
+        L.leaderboard(as_read, 50, "weight_error_scale_free")["competitor"].iloc[0] == "per-step KKT"
+    )  # NA: not a failure
     ranked = L.leaderboard(stalled, 50, "weight_error_scale_free", nonconverged=False)
     assert ranked["competitor"].iloc[0] == "spIOC"
     study = load_study(_write(tmp_path, report='[report]\nnonconverged = "ranked"\n'))
@@ -181,3 +185,9 @@ def test_the_glossary_lists_every_declared_column_once():
     assert md.count("\n") == len(names) + 2
     assert {"weight_error_scale_free", "regret", "test_error", "fit_wall_s"} <= set(columns.rankable())
     assert "status" not in columns.rankable() and "unc_coverage" not in columns.rankable()
+
+
+def test_the_docs_glossary_is_the_declared_one():
+    """docs/columns.md ends with ``iocbench results --columns``'s table (regenerate it from there)."""
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "columns.md").read_text()
+    assert doc.endswith(columns.glossary_markdown())
