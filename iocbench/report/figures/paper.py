@@ -60,7 +60,7 @@ def fig_sliding_window(df, ctx=None) -> plt.Figure:
         ax.scatter(g["order"], positive(g["val_error"]), s=14, alpha=0.45, color=st.color, marker=st.marker,
                    transform=tr, linewidths=0)  # fmt: skip
         med = g.groupby("order")["val_error"].median()
-        ax.plot(med.index, positive(med.values), "-", color=st.color, marker=st.marker, label=f"{st.label} (median)",
+        ax.plot(med.index, positive(med.values), "-", color=st.color, marker=st.marker, label=st.label,
                 transform=tr, markerfacecolor="white")  # fmt: skip
     ax.set_yscale("log")
     log_limits(ax, df["val_error"])
@@ -69,7 +69,7 @@ def fig_sliding_window(df, ctx=None) -> plt.Figure:
     ax.set_xlabel("order k of the profile 3 + 1.5 sin(k t) [rad/s]")
     ax.set_ylabel(ERR)
     ax.set_title(f"Nonlinearity of Theta(t) ({where(df.drop(columns='profile'))})")
-    legend_outside(fig, [ax])
+    legend_outside(fig, [ax], title="method (dots: seeds,\nline: median)")
     return fig
 
 
@@ -155,7 +155,7 @@ def fig_param_effect(df, ctx, param: str, what: str) -> plt.Figure:
         ax.scatter(x, positive(g["test_error"]), s=14, alpha=0.45, color=st.color, marker=st.marker, transform=tr,
                    linewidths=0)  # fmt: skip
         med = g.assign(x=x).groupby("x")["test_error"].median()
-        ax.plot(med.index, positive(med.values), "-", marker=st.marker, color=st.color, label=f"{st.label} (median)",
+        ax.plot(med.index, positive(med.values), "-", marker=st.marker, color=st.color, label=st.label,
                 transform=tr)  # fmt: skip
         ax.set_xticks(sorted(x.unique()))
     pad_xlim(ax, df[col].astype(float))
@@ -163,12 +163,12 @@ def fig_param_effect(df, ctx, param: str, what: str) -> plt.Figure:
     for method in ordered(ctx.styles, set(df["method"]) - set(varied)):
         st = ctx.style(method)
         refs.append(positive(df[df["method"] == method]["test_error"].median()))
-        ax.axhline(refs[-1], color=st.color, ls="--", label=f"{st.label} (median, no {param})")
+        ax.axhline(refs[-1], color=st.color, ls="--", label=f"{st.label} (no {param})")
     log_limits(ax, np.r_[df["test_error"].to_numpy(float), refs], pad=1.0)  # reference lines inside, not on the edge
     ax.set_xlabel(what)
     ax.set_ylabel(TEST_ERR)
     ax.set_title(f"Effect of {param} ({where(df)})")
-    legend_outside(fig, [ax])
+    legend_outside(fig, [ax], title="median of each method\n(dashed: no such parameter)")
     return fig
 
 
@@ -211,7 +211,8 @@ def fig_transfer(df, axis: str, ctx=None) -> plt.Figure:
     axes[0].set_yscale("log")
     log_limits(axes[0], df["eval_error"])
     axes[0].set_ylabel("error e_v on new demonstrations\n(RMS state/input deviation)")
-    legend_outside(fig, axes, title=f"method (dotted: trained at {axis} = {train:g}{' s' if axis == 'Ts' else ''})")
+    unit = " s" if axis == "Ts" else ""
+    legend_outside(fig, axes, title=f"method\n(dotted line: trained\nat {axis} = {train:g}{unit})")
     return fig
 
 

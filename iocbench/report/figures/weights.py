@@ -10,11 +10,10 @@ from __future__ import annotations
 
 import textwrap
 
-import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
-from iocbench.report.figures import context, empty, legend_outside, positive, subplots, where
+from iocbench.report.figures import context, dodge, empty, legend_outside, log_limits, positive, subplots, where
 from iocbench.report.registry import figure
 from iocbench.report.rows import ok_rows
 from iocbench.report.style import ordered
@@ -28,26 +27,40 @@ def _order(profile) -> float:
 
 
 def by_category(df, ctx, x: str, metric: str, ylabel: str, title: str, xlabel: str | None = None, xmap=None):
-    """``metric`` of every method against the categories of column ``x`` (dots seeds, line medians)."""
+    """``metric`` of every method against the categories of column ``x`` (dots seeds, line medians), each
+    method dodged sideways by a few points so equal values do not hide each other. With ``x`` the noise
+    std, noise 0 (exact data: errors near round-off) is another regime: its median is a marker of its own,
+    never joined by a line to the noisy levels many decades away."""
     if df.empty or x not in df or metric not in df:
         return empty(title)
     fig, (ax,) = subplots(1)
     values = sorted(df[x].dropna().unique(), key=lambda v: xmap(v) if xmap else v)
     pos = {v: i for i, v in enumerate(values)}
-    for method in ordered(ctx.styles, df["method"]):
-        g, st = df[df["method"] == method], ctx.style(method)
+    methods = ordered(ctx.styles, df["method"])
+    apart = {pos[v] for v in values if x == "noise" and v == 0}
+    for k, method in enumerate(methods):
+        g, st, tr = df[df["method"] == method], ctx.style(method), dodge(ax, k, len(methods), 4.0)
         xs = g[x].map(pos)
-        ax.scatter(xs, positive(g[metric]), s=12, alpha=0.5, color=st.color, marker=st.marker)
+        ax.scatter(xs, positive(g[metric]), s=12, alpha=0.45, color=st.color, marker=st.marker, transform=tr,
+                   linewidths=0)  # fmt: skip
         med = g.assign(_x=xs).groupby("_x")[metric].median()
-        ax.plot(med.index, positive(med.values), "-", color=st.color, marker=st.marker, label=st.label)
+        joined = med[~med.index.isin(apart)]
+        ax.plot(joined.index, positive(joined.values), "-", color=st.color, marker=st.marker, label=st.label,
+                transform=tr)  # fmt: skip
+        lone = med[med.index.isin(apart)]
+        if not lone.empty:
+            ax.plot(lone.index, positive(lone.values), linestyle="none", color=st.color, marker=st.marker,
+                    transform=tr, label=st.label if joined.empty else None)  # fmt: skip
     ax.set_xticks(range(len(values)), [f"{v:g}" if isinstance(v, float) else str(v) for v in values])
     if len(values) > 4 and max(len(str(v)) for v in values) > 5:
         ax.tick_params(axis="x", labelrotation=30)
+    ax.set_xlim(-0.5, len(values) - 0.5)
     ax.set_yscale("log")
+    log_limits(ax, df[metric].to_numpy(float), pad=0.4)
     ax.set_xlabel(xlabel or X_LABELS.get(x, x))
     ax.set_ylabel(textwrap.fill(ylabel, 34))
     ax.set_title(textwrap.fill(title, 48))
-    legend_outside(fig, [ax])
+    legend_outside(fig, [ax], title="method (dots: seeds,\nline: median)")
     ax.grid(True, which="both", alpha=0.3)
     return fig
 
@@ -89,7 +102,7 @@ def fig_selected_window(df, ctx=None):
     rows = rows[rows.get("sel_param", "") == "window"] if not rows.empty and "sel_param" in rows else rows.iloc[0:0]
     if rows.empty:
         return empty("selected window")
-    fig, ax = plt.subplots(figsize=(5, 3.2))
+    fig, (ax,) = subplots(1, legend=False)
     order = rows["profile"].map(_order)
     jitter = 0.08 * (rows["seed"].astype(float) - rows["seed"].astype(float).mean())
     ax.scatter(order + jitter, rows["sel_value"].astype(float), s=18, alpha=0.7)
@@ -97,7 +110,7 @@ def fig_selected_window(df, ctx=None):
     ax.set_ylabel("selected window M [steps]")
     for axis in (ax.xaxis, ax.yaxis):  # both are integers: no half-integer ticks
         axis.set_major_locator(MaxNLocator(integer=True))
-    ax.set_title(f"sliding window: selected M ({where(rows.drop(columns='profile'))})", fontsize=9)
+    ax.set_title(f"sliding window: selected M ({where(rows.drop(columns='profile'))})")
     ax.grid(True, alpha=0.3)
     return fig
 
@@ -177,7 +190,7 @@ def fig_test_vs_weight(df, ctx=None):
     import pandas as pd
 
     rows = pd.concat([f[["method", "system", "test_error", "weight_error_max"]] for f in frames], ignore_index=True)
-    fig, ax = plt.subplots(figsize=(5.6, 4))
+    fig, (ax,) = subplots(1)
     for method in ordered(ctx.styles, rows["method"]):
         g, st = rows[rows["method"] == method], ctx.style(method)
         ax.scatter(
@@ -191,10 +204,10 @@ def fig_test_vs_weight(df, ctx=None):
         )
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel(WERR, fontsize=8)
+    ax.set_xlabel(textwrap.fill(WERR, 40))
     ax.set_ylabel("held-out test error e_v")
-    ax.set_title("prediction error vs weight error, all cells", fontsize=9)
-    ax.legend(fontsize=7)
+    ax.set_title("prediction error vs weight error, all cells")
+    legend_outside(fig, [ax], title="method (cells)")
     ax.grid(True, which="both", alpha=0.3)
     return fig
 
