@@ -57,13 +57,25 @@ def _look(ln: Line2D) -> tuple:
             ln.get_marker() or "None")  # fmt: skip
 
 
+def _seen_look(ln: Line2D) -> tuple:
+    """What a reader sees of a series: colour, line style (none for a single point: no line is drawn),
+    marker and its fill."""
+    color, ls, marker = _look(ln)
+    points = np.isfinite(np.column_stack([np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float)]))
+    if points.all(axis=1).sum() < 2:
+        ls = "None"
+    face = ln.get_markerfacecolor()
+    return color, ls, marker, tuple(np.round(to_rgba(face), 3)) if marker != "None" else None
+
+
 def duplicate_looks(fig) -> list[str]:
-    """Labelled series of one axes drawn with the same colour, line style and marker."""
+    """Labelled series of one axes that look the same: colour, line style (a one-point series has none),
+    marker and marker fill."""
     out = []
     for ax in fig.axes:
         seen: dict[tuple, str] = {}
         for ln in _labelled(ax):
-            look = _look(ln)
+            look = _seen_look(ln)
             if look in seen and seen[look] != ln.get_label():
                 out.append(f"{_name(ax)}: {seen[look]!r} and {ln.get_label()!r} look the same {look}")
             seen.setdefault(look, ln.get_label())
@@ -142,18 +154,23 @@ def empty_panels(fig) -> list[str]:
 
 
 def wide_legends(fig, share: float = 0.9) -> list[str]:
-    """Legends wider than ``share`` of the widest panel."""
+    """Legends beside the panels wider than ``share`` of the widest panel; legends above or below them
+    wider than the panels together."""
     r = _renderer(fig)
-    panels = [ax.get_window_extent(r).width for ax in fig.axes if ax.get_visible() and ax.axison]
-    if not panels:
+    boxes = [ax.get_window_extent(r) for ax in fig.axes if ax.get_visible() and ax.axison]
+    if not boxes:
         return []
-    widest = max(panels)
+    widest = max(b.width for b in boxes)
+    left, right = min(b.x0 for b in boxes), max(b.x1 for b in boxes)
     legends = list(fig.legends) + [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
-    return [
-        f"a legend {lg.get_window_extent(r).width:.0f} px wide beside panels of {widest:.0f} px"
-        for lg in legends
-        if lg.get_window_extent(r).width > share * widest
-    ]
+    out = []
+    for lg in legends:
+        box = lg.get_window_extent(r)
+        beside = box.x0 >= right - 1 or box.x1 <= left + 1
+        limit = share * widest if beside else right - left
+        if box.width > limit:
+            out.append(f"a legend {box.width:.0f} px wide {'beside' if beside else 'across'} panels of {limit:.0f} px")
+    return out
 
 
 CHECKS = (overlapping_ticks, duplicate_looks, hidden_series, invisible_entries, empty_panels, wide_legends)

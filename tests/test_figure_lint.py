@@ -81,6 +81,12 @@ def test_two_series_alike_are_found():
     assert duplicate_looks(fig)
     ax.get_lines()[1].set_linestyle("--")
     assert duplicate_looks(fig) == []
+    # one point each: the line styles are never seen, only the markers
+    ax.plot([0.5], [1], "o-", color="tab:green", label="C")
+    ax.plot([0.7], [1], "o--", color="tab:green", label="D")
+    assert duplicate_looks(fig) and "'C' and 'D'" in duplicate_looks(fig)[0]
+    ax.get_lines()[3].set_markerfacecolor("white")
+    assert duplicate_looks(fig) == []
     plt.close(fig)
 
 

@@ -101,14 +101,17 @@ def test_user_study_report_has_the_leaderboard_no_paper_claims_and_rebuilds_from
     table = table[: table.index("</table>")]
     places = re.findall(r"<tr><td class=\"num\">(\d)</td><td>([ABC])</td>", table)
     assert places == [("1", "A"), ("2", "B"), ("3", "C")]
-    # both drawn (by the figure processes, in the order they finish), each counted once
-    drawn = re.findall(r"figure ([12])/2: (\w+) \(drawn", log)
-    assert sorted(n for _, n in drawn) == ["critical_difference_mine", "performance_profiles_mine"]
-    assert sorted(k for k, _ in drawn) == ["1", "2"]
+    # every figure drawn (by the figure processes, in the order they finish), each counted once: the
+    # leaderboard's two and the study's own (its grid axes, its Theta(t))
+    drawn = re.findall(r"figure (\d)/4: (\w+) \(drawn", log)
+    assert sorted(n for _, n in drawn) == ["critical_difference_mine", "grid_axes_mine", "performance_profiles_mine",
+                                           "theta_cells_mine"]  # fmt: skip
+    assert sorted(k for k, _ in drawn) == ["1", "2", "3", "4"]
+    assert 'id="fig-grid_axes_mine_noise"' in html and 'id="fig-grid_axes_mine_system"' in html
     assert (tmp_path / "a" / "figures" / "performance_profiles_mine.svg").is_file()
     # nothing changed: every figure from the cache, the same page (but for the build time)
     html2, log2 = build(known_rows(), tmp_path / "b" / "r.html")
-    assert log2.count("(cached)") == 2 and "drawn" not in log2
+    assert log2.count("(cached)") == 4 and "drawn" not in log2
     assert (tmp_path / "b" / "figures" / "critical_difference_mine.png").is_file()
     strip = re.compile(r"\d{4}-\d\d-\d\d \d\d:\d\d UTC")
     assert strip.sub("", html2) == strip.sub("", html)
@@ -116,7 +119,7 @@ def test_user_study_report_has_the_leaderboard_no_paper_claims_and_rebuilds_from
     rows = known_rows()
     rows.loc[rows["method_label"] == "B", "test_error"] = 1e-9
     html3, log3 = build(rows, tmp_path / "c" / "r.html")
-    assert log3.count("drawn") == 2 and html3 != html
+    assert log3.count("drawn") == 4 and html3 != html
 
 
 def test_report_study_drops_registered_claims_of_a_user_study(tmp_path):
@@ -178,7 +181,7 @@ def test_user_study_with_its_own_system_file_runs_and_reports(tmp_path, capsys, 
     assert main(["report", "mine.toml", "--results", "runs", "--out", "r.html"]) == 0  # nothing changed
     assert "report unchanged" in capsys.readouterr().err and (tmp_path / "r.html").read_text() == html
     assert main(["report", "mine.toml", "--results", "runs", "--out", "r2.html"]) == 0  # another page
-    assert capsys.readouterr().err.count("(cached)") == 2
+    assert capsys.readouterr().err.count("(cached)") == 4  # the leaderboard's 2, the grid axes', Theta(t)
 
 
 def test_quick_verdicts_beside_the_reference_flag_differences():
@@ -231,3 +234,65 @@ def test_figures_are_numbered_in_order_and_keep_the_papers_number_in_the_caption
     compare = [c for n, c in caps if c.startswith("Held-out error of every method")]
     assert compare and all("the paper's Fig. 3" in c or "the paper&#39;s Fig. 3" in c for c in compare)
     assert not re.search(r"<b>Figure ", html)
+
+
+USER_STUDY = """
+name = "own"
+description = "my system and my method"
+systems = ["{plugins}/damped_pendulum.py:DampedPendulum"]
+profiles = ["constant"]
+Ts = 0.1
+N = 15
+D_train = [2, 3]
+D_val = 1
+D_test = 1
+noise = [0.0, 0.01]
+seeds = 1
+[[methods]]
+name = "{plugins}/lsq.py:ConstantLSQ"
+ridge = [0.0, 0.1]
+[[methods]]
+name = "spioc"
+"""
+
+
+@pytest.mark.slow
+def test_a_users_study_report_is_as_rich_as_the_shipped_ones(tmp_path, monkeypatch, capsys):
+    """Run a study of the user's own system and method (two settings), then report it: a figure per grid axis
+    it varies, estimated vs true Theta(t) per method setting, the user's plugins in the Methods and Systems
+    tables with their parameters, one results row per method setting."""
+    monkeypatch.setenv("IOCBENCH_CACHE_DIR", str(tmp_path / "cache"))
+    plugins = Path(__file__).resolve().parent / "plugins"
+    path = tmp_path / "own.toml"
+    path.write_text(USER_STUDY.replace("{plugins}", str(plugins)))
+    root, out = str(tmp_path / "runs"), tmp_path / "own.html"
+    assert main(["run", str(path), "--workers", "0", "--results", root, "--quiet"]) == 0
+    assert main(["report", str(path), "--results", root, "--out", str(out), "--no-cache"]) == 0
+    html = out.read_text()
+    figs = re.findall(r'<figure id="fig-([^"]+)"', html)
+    assert {"grid_axes_own_noise", "grid_axes_own_D_train", "theta_cells_own"} <= set(figs), figs
+    caps = re.findall(r"<figcaption><b>Fig\. (\d+)\.</b>", html)
+    assert caps == [str(i) for i in range(1, len(caps) + 1)]
+    methods = html[html.index('<section id="methods">') : html.index('<section id="systems">')]
+    assert "test_lsq" in methods and "lsq.py:ConstantLSQ" in methods and "ridge=0" in methods
+    systems = html[html.index('<section id="systems">') : html.index('<section id="protocol">')]
+    assert "damped_pendulum" in systems and "damped_pendulum.py:DampedPendulum" in systems and "goal=0.4" in systems
+    results = html[html.index('id="study-own"') : html.index('<section id="methods">')]
+    for setting in ("test_lsq (ridge=0)", "test_lsq (ridge=0.1)"):
+        assert f"<td>{setting}</td>" in results, setting
+    # the figures themselves: the truth found through the user's own system, and nothing a reader objects to
+    from figure_lint import findings
+
+    from iocbench.report.figures.grid import fig_grid_axes, fig_theta_cells
+    from iocbench.study import load_study, study_results
+
+    study = load_study(path)
+    rows = study_results(study, root)
+    ctx = Context({"own": rows}, "own", specs=dict(study.resolved))
+    theta = fig_theta_cells(rows, ctx)
+    assert len(theta.axes) == 3 and not [t.get_text() for ax in theta.axes for t in ax.texts]
+    assert all(len(ax.get_lines()) >= 2 * 3 for ax in theta.axes)  # true and estimate of each of 3 weights
+    grid = fig_grid_axes(rows, ctx)
+    assert sorted(grid) == ["D_train", "noise"]
+    bad = {name: findings(fig) for name, fig in [("theta", theta), *grid.items()]}
+    assert all(v == [] for v in bad.values()), bad

@@ -37,6 +37,7 @@ from iocbench.report.tables import (
     provenance_table,
     registry_tables,
     status_table,
+    study_plugins,
     summary_table,
     table_model,
 )
@@ -270,7 +271,7 @@ def _drawer(cache, figdir: Path, bar: FigureProgress, pool=None):
 def _section_figures(study, frames: dict, ctx: Context, paper: bool) -> list[tuple]:
     """(stem, spec, rows, ctx) of every figure of ``study``'s section, in drawing order."""
     role = study.report["role"]
-    rows, sctx = frames.get(role, pd.DataFrame()), Context(frames, role, ctx.styles)
+    rows, sctx = frames.get(role, pd.DataFrame()), Context(frames, role, ctx.styles, ctx.specs)
     out = []
     for spec in _figure_specs(study):
         name = spec.rpartition(":")[2]
@@ -281,7 +282,7 @@ def _section_figures(study, frames: dict, ctx: Context, paper: bool) -> list[tup
 def _board_figures(study, frames: dict, ctx: Context) -> list[tuple]:
     """(stem, spec, rows, ctx) of the leaderboard figures of ``study`` (as :func:`_leaderboard` draws them)."""
     role = study.report["role"]
-    rows, bctx = frames.get(role, pd.DataFrame()), Context(frames, role, ctx.styles)
+    rows, bctx = frames.get(role, pd.DataFrame()), Context(frames, role, ctx.styles, ctx.specs)
     from iocbench.report import board
 
     return [(f"{name}_{role}", name, rows, bctx) for name in board.FIGURES]
@@ -409,7 +410,7 @@ def build_report(
     out = Path(out)
     studies = report_studies("quick") if studies is None else studies
     figdir = out.parent / "figures"
-    ctx = Context(frames)
+    ctx = Context(frames, specs={k: v for s in studies for k, v in getattr(s, "resolved", {}).items() if ":" in v})
     if leaderboards is None:
         roles = [s.report["role"] for s in studies]
         leaderboards = [r for r in roles if r == "compare"] if paper else roles
@@ -428,8 +429,8 @@ def build_report(
         for study in studies:
             role = study.report["role"]
             if role in leaderboards:
-                b = _leaderboard(study, frames.get(role, pd.DataFrame()), Context(frames, role, ctx.styles), draw,
-                                 store, numbers)  # fmt: skip
+                bctx = Context(frames, role, ctx.styles, ctx.specs)
+                b = _leaderboard(study, frames.get(role, pd.DataFrame()), bctx, draw, store, numbers)
                 if b is not None:
                     boards.append(b)
         sections, all_claims, hrefs = [], [], {}
@@ -442,7 +443,7 @@ def build_report(
             role = rep["role"]
             sid = f"study-{role}"
             rows = frames.get(role, pd.DataFrame())
-            sctx = Context(frames, role, ctx.styles)
+            sctx = Context(frames, role, ctx.styles, ctx.specs)
             section_title = rep.get("title") or study.description
             drawn_figs = []
             for stem, spec, _rows, fctx in jobs[study.name]:
@@ -517,10 +518,12 @@ def build_report(
                 summary["reference_differs"] = comparison["differ"]
         from iocbench.report.cache import plugins_digest
 
+        extra = study_plugins(studies)
         methods_m, systems_m = store.value(
-            f"registry_{plugins_digest()}",
+            f"registry_{plugins_digest()}_{json.dumps([[s for s, _ in e] for e in extra])}",
             lambda: [
-                table_model(t, c) for t, c in zip(registry_tables(), ("Registered methods", "Registered systems"))
+                table_model(t, c)
+                for t, c in zip(registry_tables(*extra), ("Methods: registered and the studies' own", "Systems"))
             ],
         )
         toc += [{"id": "performance", "title": "Performance"}] if paper else []

@@ -27,6 +27,9 @@ class Context:
     frames: dict  # role -> DataFrame of that study's rows
     role: str | None = None
     styles: dict = field(default_factory=dict)
+    #: {system/profile name as the rows carry it: loadable spec} of the plugins a study names by path (the
+    #: study's own ``resolved``): a figure of a user's study finds the user's system through it
+    specs: dict = field(default_factory=dict)
 
     def __post_init__(self):
         if not self.styles:

@@ -1,8 +1,11 @@
 """The report of any studies (shipped names or TOML paths): a leaderboard per study, its figures and
 result table; no paper claims unless a study is one of the paper reproduction's.
 
-A study without a ``[report]`` table gets one section: role = its name, no figures beyond the
-leaderboard's, a result table by system, profile, the grid axes it varies and method. The claims of a
+A study without a ``[report]`` table gets one section: role = its name, the figures of
+:data:`DEFAULT_FIGURES` (each metric against each grid axis it varies, per method setting; estimated vs
+true Theta(t) of a representative cell per method setting) beside the leaderboard's, a result table by
+system, profile, the grid axes it varies and method (one row per method setting). A user's
+``[report]`` table that names no figures gets the same figures. The claims of a
 study that is not the paper's are kept only when its file names them by path (``file.py:function``,
 the user's own checks); registered claim names are the paper's and are dropped.
 """
@@ -15,6 +18,9 @@ from pathlib import Path
 from typing import Any
 
 from iocbench.report.leaderboard import CELL_AXES
+
+#: the figures of a study whose file names none (:mod:`iocbench.report.figures.grid`)
+DEFAULT_FIGURES = ["grid_axes", "theta_cells"]
 
 
 def is_paper_study(study) -> bool:
@@ -36,6 +42,8 @@ def report_study(study, roles_taken: set):
     rep["role"] = role
     if not is_paper_study(study):
         rep["claims"] = [c for c in rep.get("claims", []) if ":" in c]
+        if not rep.get("figures"):
+            rep["figures"] = list(DEFAULT_FIGURES)
     if not rep.get("table"):
         flat = [n for names, points in study.axes if len(points) > 1 for n in names]
         rep["table"] = ["system", "profile", *[a for a in CELL_AXES if a in flat and a not in ("system", "profile")],

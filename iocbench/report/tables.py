@@ -108,6 +108,9 @@ def table_model(
     df = df[[c for c in df.columns if not _is_empty(df[c])]] if not df.empty else df
     if styles and "method" in df:
         df = df.assign(method=df["method"].map(lambda m: styles[m].label if m in styles else m))
+    for col in ("system", "profile"):  # a path plugin by its file and name, not its absolute path
+        if col in df:
+            df = df.assign(**{col: df[col].map(lambda v: _origin(v) if isinstance(v, str) and ".py:" in v else v)})
     rows = []
     for rec in df.itertuples(index=False):
         cells = []
@@ -177,7 +180,9 @@ def summary_table(df: pd.DataFrame, by: list[str], metrics=None) -> pd.DataFrame
 
     ``metrics``: the columns to show (a study's ``[report] metrics``; default :data:`DEFAULT_METRICS`);
     numeric ones as medians, text ones (e.g. ``sel_at_edge``) as counts of their labels; columns the
-    rows lack are left out."""
+    rows lack are left out. Grouped by ``method``, a method run in several settings (parameters the rows
+    vary under one label and ``by`` does not list) gives one row per setting, named as the leaderboard
+    names it (:func:`iocbench.report.leaderboard.competitors`)."""
     evaluated = "eval" if {"eval_Ts", "eval_N"} & set(by) else "test"
     ok = ok_rows(df, evaluated)
     if ok.empty:
@@ -187,6 +192,11 @@ def summary_table(df: pd.DataFrame, by: list[str], metrics=None) -> pd.DataFrame
         if evaluated == "eval":
             metrics = ("eval_error",) + tuple(m for m in metrics if m != "val_error" and m != "test_error")
     metrics = [m for m in metrics if m in ok.columns]
+    if "method" in by:  # one row per method setting, named as the leaderboard names it
+        from iocbench.report.leaderboard import competitors
+
+        shown = ok.drop(columns=[c for c in by if c.startswith("param_")])
+        ok = ok.assign(method=competitors(shown).to_numpy())
     numeric = {m: pd.to_numeric(ok[m], errors="coerce") for m in metrics}
     g = ok.assign(**{m: v for m, v in numeric.items() if v.notna().any()}).groupby(by)
     out = pd.DataFrame(index=g.size().index)
@@ -243,23 +253,34 @@ def cost_parameter_table(df: pd.DataFrame, profile: str = "theta_m1", styles: di
     return pd.DataFrame(rows)
 
 
-def registry_tables() -> tuple[pd.DataFrame, pd.DataFrame]:
+def registry_tables(extra_methods=(), extra_systems=()) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The Methods and Systems tables: every registered plugin, and the classes a study names by path
+    (``extra_methods`` / ``extra_systems``: (name as the study writes it, class)), each once, with its
+    parameters (defaults) and, for a path plugin, where it comes from."""
+    methods = {name: (cls, "registered") for name, cls in plugins.methods().items()}
+    for spec, cls in extra_methods:
+        methods.setdefault(getattr(cls, "name", None) or spec, (cls, spec))
     meths = [
         {
             "method": getattr(cls, "label", None) or name,
             "id": name,
+            "from": _origin(origin),
             "model beyond the training instants": cls.extension,
             "parameters (defaults)": key_values(dict(cls.parameters)),
             "summary": (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else "",
         }
-        for name, cls in sorted(plugins.methods().items())
+        for name, (cls, origin) in sorted(methods.items())
     ]
+    systems = {name: (cls, "registered") for name, cls in plugins.systems().items()}
+    for spec, cls in extra_systems:
+        systems.setdefault(getattr(cls, "name", None) or spec, (cls, spec))
     syss = []
-    for name, cls in sorted(plugins.systems().items()):
+    for name, (cls, origin) in sorted(systems.items()):
         s = cls()
         syss.append(
             {
                 "system": name,
+                "from": _origin(origin),
                 "states": ", ".join(f"{a} [{u}]" for a, u in zip(s.state_names, s.state_units)),
                 "inputs": ", ".join(f"{a} [{u}]" for a, u in zip(s.input_names, s.input_units)),
                 "parameters": key_values(s.params),
@@ -269,6 +290,32 @@ def registry_tables() -> tuple[pd.DataFrame, pd.DataFrame]:
             }
         )
     return pd.DataFrame(meths), pd.DataFrame(syss)
+
+
+def _origin(origin: str) -> str:
+    """``registered``, or a path plugin's file name and class (``my_method.py:MyMethod``)."""
+    if origin == "registered":
+        return origin
+    where, _, attr = origin.rpartition(":")
+    return f"{where.replace(chr(92), '/').rsplit('/', 1)[-1]}:{attr}" if where else origin
+
+
+def study_plugins(studies) -> tuple[list, list]:
+    """([(spec, method class)], [(spec, system class)]) of the plugins ``studies`` name by path (their code
+    was imported when the studies were loaded)."""
+    methods, systems = [], []
+    for study in studies:
+        for m in getattr(study, "methods", []):
+            if ":" in m.resolved:
+                methods.append((m.resolved, m.cls))
+        for spec in getattr(study, "resolved", {}).values():
+            if ":" in spec:
+                try:
+                    cls = plugins.resolve("system", spec)
+                except (plugins.PluginError, TypeError):
+                    continue  # a profile, not a system
+                systems.append((spec, cls))
+    return methods, systems
 
 
 #: provenance columns that differ per worker process (kept in the results, not listed in the report)
