@@ -44,7 +44,8 @@ def _order(profile: str) -> float:
 @figure(
     "sliding_window",
     "Validation error as the nonlinearity of the profile grows (the paper's Fig. 1, "
-    "'the effect of increasing nonlinearity'); dots are seeds, lines medians.",
+    "'the effect of increasing nonlinearity'); dots are seeds, lines medians. What to see: a method whose "
+    "line rises with k loses accuracy as Theta(t) bends faster; the paper expects the sliding window to rise.",
 )
 def fig_sliding_window(df, ctx=None) -> plt.Figure:
     """Validation error of every method against the order k of the profile 3 + 1.5 sin(k t)."""
@@ -123,7 +124,8 @@ def _compare(df, ctx, metric) -> plt.Figure:
 @figure(
     "compare",
     "Held-out error of every method for each system and profile (the paper's Fig. 3, "
-    "'Comparison between the validation errors'; log scale; dots are seeds, bars medians).",
+    "'Comparison between the validation errors'; log scale; dots are seeds, bars medians). What to see: "
+    "how many decades separate TTD-IOC's bar from spIOC's on each profile.",
 )
 def fig_compare(df, ctx=None, metric="test_error") -> plt.Figure:
     """Per system and profile, every method's error (``metric``: test_error or val_error)."""
@@ -175,7 +177,8 @@ def fig_param_effect(df, ctx, param: str, what: str) -> plt.Figure:
 @figure(
     "effect_E",
     "Effect of the number of frequencies E of the trigonometric model (the paper's Fig. 4, "
-    "'The effect of varying E'); methods without E as median lines.",
+    "'The effect of varying E'); methods without E as dashed median lines. What to see: the error falls "
+    "until E covers the truth's frequencies and stays flat beyond.",
 )
 def fig_E(df, ctx=None) -> plt.Figure:
     return fig_param_effect(df, ctx, "E", "number of frequencies E")
@@ -219,7 +222,8 @@ def fig_transfer(df, axis: str, ctx=None) -> plt.Figure:
 @figure(
     "transfer_Ts",
     "Estimates trained at one sampling time evaluated on new demonstrations at other "
-    "Ts (the paper's Fig. 5, 'varying in Ts').",
+    "Ts (the paper's Fig. 5, 'varying in Ts'); the dotted line marks the training Ts. What to see: whether "
+    "a method's error stays low away from the dotted line.",
 )
 def fig_transfer_Ts(df, ctx=None) -> plt.Figure:
     return fig_transfer(df, "Ts", ctx)
@@ -265,7 +269,8 @@ def fig_theta(df, system: str, ctx=None) -> plt.Figure:
 @figure(
     "theta",
     "Estimated vs true time-varying weight per system (seed 0; per-step and windowed "
-    "estimates extended as each method states).",
+    "estimates extended as each method states); the thick faint line is the truth. What to see: whether "
+    "an estimate follows the truth's shape, not only its mean.",
 )
 def fig_theta_all(df, ctx=None) -> dict:
     rows = ok_rows(df)

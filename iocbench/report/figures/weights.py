@@ -161,7 +161,8 @@ def fig_transfer_N_weights(df, ctx=None):
 
 @figure(
     "noise_weights",
-    "Max weight error (against the true weights) under observation noise, per system and number of training demos.",
+    "Max weight error (against the true weights) under observation noise, per system and number of training "
+    "demos; noise 0 is a marker of its own. What to see: how far noise lifts each method's weight error.",
 )
 def fig_noise_weights(df, ctx=None) -> dict:
     ctx = context(df, ctx)
@@ -178,8 +179,8 @@ def fig_noise_weights(df, ctx=None) -> dict:
 
 @figure(
     "test_vs_weight",
-    "Held-out test error against max weight error over every cell of every study (each method in its style): "
-    "points low on the left but far right predict well with wrong weights.",
+    "Held-out test error against max weight error over every cell of every study (each method in its style). "
+    "What to see: points low but far right predict well with wrong weights.",
 )
 def fig_test_vs_weight(df, ctx=None):
     ctx = context(df, ctx)
