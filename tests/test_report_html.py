@@ -69,3 +69,17 @@ def test_summary_table_shows_the_study_metrics_numeric_as_medians_and_labels_as_
     assert table.loc["a", "median test_error"] == 2.0 and table.loc["b", "median sel_value"] == 0.3
     assert table.loc["a", "sel_at_edge"] == "high x1" and table.loc["b", "sel_at_edge"] == "low x2"
     assert "not_a_column" not in table.columns and (table["seeds"] == 2).all()
+
+
+def test_a_claims_verdict_line_shows_a_short_headline_of_what_was_measured():
+    from iocbench.report.html import _claim_rows, headline
+
+    long = "median TTD vs spIOC; theta_m1: 2.08e-15 vs 0.124 (partly: 1 wins, 0 ties, 0 losses of 1 pairs); theta_m2: 1"
+    assert headline(long) == "median TTD vs spIOC; theta_m1: 2.08e-15 vs 0.124 (partly: 1 wins, 0 …"
+    assert headline("12 cells, no group with 3 seeds") == "12 cells, no group with 3 seeds"
+    import pandas as pd
+
+    # the rows are read by name; any further column (e.g. an adjusted p-value) is listed under the rule
+    rows = _claim_rows(pd.DataFrame([{"id": "x", "claim": "c", "measured": long, "verdict": "partly", "basis": "b",
+                                      "p_holm": 0.0123, "empty": ""}]))  # fmt: skip
+    assert rows[0]["measured"] == long and rows[0]["extra"] == [{"name": "p_holm", "value": "0.0123"}]

@@ -129,11 +129,15 @@ HEADLINE = 70
 
 
 def headline(measured: str, width: int = HEADLINE) -> str:
-    """The measured numbers' first clause (up to the first ``;``), cut at a word to ``width`` characters with
-    an ellipsis; the whole text is shown under the claim's rule."""
-    first = measured.split("; ")[0]
+    """The measured numbers' first clauses (up to a ``;``; a clause too short to say anything, such as
+    ``median TTD vs spIOC``, takes the next one with it), cut at a word to ``width`` characters with an
+    ellipsis; the whole text is shown under the claim's rule."""
+    clauses = measured.split("; ")
+    first, n = clauses[0], 1
+    while len(first) < 30 and n < len(clauses):
+        first, n = f"{first}; {clauses[n]}", n + 1
     cut = first if len(first) <= width else first[:width].rsplit(" ", 1)[0].rstrip(",:;(") + " …"
-    return cut + (" …" if cut == first and len(first) < len(measured) else "")
+    return cut + (" …" if cut == first and n < len(clauses) else "")
 
 
 def _claim_rows(table: pd.DataFrame, hrefs: dict | None = None) -> list[dict]:
