@@ -66,7 +66,12 @@ def by_category(df, ctx, x: str, metric: str, ylabel: str, title: str, xlabel: s
 
 
 #: x labels of the category axes
-X_LABELS = {"profile": "true weight profile", "E": "number of frequencies E", "system": "system"}
+X_LABELS = {
+    "profile": "true weight profile",
+    "E": "number of frequencies E",
+    "system": "system",
+    "noise": "observation noise std (state/input units)",
+}
 
 
 @figure(
@@ -170,9 +175,7 @@ def fig_noise_weights(df, ctx=None) -> dict:
     if rows.empty:
         return {"": empty("weight error under noise")}
     return {
-        f"{s}_D{D}": by_category(
-            g, ctx, "noise", "weight_error_max", WERR, f"weight error, {s}, D_train = {D}", "noise std"
-        )
+        f"{s}_D{D}": by_category(g, ctx, "noise", "weight_error_max", WERR, f"weight error, {s}, D_train = {D}")
         for (s, D), g in rows.groupby(["system", "D_train"])
     }
 
