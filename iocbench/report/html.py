@@ -10,8 +10,11 @@ claims, figures and tables together), then performance, methods, systems, protoc
 Figures, claims and computed tables go through :mod:`iocbench.report.cache` (unchanged inputs: reused).
 
 Tables show method labels, numbers to 3 significant digits, parameters as key=value, no empty columns,
-a CSV download (a data URI, no script), and tables longer than :data:`iocbench.report.tables.COLLAPSE_ROWS`
-rows collapsed (``<details>``).
+a CSV download (a data URI, no script), every table at its full height (never in a vertical scroll box),
+tables longer than :data:`iocbench.report.tables.COLLAPSE_ROWS` rows folded (``<details>``, printed in
+full by the print stylesheet). Claims are one verdict line each, the rules that judge them folded under
+them. Figures are numbered ``Fig. 1``, ``Fig. 2``, ... in page order; a figure the paper has says "the
+paper's Fig. n" in its caption.
 """
 
 from __future__ import annotations
