@@ -10,8 +10,11 @@ claims, figures and tables together), then performance, methods, systems, protoc
 Figures, claims and computed tables go through :mod:`iocbench.report.cache` (unchanged inputs: reused).
 
 Tables show method labels, numbers to 3 significant digits, parameters as key=value, no empty columns,
-a CSV download (a data URI, no script), and tables longer than :data:`iocbench.report.tables.COLLAPSE_ROWS`
-rows collapsed (``<details>``).
+a CSV download (a data URI, no script), every table at its full height (never in a vertical scroll box),
+tables longer than :data:`iocbench.report.tables.COLLAPSE_ROWS` rows folded (``<details>``, printed in
+full by the print stylesheet). Claims are one verdict line each, the rules that judge them folded under
+them. Figures are numbered ``Fig. 1``, ``Fig. 2``, ... in page order; a figure the paper has says "the
+paper's Fig. n" in its caption.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ from iocbench.report.tables import (
     provenance_table,
     registry_tables,
     status_table,
+    study_plugins,
     summary_table,
     table_model,
 )
@@ -128,11 +132,15 @@ HEADLINE = 70
 
 
 def headline(measured: str, width: int = HEADLINE) -> str:
-    """The measured numbers' first clause (up to the first ``;``), cut at a word to ``width`` characters with
-    an ellipsis; the whole text is shown under the claim's rule."""
-    first = measured.split("; ")[0]
+    """The measured numbers' first clauses (up to a ``;``; a clause too short to say anything, such as
+    ``median TTD vs spIOC``, takes the next one with it), cut at a word to ``width`` characters with an
+    ellipsis; the whole text is shown under the claim's rule."""
+    clauses = measured.split("; ")
+    first, n = clauses[0], 1
+    while len(first) < 30 and n < len(clauses):
+        first, n = f"{first}; {clauses[n]}", n + 1
     cut = first if len(first) <= width else first[:width].rsplit(" ", 1)[0].rstrip(",:;(") + " …"
-    return cut + (" …" if cut == first and len(first) < len(measured) else "")
+    return cut + (" …" if cut == first and n < len(clauses) else "")
 
 
 def _claim_rows(table: pd.DataFrame, hrefs: dict | None = None) -> list[dict]:
@@ -271,7 +279,7 @@ def _drawer(cache, figdir: Path, bar: FigureProgress, pool=None):
 def _section_figures(study, frames: dict, ctx: Context, paper: bool) -> list[tuple]:
     """(stem, spec, rows, ctx) of every figure of ``study``'s section, in drawing order."""
     role = study.report["role"]
-    rows, sctx = frames.get(role, pd.DataFrame()), Context(frames, role, ctx.styles)
+    rows, sctx = frames.get(role, pd.DataFrame()), Context(frames, role, ctx.styles, ctx.specs)
     out = []
     for spec in _figure_specs(study):
         name = spec.rpartition(":")[2]
@@ -282,7 +290,7 @@ def _section_figures(study, frames: dict, ctx: Context, paper: bool) -> list[tup
 def _board_figures(study, frames: dict, ctx: Context) -> list[tuple]:
     """(stem, spec, rows, ctx) of the leaderboard figures of ``study`` (as :func:`_leaderboard` draws them)."""
     role = study.report["role"]
-    rows, bctx = frames.get(role, pd.DataFrame()), Context(frames, role, ctx.styles)
+    rows, bctx = frames.get(role, pd.DataFrame()), Context(frames, role, ctx.styles, ctx.specs)
     from iocbench.report import board
 
     return [(f"{name}_{role}", name, rows, bctx) for name in board.FIGURES]
@@ -413,7 +421,7 @@ def build_report(
     out = Path(out)
     studies = report_studies("quick") if studies is None else studies
     figdir = out.parent / "figures"
-    ctx = Context(frames)
+    ctx = Context(frames, specs={k: v for s in studies for k, v in getattr(s, "resolved", {}).items() if ":" in v})
     if leaderboards is None:
         roles = [s.report["role"] for s in studies]
         leaderboards = [r for r in roles if r == "compare"] if paper else roles
@@ -432,8 +440,8 @@ def build_report(
         for study in studies:
             role = study.report["role"]
             if role in leaderboards:
-                b = _leaderboard(study, frames.get(role, pd.DataFrame()), Context(frames, role, ctx.styles), draw,
-                                 store, numbers)  # fmt: skip
+                bctx = Context(frames, role, ctx.styles, ctx.specs)
+                b = _leaderboard(study, frames.get(role, pd.DataFrame()), bctx, draw, store, numbers)
                 if b is not None:
                     boards.append(b)
         sections, all_claims, hrefs = [], [], {}
@@ -446,7 +454,7 @@ def build_report(
             role = rep["role"]
             sid = f"study-{role}"
             rows = frames.get(role, pd.DataFrame())
-            sctx = Context(frames, role, ctx.styles)
+            sctx = Context(frames, role, ctx.styles, ctx.specs)
             section_title = rep.get("title") or study.description
             drawn_figs = []
             for stem, spec, _rows, fctx in jobs[study.name]:
@@ -526,10 +534,12 @@ def build_report(
                 summary["reference_differs"] = comparison["differ"]
         from iocbench.report.cache import plugins_digest
 
+        extra = study_plugins(studies)
         methods_m, systems_m = store.value(
-            f"registry_{plugins_digest()}",
+            f"registry_{plugins_digest()}_{json.dumps([[s for s, _ in e] for e in extra])}",
             lambda: [
-                table_model(t, c) for t, c in zip(registry_tables(), ("Registered methods", "Registered systems"))
+                table_model(t, c)
+                for t, c in zip(registry_tables(*extra), ("Methods: registered and the studies' own", "Systems"))
             ],
         )
         toc += [{"id": "performance", "title": "Performance"}] if paper else []

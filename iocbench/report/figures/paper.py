@@ -44,7 +44,8 @@ def _order(profile: str) -> float:
 @figure(
     "sliding_window",
     "Validation error as the nonlinearity of the profile grows (the paper's Fig. 1, "
-    "'the effect of increasing nonlinearity'); dots are seeds, lines medians.",
+    "'the effect of increasing nonlinearity'); dots are seeds, lines medians. What to see: a method whose "
+    "line rises with k loses accuracy as Theta(t) bends faster; the paper expects the sliding window to rise.",
 )
 def fig_sliding_window(df, ctx=None) -> plt.Figure:
     """Validation error of every method against the order k of the profile 3 + 1.5 sin(k t)."""
@@ -60,7 +61,7 @@ def fig_sliding_window(df, ctx=None) -> plt.Figure:
         ax.scatter(g["order"], positive(g["val_error"]), s=14, alpha=0.45, color=st.color, marker=st.marker,
                    transform=tr, linewidths=0)  # fmt: skip
         med = g.groupby("order")["val_error"].median()
-        ax.plot(med.index, positive(med.values), "-", color=st.color, marker=st.marker, label=f"{st.label} (median)",
+        ax.plot(med.index, positive(med.values), "-", color=st.color, marker=st.marker, label=st.label,
                 transform=tr, markerfacecolor="white")  # fmt: skip
     ax.set_yscale("log")
     log_limits(ax, df["val_error"])
@@ -69,7 +70,7 @@ def fig_sliding_window(df, ctx=None) -> plt.Figure:
     ax.set_xlabel("order k of the profile 3 + 1.5 sin(k t) [rad/s]")
     ax.set_ylabel(ERR)
     ax.set_title(f"Nonlinearity of Theta(t) ({where(df.drop(columns='profile'))})")
-    legend_outside(fig, [ax])
+    legend_outside(fig, [ax], title="method (dots: seeds,\nline: median)")
     return fig
 
 
@@ -123,7 +124,8 @@ def _compare(df, ctx, metric) -> plt.Figure:
 @figure(
     "compare",
     "Held-out error of every method for each system and profile (the paper's Fig. 3, "
-    "'Comparison between the validation errors'; log scale; dots are seeds, bars medians).",
+    "'Comparison between the validation errors'; log scale; dots are seeds, bars medians). What to see: "
+    "how many decades separate TTD-IOC's bar from spIOC's on each profile.",
 )
 def fig_compare(df, ctx=None, metric="test_error") -> plt.Figure:
     """Per system and profile, every method's error (``metric``: test_error or val_error)."""
@@ -155,7 +157,7 @@ def fig_param_effect(df, ctx, param: str, what: str) -> plt.Figure:
         ax.scatter(x, positive(g["test_error"]), s=14, alpha=0.45, color=st.color, marker=st.marker, transform=tr,
                    linewidths=0)  # fmt: skip
         med = g.assign(x=x).groupby("x")["test_error"].median()
-        ax.plot(med.index, positive(med.values), "-", marker=st.marker, color=st.color, label=f"{st.label} (median)",
+        ax.plot(med.index, positive(med.values), "-", marker=st.marker, color=st.color, label=st.label,
                 transform=tr)  # fmt: skip
         ax.set_xticks(sorted(x.unique()))
     pad_xlim(ax, df[col].astype(float))
@@ -163,19 +165,20 @@ def fig_param_effect(df, ctx, param: str, what: str) -> plt.Figure:
     for method in ordered(ctx.styles, set(df["method"]) - set(varied)):
         st = ctx.style(method)
         refs.append(positive(df[df["method"] == method]["test_error"].median()))
-        ax.axhline(refs[-1], color=st.color, ls="--", label=f"{st.label} (median, no {param})")
+        ax.axhline(refs[-1], color=st.color, ls="--", label=f"{st.label} (no {param})")
     log_limits(ax, np.r_[df["test_error"].to_numpy(float), refs], pad=1.0)  # reference lines inside, not on the edge
     ax.set_xlabel(what)
     ax.set_ylabel(TEST_ERR)
     ax.set_title(f"Effect of {param} ({where(df)})")
-    legend_outside(fig, [ax])
+    legend_outside(fig, [ax], title="median of each method\n(dashed: no such parameter)")
     return fig
 
 
 @figure(
     "effect_E",
     "Effect of the number of frequencies E of the trigonometric model (the paper's Fig. 4, "
-    "'The effect of varying E'); methods without E as median lines.",
+    "'The effect of varying E'); methods without E as dashed median lines. What to see: the error falls "
+    "until E covers the truth's frequencies and stays flat beyond.",
 )
 def fig_E(df, ctx=None) -> plt.Figure:
     return fig_param_effect(df, ctx, "E", "number of frequencies E")
@@ -211,14 +214,16 @@ def fig_transfer(df, axis: str, ctx=None) -> plt.Figure:
     axes[0].set_yscale("log")
     log_limits(axes[0], df["eval_error"])
     axes[0].set_ylabel("error e_v on new demonstrations\n(RMS state/input deviation)")
-    legend_outside(fig, axes, title=f"method (dotted: trained at {axis} = {train:g}{' s' if axis == 'Ts' else ''})")
+    unit = " s" if axis == "Ts" else ""
+    legend_outside(fig, axes, title=f"method\n(dotted line: trained\nat {axis} = {train:g}{unit})")
     return fig
 
 
 @figure(
     "transfer_Ts",
     "Estimates trained at one sampling time evaluated on new demonstrations at other "
-    "Ts (the paper's Fig. 5, 'varying in Ts').",
+    "Ts (the paper's Fig. 5, 'varying in Ts'); the dotted line marks the training Ts. What to see: whether "
+    "a method's error stays low away from the dotted line.",
 )
 def fig_transfer_Ts(df, ctx=None) -> plt.Figure:
     return fig_transfer(df, "Ts", ctx)
@@ -264,7 +269,8 @@ def fig_theta(df, system: str, ctx=None) -> plt.Figure:
 @figure(
     "theta",
     "Estimated vs true time-varying weight per system (seed 0; per-step and windowed "
-    "estimates extended as each method states).",
+    "estimates extended as each method states); the thick faint line is the truth. What to see: whether "
+    "an estimate follows the truth's shape, not only its mean.",
 )
 def fig_theta_all(df, ctx=None) -> dict:
     rows = ok_rows(df)
