@@ -79,7 +79,9 @@ def test_a_claims_verdict_line_shows_a_short_headline_of_what_was_measured():
     assert headline("12 cells, no group with 3 seeds") == "12 cells, no group with 3 seeds"
     import pandas as pd
 
-    # the rows are read by name; any further column (e.g. an adjusted p-value) is listed under the rule
+    # the rows are read by name; p and its Holm-adjusted value have their own column, any further column is
+    # listed under the rule
     rows = _claim_rows(pd.DataFrame([{"id": "x", "claim": "c", "measured": long, "verdict": "partly", "basis": "b",
-                                      "p_holm": 0.0123, "empty": ""}]))  # fmt: skip
-    assert rows[0]["measured"] == long and rows[0]["extra"] == [{"name": "p_holm", "value": "0.0123"}]
+                                      "p": 0.004, "p_holm": 0.0123, "n_pairs": 7, "empty": ""}]))  # fmt: skip
+    assert rows[0]["measured"] == long and rows[0]["extra"] == [{"name": "n_pairs", "value": "7"}]
+    assert rows[0]["p"] == "0.004 (0.0123)"
