@@ -51,7 +51,7 @@ import numpy as np
 from filterpy.kalman import KalmanFilter
 
 from iocbench.core.data import Demonstrations, step_times
-from iocbench.core.kkt import build_kkt
+from iocbench.core.kkt import kkt_from_local, local_arrays
 from iocbench.core.limits import MAX_WINDOW
 from iocbench.core.windows import window_selection, window_starts
 from iocbench.method import Method
@@ -293,24 +293,30 @@ class SlidingWindowKF(Method):
         j0, v = problem.norm_index, problem.normalization.value
         p = sys.q - 1
         starts = window_starts(train.N, M, stride)
-        wk = build_kkt(sys, cut_windows(train, starts, M))
+        wk = self._window_kkt(problem, starts, M)
         Mm = wk.Nm
         A, b, C = wk.constant_system(j0, v)
         D = train.D
-        zs, Hs = [], []
-        for w in range(starts.size):
+        nw = starts.size
+        Hw = A.reshape(nw, D * Mm, p).copy()
+        yw = b.reshape(nw, D * Mm).copy()
+        for w in range(nw):
             rows = slice(w * D * Mm, (w + 1) * D * Mm)
-            H, y, Cw = A[rows], b[rows], C[rows]
+            Cw = C[rows]
             Cw = Cw[:, np.any(Cw != 0, axis=0)]
             Uc = _range_basis(Cw)
             if Uc is not None:  # eliminate the active-constraint multipliers
-                H, y = H - Uc @ (Uc.T @ H), y - Uc @ (Uc.T @ y)
-            scale = np.sqrt(np.sum(H * H) / p)
-            if scale > 0:
-                H, y = H / scale, y / scale
-            Qr, R = np.linalg.qr(H)
+                Hw[w], yw[w] = Hw[w] - Uc @ (Uc.T @ Hw[w]), yw[w] - Uc @ (Uc.T @ yw[w])
+        scale = np.sqrt(np.sum(Hw * Hw, axis=(1, 2)) / p)
+        pos = scale > 0
+        Hw[pos] /= scale[pos, None, None]
+        yw[pos] /= scale[pos, None]
+        Qr, R = np.linalg.qr(Hw)  # stacked: the same QR per window
+        k = R.shape[1]
+        zs, Hs = [], []
+        for w in range(nw):
             Hc, zc = np.zeros((p, p)), np.zeros((p, 1))
-            Hc[: R.shape[0]], zc[: R.shape[0], 0] = R, Qr.T @ y
+            Hc[:k], zc[:k, 0] = R[w], Qr[w].T @ yw[w]
             Hs.append(Hc)
             zs.append(zc)
         t_steps = step_times(train)
@@ -324,6 +330,23 @@ class SlidingWindowKF(Method):
             "stride": stride,
             "n_active": int(C.shape[1]),
         }
+
+    def _window_kkt(self, problem, starts: np.ndarray, M: int):
+        """``build_kkt(system, cut_windows(train, starts, M))`` from the local derivatives at the training
+        points, evaluated once per fit (:func:`iocbench.core.kkt.local_arrays`) and sliced per window:
+        the windows of every (M, stride) candidate share the same points, so the same numbers."""
+        train = problem.train
+        cache = self.__dict__.setdefault("_local_cache", {})
+        if cache.get("train") is not train:
+            cache.clear()
+            cache.update(train=train, arrays=local_arrays(problem.system, train))
+        steps = (np.asarray(starts)[:, None] + np.arange(M)).ravel()  # window-major, then step
+
+        def cut(a):  # (D, N, ...) -> (W*D, M, ...), index w*D + d like cut_windows
+            out = a[:, steps].reshape(a.shape[0], len(starts), M, *a.shape[2:])
+            return np.ascontiguousarray(np.swapaxes(out, 0, 1)).reshape(len(starts) * a.shape[0], M, *a.shape[2:])
+
+        return kkt_from_local(cut(train.t[:, : train.N]), *(cut(a) for a in cache["arrays"]))
 
     def _filter(self, problem, prep: dict, q_process: float, smoother: bool) -> dict:
         """Kalman filter (and RTS smoother) over the windows' measurements with process noise q_process."""

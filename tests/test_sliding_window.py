@@ -185,3 +185,19 @@ def test_linear_basis_is_the_fitted_model(spring):
     idx = sorted({int(n.split("@w")[1]) for n in names})
     z = est.theta_windows_[idx][:, [j for j in range(spring.q) if j != j0]].ravel()
     np.testing.assert_allclose(basis @ z + offset, np.broadcast_to(est.theta(t[0]), basis.shape[:3]), atol=1e-12)
+
+
+@pytest.mark.parametrize("window, stride", [(10, 1), (10, 5), (30, 30), (60, 1)])
+def test_window_kkt_is_the_kkt_of_the_cut_windows(spring, window, stride):
+    """The windows' KKT structure sliced from the local derivatives at the training points equals
+    build_kkt on the cut sub-demonstrations, number for number."""
+    from iocbench.core.kkt import build_kkt
+    from iocbench.methods.sliding_window_kf import cut_windows
+
+    prob = _problem(spring, "nonlin2", 0)
+    starts = window_starts(prob.train.N, window, stride)
+    fast = SlidingWindowKF()._window_kkt(prob, starts, window)
+    ref = build_kkt(prob.system, cut_windows(prob.train, starts, window))
+    for name in ("t", "fx", "fu", "px", "pu", "JN", "Q", "g", "active"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(ref, name), err_msg=name)
+    assert len(fast.Gp) == len(ref.Gp) and all(np.array_equal(a, b) for a, b in zip(fast.Gp, ref.Gp))

@@ -235,9 +235,17 @@ def build_kkt(system: System, demos: Demonstrations, active_tol: float = 1e-6) -
     g >= -active_tol at the data is active (gets lambda >= 0); inactive constraints have lambda = 0
     (complementarity at known data).
     """
-    D, N, n, m, q = demos.D, demos.N, system.n, system.m, system.q
+    N, n, m = demos.N, system.n, system.m
     if (demos.n, demos.m) != (n, m):
         raise ValueError(f"demonstrations have n={demos.n}, m={demos.m}; system {system.name!r} has n={n}, m={m}")
+    return kkt_from_local(demos.t[:, :N], *local_arrays(system, demos), active_tol=active_tol)
+
+
+def local_arrays(system: System, demos: Demonstrations) -> tuple[np.ndarray, ...]:
+    """The local derivatives of :func:`local_derivatives` at every recorded point (one batched CasADi
+    call): fx (D, N, n, n), fu (D, N, n, m), px (D, N, q, n), pu (D, N, q, m), g (D, N, P),
+    gx (D, N, P, n), gu (D, N, P, m). A window of steps s..s+M-1 of a demo is a slice of these."""
+    D, N, n, m, q = demos.D, demos.N, system.n, system.m, system.q
     fn = local_derivatives(system, demos.Ts).map(D * N)
     xs = demos.x[:, :N].reshape(D * N, n).T
     us = demos.u.reshape(D * N, m).T
@@ -249,14 +257,27 @@ def build_kkt(system: System, demos: Demonstrations, active_tol: float = 1e-6) -
 
     fx, fu, px, pu = blocks(fx, n, n), blocks(fu, n, m), blocks(px, q, n), blocks(pu, q, m)
     gx, gu = blocks(gx, P, n), blocks(gu, P, m)
-    g = g.reshape(P, D, N).transpose(1, 2, 0)
+    return fx, fu, px, pu, g.reshape(P, D, N).transpose(1, 2, 0), gx, gu
+
+
+def kkt_from_local(
+    t: np.ndarray,
+    fx: np.ndarray,
+    fu: np.ndarray,
+    px: np.ndarray,
+    pu: np.ndarray,
+    g: np.ndarray,
+    gx: np.ndarray,
+    gu: np.ndarray,
+    active_tol: float = 1e-6,
+) -> KKTStructure:
+    """:func:`build_kkt` from the local derivatives (:func:`local_arrays`) and stage times t (D, N) [s]."""
+    D, N, n, m = fu.shape
     Nm = N * m
     # J_N^T: the adjoint of x_N seeded with the identity
     zx, zu = np.zeros((D, N, n, n)), np.zeros((D, N, m, n))
     JN = backprop(fx, fu, zx, zu, np.broadcast_to(np.eye(n), (D, n, n))).reshape(D, Nm, n).transpose(0, 2, 1)
-    Q = np.empty((D, Nm, n))
-    for d in range(D):
-        Q[d] = np.linalg.qr(JN[d].T)[0]
+    Q = np.linalg.qr(JN.transpose(0, 2, 1))[0]  # (D, Nm, n): one stacked call, the same QR per demo
     active = g >= -active_tol
     # active constraints: one adjoint column each, seeded at its own step (padded to the largest a_d)
     a = active.reshape(D, -1).sum(axis=1)
@@ -270,7 +291,7 @@ def build_kkt(system: System, demos: Demonstrations, active_tol: float = 1e-6) -
     Gall = backprop(fx, fu, cx, cu).reshape(D, Nm, amax) if amax else np.zeros((D, Nm, 0))
     Ga = [np.ascontiguousarray(Gall[d, :, : a[d]]) for d in range(D)]  # (Nm, a_d)
     Gp = [Gd - Q[d] @ (Q[d].T @ Gd) for d, Gd in enumerate(Ga)]  # per-demo projection
-    return KKTStructure(demos.t[:, :N].copy(), fx, fu, px, pu, JN, Q, g, active, Ga, Gp)
+    return KKTStructure(np.array(t, dtype=float), fx, fu, px, pu, JN, Q, g, active, Ga, Gp)
 
 
 # ---- Gram of the feature Jacobians (additive: D-independent normal equations) ----------------------

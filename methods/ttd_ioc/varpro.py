@@ -16,7 +16,8 @@ with every Theta >= 0 row at once by the exact dense active-set solver
 the optimum is unique, so the start only saves iterations; it falls back to qpOASES when it declines), or
 (L1 via slacks s >= |z_L|, cutting planes on the Theta >= 0 rows) with a CasADi conic solver owned by the
 fit. Without the Gram-compressed system (or where it is untrusted) the D*Nm rows enter through their thin
-QR, computed once per fit (:meth:`TTDSetup.exact`): the same least squares with N (q-1) + n_active rows. The outer problem min_W V(W) over W in [omega_min, omega_max]^E
+QR, computed once per fit (:meth:`TTDSetup.exact`): the same least squares with N (q-1) + n_active rows.
+The outer problem min_W V(W) over W in [omega_min, omega_max]^E
 is E-dimensional: multi-start from the frequency grid, each start a Gauss-Newton phase (no lasso)
 then L-BFGS-B with the envelope (Danskin) gradient dV/dW = d/dW L(z*, lam*, mu*; W)
 (:func:`local_search`).
