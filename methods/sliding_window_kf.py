@@ -346,7 +346,8 @@ class SlidingWindowKF(Method):
             out = a[:, steps].reshape(a.shape[0], len(starts), M, *a.shape[2:])
             return np.ascontiguousarray(np.swapaxes(out, 0, 1)).reshape(len(starts) * a.shape[0], M, *a.shape[2:])
 
-        return kkt_from_local(cut(train.t[:, : train.N]), *(cut(a) for a in cache["arrays"]))
+        fx, fu, px, pu, g, gx, gu = (cut(a) for a in cache["arrays"])
+        return kkt_from_local(cut(train.t[:, : train.N]), fx, fu, px, pu, g, gx, gu)
 
     def _filter(self, problem, prep: dict, q_process: float, smoother: bool) -> dict:
         """Kalman filter (and RTS smoother) over the windows' measurements with process noise q_process."""

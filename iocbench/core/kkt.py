@@ -238,10 +238,13 @@ def build_kkt(system: System, demos: Demonstrations, active_tol: float = 1e-6) -
     N, n, m = demos.N, system.n, system.m
     if (demos.n, demos.m) != (n, m):
         raise ValueError(f"demonstrations have n={demos.n}, m={demos.m}; system {system.name!r} has n={n}, m={m}")
-    return kkt_from_local(demos.t[:, :N], *local_arrays(system, demos), active_tol=active_tol)
+    fx, fu, px, pu, g, gx, gu = local_arrays(system, demos)
+    return kkt_from_local(demos.t[:, :N], fx, fu, px, pu, g, gx, gu, active_tol=active_tol)
 
 
-def local_arrays(system: System, demos: Demonstrations) -> tuple[np.ndarray, ...]:
+def local_arrays(
+    system: System, demos: Demonstrations
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The local derivatives of :func:`local_derivatives` at every recorded point (one batched CasADi
     call): fx (D, N, n, n), fu (D, N, n, m), px (D, N, q, n), pu (D, N, q, m), g (D, N, P),
     gx (D, N, P, n), gu (D, N, P, m). A window of steps s..s+M-1 of a demo is a slice of these."""
