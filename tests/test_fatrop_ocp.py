@@ -250,3 +250,16 @@ def test_unknown_solver_is_refused():
     sys2 = get_system("sys2")
     with pytest.raises(ValueError, match="solver='newton': choose 'auto', 'fatrop', 'ipopt' or 'lq'"):
         solve_shortest_path(sys2, TS, np.zeros(4), np.zeros(4), np.ones((5, 6)), solver="newton")
+
+
+def test_the_euler_user_quadrotor_does_not_keep_the_quaternion_norm_and_declares_no_manifold():
+    """tests/plugins/quadrotor_euler.py is the user-written case of the structured solver's open problem:
+    explicit Euler grows |q| by (1 + Ts^2 |w|^2 / 4)^(1/2) per step and no manifold is declared."""
+    from iocbench.core.discretize import discrete_function
+
+    quad = get_system(f"{PLUGINS / 'quadrotor_euler.py'}:QuadrotorEuler")
+    assert quad.n == 13 and quad.discretization_ == "euler" and normal_directions(quad, np.eye(13)[3]).shape == (13, 0)
+    x = np.r_[0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0.4, -0.2, 0.3]
+    nxt = np.asarray(discrete_function(quad, 0.1)(x, np.zeros(4))).ravel()
+    w2 = float(x[10:] @ x[10:])
+    np.testing.assert_allclose(np.linalg.norm(nxt[3:7]), np.sqrt(1 + 0.1**2 * w2 / 4), rtol=1e-12)
