@@ -7,9 +7,11 @@ overlap o from ``overlap_grid`` on the validation demos, stride = max(1, round(M
 slides by one step, o = 0.5 shares half a window, o = 0 gives disjoint blocks, the paper's windows;
 strides that give the same windows are fitted once).
 By Bellman's principle every window is a shortest-path problem with its own endpoints, so the KKT
-structure of all windowed sub-demonstrations is built in one ``build_kkt`` call. With the weights
-held constant inside window w, the projected residual (terminal multiplier nu eliminated, paper eq.
-timedependentlagrangian) is linear, r = H_w theta_f - y_w, theta_f the q-1 free weights (the
+structure of all windowed sub-demonstrations is built at once, from the local derivatives at the
+training points evaluated once per fit and sliced per window (every candidate's windows share those
+points: the numbers of ``build_kkt`` on the cut sub-demonstrations). With the weights
+held constant inside window w, the projected residual (terminal multiplier nu eliminated, the paper's
+time-dependent Lagrangian) is linear, r = H_w theta_f - y_w, theta_f the q-1 free weights (the
 normalised one is fixed and moved to y_w). The multipliers of constraints active in the window are
 eliminated by projecting onto the orthogonal complement of their Jacobians (their sign is not used).
 Each window's rows, stacked over the demonstrations sharing its step indices, are scaled to unit
