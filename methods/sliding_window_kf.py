@@ -48,6 +48,7 @@ training span this is the window containing t; outside it, the first or last win
 from __future__ import annotations
 
 import time
+import weakref
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
@@ -58,6 +59,8 @@ from iocbench.core.limits import MAX_WINDOW
 from iocbench.core.windows import window_selection, window_starts
 from iocbench.method import Method
 from iocbench.params import Param
+
+_LOCAL_CACHE: dict = {}  # SlidingWindowKF._window_kkt: the local derivatives of the last training set
 
 
 def cut_windows(demos, starts, window: int) -> Demonstrations:
@@ -338,10 +341,11 @@ class SlidingWindowKF(Method):
         points, evaluated once per fit (:func:`iocbench.core.kkt.local_arrays`) and sliced per window:
         the windows of every (M, stride) candidate share the same points, so the same numbers."""
         train = problem.train
-        cache = self.__dict__.setdefault("_local_cache", {})
-        if cache.get("train") is not train:
+        cache = _LOCAL_CACHE  # the last training set's arrays only (not on the estimator: nothing pickled)
+        ref = cache.get("train")
+        if ref is None or ref() is not train or cache.get("system") is not problem.system:
             cache.clear()
-            cache.update(train=train, arrays=local_arrays(problem.system, train))
+            cache.update(train=weakref.ref(train), system=problem.system, arrays=local_arrays(problem.system, train))
         steps = (np.asarray(starts)[:, None] + np.arange(M)).ravel()  # window-major, then step
 
         def cut(a):  # (D, N, ...) -> (W*D, M, ...), index w*D + d like cut_windows
