@@ -156,13 +156,27 @@ def test_performance_page_gives_every_record_with_its_command(tmp_path):
     assert "| a | 1.23 |" in iocbench_docs.performance_page([rows])
 
 
-def test_results_columns_page_has_every_stored_column():
+def test_results_columns_page_is_generated_from_the_column_declarations():
+    from iocbench.scoring import columns
+
+    page = iocbench_docs.results_columns_page()
+    for c in columns.COLUMNS:
+        assert f"| `{c.name}` | {c.dtype} | {c.unit} |" in page, c.name
+    # a column of a stored reference table is declared (by name or family), so the page explains it
     import pyarrow.parquet as pq
 
-    tables = sorted((ROOT / "results" / "reference" / "full").glob("*/table.parquet"))
-    page = iocbench_docs.results_columns_page(tables)
-    for name in pq.read_schema(tables[0]).names:
-        assert f"| `{name}` |" in page, name
+    for table in sorted((ROOT / "results" / "reference" / "full").glob("*/table.parquet"))[:1]:
+        for name in pq.read_schema(table).names:
+            assert columns.column(name) is not None, name
+
+
+def test_results_columns_page_refuses_a_group_it_has_no_title_for(monkeypatch):
+    from iocbench.scoring import columns
+
+    extra = columns.Column("made_up", "float", "", True, "a made-up score", group="made-up group")
+    monkeypatch.setattr(columns, "COLUMNS", (*columns.COLUMNS, extra))
+    with pytest.raises(ValueError, match="made-up group"):
+        iocbench_docs.results_columns_page()
 
 
 def test_every_docs_page_is_in_a_toctree():

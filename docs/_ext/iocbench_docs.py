@@ -3,8 +3,8 @@
 - ``generated/study_keys.md``: every key a study file may have (the key sets of
   :mod:`iocbench.study.spec`, with types, defaults and meanings; a key of the code without an entry here
   stops the build, and so does an entry for a key the code does not have);
-- ``generated/results_columns.md``: the columns of a study's stored results, read from the schema of the
-  committed reference tables (``results/reference/full/*/table.parquet``);
+- ``generated/results_columns.md``: the columns of a study's stored results, from their declarations in
+  :mod:`iocbench.scoring.columns` (a group without a title here stops the build);
 - ``generated/performance.md``: every committed benchmark record (``results/reference/perf/*.json``), each
   number with the command that measured it.
 
@@ -153,53 +153,48 @@ def study_keys_page() -> str:
     )
 
 
-#: one line per group of result columns, by prefix (the longest matching prefix wins; "" = the rest)
+#: the title of each group of :mod:`iocbench.scoring.columns` (``Column.group``), in page order
 COLUMN_GROUPS = {
-    "param_": "the method's parameter of that name in this cell",
-    "hash_": "content hashes that make the cell's key (code of the runner, method, system, profile; versions)",
-    "seed": "seeds of the cell and of each demonstration set",
-    "prov_": "provenance: package versions, git commit, machine, backend and process of the run",
-    "ident_": "identifiability of the weights from these demonstrations (rank, parameters, condition)",
-    "unc_": "standard errors of the weights and the coverage of their 95 % intervals",
-    "sel_": "the hyperparameter chosen on the validation demonstrations, its grid, whether it sits at an edge",
-    "eval_": "the score on new demonstrations at another Ts or N (rows with `evaluated_on` = `eval`)",
-    "method": "the method, its display look, its spec and parameters (JSON)",
-    "": "the cell's parameters, status and scores",
+    "parameter": "The cell's parameters",
+    "outcome": "Status and reasons",
+    "score": "Scores",
+    "metric": "Metric plugins' scores",
+    "identifiability": "Identifiability of the weights",
+    "selection": "Hyperparameter selection",
+    "uncertainty": "Standard errors and coverage",
+    "timing": "Timing",
+    "provenance": "Provenance",
 }
 
 
-def results_columns_page(tables: list[Path]) -> str:
-    """The results columns: name, Arrow type and number of reference studies holding it, by group."""
-    import pyarrow.parquet as pq
+def results_columns_page() -> str:
+    """The results columns, generated from the declarations of :mod:`iocbench.scoring.columns` (name,
+    dtype, unit, better, meaning) by group; ValueError when a declared group has no title here."""
+    from iocbench.scoring import columns
 
-    types: dict[str, str] = {}
-    count: dict[str, int] = {}
-    for path in tables:
-        for fld in pq.read_schema(path):
-            types.setdefault(fld.name, str(fld.type) if str(fld.type) != "null" else "(all null here)")
-            count[fld.name] = count.get(fld.name, 0) + 1
-
-    def group(col: str) -> str:
-        return max((p for p in COLUMN_GROUPS if col.startswith(p)), key=len)
-
+    rows = columns.glossary_rows()
+    unknown = sorted({r["group"] for r in rows} - set(COLUMN_GROUPS))
+    if unknown:
+        raise ValueError(f"column groups of iocbench.scoring.columns without a title in COLUMN_GROUPS: {unknown}")
     out = [
         "# Results columns",
         "",
         "One row per cell and evaluation (`row` 0 is the held-out test score, further rows the `evaluate`",
         "points), as `iocbench.study_results` returns them (a pandas DataFrame) and `iocbench results --csv`",
-        "writes them. This page is generated from the schema of the committed reference tables "
-        f"({len(tables)} studies); a column whose method parameters differ between studies exists only in some.",
-        "Errors are the paper's validation error (state and input RMSE, their units); weight errors are relative",
-        "to max |Theta|; times are in seconds.",
+        "writes them. This page is generated from the column declarations of `iocbench.scoring.columns`",
+        "(the stored table's schema is read from the same declarations), so it lists what the code writes.",
+        "A name ending in `*` is a family: `param_E` is the method parameter `E` of the cell. *better* says",
+        "whether a smaller (`lower`) or larger (`higher`) value is better; a column without it is not a score",
+        "(the leaderboard ranks only by scores). A study's own metrics (`[scoring] metrics`) add the columns",
+        "they declare. `iocbench results --columns` prints the same table in a terminal.",
         "",
     ]
-    for prefix, meaning in COLUMN_GROUPS.items():
-        cols = [c for c in types if group(c) == prefix]
-        if not cols:
+    for group, title in COLUMN_GROUPS.items():
+        mine = [r for r in rows if r["group"] == group]
+        if not mine:
             continue
-        out += [f"## `{prefix}*`" if prefix else "## Other columns", "", meaning[0].upper() + meaning[1:] + ".", ""]
-        out += ["| column | type | in studies |", "|---|---|---|"]
-        out += [f"| `{c}` | {types[c]} | {count[c]} of {len(tables)} |" for c in cols]
+        out += [f"## {title}", "", "| column | dtype | unit | better | meaning |", "|---|---|---|---|---|"]
+        out += [f"| `{r['name']}` | {r['dtype']} | {r['unit']} | {r['better']} | {_cell(r['doc'])} |" for r in mine]
         out.append("")
     return "\n".join(out)
 
@@ -258,8 +253,7 @@ def write_if_changed(path: Path, text: str) -> None:
 
 def generate(_app=None) -> None:
     write_if_changed(GENERATED / "study_keys.md", study_keys_page())
-    tables = sorted((ROOT / "results" / "reference" / "full").glob("*/table.parquet"))
-    write_if_changed(GENERATED / "results_columns.md", results_columns_page(tables))
+    write_if_changed(GENERATED / "results_columns.md", results_columns_page())
     records = sorted((ROOT / "results" / "reference" / "perf").glob("*.json"))
     write_if_changed(GENERATED / "performance.md", performance_page(records))
 
