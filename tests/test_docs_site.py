@@ -130,6 +130,39 @@ def test_study_keys_page_example_is_a_valid_study(tmp_path):
     assert study.name == "my_study" and len(study.cells()) > 0
 
 
+def test_study_keys_page_scenario_examples_are_valid_studies(tmp_path):
+    from iocbench.cli import main
+    from iocbench.study.spec import load_study
+
+    path = tmp_path / "my_scenarios.toml"
+    path.write_text(iocbench_docs.SCENARIO_EXAMPLE)
+    study = load_study(str(path))
+    assert len(study.cells()) == 4  # demonstrator.horizon x observation.every
+    demos = ["--system", "sys1", "--profile", "theta_m1", "--Ts", "0.1", "--N", "30", "--count", "9"]
+    assert main(["demos", *demos, "--seed", "0", "--out", str(tmp_path / "demos.npz")]) == 0
+    path = tmp_path / "my_recordings.toml"
+    path.write_text(iocbench_docs.RECORDED_EXAMPLE)
+    assert len(load_study(str(path)).cells()) == 2
+
+
+def test_study_keys_page_tables_come_from_the_code_declarations():
+    from iocbench.scenario import demonstrator, observation
+    from iocbench.study import scoring, spec
+
+    page = iocbench_docs.study_keys_page()
+    for table, keys in (
+        ("report", spec.REPORT_KEYS),
+        ("scoring", scoring.SCORING_KEYS),
+        ("demonstrator", demonstrator.KEYS),
+        ("observation", observation.KEYS),
+    ):
+        section = page[page.index(f"## The `[{table}]` table") :].split("\n## ")[0]
+        for key in keys:
+            assert f"| `{key}` |" in section, (table, key)
+    for pairing in ("independent", "common"):
+        assert f"`{pairing}`" in page
+
+
 def test_study_keys_page_refuses_a_key_it_does_not_document(monkeypatch):
     from iocbench.study import spec
 

@@ -57,9 +57,85 @@ STUDY_KEYS = {
         "also score every estimate on new demonstrations at other `Ts`, `N` or coupled "
         '`"Ts, N"` values (a missing key means the training value)',
     ),  # fmt: skip
+    "pairing": (
+        "string",
+        '`"independent"`',
+        "how cells share demonstrations: `independent`, every cell its own draw (seeds hashed from all its "
+        "data parameters); `common`, common random numbers (every cell at one seed shares the draw of each role)",
+    ),  # fmt: skip
     "base": ("table", "none", "ablation mode only: the base value of every axis with several values"),
     "report": ("table", "none", "the study's section in the report (keys below)"),
+    "scoring": ("table", "none", "the study's own metric plugins and the shipped metrics' options (keys below)"),
+    "demonstrator": ("table", 'none (`kind = "optimal"`)', "scenario stage: who produces the demonstrations (below)"),
+    "mismatch": ("table", "none", "scenario stage: the demonstrations' plant, physical parameters x factor (below)"),
+    "observation": ("table", "none (all observed)", "scenario stage: what of the demonstrations is observed (below)"),
+    "data": (
+        "string or list of strings",
+        "none",
+        "recorded demonstrations, an `.npz` file (from `iocbench demos` or `iocbench import`) relative to the "
+        "study file; a top-level key, before any table; not with the stage tables; `noise` must be 0",
+    ),  # fmt: skip
 }
+
+#: what the study file's tables whose keys the code declares are for: {table: (the key set, intro)}
+TABLE_KEYS = {
+    "report": ("iocbench.study.spec:REPORT_KEYS", "The study's section in the report."),
+    "scoring": (
+        "iocbench.study.scoring:SCORING_KEYS",
+        "Every registered metric (`metrics/`, entry points `iocbench.metrics`) scores every cell; this table adds "
+        "the study's own (each declares the result columns it fills) and sets the shipped metrics' options.",
+    ),
+    "demonstrator": (
+        "iocbench.scenario.demonstrator:KEYS",
+        "Who produces the demonstrations: the generator's open-loop optimum (`optimal`), a receding-horizon "
+        "controller of the true cost (`mpc`), or the optimal demonstrator re-planned every step with noise on "
+        "the executed input (`noisy`). The true weights stay the scoring truth.",
+    ),
+    "observation": (
+        "iocbench.scenario.observation:KEYS",
+        "What of the demonstrations the methods see, applied in this order: noise, outliers, sub-sampling "
+        "(`every`), the observed states and inputs, a missing segment. Unobserved entries are NaN with a mask; "
+        "a method that cannot use what is observed gets the status `not applicable`. `noise` here replaces "
+        "the study's `noise` (which must then be 0).",
+    ),
+}
+
+SCENARIO_EXAMPLE = """\
+name = "my_scenarios"
+systems = "sys1"
+profiles = "theta_m1"
+Ts = 0.1
+N = 30
+D_train = 5
+D_val = 2
+D_test = 2
+methods = ["spioc"]
+
+[demonstrator]
+kind = "mpc"
+horizon = [5, 10]           # a list is a grid axis, named demonstrator.horizon
+
+[mismatch]
+m1 = 1.2                    # demonstrations from m1 x 1.2; the methods get the nominal model
+
+[observation]
+states = ["x1", "x2", "x3"] # positions only (a list-valued key: an axis is a list of lists)
+every = [1, 2]              # keep every 2nd sample: Ts' = 0.2, N' = 15
+noise = {x1 = 0.01, x2 = 0.01, x3 = 0.01}
+"""
+
+RECORDED_EXAMPLE = """\
+name = "my_recordings"
+data = "demos.npz"          # from iocbench import recorded.csv demos.npz --system sys1
+systems = "sys1"
+profiles = "theta_m1"       # still required: names the rows
+Ts = 0.1                    # the file's
+N = 30                      # the file's
+D_train = 5                 # per seed, the file's demonstrations split at random into disjoint sets
+D_val = 2
+D_test = 2
+methods = ["spioc", "ttd-ioc"]
+"""
 
 EXAMPLE = """\
 name = "my_study"
@@ -73,6 +149,7 @@ D_val = 3
 D_test = 3
 noise = [0.0, 0.01]
 seeds = 2
+pairing = "common"          # every cell at one seed gets the same demonstrations
 evaluate = {"Ts, N" = [[0.05, 60]]}
 
 [[methods]]
@@ -83,15 +160,20 @@ name = "ttd-ioc"
 label = "TTD-IOC"
 E = [1, 2]                  # a method parameter; a list is a grid axis
 
+[scoring]
+transfer_tasks = 2          # the shipped transfer_error metric: 2 tasks per horizon
+
 [report]
 title = "My pendulum"
 table = ["system", "noise"]
+primary = "test_error"      # the leaderboard ranks by this score
 """
 
 
 def study_keys_page() -> str:
     """The study-file reference (Markdown); raises ValueError when the code and STUDY_KEYS disagree."""
     from iocbench.study import spec
+    from iocbench.study.cellspec import PAIRINGS
 
     code_keys = {k for k in spec.TOP_KEYS} | {spec.ALIASES.get(a, a) for a in spec.AXES}
     code_keys = {({v: k for k, v in spec.ALIASES.items()}).get(k, k) for k in code_keys}
@@ -107,8 +189,10 @@ def study_keys_page() -> str:
             raise ValueError(f"study key {key!r}: required in the code is {key in required}, not in the docs")
     rows = ["| key | type | default | meaning |", "|---|---|---|---|"]
     rows += [f"| `{k}` | {t} | {d} | {m} |" for k, (t, d, m) in STUDY_KEYS.items()]
-    report = ["| key | meaning |", "|---|---|"]
-    report += [f"| `{k}` | {m} |" for k, m in spec.REPORT_KEYS.items()]
+    tables = []
+    for table, (where, intro) in TABLE_KEYS.items():
+        tables += [f"## The `[{table}]` table", "", intro, f"Its keys are those of `{where.replace(':', '.')}`:", ""]
+        tables += ["| key | meaning |", "|---|---|", *[f"| `{k}` | {_cell(m)} |" for k, m in _keys(where).items()], ""]
     style = ", ".join(f"`{s}`" for s in spec.STYLE)
     return "\n".join(
         [
@@ -145,12 +229,47 @@ def study_keys_page() -> str:
             "and any of the method's parameters (see the parameter reference): a list is a grid axis, a "
             "list-valued parameter is written as a list of lists, `[[1, 2]]`.",
             "",
-            "## The `[report]` table",
+            f"Pairings: {', '.join(f'`{p}`' for p in PAIRINGS)}.",
             "",
-            *report,
+            *tables,
+            "## The `[mismatch]` table",
+            "",
+            "Keys are the system's physical parameters (`iocbench systems` lists them), values factors > 0: the",
+            "demonstrations come from the system with each named parameter multiplied by its factor, and the",
+            "methods get the nominal system. The factors must leave a valid system.",
+            "",
+            "## Scenario stages",
+            "",
+            "`[demonstrator]`, `[mismatch]` and `[observation]` change the data a cell's methods see (see",
+            "`iocbench.scenario`); `data` replaces the generated demonstrations by recorded ones. Every value of a",
+            "stage may be a list, a grid axis named `stage.key`; a list-valued key (`observation.states`) takes a",
+            "list of lists as an axis, and a list of tables (`noise`, `outliers`) is an axis too. The cell's",
+            "stages are stored in its `scenario` column (JSON). Every point is checked against every system of",
+            "the study before any cell runs; scenario keys do not combine with `evaluate`.",
+            "",
+            "```toml",
+            SCENARIO_EXAMPLE.rstrip("\n"),
+            "```",
+            "",
+            "Recorded demonstrations (`iocbench import` makes the file from a CSV, see the command line page):",
+            "",
+            "```toml",
+            RECORDED_EXAMPLE.rstrip("\n"),
+            "```",
+            "",
+            "Without true weights in the file the weight errors are NaN with a reason; the prediction errors are",
+            "scored on the held-out test demonstrations.",
             "",
         ]
     )
+
+
+def _keys(where: str) -> dict[str, str]:
+    """The {key: meaning} dict named ``module:ATTR`` (the code's own declaration of a table's keys)."""
+    import importlib
+
+    module, _, attr = where.partition(":")
+    return dict(getattr(importlib.import_module(module), attr))
 
 
 #: the title of each group of :mod:`iocbench.scoring.columns` (``Column.group``), in page order
