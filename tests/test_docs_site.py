@@ -174,6 +174,20 @@ def test_study_keys_page_refuses_a_key_it_does_not_document(monkeypatch):
         iocbench_docs.study_keys_page()
 
 
+def test_cli_page_csv_example_imports(tmp_path):
+    from iocbench.cli import main
+    from iocbench.core.demofiles import load_npz
+
+    text = (DOCS / "cli.md").read_text()
+    csv = re.search(r"```csv\n(.*?)```", text, re.S).group(1)
+    (tmp_path / "recorded.csv").write_text(csv)
+    out = tmp_path / "demos.npz"
+    assert "iocbench import recorded.csv demos.npz --system spring1" in text
+    assert main(["import", str(tmp_path / "recorded.csv"), str(out), "--system", "spring1"]) == 0
+    demos = load_npz(out)
+    assert demos.D == 2 and demos.N == 2 and demos.meta["mask"].sum() == demos.meta["mask"].size - 1
+
+
 def test_performance_page_gives_every_record_with_its_command(tmp_path):
     records = sorted((ROOT / "results" / "reference" / "perf").glob("*.json"))
     assert records
