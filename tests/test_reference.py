@@ -90,6 +90,22 @@ def test_docs_claims_table_is_the_reference_one():
     assert claims_block(PROFILE, REFERENCE_ROOT) in page
 
 
+def test_reference_command_rewrites_docs_claims_page_by_default():
+    """`iocbench reference` rewrites docs/claims.md's claims table (the README has none), and the page holds
+    both markers update_readme looks for."""
+    from pathlib import Path
+
+    from iocbench.cli import build_parser
+    from iocbench.report.reference import README_MARKERS
+
+    args = build_parser("reference").parse_args(["reference"])
+    assert args.readme == "docs/claims.md"
+    root = Path(__file__).resolve().parent.parent
+    page = (root / args.readme).read_text()
+    assert page.index(README_MARKERS[0]) < page.index(README_MARKERS[1])
+    assert README_MARKERS[0] not in (root / "README.md").read_text()
+
+
 def test_update_readme_replaces_only_the_block(tmp_path):
     from iocbench.report.reference import README_MARKERS, update_readme
 

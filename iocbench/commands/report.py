@@ -106,7 +106,8 @@ HELP = {
         (
             "Store the current results of the paper studies as the committed reference (compacted tables "
             "and a checksum manifest), copy the README's figures from its report and rewrite the claims "
-            "table in the README between its markers. For maintainers, after `iocbench reproduce`."
+            "table between its markers in docs/claims.md (the documentation's claims page). For maintainers, "
+            "after `iocbench reproduce`."
         ),
         [
             "iocbench reference --profile quick",
@@ -174,8 +175,8 @@ def register(sub):
     )
     p.add_argument(
         "--readme",
-        default="README.md",
-        help="README whose claims table (between its markers) is rewritten ('' = don't)",
+        default="docs/claims.md",
+        help="page whose claims table (between its markers) is rewritten (default docs/claims.md; '' = don't)",
     )
     p.set_defaults(func=_reference)
 
@@ -340,5 +341,5 @@ def _reference(args) -> int:
         from iocbench.report.reference import claims_block, update_readme
 
         done = update_readme(Path(args.readme), claims_block(args.profile, to))
-        print(f"README claims table: {'updated' if done else 'markers not found'} in {args.readme}", file=sys.stderr)
+        print(f"claims table: {'updated' if done else 'markers not found'} in {args.readme}", file=sys.stderr)
     return 0
