@@ -179,7 +179,7 @@ def test_cli_page_csv_example_imports(tmp_path):
     from iocbench.core.demofiles import load_npz
 
     text = (DOCS / "cli.md").read_text()
-    csv = re.search(r"```csv\n(.*?)```", text, re.S).group(1)
+    csv = re.search(r"```text\n(demo,t,.*?)```", text, re.S).group(1)
     (tmp_path / "recorded.csv").write_text(csv)
     out = tmp_path / "demos.npz"
     assert "iocbench import recorded.csv demos.npz --system spring1" in text
