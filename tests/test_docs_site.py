@@ -188,6 +188,12 @@ def test_cli_page_csv_example_imports(tmp_path):
     assert demos.D == 2 and demos.N == 2 and demos.meta["mask"].sum() == demos.meta["mask"].size - 1
 
 
+def test_study_keys_page_refuses_a_table_that_is_no_study_key(monkeypatch):
+    monkeypatch.setitem(iocbench_docs.TABLE_KEYS, "made_up", ("iocbench.study.spec:REPORT_KEYS", "x"))
+    with pytest.raises(ValueError, match="no study key.*made_up"):
+        iocbench_docs.study_keys_page()
+
+
 def test_performance_page_gives_every_record_with_its_command(tmp_path):
     records = sorted((ROOT / "results" / "reference" / "perf").glob("*.json"))
     assert records

@@ -2,7 +2,9 @@
 
 - ``generated/study_keys.md``: every key a study file may have (the key sets of
   :mod:`iocbench.study.spec`, with types, defaults and meanings; a key of the code without an entry here
-  stops the build, and so does an entry for a key the code does not have);
+  stops the build, and so does an entry for a key the code does not have); the keys of the ``[report]``,
+  ``[scoring]``, ``[demonstrator]`` and ``[observation]`` tables are read from the code's declarations
+  of them (:data:`TABLE_KEYS`);
 - ``generated/results_columns.md``: the columns of a study's stored results, from their declarations in
   :mod:`iocbench.scoring.columns` (a group without a title here stops the build);
 - ``generated/performance.md``: every committed benchmark record (``results/reference/perf/*.json``), each
@@ -190,6 +192,8 @@ def study_keys_page() -> str:
     rows = ["| key | type | default | meaning |", "|---|---|---|---|"]
     rows += [f"| `{k}` | {t} | {d} | {m} |" for k, (t, d, m) in STUDY_KEYS.items()]
     tables = []
+    if set(TABLE_KEYS) - documented:
+        raise ValueError(f"TABLE_KEYS documents tables that are no study key: {sorted(set(TABLE_KEYS) - documented)}")
     for table, (where, intro) in TABLE_KEYS.items():
         tables += [f"## The `[{table}]` table", "", intro, f"Its keys are those of `{where.replace(':', '.')}`:", ""]
         tables += ["| key | meaning |", "|---|---|", *[f"| `{k}` | {_cell(m)} |" for k, m in _keys(where).items()], ""]
@@ -301,7 +305,7 @@ def results_columns_page() -> str:
         "One row per cell and evaluation (`row` 0 is the held-out test score, further rows the `evaluate`",
         "points), as `iocbench.study_results` returns them (a pandas DataFrame) and `iocbench results --csv`",
         "writes them. This page is generated from the column declarations of `iocbench.scoring.columns`",
-        "(the stored table's schema is read from the same declarations), so it lists what the code writes.",
+        "(every row a cell writes is checked against the same declarations), so it lists what the code writes.",
         "A name ending in `*` is a family: `param_E` is the method parameter `E` of the cell. *better* says",
         "whether a smaller (`lower`) or larger (`higher`) value is better; a column without it is not a score",
         "(the leaderboard ranks only by scores). A study's own metrics (`[scoring] metrics`) add the columns",
