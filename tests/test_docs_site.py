@@ -130,6 +130,39 @@ def test_study_keys_page_example_is_a_valid_study(tmp_path):
     assert study.name == "my_study" and len(study.cells()) > 0
 
 
+def test_study_keys_page_scenario_examples_are_valid_studies(tmp_path):
+    from iocbench.cli import main
+    from iocbench.study.spec import load_study
+
+    path = tmp_path / "my_scenarios.toml"
+    path.write_text(iocbench_docs.SCENARIO_EXAMPLE)
+    study = load_study(str(path))
+    assert len(study.cells()) == 4  # demonstrator.horizon x observation.every
+    demos = ["--system", "sys1", "--profile", "theta_m1", "--Ts", "0.1", "--N", "30", "--count", "9"]
+    assert main(["demos", *demos, "--seed", "0", "--out", str(tmp_path / "demos.npz")]) == 0
+    path = tmp_path / "my_recordings.toml"
+    path.write_text(iocbench_docs.RECORDED_EXAMPLE)
+    assert len(load_study(str(path)).cells()) == 2
+
+
+def test_study_keys_page_tables_come_from_the_code_declarations():
+    from iocbench.scenario import demonstrator, observation
+    from iocbench.study import scoring, spec
+
+    page = iocbench_docs.study_keys_page()
+    for table, keys in (
+        ("report", spec.REPORT_KEYS),
+        ("scoring", scoring.SCORING_KEYS),
+        ("demonstrator", demonstrator.KEYS),
+        ("observation", observation.KEYS),
+    ):
+        section = page[page.index(f"## The `[{table}]` table") :].split("\n## ")[0]
+        for key in keys:
+            assert f"| `{key}` |" in section, (table, key)
+    for pairing in ("independent", "common"):
+        assert f"`{pairing}`" in page
+
+
 def test_study_keys_page_refuses_a_key_it_does_not_document(monkeypatch):
     from iocbench.study import spec
 
@@ -138,6 +171,26 @@ def test_study_keys_page_refuses_a_key_it_does_not_document(monkeypatch):
         iocbench_docs.study_keys_page()
     monkeypatch.setattr(spec, "TOP_KEYS", spec.TOP_KEYS - {"scenario", "evaluate"})
     with pytest.raises(ValueError, match="documented but unknown.*evaluate"):
+        iocbench_docs.study_keys_page()
+
+
+def test_cli_page_csv_example_imports(tmp_path):
+    from iocbench.cli import main
+    from iocbench.core.demofiles import load_npz
+
+    text = (DOCS / "cli.md").read_text()
+    csv = re.search(r"```text\n(demo,t,.*?)```", text, re.S).group(1)
+    (tmp_path / "recorded.csv").write_text(csv)
+    out = tmp_path / "demos.npz"
+    assert "iocbench import recorded.csv demos.npz --system spring1" in text
+    assert main(["import", str(tmp_path / "recorded.csv"), str(out), "--system", "spring1"]) == 0
+    demos = load_npz(out)
+    assert demos.D == 2 and demos.N == 2 and demos.meta["mask"].sum() == demos.meta["mask"].size - 1
+
+
+def test_study_keys_page_refuses_a_table_that_is_no_study_key(monkeypatch):
+    monkeypatch.setitem(iocbench_docs.TABLE_KEYS, "made_up", ("iocbench.study.spec:REPORT_KEYS", "x"))
+    with pytest.raises(ValueError, match="no study key.*made_up"):
         iocbench_docs.study_keys_page()
 
 
@@ -156,13 +209,27 @@ def test_performance_page_gives_every_record_with_its_command(tmp_path):
     assert "| a | 1.23 |" in iocbench_docs.performance_page([rows])
 
 
-def test_results_columns_page_has_every_stored_column():
+def test_results_columns_page_is_generated_from_the_column_declarations():
+    from iocbench.scoring import columns
+
+    page = iocbench_docs.results_columns_page()
+    for c in columns.COLUMNS:
+        assert f"| `{c.name}` | {c.dtype} | {c.unit} |" in page, c.name
+    # a column of a stored reference table is declared (by name or family), so the page explains it
     import pyarrow.parquet as pq
 
-    tables = sorted((ROOT / "results" / "reference" / "full").glob("*/table.parquet"))
-    page = iocbench_docs.results_columns_page(tables)
-    for name in pq.read_schema(tables[0]).names:
-        assert f"| `{name}` |" in page, name
+    for table in sorted((ROOT / "results" / "reference" / "full").glob("*/table.parquet"))[:1]:
+        for name in pq.read_schema(table).names:
+            assert columns.column(name) is not None, name
+
+
+def test_results_columns_page_refuses_a_group_it_has_no_title_for(monkeypatch):
+    from iocbench.scoring import columns
+
+    extra = columns.Column("made_up", "float", "", True, "a made-up score", group="made-up group")
+    monkeypatch.setattr(columns, "COLUMNS", (*columns.COLUMNS, extra))
+    with pytest.raises(ValueError, match="made-up group"):
+        iocbench_docs.results_columns_page()
 
 
 def test_every_docs_page_is_in_a_toctree():
