@@ -6,7 +6,8 @@ discovery, so adding a command never edits this file.
 Every expected error (bad input, a missing or unwritable file, a full disk, a plugin that fails to
 import, running out of memory) ends the command with one line on stderr naming the culprit and a
 non-zero status; ``--debug`` (or ``IOCBENCH_DEBUG=1``) shows the traceback instead. Ctrl-C ends with
-status 130, SIGTERM with 143 (worker processes are killed either way).
+status 130, SIGTERM with 143 (worker processes are killed either way), within seconds even while a
+solver runs in C (:mod:`iocbench.core.sigwatch`).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from typing import TYPE_CHECKING, cast
 from iocbench import commands
 from iocbench._version import __version__
 from iocbench.commands._args import check_bounds
+from iocbench.core import sigwatch
 
 if TYPE_CHECKING:
     from importlib.machinery import FileFinder
@@ -175,7 +177,13 @@ def _debug_requested(argv: list[str]) -> tuple[bool, list[str]]:
 
 
 def _on_sigterm(signum, frame):
+    sigwatch.handled()
     raise Terminated()
+
+
+def _on_sigint(signum, frame):
+    sigwatch.handled()
+    raise KeyboardInterrupt
 
 
 def main(argv=None) -> int:
@@ -192,6 +200,9 @@ def main(argv=None) -> int:
     name = f"iocbench {args.command}"
     main_thread = __import__("threading").current_thread() is __import__("threading").main_thread()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if main_thread else None
+    previous_int = signal.signal(signal.SIGINT, _on_sigint) if main_thread else None
+    # a signal that arrives while the main thread is inside a solver's C code ends the process anyway
+    unwatch = sigwatch.install(name) if main_thread else None
     try:
         check_bounds(args)
         args._debug = debug  # commands that turn a plugin's exception into one line re-raise it then
@@ -220,6 +231,9 @@ def main(argv=None) -> int:
     finally:
         if main_thread:
             signal.signal(signal.SIGTERM, previous)
+            signal.signal(signal.SIGINT, previous_int)
+        if unwatch is not None:
+            unwatch()
 
 
 if __name__ == "__main__":

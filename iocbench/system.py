@@ -20,6 +20,13 @@ import numpy as np
 
 from iocbench.pluginspec import plugin_spec
 
+#: largest magnitude of a physical parameter (SI units); beyond it the dynamics overflow in float64
+MAX_PARAMETER = 1e9
+#: smallest value of a ``positive`` parameter (a mass, a length, an inertia)
+MIN_POSITIVE = 1e-9
+#: largest true weight (a weight error relative to 1e300 is not a number)
+MAX_WEIGHT = 1e9
+
 
 class System:
     """Base class of every system. Physical parameters are constructor keyword arguments.
@@ -34,7 +41,13 @@ class System:
         x0_low, x0_high: default initial-state range (n,) for demonstrations
         u_low, u_high: input boxes (m,) or None (default: unconstrained); -inf/inf entries are free
         discretization: "rk4" (default) or "euler"; ignored if ``discrete`` is overridden
-        positive: names of parameters that must be > 0 (masses, lengths)
+        positive: names of parameters that must be > 0 (masses, lengths, inertias)
+
+    Validated at construction, each failure one line naming the system, the field and the value: every
+    parameter finite with magnitude at most :data:`MAX_PARAMETER`, a ``positive`` one at least
+    :data:`MIN_POSITIVE` (a zero, subnormal or overflowing mass or length makes the dynamics non-finite
+    and a solver loop on NaN); every true weight finite, > 0 and at most :data:`MAX_WEIGHT`; state and
+    input names unique; ``varying`` None or one of the weight names.
     """
 
     name: ClassVar[str] = "system"
@@ -61,10 +74,14 @@ class System:
             )
         self.params = {**self.parameters, **{k: v for k, v in params.items() if k in self.parameters}}
         for key, value in self.params.items():
-            if not isinstance(value, (int, float)) or not math.isfinite(value):
+            if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
                 raise ValueError(f"system {self.name!r}: parameter {key}={value!r} must be a finite number")
-            if key in self.positive and not value > 0:
-                raise ValueError(f"system {self.name!r}: parameter {key}={value!r} must be > 0")
+            if key in self.positive and not value >= MIN_POSITIVE:
+                why = f"must be > 0 (at least {MIN_POSITIVE:g})"
+                raise ValueError(f"system {self.name!r}: parameter {key}={value!r} {why}")
+            if abs(value) > MAX_PARAMETER:
+                raise ValueError(f"system {self.name!r}: parameter {key}={value!r} exceeds the limit {MAX_PARAMETER:g}")
+        self._check_contract()
         self.u_low_ = self._box(params.get("u_low", self.u_low), -np.inf, "u_low")
         self.u_high_ = self._box(params.get("u_high", self.u_high), np.inf, "u_high")
         if np.any(self.u_low_ >= self.u_high_):
@@ -75,6 +92,24 @@ class System:
         self.discretization_ = params.get("discretization", self.discretization)
         if self.discretization_ not in ("rk4", "euler"):
             raise ValueError(f"system {self.name!r}: discretization={self.discretization_!r}; choose 'rk4' or 'euler'")
+
+    def _check_contract(self) -> None:
+        """The class attributes: unique names, true weights finite and positive, ``varying`` a weight."""
+        for label, names in (("state_names", self.state_names), ("input_names", self.input_names)):
+            dup = sorted({v for v in names if list(names).count(v) > 1})
+            if dup:
+                raise ValueError(f"system {self.name!r}: {label} repeats {dup}; every name must be unique")
+        for key, value in self.weights.items():
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+            if not ok or not 0 < value <= MAX_WEIGHT:
+                raise ValueError(
+                    f"system {self.name!r}: true weight {key}={value!r} must be a finite number in (0, {MAX_WEIGHT:g}]"
+                )
+        if self.varying is not None and self.varying not in self.weight_names:
+            raise ValueError(
+                f"system {self.name!r}: varying={self.varying!r} is not a weight; "
+                f"choose one of {list(self.weight_names)}"
+            )
 
     def _box(self, value: Any, default: float, label: str) -> np.ndarray:
         if value is None:
@@ -165,7 +200,10 @@ class System:
         if profile is not None and not getattr(profile, "constant", False) and self.varying is not None:
             name = getattr(profile, "name", None) or getattr(profile, "__name__", repr(profile))
             try:  # a plugin's profile: any failure, a wrong signature or shape, is one line naming it
-                values = np.broadcast_to(np.asarray(profile(t), dtype=float), t.shape)
+                raw = np.asarray(profile(t))
+                if np.iscomplexobj(raw) or raw.dtype == object:
+                    raise TypeError(f"returned {raw.dtype} values, not real numbers")
+                values = np.broadcast_to(raw.astype(float), t.shape)
             except Exception as exc:  # noqa: BLE001
                 raise ValueError(
                     f"profile {name!r} failed on t ({t.size} times): {type(exc).__name__}: {exc}; a profile maps "

@@ -34,6 +34,7 @@ class CartPole(System):
     input_names = ("f",)
     input_units = ("N",)
     parameters = {"mc": 0.5, "mp": 0.5, "l": 1.0, "g": 9.81}
+    positive = ("mc", "mp", "l")
     weights = {"x": 1.0, "theta": 6.0, "xdot": 1.0, "thetadot": 1.0, "f": 0.1}
     varying = "theta"
     # within 0.6 rad of the upright, off centre, moving

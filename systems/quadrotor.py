@@ -29,6 +29,7 @@ class Quadrotor(System):
     input_names = ("f1", "f2", "f3", "f4")
     input_units = ("N", "N", "N", "N")
     parameters = {"Jx": 1.0, "Jy": 1.0, "Jz": 1.0, "mass": 1.0, "l": 0.4, "c": 0.01, "g": 9.81}
+    positive = ("Jx", "Jy", "Jz", "mass", "l")
     weights = {"r": 1.0, "v": 1.0, "attitude": 5.0, "omega": 1.0, "thrust": 0.1}
     varying = "attitude"
     # level start (the quaternion stays unit: its range is the identity), random position, velocity, rate

@@ -31,6 +31,7 @@ class RobotArm(System):
     input_names = ("tau1", "tau2")
     input_units = ("N m", "N m")
     parameters = {"l1": 1.0, "m1": 1.0, "l2": 1.0, "m2": 1.0, "g": 0.0}
+    positive = ("l1", "m1", "l2", "m2")
     weights = {"q1": 4.0, "q2": 4.0, "q1dot": 2.0, "q2dot": 2.0, "tau1": 0.04, "tau2": 0.04}
     varying = "q1"
     # Jin et al.'s demonstrations start in this box (shoulder below the horizontal, elbow bent)

@@ -35,6 +35,7 @@ class Rocket(System):
     input_names = ("Tx", "Ty", "Tz", "Mr")
     input_units = ("N", "N", "N", "N m")
     parameters = {"Jx": 0.5, "Jy": 1.0, "Jz": 1.0, "mass": 1.0, "l": 1.0, "g": 9.81}
+    positive = ("Jx", "Jy", "Jz", "mass", "l")
     weights = {"r": 4.0, "v": 4.0, "tilt": 200.0, "omega": 4.0, "side_thrust": 4.0, "thrust": 0.4, "roll_torque": 4.0}
     varying = "v"
     # upright start (the quaternion stays unit: its range is the identity) above and beside the pad,

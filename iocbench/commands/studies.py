@@ -118,7 +118,8 @@ def register(sub) -> None:
         True,
         default=None,
         metavar="S",
-        help="kill a cell's process after S seconds (recorded as 'timeout'); default: none",
+        help="kill a cell's process after S seconds (recorded as 'timeout'); default: the study's "
+        "cell_timeout key, else 3600",
     )
     p.add_argument("--retry-failed", action="store_true", help="also rerun cells stored as failed/timeout")
     p.add_argument("--force", action="store_true", help="rerun every cell")

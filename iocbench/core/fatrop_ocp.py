@@ -61,6 +61,7 @@ from numpy.typing import ArrayLike
 from iocbench.core.discretize import discrete_function, symbols
 from iocbench.core.manifold import coordinates_across
 from iocbench.core.ocp_solution import OCPSolution, start_point
+from iocbench.core.solvebounds import start_screen
 
 if TYPE_CHECKING:
     from iocbench.system import System
@@ -125,6 +126,7 @@ class FatropSolver:
         xu = ca.vertcat(xs, us)
         jac = ca.Function("AB", [xs, us], [ca.jacobian(f(xs, us), xu)])
         self._AB = jac.map(N)
+        self._f = f.map(N)
 
     def _variant(self, rows: tuple[int, ...]) -> tuple[Any, np.ndarray, np.ndarray]:
         """(nlpsol, lbg, ubg) of the NLP whose end keeps x_N[rows] = xN[rows] (built once per rows)."""
@@ -211,6 +213,10 @@ class FatropSolver:
     ) -> OCPSolution:
         """One fatrop run from X0 (N+1, n), U0 (N, m); a ``warm`` start is moved by WARM_NUDGE first."""
         n, m, N = self.system.n, self.system.m, self.N
+        why = start_screen(np.asarray(self._f(X0[:N].T, U0.T)) - X0[1:].T, np.asarray(self._AB(X0[:N].T, U0.T)))
+        if why is not None:  # fatrop loops on such a start instead of returning (iocbench.core.solvebounds)
+            nan = (np.full((N + 1, n), np.nan), np.full((N, m), np.nan))
+            return OCPSolution(*nan, f"fatrop: not started: {why}", 0, "fatrop")
         rows = self.end_rows(X0, U0, xN) if self.terminal == "fixed" else ()
         if rows is None:
             nan = (np.full((N + 1, n), np.nan), np.full((N, m), np.nan))

@@ -32,6 +32,7 @@ from numpy.typing import ArrayLike
 from iocbench.core.discretize import discrete_function, symbols
 from iocbench.core.fatrop_ocp import FatropSolver, available
 from iocbench.core.ocp_solution import OCPSolution, start_point
+from iocbench.core.solvebounds import MAX_WALL_TIME
 
 if TYPE_CHECKING:
     from iocbench.system import System
@@ -41,6 +42,7 @@ IPOPT_OPTIONS: dict[str, Any] = {
     "ipopt.tol": 1e-12,
     "ipopt.acceptable_tol": 1e-9,
     "ipopt.max_iter": 500,
+    "ipopt.max_wall_time": MAX_WALL_TIME,  # iocbench.core.solvebounds: no solve runs for ever
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",
     "print_time": False,

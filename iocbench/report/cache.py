@@ -23,6 +23,7 @@ from pathlib import Path
 import pandas as pd
 
 from iocbench.atomic import atomic_path, write_text_atomic
+from iocbench.core.slug import inside, slug
 
 NAMESPACE = "report-build"
 MANIFEST = "figures.json"
@@ -109,6 +110,12 @@ def cache_root() -> Path | None:
     return None if d is None else d / NAMESPACE
 
 
+def _file_stem(stem: str, suffix: str) -> str:
+    """The file stem of a figure (``stem``, ``stem_suffix`` for a panel): a slug, so that no name a study
+    or a figure plugin chose writes outside the figure folder (:mod:`iocbench.core.slug`)."""
+    return slug(f"{stem}_{suffix}" if suffix else stem)
+
+
 class ReportCache:
     """Figures and computed tables of one build, reused across builds when their inputs are unchanged.
 
@@ -136,7 +143,7 @@ class ReportCache:
         if entry is not None and (entry / MANIFEST).is_file():
             try:
                 meta = json.loads((entry / MANIFEST).read_text(encoding="utf-8"))
-                out = [(s, self._copy(entry, f"{stem}_{s}" if s else stem, figdir)) for s in meta["suffixes"]]
+                out = [(s, self._copy(entry, _file_stem(stem, s), figdir)) for s in meta["suffixes"]]
                 (entry / MANIFEST).touch()
                 self.hits += 1
                 return meta["caption"], out
@@ -150,8 +157,7 @@ class ReportCache:
         items = list(drawn.items()) if isinstance(drawn, dict) else [("", drawn)]
         out = []
         for suffix, fig in items:
-            name = f"{stem}_{suffix}" if suffix else stem
-            out.append((suffix, F.save(fig, figdir / name)[1]))
+            out.append((suffix, F.save(fig, inside(figdir, _file_stem(stem, suffix)))[1]))
         if entry is not None:
             try:
                 entry.mkdir(parents=True, exist_ok=True)
@@ -191,7 +197,7 @@ class ReportCache:
     def _copy(entry: Path, stem: str, figdir: Path) -> Path:
         figdir.mkdir(parents=True, exist_ok=True)
         for ext in (".svg", ".png"):
-            shutil.copyfile(entry / f"{stem}{ext}", figdir / f"{stem}{ext}")
+            shutil.copyfile(entry / f"{stem}{ext}", inside(figdir, f"{stem}{ext}"))
         return figdir / f"{stem}.png"
 
     def prune(self) -> None:

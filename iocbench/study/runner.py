@@ -135,13 +135,17 @@ def _run(pairs, backend: str, workers: int, options: RunOptions, stream) -> list
     held: dict = {}  # id(cell) -> (plan, its lock)
     claimed = _claim_all(plans, held, overall, single)
     n = min(workers, max(n_todo, 1))
+    # --cell-timeout, else the studies' own limit (iocbench.study.spec.DEFAULT_CELL_TIMEOUT by default)
+    timeout = options.cell_timeout
+    if timeout is None:
+        timeout = max(p.study.cell_timeout for p in plans)
     if backend == "serial":
         gen = backends.serial(claimed)
     elif backend == "local":
-        gen = backends.local(claimed, n, options.cell_timeout)
+        gen = backends.local(claimed, n, timeout)
     else:
         assert options.scheduler is not None  # choose_backend picks dask only with a scheduler
-        gen = backends.dask(claimed, options.scheduler, options.cell_timeout)
+        gen = backends.dask(claimed, options.scheduler, timeout)
     if progress:
         for p in plans:
             print(

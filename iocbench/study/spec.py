@@ -16,6 +16,8 @@ A study is a TOML file (shipped ones live in ``iocbench/shipped_studies/*.toml``
     seeds = 3                          # a count (0, 1, 2) or a list of non-negative ints
     "Ts, N" = [[0.1, 20], [0.05, 40]]  # coupled key: these vary together (instead of Ts, N)
     evaluate = {"Ts, N" = [[0.05, 20]]} # optional: also score the estimate on NEW demos there
+    cell_timeout = 3600                # optional [s]: a cell's process is killed after it (stored as
+                                       #   "timeout"); default DEFAULT_CELL_TIMEOUT, --cell-timeout overrides
 
     [base]                             # ablation mode only: the base point of every varied axis
     N = 20
@@ -45,6 +47,7 @@ from typing import Any, NoReturn
 
 from iocbench import plugins
 from iocbench.core import limits
+from iocbench.core.slug import is_slug
 from iocbench.method import Method
 from iocbench.study import grid, keys
 from iocbench.study.cellspec import Cell
@@ -54,7 +57,10 @@ SHIPPED_DIR = Path(__file__).resolve().parent.parent / "shipped_studies"
 AXES = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test", "noise")
 ALIASES = {"systems": "system", "profiles": "profile"}
 REQUIRED = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test")
-TOP_KEYS = {"name", "description", "mode", "seeds", "methods", "evaluate", "base", "report"}
+TOP_KEYS = {"name", "description", "mode", "seeds", "methods", "evaluate", "base", "report", "cell_timeout"}
+#: seconds a cell's process may run before it is killed and stored as "timeout" (a solver that never
+#: returns must not wedge a study); a study's ``cell_timeout`` key and ``--cell-timeout`` override it
+DEFAULT_CELL_TIMEOUT = 3600.0
 MODES = ("grid", "ablation")
 #: display keys of a method block (not parameters)
 STYLE = ("label", "color", "marker")
@@ -149,6 +155,7 @@ class Study:
     evaluate: list[dict]  # [{"Ts": v|None, "N": v|None}, ...]
     resolved: dict = field(default_factory=dict)  # system/profile spec -> loadable spec
     report: dict = field(default_factory=dict)  # the [report] table (see REPORT_KEYS), {} if none
+    cell_timeout: float = DEFAULT_CELL_TIMEOUT  # [s] per cell (key cell_timeout)
 
     def points(self) -> list[dict]:
         return grid.ablation(self.axes, self.base) if self.mode == "ablation" else grid.product(self.axes)
@@ -389,7 +396,16 @@ def parse_study(data: dict, path: Path) -> Study:
     if too_big:
         fail("methods", None, too_big + " (study axes x seeds x method parameter grids)")
     report = _parse_report(data.get("report"), name, fail)
-    study = Study(name, path, description, mode, axes, base, seeds, methods, evaluate, resolved, report)
+    cell_timeout = data.get("cell_timeout", DEFAULT_CELL_TIMEOUT)
+    why = limits.check_real(cell_timeout, 0, limits.MAX_TIMEOUT, lo_open=True)
+    if why:
+        fail("cell_timeout", cell_timeout, f"{why} [s]")
+    study = Study(
+        name, path, description, mode, axes, base, seeds, methods, evaluate, resolved, report, float(cell_timeout)
+    )
+    oversized = _cell_size_problem(study)
+    if oversized:
+        fail(*oversized)
     # methods validate their hyperparameters in __init__ (no work there): try every combination
     for m in methods:
         for params in m.points(mode == "ablation"):
@@ -415,6 +431,49 @@ REPORT_KEYS = {
 }
 
 
+def _cell_size_problem(study: Study) -> tuple[str, Any, str] | None:
+    """(key, value, why) of the first cell whose data set exceeds the CLI's limit on D * N
+    (:func:`iocbench.core.limits.check_points`), training, validation, test and evaluation sets alike."""
+    seen: set[tuple] = set()
+    for point in study.points():
+        N = int(point["N"])
+        sizes = [("D_train", point["D_train"], N), ("D_val", point["D_val"], N), ("D_test", point["D_test"], N)]
+        sizes += [("evaluate", point["D_test"], int(e["N"])) for e in study.evaluate if e.get("N") is not None]
+        for key, D, n in sizes:
+            if (D, n) in seen:
+                continue
+            seen.add((D, n))
+            why = limits.check_points(int(D), n)
+            if why:
+                return key, D, f"at N = {n}: {why} (one cell's data set)"
+    return None
+
+
+def _style_problem(key: str, value) -> str | None:
+    """Why ``value`` is no matplotlib colour / marker (None if it is, or for a label)."""
+    if value is None or key == "label":
+        return None
+    if key == "color":
+        from matplotlib.colors import is_color_like
+
+        return None if is_color_like(value) else "not a matplotlib colour (e.g. 'tab:blue', '#1f77b4')"
+    from matplotlib.markers import MarkerStyle
+
+    try:
+        MarkerStyle(value)
+    except (ValueError, TypeError):
+        return "not a matplotlib marker (e.g. 'o', 's', '^')"
+    return None
+
+
+def _plugin_name_problem(value: str) -> str | None:
+    """Why ``value`` is neither a registered name (a slug) nor ``path/to/file.py:function``."""
+    path, colon, func = value.rpartition(":")
+    if colon:
+        return None if path and func.isidentifier() else "path/to/file.py:function needs a function name"
+    return None if is_slug(value) else "a registered name is letters, digits, '_', '-' and '.'"
+
+
 def _parse_report(report, name: str, fail) -> dict:
     if report is None:
         return {}
@@ -429,6 +488,13 @@ def _parse_report(report, name: str, fail) -> dict:
             fail(f"report.{key}", value, "must be a list of names")
         if key in ("role", "title") and not (isinstance(value, str) and value):
             fail(f"report.{key}", value, "must be a non-empty string")
+        if key == "role" and not is_slug(value):
+            fail(f"report.{key}", value, "becomes file names: letters, digits, '_', '-' and '.' only")
+        if key in ("figures", "claims"):
+            for item in value:
+                why = _plugin_name_problem(item)
+                if why:
+                    fail(f"report.{key}", item, why)
         if key == "order" and not _is_num(value):
             fail(f"report.{key}", value, "must be a number")
         if key == "reproduction" and not isinstance(value, bool):
@@ -516,6 +582,9 @@ def _parse_methods(methods, base_dir, fail, shared: dict) -> list[MethodEntry]:
             style[key] = entry.get(key, style[key])
             if style[key] is not None and not (isinstance(style[key], str) and style[key]):
                 fail(f"methods[{i}].{key}", style[key], "must be a non-empty string")
+            why = _style_problem(key, style[key]) if key in entry else None
+            if why:
+                fail(f"methods[{i}].{key}", style[key], why)
         axes, covered = [], set()
         for key, value in entry.items():
             if key in ("name", *STYLE):

@@ -1,0 +1,40 @@
+"""Bounds every forward solve runs under, so that no solver call can run for ever.
+
+- Ipopt: ``max_iter`` and ``max_wall_time`` (:data:`MAX_WALL_TIME` [s]) in every option set built by
+  :func:`iocbench.core.ocp.ipopt_options`; a NaN or Inf in a function value is Ipopt's own
+  ``Invalid_Number_Detected`` (or a rejected trial step), a failed solve with that status.
+- fatrop (1.1.8) has an iteration limit but no wall-time option, and on a start point whose dynamics
+  overflow (a zero or subnormal mass or length gives a defect of 1e55 or NaN) it loops inside its
+  first iteration without returning. :func:`start_screen` refuses such a start before fatrop sees it:
+  the solve is a failed one with a status (and ``solver="auto"`` falls back to Ipopt, which is bounded).
+- A process stuck in C anyway (a plugin system fatrop cannot leave) is ended by SIGTERM / SIGINT within
+  seconds (:mod:`iocbench.core.sigwatch`) and a study cell by its time limit
+  (``iocbench.study.spec.DEFAULT_CELL_TIMEOUT``).
+
+Pure functions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: wall-clock limit of one Ipopt call [s]; a forward solve of the benchmark takes well under a second
+MAX_WALL_TIME = 600.0
+#: a start point whose dynamics defect or Jacobian exceeds this magnitude is refused (fatrop hung at a
+#: Jacobian entry of 1e8: a quadrotor of mass 1e-9 kg; it can hang on milder ones too, hence the
+#: process-level bounds of the module docstring)
+MAX_START_MAGNITUDE = 1e6
+
+
+def start_screen(defect: np.ndarray, jacobian: np.ndarray) -> str | None:
+    """None when the start point is one a solver can step from; else the reason, a status fragment.
+
+    defect: x_{k+1} - f(x_k, u_k) along the start (any shape); jacobian: the stage Jacobians of f there.
+    """
+    for label, arr in (("dynamics", np.asarray(defect, float)), ("dynamics Jacobian", np.asarray(jacobian, float))):
+        if not np.all(np.isfinite(arr)):
+            return f"the {label} at the start point is not finite"
+        peak = float(np.abs(arr).max(initial=0.0))
+        if peak > MAX_START_MAGNITUDE:
+            return f"the {label} at the start point reaches {peak:.1e} (limit {MAX_START_MAGNITUDE:.0e})"
+    return None
