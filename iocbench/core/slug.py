@@ -23,7 +23,7 @@ def slug(text: str) -> str:
     """``text`` as a slug: every other character becomes '_' (used for names a plugin chose)."""
     out = re.sub(r"[^A-Za-z0-9_.-]", "_", str(text)).replace("..", "_")
     out = out.lstrip("._-")[:200]
-    return out or "_"
+    return out or "x"
 
 
 def inside(folder: Path, name: str) -> Path:

@@ -1,0 +1,273 @@
+"""Hostile inputs, round four: every case ends with one clean line or a clean result, never a hang or a
+file outside the output folder. Each test asserts the clean outcome on the input that used to fail."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from iocbench import plugins
+from iocbench.core.slug import inside, is_slug, slug
+from iocbench.core.solvebounds import start_screen
+from iocbench.study.spec import DEFAULT_CELL_TIMEOUT, StudyError, load_study
+from iocbench.system import System
+
+ROOT = Path(__file__).resolve().parents[1]
+CLI = [sys.executable, "-m", "iocbench.cli"]
+
+
+def _cli(args, cwd, timeout=120):
+    return subprocess.run([*CLI, *args], cwd=cwd, capture_output=True, text=True, timeout=timeout)
+
+
+# ---- the system contract: physical parameters and true weights ---------------------------------------
+BAD_PARAMETERS = [
+    ("cartpole", "l", 0.0),
+    ("cartpole", "l", 1e-320),
+    ("cartpole", "l", 1e308),
+    ("cartpole", "mp", -0.5),
+    ("robotarm", "l1", 0.0),
+    ("robotarm", "m2", -1.0),
+    ("quadrotor", "mass", 0.0),
+    ("quadrotor", "Jz", 1e-320),
+    ("rocket", "Jx", 1e-320),
+    ("rocket", "mass", 1e308),
+    ("sys2", "g", 1e308),
+    ("spring1", "k", float("nan")),
+]
+
+
+@pytest.mark.parametrize(("system", "key", "value"), BAD_PARAMETERS)
+def test_shipped_system_refuses_a_physical_parameter_a_solver_would_loop_on(system, key, value):
+    with pytest.raises(ValueError, match=f"system '{system}': parameter {key}=") as err:
+        plugins.systems()[system](**{key: value})
+    assert "\n" not in str(err.value)
+
+
+def test_the_issues_demos_command_is_one_line_not_a_hang(tmp_path):
+    out = _cli(
+        ["demos", "--system", "cartpole", "--N", "10", "--count", "1", "--param", "l=0", "--out", "d.npz"], tmp_path
+    )
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.strip().count("\n") == 0 and "parameter l=0.0 must be > 0" in out.stderr
+    assert not (tmp_path / "d.npz").exists()
+
+
+def _system(**attrs):
+    base = plugins.systems()["spring1"]
+    return type("Hostile", (base,), {"name": "hostile", **attrs})
+
+
+@pytest.mark.parametrize(
+    ("attrs", "match"),
+    [
+        ({"weights": {"x": float("nan"), "xdot": 3.0, "f": 2.0}}, "true weight x=nan"),
+        ({"weights": {"x": -1.0, "xdot": 3.0, "f": 2.0}}, "true weight x=-1.0"),
+        ({"weights": {"x": 1e300, "xdot": 3.0, "f": 2.0}}, "true weight x=1e"),
+        ({"weights": {"x": "5", "xdot": 3.0, "f": 2.0}}, "true weight x='5'"),
+        ({"state_names": ("x", "x")}, r"state_names repeats \['x'\]"),
+        ({"varying": "nosuch"}, "varying='nosuch' is not a weight"),
+    ],
+)
+def test_plugin_system_contract_is_checked_with_the_field_named(attrs, match):
+    with pytest.raises(ValueError, match=match):
+        _system(**attrs)()
+
+
+def test_a_profile_returning_complex_values_is_refused_not_cast():
+    system = plugins.systems()["sys1"]()
+
+    def cplx(t):
+        return np.asarray(t) + 1j
+
+    with pytest.raises(ValueError, match="profile 'cplx' failed.*complex"):
+        system.true_theta(cplx, np.linspace(0, 1, 5))
+
+
+# ---- solver bounds ------------------------------------------------------------------------------------
+def test_start_screen_refuses_non_finite_and_overflowing_starts():
+    assert start_screen(np.zeros(3), np.ones((2, 2))) is None
+    assert "not finite" in start_screen(np.array([np.nan]), np.ones(1))
+    assert "Jacobian" in start_screen(np.zeros(1), np.array([1e8]))
+
+
+def test_ipopt_calls_carry_an_iteration_and_a_wall_time_bound():
+    from iocbench.core.ocp import ipopt_options
+
+    opts = ipopt_options()
+    assert opts["ipopt.max_iter"] > 0 and 0 < opts["ipopt.max_wall_time"] < float("inf")
+
+
+FATROP_HANG = """
+import sys, numpy as np
+from iocbench import plugins
+from iocbench.core.ocp import solve_shortest_path
+s = plugins.systems()["cartpole"](l=1e-9)
+th = np.tile([s.weights[w] for w in s.weight_names], (10, 1))
+sol = solve_shortest_path(s, 0.1, np.array(s.x0_low), None, th, solver="fatrop", terminal="free")
+print(sol.status)
+"""
+
+
+def test_fatrop_on_an_overflowing_start_is_a_failed_solve_not_a_hang(tmp_path):
+    """fatrop 1.1.8 looped for ever in its first iteration on this problem (a 1 nm pole)."""
+    out = subprocess.run([sys.executable, "-c", FATROP_HANG], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "fatrop: not started" in out.stdout
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="signals to a child process: POSIX")
+@pytest.mark.parametrize(("sig", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_a_signal_ends_a_process_stuck_in_a_solver(tmp_path, sig, code):
+    """A quadrotor of 1 mg: fatrop does not return; the signal still ends the process (no SIGKILL)."""
+    argv = ["demos", "--system", "quadrotor", "--N", "10", "--count", "1", "--param", "mass=1e-6", "--out", "d.npz"]
+    proc = subprocess.Popen([*CLI, *argv], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(8)  # importing and building the solver; then it is inside fatrop (or done: also fine)
+    proc.send_signal(sig)
+    try:
+        _, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail(f"{sig.name} did not end the process within 60 s")
+    assert proc.returncode in (code, 0, 1), err
+    assert "Traceback" not in err
+
+
+# ---- names that become paths --------------------------------------------------------------------------
+STUDY = """name = "{name}"
+systems = ["spring1"]
+profiles = ["constant"]
+Ts = 0.1
+N = {N}
+D_train = {D}
+D_val = 1
+D_test = 1
+{extra}
+[[methods]]
+name = "spioc"
+{method}
+"""
+
+
+def _study(tmp_path, name="h", N=10, D=1, extra="", method="", report=""):
+    path = tmp_path / "h.toml"
+    path.write_text(STUDY.format(name=name, N=N, D=D, extra=extra, method=method) + report)
+    return path
+
+
+@pytest.mark.parametrize("role", ["/../../../outside/PWNED", "../up", "<b>x</b>", "a/b", ".hidden", ""])
+def test_a_report_role_that_is_no_slug_is_refused_at_load(tmp_path, role):
+    path = _study(tmp_path, report=f'[report]\nrole = "{role}"\n')
+    with pytest.raises(StudyError, match="report.role") as err:
+        load_study(path)
+    assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("key", ["figures", "claims"])
+@pytest.mark.parametrize("item", ["../../PWNED", "/abs/x", "<b>", "f.py:../x"])
+def test_report_figure_and_claim_names_that_are_no_slug_are_refused(tmp_path, key, item):
+    path = _study(tmp_path, report=f'[report]\n{key} = ["{item}"]\n')
+    with pytest.raises(StudyError, match=f"report.{key}|does not exist"):
+        load_study(path)
+
+
+@pytest.mark.parametrize("name", ["../x", "a/b", "<b>", "/abs"])
+def test_a_study_name_that_is_no_slug_is_refused(tmp_path, name):
+    with pytest.raises(StudyError, match="key 'name'"):
+        load_study(_study(tmp_path, name=name))
+
+
+def test_slug_and_inside_keep_every_name_in_its_folder(tmp_path):
+    for bad in ("/../../../outside/PWNED", "../x", "<b>", "a/b", "..", "."):
+        assert not is_slug(bad)
+        name = slug(bad)
+        assert is_slug(name)
+        assert inside(tmp_path, name).resolve().parent == tmp_path.resolve()
+    with pytest.raises(ValueError, match="outside"):
+        inside(tmp_path, "../x")
+    with pytest.raises(ValueError, match="outside"):
+        inside(tmp_path, "/etc/passwd")
+
+
+FIGURE = """
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+def fig_evil(rows, ctx):
+    return {"../../../PWNED": plt.figure(), "<b>": plt.figure()}
+"""
+
+
+def test_a_figure_plugins_panel_names_cannot_leave_the_figure_folder(tmp_path):
+    from iocbench.report.cache import ReportCache
+
+    (tmp_path / "evil_fig.py").write_text(FIGURE)
+    figdir = tmp_path / "out" / "figures"
+    cache = ReportCache({}, enabled=False)
+    _, drawn = cache.figure("stem_role", f"{tmp_path / 'evil_fig.py'}:fig_evil", None, None, figdir)
+    written = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*.png"))
+    assert len(written) == 2 and all(p.parent == Path("out/figures") for p in written), written
+    assert all(png.parent == figdir for _, png in drawn)
+
+
+# ---- study keys validated at load ---------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("method", "match"),
+    [('color = "nosuchcolour"', "methods\\[0\\].color"), ('marker = "zz"', "methods\\[0\\].marker")],
+)
+def test_bad_colour_or_marker_fails_at_load_naming_the_key(tmp_path, method, match):
+    with pytest.raises(StudyError, match=match):
+        load_study(_study(tmp_path, method=method))
+
+
+def test_good_colour_and_marker_load(tmp_path):
+    study = load_study(_study(tmp_path, method='color = "tab:red"\nmarker = "s"'))
+    assert (study.methods[0].color, study.methods[0].marker) == ("tab:red", "s")
+
+
+@pytest.mark.parametrize(
+    ("N", "D", "extra", "match"),
+    [
+        (100000, 100000, "", "key 'D_train'.*D \\* N = 100000 \\* 100000"),
+        (10, 1, "evaluate = {N = [100000]}\nD_test_x = 0", None),
+    ],
+)
+def test_a_cell_larger_than_the_cli_limit_is_refused_at_load(tmp_path, N, D, extra, match):
+    if match is None:  # the evaluation set: D_test demonstrations at the evaluation N
+        path = tmp_path / "e.toml"
+        text = STUDY.format(name="e", N=10, D=1, extra="evaluate = {N = [100000]}", method="")
+        path.write_text(text.replace("D_test = 1", "D_test = 100"))
+        with pytest.raises(StudyError, match="key 'evaluate'.*100 \\* 100000"):
+            load_study(path)
+        return
+    with pytest.raises(StudyError, match=match):
+        load_study(_study(tmp_path, N=N, D=D, extra=extra))
+
+
+def test_run_dry_run_refuses_an_oversized_cell_before_any_cell_runs(tmp_path):
+    path = _study(tmp_path, N=100000, D=100000)
+    out = _cli(["run", str(path), "--dry-run", "--results", str(tmp_path / "runs")], tmp_path)
+    assert out.returncode == 2 and "D * N" in out.stderr and out.stderr.strip().count("\n") == 0
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").rglob("*.json"))
+
+
+def test_studies_have_a_default_cell_time_limit_and_a_key_overrides_it(tmp_path):
+    assert load_study(_study(tmp_path)).cell_timeout == DEFAULT_CELL_TIMEOUT
+    assert load_study(_study(tmp_path, extra="cell_timeout = 30")).cell_timeout == 30.0
+    for bad in ("0", "-1", '"1h"', "1e300"):
+        with pytest.raises(StudyError, match="cell_timeout"):
+            load_study(_study(tmp_path, extra=f"cell_timeout = {bad}"))
+
+
+def test_a_system_subclass_with_valid_parameters_still_constructs():
+    assert isinstance(plugins.systems()["cartpole"](l=0.5, mp=0.1), System)
+    assert os.path.isdir(ROOT / "systems")
