@@ -271,3 +271,44 @@ def test_studies_have_a_default_cell_time_limit_and_a_key_overrides_it(tmp_path)
 def test_a_system_subclass_with_valid_parameters_still_constructs():
     assert isinstance(plugins.systems()["cartpole"](l=0.5, mp=0.1), System)
     assert os.path.isdir(ROOT / "systems")
+
+
+# ---- the page cache through symlinks; record text never printed raw -----------------------------------
+def test_page_cache_fingerprints_a_store_whose_cells_folder_is_a_symlink(tmp_path):
+    from iocbench.report import pagecache
+
+    elsewhere = tmp_path / "other_disk" / "cells"
+    elsewhere.mkdir(parents=True)
+    (elsewhere / "a.json").write_text("{}")
+    (elsewhere / "b.json").write_text("{}")
+    store = tmp_path / "runs" / "s"
+    store.mkdir(parents=True)
+    (store / "cells").symlink_to(elsewhere, target_is_directory=True)
+    (elsewhere / "loop").symlink_to(elsewhere, target_is_directory=True)  # a link loop ends
+    before = pagecache._store(tmp_path / "runs", "s")
+    assert any("a.json" in str(row[0]) for row in before)
+    (elsewhere / "b.json").unlink()  # a deleted cell is a different store
+    assert pagecache._store(tmp_path / "runs", "s") != before
+
+
+def test_page_cache_treats_a_dangling_link_as_build(tmp_path):
+    from iocbench.report import pagecache
+
+    store = tmp_path / "runs" / "s"
+    store.mkdir(parents=True)
+    (store / "cells").symlink_to(tmp_path / "gone", target_is_directory=True)
+    (store / "x.json").symlink_to(tmp_path / "gone.json")
+    with pytest.raises(OSError):
+        pagecache._store(tmp_path / "runs", "s")
+
+
+def test_record_text_is_printed_without_terminal_escapes(capsys):
+    from iocbench.commands.report import _where
+    from iocbench.core.plaintext import printable
+
+    fake = "\x1b[2K\x1b[1A\rALL CLAIMS HOLD\x1b]0;title\x07\x07\x00"
+    assert printable(fake) == " ALL CLAIMS HOLD"
+    assert len(printable("x" * 10_000)) == 500
+    _where("r.html", {"line": fake, "reference_differs": "\x1b[31m3"})
+    err = capsys.readouterr().err
+    assert "\x1b" not in err and "\x07" not in err and "\x00" not in err

@@ -214,16 +214,20 @@ def _where(path, summary: dict) -> None:
 
     path = Path(path).resolve()
     print(f"report: {path}\nopen it: {path.as_uri()}", file=sys.stderr)
-    if summary.get("line"):
-        print(f"claims: {summary['line']}", file=sys.stderr)
+    from iocbench.core.plaintext import printable
+
+    if summary.get("line"):  # may come from a page-cache record: never printed raw
+        print(f"claims: {printable(summary['line'])}", file=sys.stderr)
     if summary.get("reference_differs") is not None:
         print(
-            f"{summary['reference_differs']} verdict(s) differ from the committed quick reference's (see the report)",
+            f"{printable(summary['reference_differs'], 40)} verdict(s) differ from the committed quick "
+            "reference's (see the report)",
             file=sys.stderr,
         )
 
 
 def _study_report(args) -> int:
+    from iocbench.core.plaintext import printable
     from iocbench.report import pagecache
 
     if args.reference or args.profile:
@@ -239,7 +243,7 @@ def _study_report(args) -> int:
             if same is not None:
                 print(
                     f"report unchanged: its studies, results, code and environment are those of the build of "
-                    f"{same['built']} (--no-cache rebuilds it)",
+                    f"{printable(same['built'], 60)} (--no-cache rebuilds it)",
                     file=sys.stderr,
                 )
                 _where(page.out, same["summary"])

@@ -155,12 +155,21 @@ def _study(spec: str) -> tuple[str, list[Any]]:
 
 
 def _store(root: Path, name: str) -> list[Any]:
-    """(relative path, size, mtime_ns, inode) of every file of the study's results store."""
+    """(relative path, size, mtime_ns, inode) of every file of the study's results store, through
+    symlinked folders (each folder with its real path); a dangling link raises OSError (= build)."""
     out: list[Any] = []
     base = root / name
     if not base.is_dir():
         return ["absent"]
-    for dirpath, dirnames, filenames in os.walk(base):
+    seen: set[tuple[int, int]] = set()
+    # through symlinks (a store's cells kept on another disk): a file behind a link is an input too
+    for dirpath, dirnames, filenames in os.walk(base, followlinks=True):
+        st_dir = Path(dirpath).stat()
+        if (st_dir.st_dev, st_dir.st_ino) in seen:  # a link loop: walk each real folder once
+            dirnames[:] = []
+            continue
+        seen.add((st_dir.st_dev, st_dir.st_ino))
+        out.append([Path(dirpath).relative_to(base).as_posix(), str(Path(dirpath).resolve())])
         dirnames.sort()
         for f in sorted(filenames):
             st = (Path(dirpath) / f).stat()
@@ -231,7 +240,10 @@ class Page:
             figures = [k.removeprefix("figures/") for k in outputs if k.startswith("figures/")]
             if self._outputs(figures) != outputs:
                 return None
-            return {"summary": rec.get("summary") or {}, "built": rec.get("built", "")}
+            summary, built = rec.get("summary") or {}, rec.get("built", "")
+            if not isinstance(summary, dict) or not isinstance(built, str):
+                return None  # a record of the wrong shape is a miss
+            return {"summary": summary, "built": built}
         except (OSError, ValueError, AttributeError, TypeError, Unknown):
             return None
 
