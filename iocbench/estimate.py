@@ -178,6 +178,50 @@ def _check_path_plugin(spec: str, kind: str, field: str, source: str, allow: boo
         raise EstimateError(f"{source}: field {field!r}: {spec!r}: {why}; refusing to import it{hint}")
 
 
+def _std_problem(std, label: str, size: int | None, nested: bool = False) -> str | None:
+    """Why ``std`` is no list of standard errors (numbers >= 0 or null: infinite) of length ``size``;
+    ``nested``: entries may be such lists too (a band's (T, q) rows)."""
+    if not isinstance(std, list):
+        return f"{label} must be a list"
+    for v in std:
+        if nested and isinstance(v, list):
+            why = _std_problem(v, label, None)
+            if why:
+                return why
+        elif v is not None and (not isinstance(v, (int, float)) or isinstance(v, bool) or not v >= 0):
+            return f"{label} entry {v!r} must be a number >= 0 or null"
+    if size is not None and len(std) != size:
+        return f"{label} has {len(std)} entries, expected {size}"
+    return None
+
+
+def _uncertainty_problem(unc) -> str | None:
+    """Why the ``uncertainty`` record (:func:`iocbench.core.uncertainty.record`) is malformed, or None."""
+    if unc is None:
+        return None
+    names = unc.get("names")
+    if names is not None and not (isinstance(names, list) and all(isinstance(n, str) for n in names)):
+        return f"'names' {names!r} must be a list of strings"
+    if unc.get("std") is not None:
+        why = _std_problem(unc["std"], "'std'", len(names) if names is not None else None)
+        if why:
+            return why
+    for key in ("noise_std", "dof"):
+        v = unc.get(key)
+        if v is not None and (not isinstance(v, (int, float)) or isinstance(v, bool) or not v >= 0):
+            return f"{key!r} {v!r} must be a number >= 0 or null"
+    if unc.get("dof") is not None and not isinstance(unc["dof"], int):
+        return f"'dof' {unc['dof']!r} must be an integer"
+    if unc.get("kind") is not None and not isinstance(unc["kind"], str):
+        return f"'kind' {unc['kind']!r} must be a string"
+    band = unc.get("band")
+    if band is not None:
+        if not isinstance(band, dict) or not isinstance(band.get("t"), list):
+            return "'band' must be an object with lists 't' and 'std'"
+        return _std_problem(band.get("std"), "'band.std'", len(band["t"]), nested=True)
+    return None
+
+
 def _path_spec(spec) -> TypeGuard[str]:
     return isinstance(spec, str) and spec.rpartition(":")[0].endswith(".py")
 
@@ -235,6 +279,9 @@ def from_dict(d: dict, source: str = "estimate", cls: type | None = None, allow_
     unc = d.get("uncertainty")
     if unc is not None and (not isinstance(unc, dict) or not isinstance(unc.get("std"), (list, type(None)))):
         raise EstimateError(f"{source}: field 'uncertainty' must be an object with a 'std' list or null")
+    why = _uncertainty_problem(unc)
+    if why:
+        raise EstimateError(f"{source}: field 'uncertainty': {why}")
     est.uncertainty_ = unc
     return est
 

@@ -312,3 +312,51 @@ def test_record_text_is_printed_without_terminal_escapes(capsys):
     _where("r.html", {"line": fake, "reference_differs": "\x1b[31m3"})
     err = capsys.readouterr().err
     assert "\x1b" not in err and "\x07" not in err and "\x00" not in err
+
+
+# ---- an estimate's uncertainty field ------------------------------------------------------------------
+def _estimate_dict():
+    from iocbench.checks import tiny_problem
+    from iocbench.estimate import to_dict
+
+    method = plugins.methods()["spioc"]().fit(tiny_problem())
+    return to_dict(method)
+
+
+@pytest.mark.parametrize(
+    ("uncertainty", "match"),
+    [
+        ("high", "must be an object"),
+        ({"std": "wide"}, "must be an object"),
+        ({"std": [-1.0, 0.1, 0.1], "names": ["a", "b", "c"]}, "entry -1.0 must be a number >= 0"),
+        ({"std": [0.1], "names": ["a", "b", "c"]}, "1 entries, expected 3"),
+        ({"std": ["x"]}, "entry 'x'"),
+        ({"std": [0.1], "dof": -3}, "'dof' -3 must be a number >= 0"),
+        ({"std": [0.1], "dof": 2.5}, "'dof' 2.5 must be an integer"),
+        ({"std": [0.1], "noise_std": -1}, "'noise_std' -1"),
+        ({"std": None, "band": {"t": [0, 1], "std": [0.1]}}, "'band.std' has 1 entries, expected 2"),
+        ({"std": None, "band": {"t": [0], "std": [[-1]]}}, "'band.std' entry -1"),
+    ],
+)
+def test_a_malformed_uncertainty_field_is_refused_naming_it(uncertainty, match):
+    from iocbench.estimate import EstimateError, from_dict
+
+    d = _estimate_dict()
+    d["uncertainty"] = uncertainty
+    with pytest.raises(EstimateError, match="uncertainty") as err:
+        from_dict(d)
+    assert match in str(err.value)
+
+
+def test_a_well_formed_uncertainty_field_loads():
+    from iocbench.estimate import from_dict
+
+    d = _estimate_dict()
+    d["uncertainty"] = {
+        "kind": "k",
+        "std": [0.1, None],
+        "names": ["a", "b"],
+        "dof": 3,
+        "band": {"t": [0], "std": [[1]]},
+    }
+    assert from_dict(d).uncertainty_["dof"] == 3
