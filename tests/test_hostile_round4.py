@@ -304,7 +304,7 @@ def test_page_cache_treats_a_dangling_link_as_build(tmp_path):
 
 def test_record_text_is_printed_without_terminal_escapes(capsys):
     from iocbench.commands.report import _where
-    from iocbench.core.plaintext import printable
+    from iocbench.plaintext import printable
 
     fake = "\x1b[2K\x1b[1A\rALL CLAIMS HOLD\x1b]0;title\x07\x07\x00"
     assert printable(fake) == " ALL CLAIMS HOLD"
@@ -360,3 +360,71 @@ def test_a_well_formed_uncertainty_field_loads():
         "band": {"t": [0], "std": [[1]]},
     }
     assert from_dict(d).uncertainty_["dof"] == 3
+
+
+# ---- report plugins that raise or return the wrong type ------------------------------------------------
+CLAIMS = """
+def boom(ctx):
+    raise RuntimeError("claim boom")
+
+def not_a_claim(ctx):
+    return 42
+
+def bad_verdict(ctx):
+    return {"claim": "x", "verdict": "ALL CLAIMS HOLD"}
+
+def good(ctx):
+    return {"id": "g", "claim": "fine", "measured": "1", "verdict": "holds", "basis": "b"}
+"""
+
+
+def test_claim_plugins_that_fail_are_one_warning_each_and_the_good_one_stays(tmp_path):
+    import warnings
+
+    from iocbench.report import claims as claims_mod
+    from iocbench.report.registry import Context
+
+    (tmp_path / "cl.py").write_text(CLAIMS)
+    specs = [f"{tmp_path / 'cl.py'}:{f}" for f in ("boom", "not_a_claim", "bad_verdict", "good")] + ["nosuch"]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        got = claims_mod.evaluate(specs, Context({}, "r"))
+    assert [c["claim"] for c in got] == ["fine"]
+    messages = [str(w.message) for w in caught]
+    assert len(messages) == 4 and all("\n" not in m for m in messages)
+    for name, message in zip(("boom", "not_a_claim", "bad_verdict", "nosuch"), messages):
+        assert f"{name}'" in message and "left out of the report" in message
+    assert "claim boom" in messages[0] and "int" in messages[1] and "ALL CLAIMS HOLD" in messages[2]
+
+
+FIGURES = """
+def returns_none(rows, ctx):
+    return None
+
+def raises(rows, ctx):
+    raise RuntimeError("fig boom")
+"""
+
+
+@pytest.mark.parametrize(("fn", "match"), [("returns_none", "returned NoneType"), ("raises", "fig boom")])
+def test_a_figure_plugin_failure_names_the_plugin(tmp_path, fn, match):
+    from iocbench.report.cache import ReportCache
+
+    (tmp_path / "figs.py").write_text(FIGURES)
+    cache = ReportCache({}, enabled=False)
+    with pytest.raises((TypeError, RuntimeError), match=match):
+        cache.figure("s", f"{tmp_path / 'figs.py'}:{fn}", None, None, tmp_path / "figures")
+    assert not list(tmp_path.rglob("*.png"))
+
+
+def test_a_registered_claim_returning_a_bad_verdict_still_fails_the_build(monkeypatch):
+    from iocbench.report import claims as claims_mod
+    from iocbench.report import registry
+    from iocbench.report.registry import Context
+
+    registry.discover()
+    monkeypatch.setitem(
+        registry.CLAIMS, "fake", registry.Entry("fake", lambda ctx: {"claim": "c", "verdict": "yes"}, "")
+    )
+    with pytest.raises(TypeError, match="verdict 'yes'"):
+        claims_mod.evaluate(["fake"], Context({}, "r"))

@@ -155,6 +155,14 @@ class ReportCache:
         fig_entry = get_figure(spec)
         drawn = fig_entry.fn(rows, ctx)
         items = list(drawn.items()) if isinstance(drawn, dict) else [("", drawn)]
+        from matplotlib.figure import Figure
+
+        wrong = [type(fig).__name__ for _, fig in items if not isinstance(fig, Figure)]
+        if wrong or not items:
+            raise TypeError(
+                f"figure {spec!r} returned {wrong[0] if wrong else 'an empty dict'}; a figure function returns a "
+                "matplotlib Figure or a dict {suffix: Figure}"
+            )
         out = []
         for suffix, fig in items:
             out.append((suffix, F.save(fig, inside(figdir, _file_stem(stem, suffix)))[1]))

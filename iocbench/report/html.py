@@ -217,6 +217,18 @@ class FigureProgress:
                 print(f"  figure {self.done}/{self.total}: {name} ({how})", file=self.stream, flush=True)
 
 
+def _plugin_failed(kind: str, spec: str, exc: BaseException) -> None:
+    """One warning line naming the figure plugin (path/to/file.py:function) that failed; it is left out
+    and the report goes on (a registered figure of the suite that fails still fails the build)."""
+    import warnings
+
+    from iocbench.plaintext import printable
+
+    warnings.warn(
+        f"{kind} {spec!r} failed ({type(exc).__name__}: {printable(exc, 300)}); left out of the report", stacklevel=2
+    )
+
+
 def _drawer(cache, figdir: Path, bar: FigureProgress, pool=None):
     """draw(stem, spec, rows, ctx) -> (caption, [(suffix, png)]): from ``pool`` (a
     :class:`~iocbench.report.figurepool.FigurePool`, which ticks the progress itself) if it drew the figure,
@@ -414,7 +426,13 @@ def build_report(
             section_title = rep.get("title") or study.description
             drawn_figs = []
             for stem, spec, _rows, fctx in jobs[study.name]:
-                caption0, drawn = draw(stem, spec, rows, fctx)
+                try:
+                    caption0, drawn = draw(stem, spec, rows, fctx)
+                except Exception as exc:  # noqa: BLE001 - a plugin's figure: one line, the report goes on
+                    if ":" not in spec:
+                        raise  # a registered figure of the suite failing is a bug: the build fails
+                    _plugin_failed("figure", spec, exc)
+                    continue
                 for suffix, png in drawn:
                     caption = f"{caption0} ({suffix})" if suffix else caption0
                     drawn_figs.append((png.stem, caption, png))

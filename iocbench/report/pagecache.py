@@ -156,7 +156,7 @@ def _study(spec: str) -> tuple[str, list[Any]]:
 
 def _store(root: Path, name: str) -> list[Any]:
     """(relative path, size, mtime_ns, inode) of every file of the study's results store, through
-    symlinked folders (each folder with its real path); a dangling link raises OSError (= build)."""
+    symlinked folders (each real folder once); a dangling link raises OSError (= build)."""
     out: list[Any] = []
     base = root / name
     if not base.is_dir():
@@ -169,7 +169,6 @@ def _store(root: Path, name: str) -> list[Any]:
             dirnames[:] = []
             continue
         seen.add((st_dir.st_dev, st_dir.st_ino))
-        out.append([Path(dirpath).relative_to(base).as_posix(), str(Path(dirpath).resolve())])
         dirnames.sort()
         for f in sorted(filenames):
             st = (Path(dirpath) / f).stat()

@@ -30,15 +30,59 @@ def fmt(x) -> str:
 
 
 def evaluate(specs: list[str], ctx) -> list[dict]:
-    """Run the claim functions named in ``specs`` (registered names or file.py:function) on ``ctx``."""
+    """Run the claim functions named in ``specs`` (registered names or file.py:function) on ``ctx``.
+
+    A plugin claim (file.py:function) that raises or returns no claim row (:func:`claim_problem`) and an
+    unknown name are one warning line each, naming it, and left out; a registered claim that fails
+    fails the build (a bug of the suite)."""
     from iocbench.report.claims.sources import annotate
     from iocbench.report.registry import get_claim
 
     out: list[dict] = []
     for spec in specs:
-        result = get_claim(spec).fn(ctx)
-        out.extend(annotate(c) for c in (result if isinstance(result, list) else [result]))
+        try:
+            entry = get_claim(spec)
+        except Exception as exc:  # noqa: BLE001 - an unknown name is one warning line, not a silent drop
+            _claim_failed(spec, exc)
+            continue
+        try:
+            result = entry.fn(ctx)
+            items = result if isinstance(result, list) else [result]
+            for c in items:
+                why = claim_problem(c)
+                if why:
+                    raise TypeError(why)
+        except Exception as exc:  # noqa: BLE001 - a plugin's claim: one line naming it, the report goes on
+            if ":" not in spec:
+                raise  # a registered claim of the suite failing is a bug: the build fails
+            _claim_failed(spec, exc)
+            continue
+        out.extend(annotate(c) for c in items)
     return out
+
+
+VERDICTS = ("holds", "partly", "does not hold", "no data")
+
+
+def claim_problem(c) -> str | None:
+    """Why ``c`` is no claim row (a dict with a string ``claim`` and a verdict of :data:`VERDICTS`)."""
+    if not isinstance(c, dict):
+        return f"returned {type(c).__name__}, not a claim dict (or a list of them)"
+    if not isinstance(c.get("claim"), str):
+        return f"returned a claim without a 'claim' text (got {c.get('claim')!r:.60})"
+    if c.get("verdict") not in VERDICTS:
+        return f"returned the verdict {c.get('verdict')!r:.60}; choose one of {list(VERDICTS)}"
+    return None
+
+
+def _claim_failed(spec: str, exc: BaseException) -> None:
+    import warnings
+
+    from iocbench.plaintext import printable
+
+    warnings.warn(
+        f"claim {spec!r} failed ({type(exc).__name__}: {printable(exc, 300)}); left out of the report", stacklevel=2
+    )
 
 
 def claims_table(claims: list[dict]) -> pd.DataFrame:
