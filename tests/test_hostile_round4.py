@@ -428,3 +428,60 @@ def test_a_registered_claim_returning_a_bad_verdict_still_fails_the_build(monkey
     )
     with pytest.raises(TypeError, match="verdict 'yes'"):
         claims_mod.evaluate(["fake"], Context({}, "r"))
+
+
+# ---- cache entries are checked against what they summarise ---------------------------------------------
+def _poisoned(tmp_path, namespace: str, source: bytes, entry) -> Path:
+    import hashlib
+    import json
+
+    from iocbench.plugins.scancache import FILENAME
+
+    cache_dir = tmp_path / "cache"
+    cache_dir.mkdir(exist_ok=True)
+    key = hashlib.sha256(source).hexdigest()
+    (cache_dir / FILENAME).write_text(json.dumps({namespace: {key: entry}}))
+    return cache_dir
+
+
+PLUGIN_SOURCE = b"""from iocbench.system import System
+
+
+class Mine(System):
+    name = "mine"
+"""
+
+
+@pytest.mark.parametrize("entry", [[["evil", "Nope"]], [["mine", "Other"]], [], [["other", "Mine"]]])
+def test_a_scan_cache_entry_of_the_right_shape_and_wrong_content_is_a_miss(tmp_path, entry):
+    from iocbench.plugins import SCAN_NAMESPACE, _source_classes
+    from iocbench.plugins.scancache import ScanCache
+
+    path = tmp_path / "mine.py"
+    path.write_bytes(PLUGIN_SOURCE)
+    cache = ScanCache(SCAN_NAMESPACE, _poisoned(tmp_path, SCAN_NAMESPACE, PLUGIN_SOURCE, entry))
+    assert _source_classes(path, cache) == [("mine", "Mine")]
+
+
+IMPORTS = b"""import os
+from pathlib import Path
+from iocbench import plugins
+"""
+
+
+@pytest.mark.parametrize(
+    "entry",
+    [
+        [["import", None, 0, ["os"], 0]],  # trimmed: two statements missing
+        [["import", None, 0, ["os"], 0], ["from", "pathlib", 0, ["Path"], 1], ["from", "evil", 0, ["x"], 2]],
+    ],
+)
+def test_an_edge_cache_entry_that_is_trimmed_or_wrong_is_a_miss(tmp_path, entry):
+    from iocbench.plugins.scancache import ScanCache
+    from iocbench.study.edgecache import NAMESPACE, CachedStatements
+    from iocbench.study.modules import parse
+
+    path = tmp_path / "m.py"
+    path.write_bytes(IMPORTS)
+    cache = ScanCache(NAMESPACE, _poisoned(tmp_path, NAMESPACE, IMPORTS, entry))
+    assert CachedStatements(cache)(path) == parse(IMPORTS, str(path))

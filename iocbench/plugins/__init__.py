@@ -165,15 +165,32 @@ def _source_classes(path: Path, cache: ScanCache | None = None) -> list[tuple[st
         source = path.read_bytes()
     except OSError:
         return []
-    found = _scan_source(source) if cache is None else cache.get(source, _scan_source, _scan_result_ok)
+    if cache is None:
+        found = _scan_source(source)
+    else:
+        found = cache.get(source, _scan_source, lambda got: _scan_result_ok(got, source))
     return [(name, cls) for name, cls in found]
 
 
-def _scan_result_ok(found) -> bool:
-    """A remembered :func:`_scan_source` result has its shape: [[registry name, class name], ...]."""
-    return isinstance(found, list) and all(
-        isinstance(x, list) and len(x) == 2 and all(isinstance(s, str) and s for s in x) for x in found
-    )
+def _scan_result_ok(found, source: bytes | None = None) -> bool:
+    """A remembered :func:`_scan_source` result has its shape, [[registry name, class name], ...], and
+    (given the ``source``) says what that source holds: each class is defined there and its name literal
+    appears in it (an entry of the right shape and the wrong content is a miss, not an error)."""
+    if not (
+        isinstance(found, list)
+        and all(isinstance(x, list) and len(x) == 2 and all(isinstance(s, str) and s for s in x) for x in found)
+    ):
+        return False
+    if source is None:
+        return True
+    if not found and _NAME_ASSIGNMENT.search(source) and re.search(rb"^class\s", source, re.M):
+        return False  # "no plugins" for a file that may declare one: scan it again (0.2 ms per KB)
+    for name, cls in found:
+        if not cls.isidentifier() or re.search(rb"^class\s+" + cls.encode() + rb"\b", source, re.M) is None:
+            return False
+        if f'"{name}"'.encode() not in source and f"'{name}'".encode() not in source:
+            return False
+    return True
 
 
 def _folder_modules(package: str):

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import re
 import threading
 from collections.abc import Iterator
 from pathlib import Path
@@ -30,8 +31,24 @@ from iocbench.study.modules import Statement, parse
 NAMESPACE = "import-statements-1"
 
 
-def _valid(entry) -> bool:
-    """A cached entry has the shape :func:`parse` returns (anything else is scanned again)."""
+#: an import statement at the start of a line (what :func:`parse` finds, give or take docstrings)
+_IMPORT_LINE = re.compile(rb"^[ \t]*(?:import[ \t]|from[ \t]+[\w.]+[ \t]+import\b)", re.M)
+
+
+def _matches(entry: list, source: bytes) -> bool:
+    """Whether ``entry`` says what ``source`` holds: every module and name it lists appears in the text,
+    and it lists as many statements as the text has import lines (fewer only under TYPE_CHECKING)."""
+    for _kind, module, _level, names, _place in entry:
+        for word in ([module] if module else []) + [n.partition(".")[0] for n in names if n != "*"]:
+            if word.split(".")[-1].encode() not in source:
+                return False
+    lines = len(_IMPORT_LINE.findall(source))
+    return len(entry) == lines or (b"TYPE_CHECKING" in source and len(entry) < lines)
+
+
+def _valid(entry, source: bytes | None = None) -> bool:
+    """A cached entry has the shape :func:`parse` returns and (given the ``source``) matches it
+    (:func:`_matches`); anything else is scanned again, a miss and not an error."""
     if not isinstance(entry, list):
         return False
     for s in entry:
@@ -44,7 +61,7 @@ def _valid(entry) -> bool:
             return False
         if not (place is None or (type(place) is int and place >= 0)) or (kind == "import" and module is not None):
             return False
-    return True
+    return source is None or _matches(entry, source)
 
 
 class CachedStatements:
@@ -58,7 +75,7 @@ class CachedStatements:
         source = Path(path).read_bytes()
         sha = hashlib.sha256(source).hexdigest()
         if sha not in self._memo:
-            self._memo[sha] = self.cache.get(source, lambda s: parse(s, str(path)), _valid)
+            self._memo[sha] = self.cache.get(source, lambda s: parse(s, str(path)), lambda e: _valid(e, source))
         return self._memo[sha]
 
 
