@@ -485,3 +485,15 @@ def test_an_edge_cache_entry_that_is_trimmed_or_wrong_is_a_miss(tmp_path, entry)
     path.write_bytes(IMPORTS)
     cache = ScanCache(NAMESPACE, _poisoned(tmp_path, NAMESPACE, IMPORTS, entry))
     assert CachedStatements(cache)(path) == parse(IMPORTS, str(path))
+
+
+@pytest.mark.parametrize("column", ["nosuch", "param_nosuch", "<b>"])
+def test_a_report_table_column_the_rows_lack_fails_at_load(tmp_path, column):
+    with pytest.raises(StudyError, match="report.table") as err:
+        load_study(_study(tmp_path, report=f'[report]\ntable = ["method", "{column}"]\n'))
+    assert column in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_report_table_of_known_columns_loads(tmp_path):
+    study = load_study(_study(tmp_path, report='[report]\ntable = ["system", "method", "eval_N"]\n'))
+    assert study.report["table"] == ["system", "method", "eval_N"]

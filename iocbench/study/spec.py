@@ -406,6 +406,10 @@ def parse_study(data: dict, path: Path) -> Study:
     oversized = _cell_size_problem(study)
     if oversized:
         fail(*oversized)
+    known = sorted(TABLE_COLUMNS | {f"param_{p}" for m in methods for p in m.cls.parameters})
+    for column in report.get("table", []):
+        if column not in known:
+            fail("report.table", column, f"not a column the rows have; choose from {known}")
     # methods validate their hyperparameters in __init__ (no work there): try every combination
     for m in methods:
         for params in m.points(mode == "ablation"):
@@ -429,6 +433,10 @@ REPORT_KEYS = {
     "reproduction": "false keeps a shipped *_quick / *_full study out of its profile's reproduction (iocbench "
     "reproduce) while its own report (iocbench report STUDY) shows its section and claims; default true",
 }
+
+
+#: result-row columns a ``[report] table`` can group by (besides ``param_<p>`` of a listed method's parameter)
+TABLE_COLUMNS = {*AXES, "study", "seed", "method", "method_label", "evaluated_on", "eval_Ts", "eval_N"}
 
 
 def _cell_size_problem(study: Study) -> tuple[str, Any, str] | None:
