@@ -228,6 +228,19 @@ def main(argv=None) -> int:
             raise
         print(f"{name}: error: {clip(found[0])}", file=sys.stderr)
         return found[1]
+    except (SystemExit, GeneratorExit):
+        raise
+    except BaseException as exc:  # noqa: BLE001 - a plugin's own BaseException subclass (a method's fit)
+        if debug:
+            raise
+        from iocbench.plaintext import printable
+
+        print(
+            f"{name}: error: {type(exc).__name__}: {clip(printable(exc))} (a BaseException from plugin code; "
+            "--debug shows where)",
+            file=sys.stderr,
+        )
+        return EXIT_FAILED
     finally:
         if main_thread:
             signal.signal(signal.SIGTERM, previous)

@@ -497,3 +497,46 @@ def test_a_report_table_column_the_rows_lack_fails_at_load(tmp_path, column):
 def test_a_report_table_of_known_columns_loads(tmp_path):
     study = load_study(_study(tmp_path, report='[report]\ntable = ["system", "method", "eval_N"]\n'))
     assert study.report["table"] == ["system", "method", "eval_N"]
+
+
+# ---- smaller items ------------------------------------------------------------------------------------
+def test_a_base_exception_from_plugin_code_is_one_line_not_a_traceback(monkeypatch, capsys):
+    from test_cli_errors import _Fixed
+
+    from iocbench import cli
+
+    class PluginAbort(BaseException):
+        pass
+
+    def fit(args):
+        raise PluginAbort("abort\x1b[2K inside fit")
+
+    parser = cli.build_parser()
+    args = parser.parse_args(["systems"])
+    monkeypatch.setattr(cli, "build_parser", lambda command=None: _Fixed(parser, args, fit))
+    assert cli.main(["systems"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("iocbench systems: error: PluginAbort: abort inside fit") and "\n" not in err
+    assert "\x1b" not in err
+
+
+def test_sigwatch_leaves_a_handled_signal_to_the_main_thread():
+    """SIGTERM during Python code: the main thread's handler ends the run (its message, status 143)."""
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "import time, os, signal\nfrom iocbench.cli import main\n"
+         "import iocbench.cli as c\n"
+         "class P:\n"
+         "    def parse_args(self, argv):\n"
+         "        import argparse\n"
+         "        return argparse.Namespace(func=lambda a: time.sleep(60), command='sleep')\n"
+         "c.build_parser = lambda command=None: P()\n"
+         "c.check_bounds = lambda a: None\n"
+         "raise SystemExit(main(['sleep']))\n"],
+        stderr=subprocess.PIPE,
+        text=True,
+    )  # fmt: skip
+    time.sleep(4)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert "terminated (SIGTERM)" in err and "during a solver call" not in err
