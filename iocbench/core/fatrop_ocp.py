@@ -126,7 +126,7 @@ class FatropSolver:
         xu = ca.vertcat(xs, us)
         jac = ca.Function("AB", [xs, us], [ca.jacobian(f(xs, us), xu)])
         self._AB = jac.map(N)
-        self._f = f.map(N)
+        self._f, self._jac = f, jac  # one stage: the start screen (iocbench.core.solvebounds)
 
     def _variant(self, rows: tuple[int, ...]) -> tuple[Any, np.ndarray, np.ndarray]:
         """(nlpsol, lbg, ubg) of the NLP whose end keeps x_N[rows] = xN[rows] (built once per rows)."""
@@ -213,7 +213,8 @@ class FatropSolver:
     ) -> OCPSolution:
         """One fatrop run from X0 (N+1, n), U0 (N, m); a ``warm`` start is moved by WARM_NUDGE first."""
         n, m, N = self.system.n, self.system.m, self.N
-        why = start_screen(np.asarray(self._f(X0[:N].T, U0.T)) - X0[1:].T, np.asarray(self._AB(X0[:N].T, U0.T)))
+        # the first stage: an overflowing parameter shows at any stage (two CasADi calls per solve)
+        why = start_screen(np.asarray(self._f(X0[0], U0[0])).ravel() - X0[1], np.asarray(self._jac(X0[0], U0[0])))
         if why is not None:  # fatrop loops on such a start instead of returning (iocbench.core.solvebounds)
             nan = (np.full((N + 1, n), np.nan), np.full((N, m), np.nan))
             return OCPSolution(*nan, f"fatrop: not started: {why}", 0, "fatrop")

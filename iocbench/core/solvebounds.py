@@ -29,12 +29,13 @@ MAX_START_MAGNITUDE = 1e6
 def start_screen(defect: np.ndarray, jacobian: np.ndarray) -> str | None:
     """None when the start point is one a solver can step from; else the reason, a status fragment.
 
-    defect: x_{k+1} - f(x_k, u_k) along the start (any shape); jacobian: the stage Jacobians of f there.
+    defect: x_{k+1} - f(x_k, u_k) at stages of the start (any shape); jacobian: the stage Jacobians of f
+    there (fatrop checks its first stage: two CasADi calls, negligible beside the solve).
     """
     for label, arr in (("dynamics", np.asarray(defect, float)), ("dynamics Jacobian", np.asarray(jacobian, float))):
-        if not np.all(np.isfinite(arr)):
-            return f"the {label} at the start point is not finite"
-        peak = float(np.abs(arr).max(initial=0.0))
-        if peak > MAX_START_MAGNITUDE:
+        peak = float(np.abs(arr).max(initial=0.0))  # NaN propagates through max
+        if not peak <= MAX_START_MAGNITUDE:
+            if not np.isfinite(peak):
+                return f"the {label} at the start point is not finite"
             return f"the {label} at the start point reaches {peak:.1e} (limit {MAX_START_MAGNITUDE:.0e})"
     return None
