@@ -179,7 +179,8 @@ def run_study(study, results=None, workers: int | None = 0, cell_timeout: float 
     imported: their code runs); ``results``: the results root (default ``results/runs`` or
     $IOCBENCH_RESULTS); ``workers``: local worker processes (0 = serial in this process, the default
     here; None = all cores); ``cell_timeout``: seconds before a cell's process is killed (needs
-    workers). Returns {"total": cells, "run": cells run now, "counts": {status: cells}, "store": path}.
+    workers; None: the study's ``cell_timeout`` key, default ``iocbench.study.spec.DEFAULT_CELL_TIMEOUT``).
+    Returns {"total": cells, "run": cells run now, "counts": {status: cells}, "store": path}.
 
     >>> import tempfile
     >>> root = tempfile.mkdtemp()
