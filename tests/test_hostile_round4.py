@@ -540,3 +540,12 @@ def test_sigwatch_leaves_a_handled_signal_to_the_main_thread():
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, err
     assert "terminated (SIGTERM)" in err and "during a solver call" not in err
+
+
+def test_a_dangling_results_symlink_is_named_not_file_exists(tmp_path):
+    from iocbench.study.store import Store
+
+    (tmp_path / "runs").symlink_to(tmp_path / "unmounted", target_is_directory=True)
+    with pytest.raises(ValueError, match="runs: a symlink to .*unmounted.*which does not exist"):
+        Store("s", tmp_path / "runs").write("k", [{"a": 1}])
+    assert not (tmp_path / "unmounted").exists()

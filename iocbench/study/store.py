@@ -67,6 +67,20 @@ class StoreBusy(ValueError):
     """The store's lock is held by another process (a run while compacting); the message names the store."""
 
 
+def _mkdir(path: Path) -> None:
+    """``path.mkdir(parents=True, exist_ok=True)``; a dangling symlink on the way (results kept on a disk
+    that is not mounted) is a ValueError naming the link and its target instead of "File exists"."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        for part in (path, *path.parents):
+            if part.is_symlink() and not part.exists():
+                raise ValueError(
+                    f"{part}: a symlink to {os.readlink(part)!r}, which does not exist; create it or remove the link"
+                ) from None
+        raise
+
+
 def _unreadable_reason(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}".rstrip(": ")
 
@@ -90,7 +104,7 @@ class Store:
 
     def write(self, key: str, rows: list[dict]) -> Path:
         """Atomically store the rows of the cell ``key`` (on failure, e.g. a full disk, nothing is left)."""
-        self.cells_dir.mkdir(parents=True, exist_ok=True)
+        _mkdir(self.cells_dir)
         path = self.cell_path(key)
         _write_parquet(pd.DataFrame(rows), path)
         _fsync_dir(self.cells_dir)
@@ -106,7 +120,7 @@ class Store:
 
     def lock(self, key: str):
         """A :class:`CellLock` held on ``key``, or None when another process holds it."""
-        self.cells_dir.mkdir(parents=True, exist_ok=True)
+        _mkdir(self.cells_dir)
         return CellLock.acquire(self.cells_dir / f".{key}.lock")
 
     def cell_files(self) -> list[Path]:
@@ -115,7 +129,7 @@ class Store:
     def store_lock(self, exclusive: bool, wait: bool = True):
         """The store's lock (a :class:`StoreLock`; shared for a run, exclusive for compaction), or None
         when ``wait`` is False and another process holds it in the other mode."""
-        self.dir.mkdir(parents=True, exist_ok=True)
+        _mkdir(self.dir)
         return StoreLock.acquire(self.lock_path, exclusive, wait)
 
     def _read(self, path: Path, columns=None) -> pd.DataFrame | None:
