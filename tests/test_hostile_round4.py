@@ -549,3 +549,12 @@ def test_a_dangling_results_symlink_is_named_not_file_exists(tmp_path):
     with pytest.raises(ValueError, match="runs: a symlink to .*unmounted.*which does not exist"):
         Store("s", tmp_path / "runs").write("k", [{"a": 1}])
     assert not (tmp_path / "unmounted").exists()
+
+
+@pytest.mark.parametrize("address", ["nonsense", "tcp://host", "tcp://h:port", "127.0.0.1:8786 x"])
+def test_a_scheduler_address_that_is_no_address_is_one_clear_line(address):
+    from iocbench.study.runner import choose_backend
+
+    with pytest.raises(ValueError, match="expected tcp://HOST:PORT"):
+        choose_backend(None, address)
+    assert choose_backend(None, "tcp://127.0.0.1:8786") == ("dask", 0)

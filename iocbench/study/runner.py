@@ -13,6 +13,7 @@ computed once; cells another runner has taken are counted as ``elsewhere``.
 from __future__ import annotations
 
 import os
+import re
 import sys
 import time
 from contextlib import ExitStack
@@ -20,6 +21,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, TextIO
 
 from iocbench.core import limits
+from iocbench.plaintext import printable
 from iocbench.study import backends
 from iocbench.study.cellspec import Cell, RunOptions
 from iocbench.study.progress import Progress
@@ -59,6 +61,11 @@ def choose_backend(workers: int | None, scheduler: str | None) -> tuple[str, int
     if scheduler and workers is not None:
         raise ValueError("give either --workers or --scheduler, not both")
     if scheduler:
+        if not re.fullmatch(r"[a-z][a-z0-9+.-]*://\S+:\d{1,5}/?", scheduler):
+            raise ValueError(
+                f"--scheduler {printable(scheduler, 200)!r}: not a Dask scheduler address; expected "
+                "tcp://HOST:PORT (e.g. tcp://127.0.0.1:8786)"
+            )
         return "dask", 0
     if workers is None:
         workers = os.cpu_count() or 1
