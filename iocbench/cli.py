@@ -233,7 +233,7 @@ def main(argv=None) -> int:
     except BaseException as exc:  # noqa: BLE001 - a plugin's own BaseException subclass (a method's fit)
         if debug:
             raise
-        from iocbench.plaintext import printable
+        from iocbench.core.plaintext import printable
 
         print(
             f"{name}: error: {type(exc).__name__}: {clip(printable(exc))} (a BaseException from plugin code; "

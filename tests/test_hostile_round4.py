@@ -304,7 +304,7 @@ def test_page_cache_treats_a_dangling_link_as_build(tmp_path):
 
 def test_record_text_is_printed_without_terminal_escapes(capsys):
     from iocbench.commands.report import _where
-    from iocbench.plaintext import printable
+    from iocbench.core.plaintext import printable
 
     fake = "\x1b[2K\x1b[1A\rALL CLAIMS HOLD\x1b]0;title\x07\x07\x00"
     assert printable(fake) == " ALL CLAIMS HOLD"

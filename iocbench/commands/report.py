@@ -214,7 +214,7 @@ def _where(path, summary: dict) -> None:
 
     path = Path(path).resolve()
     print(f"report: {path}\nopen it: {path.as_uri()}", file=sys.stderr)
-    from iocbench.plaintext import printable
+    from iocbench.core.plaintext import printable
 
     if summary.get("line"):  # may come from a page-cache record: never printed raw
         print(f"claims: {printable(summary['line'])}", file=sys.stderr)
@@ -227,7 +227,7 @@ def _where(path, summary: dict) -> None:
 
 
 def _study_report(args) -> int:
-    from iocbench.plaintext import printable
+    from iocbench.core.plaintext import printable
     from iocbench.report import pagecache
 
     if args.reference or args.profile:

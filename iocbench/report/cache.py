@@ -158,10 +158,10 @@ class ReportCache:
         from matplotlib.figure import Figure
 
         wrong = [type(fig).__name__ for _, fig in items if not isinstance(fig, Figure)]
-        if wrong or not items:
+        if wrong:
             raise TypeError(
-                f"figure {spec!r} returned {wrong[0] if wrong else 'an empty dict'}; a figure function returns a "
-                "matplotlib Figure or a dict {suffix: Figure}"
+                f"figure {spec!r} returned {wrong[0]}; a figure function returns a matplotlib Figure or a dict "
+                "{suffix: Figure}"
             )
         out = []
         for suffix, fig in items:

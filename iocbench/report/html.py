@@ -222,7 +222,7 @@ def _plugin_failed(kind: str, spec: str, exc: BaseException) -> None:
     and the report goes on (a registered figure of the suite that fails still fails the build)."""
     import warnings
 
-    from iocbench.plaintext import printable
+    from iocbench.core.plaintext import printable
 
     warnings.warn(
         f"{kind} {spec!r} failed ({type(exc).__name__}: {printable(exc, 300)}); left out of the report", stacklevel=2

@@ -33,17 +33,18 @@ NAMESPACE = "import-statements-1"
 
 #: an import statement at the start of a line (what :func:`parse` finds, give or take docstrings)
 _IMPORT_LINE = re.compile(rb"^[ \t]*(?:import[ \t]|from[ \t]+[\w.]+[ \t]+import\b)", re.M)
+_TOP_IMPORT_LINE = re.compile(rb"^(?:import[ \t]|from[ \t]+[\w.]+[ \t]+import\b)", re.M)
 
 
 def _matches(entry: list, source: bytes) -> bool:
     """Whether ``entry`` says what ``source`` holds: every module and name it lists appears in the text,
-    and it lists as many statements as the text has import lines (fewer only under TYPE_CHECKING)."""
+    and it lists at least the unindented import lines and at most all import lines of the text."""
     for _kind, module, _level, names, _place in entry:
         for word in ([module] if module else []) + [n.partition(".")[0] for n in names if n != "*"]:
             if word.split(".")[-1].encode() not in source:
                 return False
-    lines = len(_IMPORT_LINE.findall(source))
-    return len(entry) == lines or (b"TYPE_CHECKING" in source and len(entry) < lines)
+    top = len(_TOP_IMPORT_LINE.findall(source))  # unindented: run on import (docstrings indent theirs)
+    return top <= len(entry) <= len(_IMPORT_LINE.findall(source))
 
 
 def _valid(entry, source: bytes | None = None) -> bool:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, TextIO
 
 from iocbench.core import limits
-from iocbench.plaintext import printable
+from iocbench.core.plaintext import printable
 from iocbench.study import backends
 from iocbench.study.cellspec import Cell, RunOptions
 from iocbench.study.progress import Progress

@@ -78,7 +78,7 @@ def claim_problem(c) -> str | None:
 def _claim_failed(spec: str, exc: BaseException) -> None:
     import warnings
 
-    from iocbench.plaintext import printable
+    from iocbench.core.plaintext import printable
 
     warnings.warn(
         f"claim {spec!r} failed ({type(exc).__name__}: {printable(exc, 300)}); left out of the report", stacklevel=2
