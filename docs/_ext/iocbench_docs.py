@@ -65,6 +65,12 @@ STUDY_KEYS = {
         "how cells share demonstrations: `independent`, every cell its own draw (seeds hashed from all its "
         "data parameters); `common`, common random numbers (every cell at one seed shares the draw of each role)",
     ),  # fmt: skip
+    "cell_timeout": (
+        "number [s]",
+        "3600",
+        "a cell's process is killed after this many seconds and stored as `timeout` (a solver that never "
+        "returns cannot wedge a study); `iocbench run --cell-timeout` overrides it",
+    ),  # fmt: skip
     "base": ("table", "none", "ablation mode only: the base value of every axis with several values"),
     "report": ("table", "none", "the study's section in the report (keys below)"),
     "scoring": ("table", "none", "the study's own metric plugins and the shipped metrics' options (keys below)"),

@@ -224,16 +224,20 @@ def _where(path, summary: dict) -> None:
 def outcome_lines(summary: dict) -> list[str]:
     """The lines :func:`_where` ends with (see there); the last says PASS/FAIL first when the build was
     compared with the committed quick reference, else starts with the claim counts."""
+    from iocbench.core.plaintext import printable
+
     lines = []
     for item in summary.get("no_data") or []:
-        lines.append(f'no data: "{item["claim"]}": {item["why"] or "no rows decide it"}')
-    counts = f"claims: {summary['line']}" if summary.get("line") else ""
+        lines.append(f'no data: "{printable(item["claim"])}": {printable(item["why"] or "no rows decide it")}')
+    # the summary may come from a page-cache record: never printed raw
+    counts = f"claims: {printable(summary['line'])}" if summary.get("line") else ""
     differ = summary.get("reference_differs")
     if differ is None:
         if counts:
             lines.append(counts)
         return lines
-    verdict = "PASS" if differ == 0 else "FAIL"
+    differ = printable(differ, 40)
+    verdict = "PASS" if differ == "0" else "FAIL"
     tail = f"; {counts}" if counts else ""
     n_none = len(summary.get("no_data") or [])
     note = f" ({n_none} 'no data': see the lines above)" if n_none else ""
@@ -242,6 +246,7 @@ def outcome_lines(summary: dict) -> list[str]:
 
 
 def _study_report(args) -> int:
+    from iocbench.core.plaintext import printable
     from iocbench.report import pagecache
 
     if args.reference or args.profile:
@@ -257,7 +262,7 @@ def _study_report(args) -> int:
             if same is not None:
                 print(
                     f"report unchanged: its studies, results, code and environment are those of the build of "
-                    f"{same['built']} (--no-cache rebuilds it)",
+                    f"{printable(same['built'], 60)} (--no-cache rebuilds it)",
                     file=sys.stderr,
                 )
                 _where(page.out, same["summary"])

@@ -19,6 +19,8 @@ A study is a TOML file (shipped ones live in ``iocbench/shipped_studies/*.toml``
                                        #   numbers, every cell at one seed shares the draw of each role
     "Ts, N" = [[0.1, 20], [0.05, 40]]  # coupled key: these vary together (instead of Ts, N)
     evaluate = {"Ts, N" = [[0.05, 20]]} # optional: also score the estimate on NEW demos there
+    cell_timeout = 3600                # optional [s]: a cell's process is killed after it (stored as
+                                       #   "timeout"); default DEFAULT_CELL_TIMEOUT, --cell-timeout overrides
 
     [base]                             # ablation mode only: the base point of every varied axis
     N = 20
@@ -63,6 +65,7 @@ from typing import Any, NoReturn
 
 from iocbench import plugins
 from iocbench.core import limits
+from iocbench.core.slug import is_slug
 from iocbench.method import Method
 from iocbench.scenario import ScenarioError, studykeys
 from iocbench.study import grid, keys, scoring
@@ -73,8 +76,23 @@ SHIPPED_DIR = Path(__file__).resolve().parent.parent / "shipped_studies"
 AXES = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test", "noise")
 ALIASES = {"systems": "system", "profiles": "profile"}
 REQUIRED = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test")
-TOP_KEYS = {"name", "description", "mode", "seeds", "pairing", "methods", "evaluate", "base", "report", "scoring"}
+TOP_KEYS = {
+    "name",
+    "description",
+    "mode",
+    "seeds",
+    "pairing",
+    "methods",
+    "evaluate",
+    "base",
+    "report",
+    "scoring",
+    "cell_timeout",
+}
 TOP_KEYS |= set(studykeys.STAGES)  # the scenario tables and ``data`` (parsed by _parse_scenario)
+#: seconds a cell's process may run before it is killed and stored as "timeout" (a solver that never
+#: returns must not wedge a study); a study's ``cell_timeout`` key and ``--cell-timeout`` override it
+DEFAULT_CELL_TIMEOUT = 3600.0
 MODES = ("grid", "ablation")
 #: display keys of a method block (not parameters)
 STYLE = ("label", "color", "marker")
@@ -171,6 +189,7 @@ class Study:
     report: dict = field(default_factory=dict)  # the [report] table (see REPORT_KEYS), {} if none
     scoring: dict = field(default_factory=dict)  # the [scoring] table (iocbench.study.scoring), {} if none
     pairing: str = "independent"  # one of cellspec.PAIRINGS: how the cells' demonstration seeds derive
+    cell_timeout: float = DEFAULT_CELL_TIMEOUT  # [s] per cell (key cell_timeout)
 
     def points(self) -> list[dict]:
         return grid.ablation(self.axes, self.base) if self.mode == "ablation" else grid.product(self.axes)
@@ -424,9 +443,33 @@ def parse_study(data: dict, path: Path) -> Study:
     scoring_table = scoring.parse_scoring(data.get("scoring"), lambda v: resolve_spec(v, base_dir), fail)
     report = _parse_report(data.get("report"), name, fail)
     _check_ranking(report, scoring_table, fail)
+    cell_timeout = data.get("cell_timeout", DEFAULT_CELL_TIMEOUT)
+    why = limits.check_real(cell_timeout, 0, limits.MAX_TIMEOUT, lo_open=True)
+    if why:
+        fail("cell_timeout", cell_timeout, f"{why} [s]")
     study = Study(
-        name, path, description, mode, axes, base, seeds, methods, evaluate, resolved, report, scoring_table, pairing
+        name,
+        path,
+        description,
+        mode,
+        axes,
+        base,
+        seeds,
+        methods,
+        evaluate,
+        resolved,
+        report,
+        scoring_table,
+        pairing,
+        float(cell_timeout),
     )
+    oversized = _cell_size_problem(study)
+    if oversized:
+        fail(*oversized)
+    known = sorted(TABLE_COLUMNS | {f"param_{p}" for m in methods for p in m.cls.parameters})
+    for column in report.get("table", []):
+        if column not in known:
+            fail("report.table", column, f"not a column the rows have; choose from {known}")
     # methods validate their hyperparameters in __init__ (no work there): try every combination
     for m in methods:
         for params in m.points(mode == "ablation"):
@@ -456,6 +499,53 @@ REPORT_KEYS = {
 }
 
 
+#: result-row columns a ``[report] table`` can group by (besides ``param_<p>`` of a listed method's parameter)
+TABLE_COLUMNS = {*AXES, "study", "seed", "method", "method_label", "evaluated_on", "eval_Ts", "eval_N"}
+
+
+def _cell_size_problem(study: Study) -> tuple[str, Any, str] | None:
+    """(key, value, why) of the first cell whose data set exceeds the CLI's limit on D * N
+    (:func:`iocbench.core.limits.check_points`), training, validation, test and evaluation sets alike."""
+    seen: set[tuple] = set()
+    for point in study.points():
+        N = int(point["N"])
+        sizes = [("D_train", point["D_train"], N), ("D_val", point["D_val"], N), ("D_test", point["D_test"], N)]
+        sizes += [("evaluate", point["D_test"], int(e["N"])) for e in study.evaluate if e.get("N") is not None]
+        for key, D, n in sizes:
+            if (D, n) in seen:
+                continue
+            seen.add((D, n))
+            why = limits.check_points(int(D), n)
+            if why:
+                return key, D, f"at N = {n}: {why} (one cell's data set)"
+    return None
+
+
+def _style_problem(key: str, value) -> str | None:
+    """Why ``value`` is no matplotlib colour / marker (None if it is, or for a label)."""
+    if value is None or key == "label":
+        return None
+    if key == "color":
+        from matplotlib.colors import is_color_like
+
+        return None if is_color_like(value) else "not a matplotlib colour (e.g. 'tab:blue', '#1f77b4')"
+    from matplotlib.markers import MarkerStyle
+
+    try:
+        MarkerStyle(value)
+    except (ValueError, TypeError):
+        return "not a matplotlib marker (e.g. 'o', 's', '^')"
+    return None
+
+
+def _plugin_name_problem(value: str) -> str | None:
+    """Why ``value`` is neither a registered name (a slug) nor ``path/to/file.py:function``."""
+    path, colon, func = value.rpartition(":")
+    if colon:
+        return None if path and func.isidentifier() else "path/to/file.py:function needs a function name"
+    return None if is_slug(value) else "a registered name is letters, digits, '_', '-' and '.'"
+
+
 def _parse_report(report, name: str, fail) -> dict:
     if report is None:
         return {}
@@ -470,6 +560,13 @@ def _parse_report(report, name: str, fail) -> dict:
             fail(f"report.{key}", value, "must be a list of names")
         if key in ("role", "title", "primary", "nonconverged") and not (isinstance(value, str) and value):
             fail(f"report.{key}", value, "must be a non-empty string")
+        if key == "role" and not is_slug(value):
+            fail(f"report.{key}", value, "becomes file names: letters, digits, '_', '-' and '.' only")
+        if key in ("figures", "claims"):
+            for item in value:
+                why = _plugin_name_problem(item)
+                if why:
+                    fail(f"report.{key}", item, why)
         if key == "order" and not _is_num(value):
             fail(f"report.{key}", value, "must be a number")
         if key == "reproduction" and not isinstance(value, bool):
@@ -577,6 +674,9 @@ def _parse_methods(methods, base_dir, fail, shared: dict) -> list[MethodEntry]:
             style[key] = entry.get(key, style[key])
             if style[key] is not None and not (isinstance(style[key], str) and style[key]):
                 fail(f"methods[{i}].{key}", style[key], "must be a non-empty string")
+            why = _style_problem(key, style[key]) if key in entry else None
+            if why:
+                fail(f"methods[{i}].{key}", style[key], why)
         axes, covered = [], set()
         for key, value in entry.items():
             if key in ("name", *STYLE):
