@@ -103,8 +103,9 @@ def test_evaluate_types_what_a_claim_file_returns(tmp_path):
     )
     (c,) = evaluate([f"{good}:check"], Context({}))
     assert isinstance(c, Claim) and c.verdict is Verdict.HOLDS and c.kind == "suite" and c.p == 0.01
-    with pytest.raises(ValueError, match="verdict 'true' is not one of"):
-        evaluate([f"{good}:bad"], Context({}))
+    # a claim file's invalid verdict is one warning naming the claim, and the claim is left out
+    with pytest.warns(UserWarning, match=r"good\.py:bad' failed .*verdict 'true'"):
+        assert evaluate([f"{good}:bad"], Context({})) == []
 
 
 def test_paired_sign_test_counts_a_shared_draw_once():

@@ -3,6 +3,7 @@ for a user system defined in a file outside the package (tests/plugins/damped_pe
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -38,7 +39,7 @@ def test_profiles_listing(capsys):
     assert rows["theta_m1"]["formula"] == "4 + 1.5 cos(2t) + 1.5 cos(3t)"
     assert {"constant", "theta_m2", "theta_m3", "nonlin0", "nonlin4"} <= set(rows)
     assert main(["profiles"]) == 0
-    assert "theta_m3  theta(t) = 4 + exp(0.2 t)" in capsys.readouterr().out
+    assert re.search(r"^theta_m3 +theta\(t\) = 4 \+ exp\(0\.2 t\)$", capsys.readouterr().out, re.M)
 
 
 @pytest.mark.parametrize(

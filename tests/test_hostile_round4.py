@@ -389,7 +389,7 @@ def test_claim_plugins_that_fail_are_one_warning_each_and_the_good_one_stays(tmp
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         got = claims_mod.evaluate(specs, Context({}, "r"))
-    assert [c["claim"] for c in got] == ["fine"]
+    assert [c.claim for c in got] == ["fine"]
     messages = [str(w.message) for w in caught]
     assert len(messages) == 4 and all("\n" not in m for m in messages)
     for name, message in zip(("boom", "not_a_claim", "bad_verdict", "nosuch"), messages):

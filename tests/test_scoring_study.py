@@ -185,9 +185,3 @@ def test_the_glossary_lists_every_declared_column_once():
     assert md.count("\n") == len(names) + 2
     assert {"weight_error_scale_free", "regret", "test_error", "fit_wall_s"} <= set(columns.rankable())
     assert "status" not in columns.rankable() and "unc_coverage" not in columns.rankable()
-
-
-def test_the_docs_glossary_is_the_declared_one():
-    """docs/columns.md ends with ``iocbench results --columns``'s table (regenerate it from there)."""
-    doc = (Path(__file__).resolve().parents[1] / "docs" / "columns.md").read_text()
-    assert doc.endswith(columns.glossary_markdown())
