@@ -46,8 +46,8 @@ def test_readme_links_and_picture_exist():
 @pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
 def test_no_page_points_outside_the_repository(page):
     text = page.read_text()
-    assert "../shared" not in text and "shared/DESIGN" not in text
-    assert "DESIGN.md" not in text
+    outside = ("../" + "shared", "shared/" + "DESIGN", "DESIGN" + ".md")  # spelled apart: this file names none
+    assert not any(s in text for s in outside), page
     assert not re.search(r"\\label\{|\\ref\{|\\eqref\{", text)  # LaTeX labels
     assert not re.search(r"\bissue\s*#?\d+|(?<![\w&])#\d+\b", text, re.IGNORECASE), page
 
