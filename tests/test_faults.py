@@ -311,10 +311,11 @@ def test_full_disk_report_leaves_no_partial_report(tmp_path, monkeypatch, capsys
     monkeypatch.setattr(figures, "save", save)
     monkeypatch.setenv("IOCBENCH_CACHE_DIR", "")  # every figure drawn: none comes from an earlier build's cache
     out = tmp_path / "site" / "report.html"
+    out.parent.mkdir()
     assert main(["report", "--results", str(tmp_path / "none"), "--out", str(out)]) == 1
     lines = [line for line in _err_lines(capsys.readouterr().err) if "error" in line]
     assert len(lines) == 1 and "report.html" in lines[0] and "No space left" in lines[0]
-    assert list(tmp_path.iterdir()) == []  # no report, no figures/, no staging dir, no created directory
+    assert list(out.parent.iterdir()) == []  # no report, no figures/, no staging dir
     monkeypatch.undo()
     assert main(["report", "--results", str(tmp_path / "none"), "--out", str(out)]) == 0
     assert out.is_file() and any((out.parent / "figures").iterdir())
@@ -455,6 +456,7 @@ def test_outputs_follow_the_umask(data, monkeypatch, capsys, mask, mode):
         assert main(["convert", "d.npz", "c.npz"]) == 0
         assert main(["run", "tiny", "--workers", "0", "--results", str(root), "--quiet"]) == 0
         assert main(["results", "tiny", "--results", str(root), "--csv", "t.csv", "--compact"]) == 0
+        os.mkdir("rep")
         assert main(["report", "--results", str(root), "--out", "rep/r.html"]) == 0
     finally:
         os.umask(old)

@@ -558,3 +558,55 @@ def test_a_scheduler_address_that_is_no_address_is_one_clear_line(address):
     with pytest.raises(ValueError, match="expected tcp://HOST:PORT"):
         choose_backend(None, address)
     assert choose_backend(None, "tcp://127.0.0.1:8786") == ("dask", 0)
+
+
+@pytest.mark.parametrize("out", ["nodir/x/o.html", "nodir/o.html"])
+def test_report_out_in_a_missing_folder_is_refused_and_creates_nothing(tmp_path, out, capsys):
+    from iocbench.cli import main
+
+    before = set(Path.cwd().iterdir())
+    os.chdir(tmp_path)
+    try:
+        assert main(["report", "--results", str(tmp_path / "none"), "--out", out]) == 2
+    finally:
+        os.chdir(ROOT)
+    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert err == [f"iocbench report: error: --out {out!r}: directory {str(Path(out).parent)!r} does not exist"]
+    assert list(tmp_path.iterdir()) == [] and set(Path.cwd().iterdir()) == before
+
+
+def test_only_the_default_report_folder_is_created(tmp_path, monkeypatch):
+    from iocbench.commands.report import DEFAULT_OUT, _check_out
+
+    monkeypatch.chdir(tmp_path)
+    assert _check_out(Path(DEFAULT_OUT)) == [Path("reports/output"), Path("reports")]
+    with pytest.raises(ValueError, match="directory 'reports/elsewhere' does not exist"):
+        _check_out(Path("reports/elsewhere/report.html"))
+    assert list(tmp_path.iterdir()) == []
+    assert _check_out(Path("runs/r.html"), [Path("runs")]) == [Path("runs")]  # reproduce's results root
+
+
+def test_a_bare_svd_failure_says_what_it_means_for_the_fit():
+    from iocbench.core.plaintext import failure
+
+    try:
+        np.linalg.svd(np.full((3, 3), np.nan))
+    except np.linalg.LinAlgError as exc:
+        text = failure(exc)
+    else:  # some LAPACK builds return NaNs instead of raising: make the failure by hand
+        text = failure(np.linalg.LinAlgError("SVD did not converge"))
+    assert text.startswith("LinAlgError: ") and "non-finite or extreme values" in text and "\n" not in text
+    assert failure(ValueError("bad x")) == "ValueError: bad x"  # other errors stay as they are
+    assert failure(RuntimeError()) == "RuntimeError"
+
+
+def test_the_fit_command_explains_a_linear_algebra_failure(tmp_path, monkeypatch, capsys):
+    from iocbench.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["demos", "--system", "spring1", "--N", "12", "--count", "2", "--out", "d.npz"]) == 0
+    method = f"{ROOT / 'tests' / 'plugins' / 'faulty.py'}:RaisesLinAlgError"
+    assert main(["fit", "--method", method, "--system", "spring1", "--data", "d.npz", "--out", "e.json"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("iocbench fit: method 'test_linalg_error' failed: LinAlgError: SVD did not converge (")
+    assert not (tmp_path / "e.json").exists()

@@ -13,6 +13,7 @@ from iocbench.report.reference import README_MARKERS
 @pytest.mark.slow
 def test_report_reference_ends_with_the_url_and_the_verdicts(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
+    (tmp_path / "out").mkdir()
     assert main(["report", "--reference", "--out", "out/r.html"]) == 0
     err = capsys.readouterr().err
     path = (tmp_path / "out" / "r.html").resolve()

@@ -253,7 +253,9 @@ def cmd_fit(args) -> int:
     try:
         method.fit(problem)
     except (RuntimeError, ValueError, ArithmeticError, LinAlgError) as exc:  # a failed fit: one line, no estimate
-        print(f"iocbench fit: method {method.name!r} failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+        from iocbench.core.plaintext import failure
+
+        print(f"iocbench fit: method {method.name!r} failed: {failure(exc)}", file=sys.stderr)
         return 1
     except SystemExit as exc:  # a plugin ending the interpreter is a failed fit, not a success without a file
         print(

@@ -20,8 +20,12 @@ from iocbench.commands._args import help_texts
 from iocbench.core import limits
 
 
-def _check_out(out) -> list[Path]:
-    """ValueError naming ``--out`` unless a report can be written there; the missing directories."""
+def _check_out(out, creatable=()) -> list[Path]:
+    """ValueError naming ``--out`` unless a report can be written there; the missing directories.
+
+    A missing folder is made only for the default ``reports/output`` (absent in a fresh clone) and for
+    the folders in ``creatable`` (``reproduce``'s results root, which the run creates anyway).
+    """
     out = Path(out)
     if out.suffix.lower() not in (".html", ".htm"):
         raise ValueError(f"--out {str(out)!r}: the report is written as .html")
@@ -34,11 +38,16 @@ def _check_out(out) -> list[Path]:
         parent = parent.parent
     if not parent.is_dir():
         raise ValueError(f"--out {str(out)!r}: {str(parent)!r} is not a directory")
+    allowed = {Path(DEFAULT_OUT).parent.absolute(), *(Path(c).absolute() for c in creatable)}
+    if created and out.parent.absolute() not in allowed:
+        # only the default folder (git-ignored, absent in a fresh clone) is made here; a user's --out
+        # must name an existing folder, as for demos / fit / plot, so a typo never leaves folders behind
+        raise ValueError(f"--out {str(out)!r}: directory {str(out.parent)!r} does not exist")
     return created
 
 
 @contextlib.contextmanager
-def staged_report(out, moved: list[str] | None = None):
+def staged_report(out, moved: list[str] | None = None, creatable=()):
     """Yield a path to build the report at; on success move it and its ``figures/`` next to ``out``
     (the figure file names are appended to ``moved``).
 
@@ -46,7 +55,7 @@ def staged_report(out, moved: list[str] | None = None):
     removed again if the build fails and it was created here.
     """
     out = Path(out)
-    created = _check_out(out)
+    created = _check_out(out, creatable)
     out.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.stage."))
     try:
@@ -122,6 +131,7 @@ REFERENCE_OUT = "reports/output/reference.html"
 
 
 def _common(p, out_help: str = f"HTML file to write (default {DEFAULT_OUT})"):
+    out_help += "; its folder must exist, but for the default's (and reproduce's results root)"
     p.add_argument("--profile", default="quick", help="quick (minutes, default) or full (the paper's grids)")
     p.add_argument("--out", default=DEFAULT_OUT, help=out_help)
     p.add_argument("--results", default=None, help="results root (default results/runs or $IOCBENCH_RESULTS)")
@@ -187,13 +197,15 @@ def _reproduce(args) -> int:
     from iocbench.commands.studies import failed_exit_code
     from iocbench.report.reproduce import build, run_all
     from iocbench.report.studies import reference_root
+    from iocbench.study.store import default_root
 
-    _check_out(args.out)  # before any cell runs
+    root = Path(args.results) if args.results else default_root()
+    _check_out(args.out, [root])  # before any cell runs; the results root may hold the report
     t0 = time.perf_counter()
     runs = run_all(args.profile, _args.run_options(args))
     extra = {"reproduction wall time [s] (this invocation, incl. resumed cells)": f"{time.perf_counter() - t0:.0f}"}
     summary: dict[str, Any] = {}
-    with staged_report(args.out) as staged:
+    with staged_report(args.out, creatable=[root]) as staged:
         build(args.profile, staged, args.results, extra, summary=summary, progress=sys.stderr)
     _where(args.out, summary)
     _versions_note(reference_root(args.profile), f"the committed {args.profile} reference")

@@ -20,3 +20,19 @@ def printable(text: object, limit: int = 500) -> str:
     ``limit`` characters (an ellipsis marks a cut)."""
     out = _ESCAPES.sub("", str(text).replace("\n", " ").replace("\r", " "))
     return out if len(out) <= limit else out[: limit - 1] + "…"
+
+
+#: what a bare numpy linear-algebra message ("SVD did not converge") means for a fit
+_LINALG_HINT = (
+    "a linear-algebra routine failed: the demonstrations or the matrices built from them hold "
+    "non-finite or extreme values, or the problem is degenerate"
+)
+
+
+def failure(exc: BaseException) -> str:
+    """``"TypeName: message"`` of a failed fit or cell, one line; numpy's bare ``LinAlgError`` messages
+    ("SVD did not converge", "Singular matrix") get what they mean for the user."""
+    text = f"{type(exc).__name__}: {printable(exc)}".rstrip(": ")
+    if type(exc).__name__ == "LinAlgError" and type(exc).__module__.startswith("numpy"):
+        text += f" ({_LINALG_HINT})"
+    return text

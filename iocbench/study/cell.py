@@ -64,6 +64,7 @@ import numpy as np
 from iocbench import plugins
 from iocbench.core.identifiability import diagnose, weights_of
 from iocbench.core.metrics import validation_report, weight_error
+from iocbench.core.plaintext import failure
 from iocbench.core.problem import Problem
 from iocbench.estimate import check_finite, to_dict
 from iocbench.metric import ScoringCell, ScoringDemos
@@ -433,9 +434,7 @@ def execute_cell(cell: Cell) -> list[dict]:
     try:
         return run_cell(cell)
     except Exception as exc:  # noqa: BLE001 - a method may raise anything; record it
-        return failure_rows(
-            cell, "failed", f"{type(exc).__name__}: {exc}", _tb.format_exc(), started, time.perf_counter() - t0
-        )
+        return failure_rows(cell, "failed", failure(exc), _tb.format_exc(), started, time.perf_counter() - t0)
     except SystemExit as exc:  # a plugin ending the interpreter: a failed cell, not a finished (or dead) runner
         why = f"the cell's code called sys.exit({exc.code!r})"
         return failure_rows(cell, "failed", why, _tb.format_exc(), started, time.perf_counter() - t0)

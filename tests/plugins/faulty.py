@@ -56,6 +56,13 @@ class RaisesValueError(_Constant):
         raise ValueError("matrices are not aligned inside the solver")
 
 
+class RaisesLinAlgError(_Constant):
+    name = "test_linalg_error"
+
+    def fit(self, problem):
+        raise np.linalg.LinAlgError("SVD did not converge")
+
+
 class AnyTag(_Constant):
     name = "test_any_tag"
     parameters = {"tag": 0}
