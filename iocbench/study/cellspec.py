@@ -100,9 +100,10 @@ class RunOptions:
     """How a study runs: the ``iocbench run`` / ``reproduce`` options, one bundle through every layer.
 
     ``workers``: cell processes (0: in this process, None: one per core); ``scheduler``: the address of
-    a Dask distributed scheduler instead (not with ``workers``); ``cell_timeout`` [s] per cell (None: the
-    largest study's ``cell_timeout`` key, by default ``spec.DEFAULT_CELL_TIMEOUT``); ``retry_failed`` reruns failed and timed-out cells; ``force`` reruns every cell; ``root``:
-    the results root directory (None: ``results/runs``); ``progress``: show the progress display.
+    a Dask distributed scheduler instead (not with ``workers``); ``cell_timeout`` [s] per cell (None:
+    the largest ``cell_timeout`` key of the studies run, by default ``spec.DEFAULT_CELL_TIMEOUT``);
+    ``retry_failed`` reruns failed and timed-out cells; ``force`` reruns every cell; ``root``: the
+    results root directory (None: ``results/runs``); ``progress``: show the progress display.
     """
 
     workers: int | None = None
