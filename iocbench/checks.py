@@ -1,7 +1,7 @@
 """``check_method(cls)``: the method contract as executable checks (like scikit-learn's
 ``check_estimator``). The contract tests run it over every discovered method; plugin authors call it
 on their own class. Each failed check raises AssertionError naming the method and the broken rule.
-``check_system(system)`` does the same for a system's observation hook ``project_observed``.
+``check_system(system)`` does the same for every hook of a system's plant, cost and data defaults.
 
 Tiny default problem: spring1, Ts = 0.1 s, N = 20, 3 training and 2 validation demonstrations of the
 profile nonlin1 (seed 7), noise-free.
@@ -10,8 +10,10 @@ profile nonlin1 (seed 7), noise-free.
 from __future__ import annotations
 
 import json
+import math
 from functools import cache
 
+import casadi as ca
 import numpy as np
 
 from iocbench import estimate, plugins
@@ -157,8 +159,161 @@ def check_method(cls, problem: Problem | None = None) -> None:
     check_round_trip(cls, check_fit(cls, problem))
 
 
+def _resolve_system(system) -> System:
+    if isinstance(system, str):
+        system = plugins.get_system(system)
+    elif isinstance(system, type):
+        system = system()
+    if not isinstance(system, System):
+        raise AssertionError(f"check_system({system!r}): not an iocbench.system.System")
+    return system
+
+
 def check_system(system) -> None:
-    """The system contract's ``project_observed`` (``system``: an instance, a class or a plugin spec).
+    """Every hook of the system contract's three parts (``system``: an instance, a class or a plugin spec).
+
+    AssertionError, one line naming the system, the part's hook and the offending value:
+
+    - data defaults (:func:`check_data_defaults`): the initial-state box, Ts and N;
+    - plant (:func:`check_plant`): names and units, boxes, ``dynamics`` / ``discrete`` / ``constraints``
+      (CasADi columns of the contract's shapes, functions of x and u only, finite on the box) and
+      ``project_observed`` (:func:`check_projection`);
+    - cost (:func:`check_cost`): ``features`` (q, 1) finite on the box, a true weight for every weight
+      name, ``true_theta`` (len(t), q) finite.
+
+    The hooks are called on the system (which forwards them to a composed part), on states drawn from
+    the data defaults' initial-state box and inputs 0 and drawn from N(0, 1) (clipped to the input box).
+    """
+    system = _resolve_system(system)
+    check_data_defaults(system)
+    check_plant(system)
+    check_cost(system)
+    check_projection(system)
+
+
+def _sys_fail(system: System, hook: str, what: str):
+    raise AssertionError(f"check_system({system.name!r}): {hook} {what}")
+
+
+def _samples(system: System, count: int = 4) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(x, u) pairs: x from the initial-state box, u = 0 and N(0, 1), each clipped to the input box."""
+    rng = np.random.default_rng(0)
+    low, high = np.asarray(system.x0_low, float), np.asarray(system.x0_high, float)
+    out = []
+    for k in range(count):
+        u = np.zeros(system.m) if k == 0 else rng.standard_normal(system.m)
+        out.append((rng.uniform(low, high), np.clip(u, system.u_low_, system.u_high_)))
+    return out
+
+
+def _column(system: System, hook: str, expr, rows: int | None, x, u) -> ca.Function:
+    """A CasADi Function of (x, u) for a hook's output, after its type and shape are checked."""
+    if not isinstance(expr, (ca.SX, ca.MX, ca.DM)):
+        _sys_fail(system, hook, f"returned {type(expr).__name__}; expected a CasADi expression (column)")
+    want = f"({rows}, 1)" if rows is not None else "(P, 1)"
+    if (rows is not None and expr.shape != (rows, 1)) or (rows is None and expr.shape[1] != 1 and expr.numel()):
+        _sys_fail(system, hook, f"returned shape {expr.shape}; expected {want}")
+    try:
+        return ca.Function(hook.replace(".", "_"), [x, u], [ca.SX(expr) if isinstance(expr, ca.DM) else expr])
+    except RuntimeError as exc:
+        first = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
+        _sys_fail(system, hook, f"is not a function of x and u alone (free symbols?): {first}")
+        raise
+
+
+def _finite_on_samples(system: System, hook: str, fn: ca.Function) -> None:
+    for xv, uv in _samples(system):
+        val = np.asarray(fn(xv, uv), dtype=float)
+        if not np.all(np.isfinite(val)):
+            _sys_fail(
+                system, hook, f"is not finite at x = {xv.round(6).tolist()}, u = {uv.round(6).tolist()}: {val.ravel()}"
+            )
+
+
+def check_data_defaults(system) -> None:
+    """x0_low, x0_high: n finite numbers each with low <= high; Ts finite and > 0 [s]; N an integer >= 2."""
+    system = _resolve_system(system)
+    d = system.data_defaults
+    for key in ("x0_low", "x0_high"):
+        value = getattr(d, key)
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            _sys_fail(system, f"data_defaults.{key}", f"={value!r} is not a sequence of numbers")
+        if arr.shape != (system.n,) or not np.all(np.isfinite(arr)):
+            _sys_fail(system, f"data_defaults.{key}", f"={list(value)!r}: needs n = {system.n} finite numbers")
+    if np.any(np.asarray(d.x0_low, float) > np.asarray(d.x0_high, float)):
+        _sys_fail(system, "data_defaults.x0_low", f"={list(d.x0_low)!r} exceeds x0_high={list(d.x0_high)!r}")
+    ts_ok = isinstance(d.Ts, (int, float)) and not isinstance(d.Ts, bool) and math.isfinite(d.Ts) and d.Ts > 0
+    if not ts_ok:
+        _sys_fail(system, "data_defaults.Ts", f"={d.Ts!r} must be a finite number > 0 [s]")
+    if not (isinstance(d.N, int) and not isinstance(d.N, bool) and d.N >= 2):
+        _sys_fail(system, "data_defaults.N", f"={d.N!r} must be an integer >= 2 [steps]")
+
+
+def check_plant(system) -> None:
+    """Names and units (n >= 1 states, m >= 1 inputs), the input boxes (m,), ``dynamics`` (n, 1) unless
+    only ``discrete`` is given, ``discrete`` at the data defaults' Ts (n, 1), ``constraints`` (P, 1): CasADi
+    columns of x and u alone, finite on the samples; the discrete map rolled out N steps from the box
+    with u = 0 (clipped to the box) stays finite."""
+    system = _resolve_system(system)
+    for names, units, what in (
+        (system.state_names, system.state_units, "state"),
+        (system.input_names, system.input_units, "input"),
+    ):
+        if not names or not all(isinstance(v, str) and v for v in names):
+            _sys_fail(system, f"plant.{what}_names", f"={names!r} must be a non-empty tuple of non-empty strings")
+        if len(units) != len(names):
+            _sys_fail(system, f"plant.{what}_units", f"={units!r} needs one unit per name ({len(names)})")
+    for key in ("u_low_", "u_high_"):
+        if np.shape(getattr(system, key)) != (system.m,):
+            _sys_fail(
+                system, f"plant.{key[:-1]}", f"has shape {np.shape(getattr(system, key))}; expected ({system.m},)"
+            )
+    n, m = system.n, system.m
+    x, u = ca.SX.sym("x", n), ca.SX.sym("u", m)
+    try:
+        dyn = system.dynamics(x, u)
+    except NotImplementedError:
+        dyn = None  # a discrete-time plant: only ``discrete`` is given
+    if dyn is not None:
+        _finite_on_samples(system, "plant.dynamics", _column(system, "plant.dynamics", dyn, n, x, u))
+    Ts, N = system.data_defaults.Ts, system.data_defaults.N
+    step = _column(system, "plant.discrete", system.discrete(x, u, Ts), n, x, u)
+    _finite_on_samples(system, "plant.discrete", step)
+    _finite_on_samples(
+        system, "plant.constraints", _column(system, "plant.constraints", system.constraints(x, u), None, x, u)
+    )
+    xk, u0 = _samples(system, 1)[0]
+    for k in range(N):
+        xk = np.asarray(step(xk, u0), dtype=float).ravel()
+        if not np.all(np.isfinite(xk)):
+            _sys_fail(
+                system,
+                "plant.discrete",
+                f"rolled out from the box with u = {u0.tolist()} is not finite after {k + 1} steps of Ts = {Ts} s",
+            )
+
+
+def check_cost(system) -> None:
+    """Weight names unique (q >= 1), ``features`` (q, 1) of x and u alone, finite on the samples; a true
+    weight for every weight name; ``true_theta(None, t)`` (len(t), q) finite."""
+    system = _resolve_system(system)
+    names, q = tuple(system.weight_names), system.q
+    if q < 1 or len(set(names)) != len(names) or q != len(names):
+        _sys_fail(system, "cost.weight_names", f"={list(names)!r} must be q >= 1 unique names (q = {q})")
+    x, u = ca.SX.sym("x", system.n), ca.SX.sym("u", system.m)
+    _finite_on_samples(system, "cost.features", _column(system, "cost.features", system.features(x, u), q, x, u))
+    missing = [w for w in names if w not in system.weights]
+    if missing:
+        _sys_fail(system, "cost.weights", f"={dict(system.weights)!r} has no true weight for {missing}")
+    theta = np.asarray(system.true_theta(None, T_ANY))
+    if theta.shape != (T_ANY.size, q) or not np.all(np.isfinite(theta)):
+        _sys_fail(system, "cost.true_theta", f"(None, t) gave shape {theta.shape}; expected finite ({T_ANY.size}, {q})")
+
+
+def check_projection(system) -> None:
+    """The plant's ``project_observed``.
 
     On states drawn from the initial-state box with Gaussian noise of std 0.1 added, shaped (n,),
     (5, n) and (2, 3, n): the hook returns a finite numpy array of the same shape, leaves its input
@@ -166,12 +321,7 @@ def check_system(system) -> None:
     states of the box itself (on the manifold: the shipped boxes hold unit quaternions) it moves
     nothing by more than 1e-12 relative. AssertionError naming the system and the broken rule.
     """
-    if isinstance(system, str):
-        system = plugins.get_system(system)
-    elif isinstance(system, type):
-        system = system()
-    if not isinstance(system, System):
-        raise AssertionError(f"check_system({system!r}): not an iocbench.system.System")
+    system = _resolve_system(system)
 
     def fail(what: str):
         raise AssertionError(f"check_system({system.name!r}): project_observed {what}")

@@ -1,17 +1,30 @@
-"""The system contract: a model (dynamics, features, constraints, true weights), no solvers.
+"""The system contract: a plant, a cost and data defaults, composed (no solvers).
 
 A system is a class with class attributes describing it and methods returning CasADi expressions.
 Subclass :class:`System`, put the file in ``systems/`` (found by discovery) or anywhere and refer to
-it as ``path/to/file.py:ClassName``.
+it as ``path/to/file.py:ClassName``. Two ways to write one (docs/systems.md, "Writing a system"):
 
-Shapes: state x (n,), input u (m,), features phi(x, u) (q,), constraints g(x, u) (P,) with g <= 0.
-Units are SI; time in seconds. A system whose states lie on a manifold (a unit quaternion) maps observed
-(noisy) states back onto it with :meth:`System.project_observed`.
+- in one class: the class attributes and hooks of :class:`~iocbench.system_parts.Plant` (states,
+  inputs, parameters, ``dynamics``, ...), of :class:`~iocbench.system_parts.Cost` (``weights``,
+  ``varying``, ``features``) and ``x0_low`` / ``x0_high`` set on the System itself, which then is its
+  own plant and cost (``system.plant is system``);
+- composed: ``plant_class`` (a Plant subclass), ``cost_class`` (a Cost subclass) and ``defaults`` (a
+  :class:`~iocbench.system_parts.DataDefaults`); each part may be declared alone, the others kept in
+  the class. The parts' class attributes are copied onto the System (a subclass may override them) and
+  its hooks forward to the part instances ``system.plant`` and ``system.cost``.
+
+Either way ``system.plant``, ``system.cost`` and ``system.data_defaults`` are the three parts, and every
+attribute of the one-class form (``system.dynamics``, ``system.features``, ``system.weights``,
+``system.params``, ``system.x0_low``, ...) works. Shapes: state x (n,), input u (m,), features
+phi(x, u) (q,), constraints g(x, u) (P,) with g <= 0. Units are SI; time in seconds. A system whose
+states lie on a manifold (a unit quaternion) maps observed (noisy) states back onto it with
+:meth:`System.project_observed`.
 """
 
 from __future__ import annotations
 
-import math
+import copy
+import dataclasses
 from collections.abc import Callable
 from typing import Any, ClassVar
 
@@ -19,202 +32,168 @@ import casadi as ca
 import numpy as np
 
 from iocbench.pluginspec import plugin_spec
+from iocbench.system_parts import (
+    COST_ATTRS,
+    COST_HOOKS,
+    DATA_ATTRS,
+    MAX_PARAMETER,
+    MAX_WEIGHT,
+    MIN_POSITIVE,
+    PLANT_ATTRS,
+    PLANT_HOOKS,
+    Cost,
+    DataDefaults,
+    Plant,
+    _owned,
+)
 
-#: largest magnitude of a physical parameter (SI units); beyond it the dynamics overflow in float64
-MAX_PARAMETER = 1e9
-#: smallest value of a ``positive`` parameter (a mass, a length, an inertia)
-MIN_POSITIVE = 1e-9
-#: largest true weight (a weight error relative to 1e300 is not a number)
-MAX_WEIGHT = 1e9
+__all__ = ["MAX_PARAMETER", "MAX_WEIGHT", "MIN_POSITIVE", "Cost", "DataDefaults", "Plant", "System"]
 
 
-class System:
-    """Base class of every system. Physical parameters are constructor keyword arguments.
+class System(Plant, Cost):
+    """Base class of every system: a plant, a cost and data defaults. Physical parameters are
+    constructor keyword arguments (plus ``u_low``, ``u_high``, ``discretization``).
 
-    Class attributes a subclass sets:
+    Class attributes a subclass sets (one-class form; the composed form takes them from its parts):
 
     - name: registry name (str)
-    - state_names, state_units, input_names, input_units: tuples of str
-    - parameters: dict of physical parameter defaults {name: value}; documented in the docstring
-    - weights: true constant weights {weight_name: value} (paper Table "Cost parameters");
-      the time-varying one holds its nominal value, used by profile ``constant``
-    - varying: name of the time-varying weight
-    - x0_low, x0_high: default initial-state range (n,) for demonstrations
-    - u_low, u_high: input boxes (m,) or None (default: unconstrained); -inf/inf entries are free
-    - discretization: "rk4" (default) or "euler"; ignored if ``discrete`` is overridden
-    - positive: names of parameters that must be > 0 (masses, lengths, inertias)
+    - the plant's: state_names, state_units, input_names, input_units, parameters, positive, u_low,
+      u_high, discretization (:class:`~iocbench.system_parts.Plant`)
+    - the cost's: weights (paper Table "Cost parameters"), varying (:class:`~iocbench.system_parts.Cost`)
+    - the data defaults': x0_low, x0_high, the default initial-state range (n,) for demonstrations
+    - composed form: plant_class, cost_class, defaults (module docstring)
 
     Validated at construction, each failure one line naming the system, the field and the value: every
     parameter finite with magnitude at most :data:`MAX_PARAMETER`, a ``positive`` one at least
     :data:`MIN_POSITIVE` (a zero, subnormal or overflowing mass or length makes the dynamics non-finite
     and a solver loop on NaN); every true weight finite, > 0 and at most :data:`MAX_WEIGHT`; state and
-    input names unique; ``varying`` None or one of the weight names.
+    input names unique; ``varying`` None or one of the weight names. A composed System that also
+    defines a hook of a composed part (``dynamics`` beside ``plant_class``) is a TypeError at class
+    creation: the hook belongs on the part.
     """
 
     name: ClassVar[str] = "system"
-    state_names: ClassVar[tuple[str, ...]] = ()
-    state_units: ClassVar[tuple[str, ...]] = ()
-    input_names: ClassVar[tuple[str, ...]] = ()
-    input_units: ClassVar[tuple[str, ...]] = ()
-    parameters: ClassVar[dict[str, float]] = {}
-    weights: ClassVar[dict[str, float]] = {}
-    varying: ClassVar[str | None] = None
     x0_low: ClassVar[tuple[float, ...]] = ()
     x0_high: ClassVar[tuple[float, ...]] = ()
-    u_low: ClassVar[tuple[float, ...] | None] = None
-    u_high: ClassVar[tuple[float, ...] | None] = None
-    discretization: ClassVar[str] = "rk4"
-    positive: ClassVar[tuple[str, ...]] = ()  # parameters that must be > 0 (a mass, a length)
+    plant_class: ClassVar[type[Plant] | None] = None
+    cost_class: ClassVar[type[Cost] | None] = None
+    defaults: ClassVar[DataDefaults | None] = None
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Copy a declared part's class attributes onto the class (unless the class sets them) and
+        refuse a hook defined both here and on a composed part."""
+        super().__init_subclass__(**kwargs)
+        own = cls.__dict__
+        for part, attrs in (("plant_class", PLANT_ATTRS), ("cost_class", COST_ATTRS)):
+            if part in own and own[part] is not None:
+                for key in attrs:
+                    if key not in own:
+                        setattr(cls, key, getattr(own[part], key))
+        if own.get("defaults") is not None:
+            for key in DATA_ATTRS:
+                if key not in own:
+                    setattr(cls, key, tuple(getattr(own["defaults"], key)))
+        for part, hooks in (("plant_class", PLANT_HOOKS), ("cost_class", COST_HOOKS)):
+            if getattr(cls, part) is None:
+                continue
+            twice = [h for h in hooks if getattr(cls, h) is not getattr(System, h)]
+            if twice:
+                raise TypeError(
+                    f"system {cls.__name__}: defines {twice} and composes {part}={getattr(cls, part).__name__}; "
+                    f"define the hook on the {part.removesuffix('_class')} class instead"
+                )
 
     def __init__(self, **params: Any) -> None:
-        unknown = sorted(set(params) - set(self.parameters) - {"u_low", "u_high", "discretization"})
-        if unknown:
-            raise ValueError(
-                f"system {self.name!r}: unknown parameter(s) {unknown}; "
-                f"known: {sorted(self.parameters)} plus u_low, u_high, discretization"
-            )
-        self.params = {**self.parameters, **{k: v for k, v in params.items() if k in self.parameters}}
-        for key, value in self.params.items():
-            if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
-                raise ValueError(f"system {self.name!r}: parameter {key}={value!r} must be a finite number")
-            if key in self.positive and not value >= MIN_POSITIVE:
-                why = f"must be > 0 (at least {MIN_POSITIVE:g})"
-                raise ValueError(f"system {self.name!r}: parameter {key}={value!r} {why}")
-            if abs(value) > MAX_PARAMETER:
-                raise ValueError(f"system {self.name!r}: parameter {key}={value!r} exceeds the limit {MAX_PARAMETER:g}")
-        self._check_contract()
-        self.u_low_ = self._box(params.get("u_low", self.u_low), -np.inf, "u_low")
-        self.u_high_ = self._box(params.get("u_high", self.u_high), np.inf, "u_high")
-        if np.any(self.u_low_ >= self.u_high_):
-            raise ValueError(
-                f"system {self.name!r}: u_low must be below u_high, got "
-                f"{self.u_low_.tolist()} and {self.u_high_.tolist()}"
-            )
-        self.discretization_ = params.get("discretization", self.discretization)
-        if self.discretization_ not in ("rk4", "euler"):
-            raise ValueError(f"system {self.name!r}: discretization={self.discretization_!r}; choose 'rk4' or 'euler'")
+        cls = type(self)
+        if cls.plant_class is None:  # one-class form: the system is its own plant
+            self.plant: Plant = self
+            self._check_parameters(params)
+            self._check_names()
+        else:
+            attrs = {k: getattr(cls, k) for k in PLANT_ATTRS}
+            self.plant = _owned(cls.plant_class, self._who, attrs, **params)
+        self._assemble(self.plant)
+        if self.plant is self:
+            self._set_boxes(params)
+        self._sync_plant()
 
-    def _check_contract(self) -> None:
-        """The class attributes: unique names, true weights finite and positive, ``varying`` a weight."""
-        for label, names in (("state_names", self.state_names), ("input_names", self.input_names)):
-            dup = sorted({v for v in names if list(names).count(v) > 1})
-            if dup:
-                raise ValueError(f"system {self.name!r}: {label} repeats {dup}; every name must be unique")
-        for key, value in self.weights.items():
-            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-            if not ok or not 0 < value <= MAX_WEIGHT:
+    def _assemble(self, plant: Plant) -> None:
+        """Bind the cost to ``plant`` (the system itself or a composed cost, checked either way)."""
+        self.plant = plant
+        cls = type(self)
+        if cls.cost_class is None:
+            self.cost: Cost = self
+            self._check_cost()
+        else:
+            self.cost = _owned(cls.cost_class, self._who, {k: getattr(cls, k) for k in COST_ATTRS}, plant)
+
+    def _sync_plant(self) -> None:
+        if self.plant is not self:
+            self.params = self.plant.params
+            self.u_low_, self.u_high_ = self.plant.u_low_, self.plant.u_high_
+            self.discretization_ = self.plant.discretization_
+
+    @property
+    def _who(self) -> str:
+        return f"system {self.name!r}"
+
+    # ---- the parts ---------------------------------------------------------------------------
+    @property
+    def data_defaults(self) -> DataDefaults:
+        """The data defaults: the class's ``defaults`` (or the generic ones) with its x0_low / x0_high."""
+        return dataclasses.replace(
+            type(self).defaults or DataDefaults(), x0_low=tuple(self.x0_low), x0_high=tuple(self.x0_high)
+        )
+
+    def with_plant(self, plant: Plant) -> System:
+        """This system with ``plant`` in place of its plant, the same cost re-bound to it (the mismatch
+        stage: demonstrations from scaled parameters). One-class form: ``plant`` is a system of the same
+        class (its own plant and cost) and is returned."""
+        if self.plant is self:
+            if type(plant) is not type(self):
                 raise ValueError(
-                    f"system {self.name!r}: true weight {key}={value!r} must be a finite number in (0, {MAX_WEIGHT:g}]"
+                    f"{self._who}: with_plant needs a {type(self).__name__} (the system is its own plant), "
+                    f"got {type(plant).__name__}"
                 )
-        if self.varying is not None and self.varying not in self.weight_names:
+            return plant  # type: ignore[return-value]
+        if (plant.state_names, plant.input_names) != (self.state_names, self.input_names):
             raise ValueError(
-                f"system {self.name!r}: varying={self.varying!r} is not a weight; "
-                f"choose one of {list(self.weight_names)}"
+                f"{self._who}: with_plant: states {list(plant.state_names)} and inputs {list(plant.input_names)} "
+                f"differ from {list(self.state_names)} and {list(self.input_names)}"
             )
+        new = copy.copy(self)
+        new._assemble(plant)
+        new._sync_plant()
+        return new
 
-    def _box(self, value: Any, default: float, label: str) -> np.ndarray:
-        if value is None:
-            return np.full(self.m, default)
-        arr = np.asarray(value, dtype=float).reshape(-1)
-        if arr.shape != (self.m,):
-            raise ValueError(f"system {self.name!r}: {label} needs {self.m} entries, got {arr.shape[0]}")
-        return arr
+    # ---- the hooks: forwarded to a composed part ------------------------------------------------
+    def dynamics(self, x: ca.SX, u: ca.SX) -> ca.SX:
+        return super().dynamics(x, u) if self.plant is self else self.plant.dynamics(x, u)
 
-    # ---- sizes and names -------------------------------------------------------------
-    @property
-    def n(self) -> int:
-        return len(self.state_names)
+    def discrete(self, x: ca.SX, u: ca.SX, Ts: float) -> ca.SX:
+        return super().discrete(x, u, Ts) if self.plant is self else self.plant.discrete(x, u, Ts)
 
-    @property
-    def m(self) -> int:
-        return len(self.input_names)
+    def constraints(self, x: ca.SX, u: ca.SX) -> ca.SX:
+        return super().constraints(x, u) if self.plant is self else self.plant.constraints(x, u)
+
+    def project_observed(self, x: np.ndarray) -> np.ndarray:
+        return super().project_observed(x) if self.plant is self else self.plant.project_observed(x)
+
+    def features(self, x: ca.SX, u: ca.SX) -> ca.SX:
+        return super().features(x, u) if self.cost is self else self.cost.features(x, u)
 
     @property
     def weight_names(self) -> tuple[str, ...]:
-        """Names of the q cost weights, one per feature (default: the state then input names)."""
-        return tuple(self.weights) if self.weights else self.state_names + self.input_names
+        return super().weight_names if self.cost is self else self.cost.weight_names
 
     @property
     def q(self) -> int:
         return len(self.weight_names)
 
-    # ---- the model ---------------------------------------------------------------------
-    def dynamics(self, x: ca.SX, u: ca.SX) -> ca.SX:
-        """Continuous dynamics x_dot = f_c(x, u) as a CasADi expression (n,)."""
-        raise NotImplementedError(f"system {self.name!r} defines neither dynamics nor discrete")
-
-    def discrete(self, x: ca.SX, u: ca.SX, Ts: float) -> ca.SX:
-        """Discrete map x_{k+1} = f(x_k, u_k) at sampling time Ts [s].
-
-        Default: one explicit RK4 (or Euler) step of :meth:`dynamics`. Override to give a
-        discrete-time system directly.
-        """
-
-        def f(x: ca.SX, u: ca.SX) -> ca.SX:
-            out = self.dynamics(x, u)
-            if not isinstance(out, (ca.SX, ca.MX, ca.DM, np.ndarray)):
-                raise ValueError(
-                    f"system {self.name!r}: dynamics(x, u) returned {type(out).__name__}, expected a CasADi "
-                    f"expression of shape ({self.n}, 1)"
-                )
-            return out
-
-        if self.discretization_ == "euler":
-            return x + Ts * f(x, u)
-        k1 = f(x, u)
-        k2 = f(x + Ts / 2 * k1, u)
-        k3 = f(x + Ts / 2 * k2, u)
-        k4 = f(x + Ts * k3, u)
-        return x + Ts / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-
-    def features(self, x: ca.SX, u: ca.SX) -> ca.SX:
-        """Cost features phi(x, u) (q,); default: squares of every state then every input."""
-        return ca.vertcat(x, u) ** 2
-
-    def constraints(self, x: ca.SX, u: ca.SX) -> ca.SX:
-        """Known inequality constraints g(x, u) <= 0 (P,); default: the finite input boxes."""
-        rows = [u[j] - self.u_high_[j] for j in range(self.m) if np.isfinite(self.u_high_[j])]
-        rows += [self.u_low_[j] - u[j] for j in range(self.m) if np.isfinite(self.u_low_[j])]
-        return ca.vertcat(*rows) if rows else ca.SX(0, 1)
-
-    def project_observed(self, x: np.ndarray) -> np.ndarray:
-        """Observed states x (..., n) mapped onto the system's state manifold: an array of the same shape.
-
-        Default: x unchanged (every state vector is a state). A system whose reachable states satisfy an
-        identity (the unit norm of a quaternion) overrides it with a projection onto that set, so that a
-        forward problem between observed endpoints is feasible. Applied to demonstrations after the
-        observation noise is added (:func:`iocbench.core.generate.generate_demo_pair`), so every method and
-        every score see observed states on the manifold. Contract (``iocbench.checks.check_system``): numpy
-        in, numpy out, any leading shape kept, x not modified, idempotent (projecting twice = once).
-        """
-        return x
-
-    # ---- the truth ---------------------------------------------------------------------
     def true_theta(self, profile: Callable[[np.ndarray], np.ndarray] | None, t: Any) -> np.ndarray:
-        """True Theta(t) (len(t), q): the constant weights, with ``varying`` replaced by profile(t)."""
-        t = np.asarray(t, dtype=float).reshape(-1)
-        missing = [w for w in self.weight_names if w not in self.weights]
-        if missing:
-            raise ValueError(f"system {self.name!r}: no true weight for {missing} (class attribute weights)")
-        base = np.array([self.weights[w] for w in self.weight_names], dtype=float)
-        theta = np.tile(base, (t.size, 1))
-        if profile is not None and not getattr(profile, "constant", False) and self.varying is not None:
-            name = getattr(profile, "name", None) or getattr(profile, "__name__", repr(profile))
-            try:  # a plugin's profile: any failure, a wrong signature or shape, is one line naming it
-                raw = np.asarray(profile(t))
-                if np.iscomplexobj(raw) or raw.dtype == object:
-                    raise TypeError(f"returned {raw.dtype} values, not real numbers")
-                values = np.broadcast_to(raw.astype(float), t.shape)
-            except Exception as exc:  # noqa: BLE001
-                raise ValueError(
-                    f"profile {name!r} failed on t ({t.size} times): {type(exc).__name__}: {exc}; a profile maps "
-                    "an array of times [s] to the weight at those times"
-                ) from None
-            if not np.all(np.isfinite(values)):
-                raise ValueError(f"profile {name!r} gave non-finite weights on t")
-            theta[:, self.weight_names.index(self.varying)] = values
-        return theta
+        return super().true_theta(profile, t) if self.cost is self else self.cost.true_theta(profile, t)
 
+    # ---- records -----------------------------------------------------------------------------
     def describe(self) -> dict[str, Any]:
         """JSON-able description: names, units, parameters, weights, boxes (for listings, provenance)."""
         return {

@@ -16,30 +16,27 @@ Initial states: Jin et al. swing the pole up from hanging; that problem has seve
 theta(t) = 3 + 1.5 sin t it stays down), so the demonstrated motion can jump under a small change of
 the weights and a held-out error would measure the solver, not the estimate. The demonstrations here
 start within 0.6 rad of the upright, where the minimiser moves continuously with the weights.
+Written in the composed form: a plant, a cost and data defaults (docs/systems.md).
 """
 
 import math
 
 import casadi as ca
 
-from iocbench.system import System
+from iocbench.system import Cost, DataDefaults, Plant, System
 
 GOAL = (0.0, math.pi, 0.0, 0.0)
 
 
-class CartPole(System):
-    name = "cartpole"
+class CartPolePlant(Plant):
+    """The cart and the point-mass pole (module docstring)."""
+
     state_names = ("x", "theta", "xdot", "thetadot")
     state_units = ("m", "rad", "m/s", "rad/s")
     input_names = ("f",)
     input_units = ("N",)
     parameters = {"mc": 0.5, "mp": 0.5, "l": 1.0, "g": 9.81}
     positive = ("mc", "mp", "l")
-    weights = {"x": 1.0, "theta": 6.0, "xdot": 1.0, "thetadot": 1.0, "f": 0.1}
-    varying = "theta"
-    # within 0.6 rad of the upright, off centre, moving
-    x0_low = (-1.0, math.pi - 0.6, -0.5, -0.5)
-    x0_high = (1.0, math.pi + 0.6, 0.5, 0.5)
 
     def dynamics(self, x, u):
         p = self.params
@@ -51,6 +48,21 @@ class CartPole(System):
         thdd = (-u[0] * c - mp * ln * dth**2 * s * c - (mc + mp) * g * s) / (ln * den)
         return ca.vertcat(x[2], x[3], xdd, thdd)
 
+
+class CartPoleCost(Cost):
+    """Squared errors to the upright goal and f^2 (Jin et al.'s weights); theta's weight varies."""
+
+    weights = {"x": 1.0, "theta": 6.0, "xdot": 1.0, "thetadot": 1.0, "f": 0.1}
+    varying = "theta"
+
     def features(self, x, u):
         """[(x - 0)^2, (theta - pi)^2, xdot^2, thetadot^2, f^2] (q = 5)."""
         return ca.vertcat(*[(x[i] - GOAL[i]) ** 2 for i in range(4)], u[0] ** 2)
+
+
+class CartPole(System):
+    name = "cartpole"
+    plant_class = CartPolePlant
+    cost_class = CartPoleCost
+    # within 0.6 rad of the upright, off centre, moving
+    defaults = DataDefaults(x0_low=(-1.0, math.pi - 0.6, -0.5, -0.5), x0_high=(1.0, math.pi + 0.6, 0.5, 0.5))

@@ -21,6 +21,7 @@ FOLDERS = {
 LAYERS = {
     "iocbench._version": 1,
     "iocbench.system": 1,
+    "iocbench.system_parts": 1,
     "iocbench.profile": 1,
     "iocbench.method": 1,
     "iocbench.metric": 1,
