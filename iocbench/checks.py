@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from functools import cache
 
 import casadi as ca
@@ -192,7 +193,8 @@ def check_system(system) -> None:
 
 
 def _sys_fail(system: System, hook: str, what: str):
-    raise AssertionError(f"check_system({system.name!r}): {hook} {what}")
+    sep = "" if what.startswith("=") else " "  # "hook=value ..." or "hook returned ..."
+    raise AssertionError(f"check_system({system.name!r}): {hook}{sep}{what}")
 
 
 def _samples(system: System, count: int = 4) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -216,7 +218,8 @@ def _column(system: System, hook: str, expr, rows: int | None, x, u) -> ca.Funct
     try:
         return ca.Function(hook.replace(".", "_"), [x, u], [ca.SX(expr) if isinstance(expr, ca.DM) else expr])
     except RuntimeError as exc:
-        first = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
+        found = re.search(r"variables \[.*?\] are free", str(exc))
+        first = found.group(0) if found else (str(exc).strip().splitlines() or [type(exc).__name__])[-1]
         _sys_fail(system, hook, f"is not a function of x and u alone (free symbols?): {first}")
         raise
 
