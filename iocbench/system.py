@@ -2,7 +2,7 @@
 
 A system is a class with class attributes describing it and methods returning CasADi expressions.
 Subclass :class:`System`, put the file in ``systems/`` (found by discovery) or anywhere and refer to
-it as ``path/to/file.py:ClassName``. Two ways to write one (docs/systems.md, "Writing a system"):
+it as ``path/to/file.py:ClassName``. Two ways to write one (docs/systems.md, "The contract"):
 
 - in one class: the class attributes and hooks of :class:`~iocbench.system_parts.Plant` (states,
   inputs, parameters, ``dynamics``, ...), of :class:`~iocbench.system_parts.Cost` (``weights``,

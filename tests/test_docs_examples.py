@@ -132,3 +132,19 @@ def test_python_dash_m_iocbench_is_the_command():
 
     res = subprocess.run([sys.executable, "-m", "iocbench", "--help"], capture_output=True, text=True, check=False)
     assert res.returncode == 0 and "usage: iocbench" in res.stdout and "reproduce" in res.stdout
+
+
+def test_composed_system_example(workdir):
+    """The composed form: two systems of one plant and two costs; demos of the data defaults' N and Ts."""
+    from iocbench.checks import check_system
+    from iocbench.core.demofiles import load_demos
+
+    run_lines(examples()["my_pendulum_parts.py"][1])
+    goal, lazy = (load_demos(workdir / f) for f in ("goal.npz", "lazy.npz"))
+    assert (goal.N, goal.Ts, lazy.N) == (40, 0.1, 40)
+    spec = str(workdir / "my_pendulum_parts.py")
+    a, b = get_system(spec + ":GoalPendulum"), get_system(spec + ":LazyPendulum")
+    check_system(a)
+    check_system(b)
+    assert type(a.plant) is type(b.plant) and a.plant.params == b.plant.params  # one plant, two costs
+    assert a.weights != b.weights and not np.array_equal(goal.u, lazy.u)

@@ -180,3 +180,30 @@ def test_a_composed_system_survives_pickle():
     assert back.key() == s.key() and back.cost.plant is back.plant
     assert np.array_equal(_step(back)[0], _step(s)[0])
     assert ca.vertcat(back.constraints(ca.SX.sym("x", 6), ca.SX.sym("u", 3))).shape == (3, 1)
+
+
+USER_FILE = """
+from iocbench.system import DataDefaults, System
+from iocbench.systems.sys1 import Sys1Cost, Sys1Plant
+
+
+class ShortSys1(System):
+    name = "short-sys1"
+    plant_class = Sys1Plant
+    cost_class = Sys1Cost
+    defaults = DataDefaults(x0_low=(-1.0,) * 6, x0_high=(1.0,) * 6, Ts=0.05, N=7)
+"""
+
+
+def test_the_demos_command_takes_ts_and_n_from_the_data_defaults(tmp_path):
+    from iocbench.cli import main
+    from iocbench.core.demofiles import load_demos
+
+    (tmp_path / "short.py").write_text(USER_FILE)
+    spec = f"{tmp_path / 'short.py'}:ShortSys1"
+    assert main(["demos", "--system", spec, "--count", "2", "--out", str(tmp_path / "a.npz")]) == 0
+    demos = load_demos(tmp_path / "a.npz")
+    assert (demos.N, demos.Ts) == (7, 0.05)
+    assert main(["demos", "--system", spec, "--count", "2", "--N", "4", "--out", str(tmp_path / "b.npz")]) == 0
+    demos = load_demos(tmp_path / "b.npz")
+    assert (demos.N, demos.Ts) == (4, 0.05)  # a flag wins over the default

@@ -86,9 +86,24 @@ def register(sub) -> None:
     p.add_argument("--system", required=True, help="registered name or path/to/file.py:ClassName")
     p.add_argument("--profile", default="constant", help="registered name or path/to/file.py:function")
     _args.add_bounded(
-        p, "--Ts", float, limits.MIN_TS, limits.MAX_TS, False, default=0.1, help="sampling time [s] (default 0.1)"
+        p,
+        "--Ts",
+        float,
+        limits.MIN_TS,
+        limits.MAX_TS,
+        False,
+        default=None,
+        help="sampling time [s] (default: the system's data defaults, 0.1 unless it sets its own)",
     )
-    _args.add_bounded(p, "--N", int, 2, limits.MAX_N, default=60, help="steps per demonstration, >= 2 (default 60)")
+    _args.add_bounded(
+        p,
+        "--N",
+        int,
+        2,
+        limits.MAX_N,
+        default=None,
+        help="steps per demonstration, >= 2 (default: the system's data defaults, 60 unless it sets its own)",
+    )
     _args.add_bounded(p, "--count", int, 1, limits.MAX_D, default=10, help="number of demonstrations (default 10)")
     _args.add_bounded(p, "--seed", int, 0, limits.MAX_SEED, default=0, help="random seed >= 0 (default 0)")
     _args.add_bounded(
@@ -176,6 +191,12 @@ def cmd_profiles(args) -> int:
 
 
 # ---- demos --------------------------------------------------------------------------------------
+def _check_size(count: int, N: int) -> None:
+    too_big = limits.check_points(count, N)
+    if too_big:
+        raise ValueError(f"--count {count} --N {N}: {too_big}")
+
+
 def cmd_demos(args) -> int:
     from iocbench.core.demofiles import _suffix, save_demos
     from iocbench.core.generate import generate_demos
@@ -187,15 +208,17 @@ def cmd_demos(args) -> int:
         raise ValueError(f"--out {args.out!r}: directory {str(out.parent)!r} does not exist")
     if out.is_dir():
         raise ValueError(f"--out {args.out!r}: is a directory")
-    too_big = limits.check_points(args.count, args.N)
-    if too_big:
-        raise ValueError(f"--count {args.count} --N {args.N}: {too_big}")
+    if args.N is not None:  # a request too large fails before the system is loaded
+        _check_size(args.count, args.N)
     system = get_system(args.system, **_args.parse_params(args.param))
+    Ts = system.data_defaults.Ts if args.Ts is None else args.Ts  # the system's data defaults fill the gaps
+    N = system.data_defaults.N if args.N is None else args.N
+    _check_size(args.count, N)
     profile = get_profile(args.profile)
     if profile is not None and not callable(profile):
         raise ValueError(f"--profile {args.profile!r} is not a callable of t")
     try:
-        demos = generate_demos(system, profile, args.Ts, args.N, args.count, args.seed, noise=args.noise)
+        demos = generate_demos(system, profile, Ts, N, args.count, args.seed, noise=args.noise)
     except RuntimeError as exc:
         print(f"iocbench demos: error: {exc}", file=sys.stderr)
         return 1
