@@ -50,6 +50,23 @@ from iocbench.system_parts import (
 __all__ = ["MAX_PARAMETER", "MAX_WEIGHT", "MIN_POSITIVE", "Cost", "DataDefaults", "Plant", "System"]
 
 
+def _forwarder(hook: str) -> Callable[..., Any]:
+    """The class-level ``hook`` of a composed System whose part overrides it: calls the part's."""
+
+    def forward(self: System, *args: Any) -> Any:
+        part = self.plant if hook in PLANT_HOOKS else self.cost
+        return getattr(System, hook)(self, *args) if part is self else getattr(part, hook)(*args)
+
+    forward.__name__ = forward.__qualname__ = hook
+    forward.__doc__ = f"The composed part's ``{hook}`` (see :class:`~iocbench.system_parts.Plant` / ``Cost``)."
+    forward._iocbench_forward = True  # type: ignore[attr-defined]
+    return forward
+
+
+def _forwards(obj: Any) -> bool:
+    return getattr(obj, "_iocbench_forward", False) is True
+
+
 class System(Plant, Cost):
     """Base class of every system: a plant, a cost and data defaults. Physical parameters are
     constructor keyword arguments (plus ``u_low``, ``u_high``, ``discretization``).
@@ -93,15 +110,20 @@ class System(Plant, Cost):
             for key in DATA_ATTRS:
                 if key not in own:
                     setattr(cls, key, tuple(getattr(own["defaults"], key)))
-        for part, hooks in (("plant_class", PLANT_HOOKS), ("cost_class", COST_HOOKS)):
-            if getattr(cls, part) is None:
+        for part, hooks, base in (("plant_class", PLANT_HOOKS, Plant), ("cost_class", COST_HOOKS, Cost)):
+            composed = getattr(cls, part)
+            if composed is None:
                 continue
-            twice = [h for h in hooks if getattr(cls, h) is not getattr(System, h)]
+            twice = [h for h in hooks if not _forwards(getattr(cls, h)) and getattr(cls, h) is not getattr(System, h)]
             if twice:
                 raise TypeError(
-                    f"system {cls.__name__}: defines {twice} and composes {part}={getattr(cls, part).__name__}; "
+                    f"system {cls.__name__}: defines {twice} and composes {part}={composed.__name__}; "
                     f"define the hook on the {part.removesuffix('_class')} class instead"
                 )
+            if part in own:  # a hook the part overrides is overridden on the class too (``declares_manifold``)
+                for hook in PLANT_HOOKS if base is Plant else ("features",):
+                    overridden = getattr(composed, hook) is not getattr(base, hook)
+                    setattr(cls, hook, _forwarder(hook) if overridden else getattr(System, hook))
 
     def __init__(self, **params: Any) -> None:
         cls = type(self)

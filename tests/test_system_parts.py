@@ -207,3 +207,49 @@ def test_the_demos_command_takes_ts_and_n_from_the_data_defaults(tmp_path):
     assert main(["demos", "--system", spec, "--count", "2", "--N", "4", "--out", str(tmp_path / "b.npz")]) == 0
     demos = load_demos(tmp_path / "b.npz")
     assert (demos.N, demos.Ts) == (4, 0.05)  # a flag wins over the default
+
+
+class CirclePlant(Plant):
+    """A point on the unit circle turned at the rate u: a plant with a state manifold."""
+
+    state_names, state_units = ("c", "s"), ("1", "1")
+    input_names, input_units = ("w",), ("rad/s",)
+
+    def dynamics(self, x, u):
+        return ca.vertcat(-u[0] * x[1], u[0] * x[0])
+
+    def discrete(self, x, u, Ts):
+        step = super().discrete(x, u, Ts)
+        return step / ca.norm_2(step)
+
+    def project_observed(self, x):
+        return x / np.linalg.norm(x, axis=-1, keepdims=True)
+
+
+class CircleCost(Cost):
+    weights = {"c": 1.0, "s": 1.0, "w": 0.1}
+
+
+class Circle(System):
+    name = "circle"
+    plant_class = CirclePlant
+    cost_class = CircleCost
+    defaults = DataDefaults(x0_low=(1.0, 0.0), x0_high=(1.0, 0.0))
+
+
+def test_a_hook_the_plant_overrides_is_seen_on_the_class():
+    """Class-level tests of a hook (``declares_manifold``: project_observed overridden) see the plant's."""
+    from iocbench.core.manifold import declares_manifold
+
+    s = Circle()
+    assert declares_manifold(s) and not declares_manifold(Sys1())
+    assert np.allclose(s.project_observed(np.array([[3.0, 4.0]])), [[0.6, 0.8]])
+    x, u = ca.SX.sym("x", 2), ca.SX.sym("u", 1)
+    assert np.isclose(np.linalg.norm(_eval(s.discrete(x, u, 0.1), x, u, [1.0, 0.0], [2.0])), 1.0, rtol=1e-14)
+    check_system(s)
+
+    class Sub(Circle):  # a subclass inherits the forwarded hooks without being refused
+        name = "circle-sub"
+        discretization = "euler"
+
+    assert declares_manifold(Sub()) and Sub().plant.discretization_ == "euler"
