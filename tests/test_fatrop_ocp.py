@@ -61,24 +61,47 @@ def test_hard_start_matches_ipopt():
     assert np.abs(fa.U).max() > 1.0  # a real manoeuvre
 
 
-def test_quadrotor_fixed_end_goes_to_ipopt_free_end_to_fatrop():
-    """The quaternion's norm is conserved by the attitude dynamics, so no input reaches it: the fixed
-    end violates LICQ and fatrop is not called (it would loop); with a free end (how demos are
-    generated) fatrop solves it, also from 2 m and 30 degrees off."""
+def test_quadrotor_fixed_end_is_projected_on_the_reachable_directions_free_end_to_fatrop():
+    """The quaternion's norm is conserved by the attitude dynamics (plain RK4, no manifold declared), so
+    no input reaches it: the end constraint is kept on the 12 reachable directions only (found from the
+    linearisation along the start), fatrop solves that, and its end agrees with xN on the reachable
+    subspace and, since the demo's end is on the sphere, in every coordinate; with a free end (how
+    demos are generated) fatrop solves it, also from 2 m and 30 degrees off."""
     quad = get_system(QUADROTOR)
     N = 12
     theta = quad.true_theta(None, TS * np.arange(N))
     dm = generate_demos(quad, None, TS, N, 2, seed=4)
     x0, xN = dm.x[1, 0], dm.x[1, -1]
-    refused = solve_shortest_path(quad, TS, x0, xN, theta, solver="fatrop")
-    assert (refused.ok, refused.status) == (False, "fatrop: end not reachable in every direction")
-    auto = solve_shortest_path(quad, TS, x0, xN, theta)
-    assert auto.solver == "ipopt" and np.abs(auto.X - dm.x[1]).max() < 1e-6
+    fs = fatrop_solver(quad, N, TS)
+    key, P = fs.end_constraint(*fatrop_ocp.start_point(x0, xN, N, quad.m, None), xN)
+    assert key == ("proj", 12) and P.shape == (12, 13)
+    q = xN[3:7] / np.linalg.norm(xN[3:7])
+    assert np.abs(P[:, 3:7] @ q).max() < 2e-2  # the left-out direction is (nearly) the quaternion itself
+    fa = solve_shortest_path(quad, TS, x0, xN, theta, solver="fatrop")
+    assert (fa.solver, fa.status) == ("fatrop", "ok")
+    assert np.abs(P @ (fa.X[-1] - xN)).max() < 1e-9  # the reachable part of the end is held
+    assert np.abs(fa.X - dm.x[1]).max() < 1e-6
+    _agree(fa, solve_shortest_path(quad, TS, x0, xN, theta, solver="ipopt"))
     half = np.radians(30) / 2
     for start in (dm.x[0, 0], np.r_[2.0, -2.0, 1.0, np.cos(half), np.sin(half), 0.0, 0.0, np.zeros(6)]):
         fa = solve_shortest_path(quad, TS, start, None, theta, terminal="free")
         assert fa.solver == "fatrop"
         _agree(fa, solve_shortest_path(quad, TS, start, None, theta, solver="ipopt", terminal="free"))
+
+
+def test_projected_end_off_the_reachable_set_is_a_miss_and_goes_to_ipopt():
+    """|q_N| = 1.05 on the RK4 quadrotor (norm conserved, |q_0| = 1): the projected solve holds the
+    reachable directions but cannot reach the norm; that is reported as a miss, and auto reports
+    Ipopt's verdict."""
+    quad = get_system(QUADROTOR)
+    N = 12
+    dm = generate_demos(quad, None, TS, N, 1, seed=4)
+    x0, xN, theta = dm.x[0, 0], dm.x[0, -1].copy(), dm.theta[0]
+    xN[3:7] *= 1.05
+    fa = solve_shortest_path(quad, TS, x0, xN, theta, solver="fatrop")
+    assert not fa.ok and fa.status.startswith("fatrop: end missed by"), fa.status
+    auto = solve_shortest_path(quad, TS, x0, xN, theta)
+    assert auto.solver == "ipopt"
 
 
 def test_free_terminal_and_active_input_boxes_match_ipopt():

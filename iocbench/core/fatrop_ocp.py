@@ -25,15 +25,27 @@ correction instead of failing. Two cases:
   solution is the fixed-end one when it reaches them anyway: it counts as a success only if
   |x_N - xN| <= :data:`END_ATOL` (1 + max |xN|) in every coordinate; otherwise (an end off the
   manifold, which no trajectory reaches) the status is "fatrop: end missed ...".
-- Any other system: before the solve the endpoint's reachability matrix at the initial guess,
-  R = [Phi_{N,1} B_0, ..., B_{N-1}] (n, N m) with A_k, B_k the Jacobians of f along the guess and
-  Phi_{N,k} = A_{N-1} ... A_k, is checked: when its n-th singular value is below :data:`REACH_RTOL`
-  times max_k ||B_k|| (the reach of one step; R's largest singular value would grow with unstable
-  modes), the status is "fatrop: end not reachable in every direction", without calling fatrop.
-  Measured ratio at the guess and at the solution: >= 0.38 on sys1, sys2, spring1 and the damped
-  pendulum (N = 20 to 120); 0.05 to 0.13 at the demos of the robot arm and the cart-pole (N = 20 to
-  60: states of different units); at the guess of a 13-state quaternion quadrotor without a declared
-  manifold (plain RK4) 9e-5 to 3.5e-2 (N = 12 to 50, 3 demos each), 1.3e-6 at its solutions.
+- Any other system: before the solve the reachable end directions along the start are found from
+  the reachability matrix R = [Phi_{N,1} B_0, ..., B_{N-1}] (n, N m) of the linearisation (A_k, B_k
+  the Jacobians of f along the start, Phi_{N,k} = A_{N-1} ... A_k): the left singular vectors V_r of R
+  whose singular value exceeds :data:`REACH_RTOL` times max_k ||B_k|| (the reach of one step; R's
+  largest singular value would grow with unstable modes; :mod:`iocbench.core.reach`). All n: every
+  coordinate of x_N is fixed. r < n, at most :data:`MAX_DROPPED` directions short (a quaternion norm
+  that plain RK4 keeps): only the reachable part is, V_r^T (x_N - xN) = 0 (one more stage-N row block,
+  so the Riccati structure stays), and the solve counts as a success only if it reaches xN anyway
+  (|x_N - xN| <= END_ATOL (1 + max |xN|)); else "fatrop: end missed ...". More directions short:
+  "fatrop: end not reachable in every direction", without calling fatrop. Measured ratio at the
+  straight-line start and at the solution: >= 0.38 on sys1, sys2, spring1 and the damped pendulum
+  (N = 20 to 120); 0.05 to 0.13 at the demos of the robot arm and the cart-pole (N = 20 to 60: states
+  of different units); 1.8e-4 to 4.9e-2 on the explicit-Euler quadrotor of the tests (whose norm
+  changes at second order in the rates; N = 20, 50, 3 demos each) and 8e-3 to 1.3e-2 at its demos.
+- A weakly reachable direction (that Euler quadrotor) passes the test but made fatrop never return
+  from the straight line (3 of 6 demos at N = 50): with fatrop's default ``linsol_lu_fact_tol`` of
+  1e-5 the end rows are eliminated through a tiny pivot and the inertia correction, which has no upper
+  limit, diverges. :data:`FATROP_OPTIONS` sets 1e-4 (6 of 6 converge, to 1e-10 of the demo or
+  closer), and every call runs under a wall-time bound
+  (:data:`iocbench.core.solvebounds.FATROP_WALL_TIME`, :mod:`iocbench.core.bounded_call`): a call
+  past it is abandoned with the status "fatrop: no result within ...", and no cold run follows.
 In every failure the caller goes on to Ipopt, which regularises the Jacobian, so every failure status
 is Ipopt's.
 Choices not in the paper: the default initial guess is the straight line x0 -> xN with u = 0 (as for
@@ -58,22 +70,28 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
+from iocbench.core.bounded_call import call_bounded
 from iocbench.core.discretize import discrete_function, symbols
 from iocbench.core.manifold import coordinates_across
 from iocbench.core.ocp_solution import OCPSolution, start_point
-from iocbench.core.solvebounds import start_screen
+from iocbench.core.reach import REACH_RTOL, reachability_matrix, reachable_directions
+from iocbench.core.solvebounds import FATROP_WALL_TIME, start_screen
 
 if TYPE_CHECKING:
     from iocbench.system import System
 
-#: fatrop's own options (the ``fatrop`` dict of ``nlpsol``): tolerances of the Ipopt path, silent
-FATROP_OPTIONS = {"tol": 1e-12, "max_iter": 500, "print_level": 0}
+#: fatrop's own options (the ``fatrop`` dict of ``nlpsol``): tolerances of the Ipopt path, silent;
+#: ``linsol_lu_fact_tol`` (fatrop's default 1e-5) is the pivot below which the LU factorisation of a
+#: stage's equality rows counts a row as dependent and hands it on to the stage before: at 1e-5 a
+#: weakly reachable end direction (the quaternion norm of an explicit-Euler quadrotor) is eliminated
+#: through a tiny pivot and the inertia correction never ends (module docstring)
+FATROP_OPTIONS = {"tol": 1e-12, "max_iter": 500, "print_level": 0, "linsol_lu_fact_tol": 1e-4}
 #: relative size of the fixed pseudo-random nudge a caller's guess gets before fatrop starts from it
 WARM_NUDGE = 1e-8
-#: relative singular-value threshold of the fixed-end reachability check (module docstring)
-REACH_RTOL = 1e-3
-#: at most this many end coordinates are left out of a fixed-end solve (a quaternion's norm: 1)
+#: at most this many end coordinates or directions are left out of a fixed-end solve (a quaternion's norm: 1)
 MAX_DROPPED = 2
+#: status prefix of a fatrop call abandoned after FATROP_WALL_TIME (iocbench.core.bounded_call)
+TIMED_OUT = "fatrop: no result within"
 #: a solve with end coordinates left out succeeds only if it reaches them anyway, to this tolerance
 #: (relative to 1 + max |xN|; Ipopt's tolerance is 1e-12)
 END_ATOL = 1e-9
@@ -128,13 +146,20 @@ class FatropSolver:
         self._AB = jac.map(N)
         self._f, self._jac = f, jac  # one stage: the start screen (iocbench.core.solvebounds)
 
-    def _variant(self, rows: tuple[int, ...]) -> tuple[Any, np.ndarray, np.ndarray]:
-        """(nlpsol, lbg, ubg) of the NLP whose end keeps x_N[rows] = xN[rows] (built once per rows)."""
-        if rows not in self._variants:
+    def _variant(self, key: tuple[Any, ...]) -> tuple[Any, np.ndarray, np.ndarray]:
+        """(nlpsol, lbg, ubg) of the NLP with the end rows ``key`` (built once per key):
+        ("rows", rows): x_N[rows] = xN[rows]; ("proj", r): P (x_N - xN) = 0 with P (r, n) a parameter
+        (appended to p, column-major)."""
+        if key not in self._variants:
             w, p, cost, g, eq, x_end, xN = self._parts
             g, eq = list(g), list(eq)
-            if rows:
-                idx = list(rows)
+            if key[0] == "proj":
+                P = ca.SX.sym("P", key[1], self.system.n)
+                g.append(ca.mtimes(P, x_end - xN))
+                eq += [True] * key[1]
+                p = ca.vertcat(p, ca.vec(P))
+            elif key[1]:
+                idx = list(key[1])
                 g.append(x_end[idx] - xN[idx])
                 eq += [True] * len(idx)
             eq_arr = np.array(eq)
@@ -146,34 +171,47 @@ class FatropSolver:
                 "fatrop": dict(FATROP_OPTIONS),
             }
             solver = ca.nlpsol("spp_fatrop", "fatrop", {"x": w, "p": p, "f": cost, "g": ca.vertcat(*g)}, opts)
-            self._variants[rows] = (solver, np.where(eq_arr, 0.0, -np.inf), np.zeros(eq_arr.size))
-        return self._variants[rows]
+            self._variants[key] = (solver, np.where(eq_arr, 0.0, -np.inf), np.zeros(eq_arr.size))
+        return self._variants[key]
+
+    def _jacobians(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Stage Jacobians A (N, n, n), B (N, n, m) of f along X (N+1, n), U (N, m)."""
+        n, N = self.system.n, self.N
+        AB = np.asarray(self._AB(X[:N].T, U.T)).reshape(n, N, -1)  # (n, N, n + m)
+        return np.moveaxis(AB[:, :, :n], 1, 0), np.moveaxis(AB[:, :, n:], 1, 0)
 
     def _reach(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, float]:
         """The reachability matrix R (n, N m) of x_N along X (N+1, n), U (N, m), and max_k ||B_k||."""
-        n, N = self.system.n, self.N
-        AB = np.asarray(self._AB(X[:N].T, U.T)).reshape(n, N, -1)  # (n, N, n + m)
-        blocks, Phi = [], np.eye(n)
-        for k in range(N - 1, -1, -1):
-            blocks.append(Phi @ AB[:, k, n:])
-            Phi = Phi @ AB[:, k, :n]
-        return np.hstack(blocks), float(np.linalg.norm(AB[:, :, n:], ord=2, axis=(0, 2)).max(initial=0.0))
+        A, B = self._jacobians(X, U)
+        return reachability_matrix(A, B), float(np.linalg.norm(B, ord=2, axis=(1, 2)).max(initial=0.0))
 
-    def end_rows(self, X: np.ndarray, U: np.ndarray, xN: np.ndarray) -> tuple[int, ...] | None:
-        """The coordinates of x_N a fixed-end solve constrains (module docstring), or None (call Ipopt).
+    def end_constraint(self, X: np.ndarray, U: np.ndarray, xN: np.ndarray) -> tuple[tuple[Any, ...], np.ndarray] | None:
+        """(variant key, P) of the end rows a fixed-end solve keeps (module docstring), or None (Ipopt).
 
-        A system on a manifold (``System.project_observed`` overridden): every coordinate but those that
-        carry the manifold's normal directions at xN most (``iocbench.core.manifold.coordinates_across``),
-        at most :data:`MAX_DROPPED`. Otherwise every coordinate, provided the reachability
-        matrix along the guess X (N+1, n), U (N, m) has sigma_n > REACH_RTOL max_k ||B_k||.
+        A system on a manifold: ("rows", every coordinate but those that carry the manifold's normal
+        directions at xN most), at most :data:`MAX_DROPPED` left out. Otherwise the reachable end
+        directions V_r (n, r) along the guess X (N+1, n), U (N, m)
+        (:func:`iocbench.core.reach.reachable_directions`, threshold :data:`REACH_RTOL`): all n:
+        ("rows", all); n - r <= MAX_DROPPED: ("proj", r) with P = V_r^T (r, n), the end constrained on
+        the reachable subspace only. P is (0, n) for a "rows" key.
         """
         n = self.system.n
         across = coordinates_across(self.system, xN)
+        none = np.zeros((0, n))
         if across:
-            return tuple(i for i in range(n) if i not in across) if len(across) <= MAX_DROPPED else None
-        R, scale = self._reach(X, U)
-        sv = np.linalg.svd(R, compute_uv=False) if np.all(np.isfinite(R)) else np.zeros(0)
-        return tuple(range(n)) if sv.size >= n and sv[n - 1] > REACH_RTOL * scale else None
+            rows = tuple(i for i in range(n) if i not in across)
+            return (("rows", rows), none) if len(across) <= MAX_DROPPED else None
+        V, _ = reachable_directions(*self._jacobians(X, U), REACH_RTOL)
+        r = V.shape[1]
+        if r == n:
+            return ("rows", tuple(range(n))), none
+        return (("proj", r), V.T.copy()) if 0 < r and n - r <= MAX_DROPPED else None
+
+    def end_rows(self, X: np.ndarray, U: np.ndarray, xN: np.ndarray) -> tuple[int, ...] | None:
+        """The end coordinates a fixed-end solve constrains when it constrains coordinates, else None
+        (a projected end, or Ipopt); see :meth:`end_constraint`."""
+        chosen = self.end_constraint(X, U, xN)
+        return chosen[0][1] if chosen is not None and chosen[0][0] == "rows" else None
 
     def _pack(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """(X (N+1, n), U (N, m)) -> w in stage-wise order."""
@@ -201,7 +239,7 @@ class FatropSolver:
         spent = 0
         if guess is not None:
             warm = self._solve_from(x0, xN, theta, guess.X, guess.U, warm=True)
-            if warm.ok:
+            if warm.ok or warm.status.startswith(TIMED_OUT):
                 return warm
             spent = warm.iterations
         cold = self._solve_from(x0, xN, theta, *start_point(x0, xN, N, m, None), warm=False)
@@ -218,28 +256,37 @@ class FatropSolver:
         if why is not None:  # fatrop loops on such a start instead of returning (iocbench.core.solvebounds)
             nan = (np.full((N + 1, n), np.nan), np.full((N, m), np.nan))
             return OCPSolution(*nan, f"fatrop: not started: {why}", 0, "fatrop")
-        rows = self.end_rows(X0, U0, xN) if self.terminal == "fixed" else ()
-        if rows is None:
+        if self.terminal == "fixed":
+            chosen = self.end_constraint(X0, U0, xN)
+        else:
+            chosen = ("rows", ()), np.zeros((0, n))
+        if chosen is None:
             nan = (np.full((N + 1, n), np.nan), np.full((N, m), np.nan))
             return OCPSolution(*nan, "fatrop: end not reachable in every direction", 0, "fatrop")
-        solver, lbg, ubg = self._variant(rows)
-        p = np.r_[x0, xN, theta.T.ravel(order="F")]
+        key, P = chosen
+        solver, lbg, ubg = self._variant(key)
+        p = np.r_[x0, xN, theta.T.ravel(order="F"), P.ravel(order="F")]
         w0 = self._pack(X0, U0)
         if warm:  # fatrop 1.1.8 takes zero steps from an exact KKT point (module docstring)
             w0 = w0 + WARM_NUDGE * (1.0 + np.abs(w0)) * np.random.default_rng(0).standard_normal(w0.size)
         try:
-            res = solver(x0=w0, p=p, lbg=lbg, ubg=ubg)
+            done, res = call_bounded(lambda: solver(x0=w0, p=p, lbg=lbg, ubg=ubg), FATROP_WALL_TIME, keep=solver)
         except RuntimeError as exc:  # fatrop raises on, e.g., a non-finite function value
             failed = np.full((N + 1, n), np.nan), np.full((N, m), np.nan)
             return OCPSolution(*failed, f"fatrop error: {exc}", 0, "fatrop")
+        if not done:  # the abandoned solver object is never called again: a new one is built next time
+            self._variants.pop(key, None)
+            failed = np.full((N + 1, n), np.nan), np.full((N, m), np.nan)
+            return OCPSolution(*failed, f"{TIMED_OUT} {FATROP_WALL_TIME:g} s (abandoned)", 0, "fatrop")
         stats = solver.stats()
         w = np.asarray(res["x"]).ravel()
         X, U = self._unpack(w)
         lam = np.asarray(res["lam_g"]).ravel()[self._ineq].reshape(N, self.P) if self.P else None
         ok = bool(stats.get("success", False)) and np.all(np.isfinite(w))
         status = "ok" if ok else f"fatrop: {stats.get('return_status', 'failed')}"
-        if ok and self.terminal == "fixed" and len(rows) < n:
+        dropped = key[0] == "proj" or len(key[1]) < n
+        if ok and self.terminal == "fixed" and dropped:
             missed = np.abs(X[N] - xN).max()
             if not missed <= END_ATOL * (1.0 + np.abs(xN).max()):
-                status = f"fatrop: end missed by {missed:.1e} in the coordinates no input reaches"
+                status = f"fatrop: end missed by {missed:.1e} in the directions no input reaches"
         return OCPSolution(X, U, status, int(stats.get("iter_count", -1)), "fatrop", lam)

@@ -3,10 +3,14 @@
 - Ipopt: ``max_iter`` and ``max_wall_time`` (:data:`MAX_WALL_TIME` [s]) in every option set built by
   :func:`iocbench.core.ocp.ipopt_options`; a NaN or Inf in a function value is Ipopt's own
   ``Invalid_Number_Detected`` (or a rejected trial step), a failed solve with that status.
-- fatrop (1.1.8) has an iteration limit but no wall-time option, and on a start point whose dynamics
-  overflow (a zero or subnormal mass or length gives a defect of 1e55 or NaN) it loops inside its
-  first iteration without returning. :func:`start_screen` refuses such a start before fatrop sees it:
-  the solve is a failed one with a status (and ``solver="auto"`` falls back to Ipopt, which is bounded).
+- fatrop (1.1.8) has an iteration limit (``max_iter``) but no wall-time option, and its inertia
+  correction (inside one iteration) has no upper limit: on a KKT matrix no finite regularisation makes
+  acceptable it never returns (a start whose dynamics overflow: a zero or subnormal mass or length
+  gives a defect of 1e55 or NaN; a nearly dependent end constraint). :func:`start_screen` refuses an
+  overflowing start before fatrop sees it, and every fatrop call runs under
+  :func:`iocbench.core.bounded_call.call_bounded` with :data:`FATROP_WALL_TIME`: a call that has not
+  returned by then is abandoned, the solve is a failed one with a status, and ``solver="auto"`` falls
+  back to Ipopt, which is bounded.
 - A process stuck in C anyway (a plugin system fatrop cannot leave) is ended by SIGTERM / SIGINT within
   seconds (:mod:`iocbench.core.sigwatch`) and a study cell by its time limit
   (``iocbench.study.spec.DEFAULT_CELL_TIMEOUT``).
@@ -20,6 +24,8 @@ import numpy as np
 
 #: wall-clock limit of one Ipopt call [s]; a forward solve of the benchmark takes well under a second
 MAX_WALL_TIME = 600.0
+#: wall-clock limit of one fatrop call [s]; a forward solve of the benchmark takes milliseconds (N = 50)
+FATROP_WALL_TIME = 10.0
 #: a start point whose dynamics defect or Jacobian exceeds this magnitude is refused (fatrop hung at a
 #: Jacobian entry of 1e8: a quadrotor of mass 1e-9 kg; it can hang on milder ones too, hence the
 #: process-level bounds of the module docstring)

@@ -1,0 +1,107 @@
+"""A wall-clock bound on one call into C code that may never return (fatrop's inertia correction).
+
+fatrop (1.1.8) bounds its iterations (``max_iter``) but not the loop inside one iteration that raises
+the primal regularisation delta_w until the KKT matrix has the right inertia: that loop has no upper
+limit on delta_w, so on a KKT matrix no finite delta_w makes acceptable (numerically: a nearly
+rank-deficient equality Jacobian, or Riccati factors that overflow) it runs until delta_w is infinite
+and then for ever. No callback runs inside it (the CasADi plugin has no iteration callback), and a
+subprocess per solve costs more than the solve (a fork of the loaded interpreter: tens of ms against
+5-10 ms solves), so the call runs on one long-lived worker thread of this process (CasADi releases the
+GIL while it solves) and the caller waits at most ``wall_time`` seconds: a hand-off costs tens of
+microseconds (``python -m benchmarks.bench_structured`` measures the default path against Ipopt).
+
+When the wait times out the worker is abandoned: it keeps the objects of its call (which the caller
+must never use again), it runs at the lowest scheduling priority (nice 19) so it only takes CPU no one
+else wants, and it ends with the process; the next call starts a new worker. A process that forked
+(Dask, multiprocessing) starts its own worker (threads do not survive a fork).
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import threading
+from collections.abc import Callable
+from typing import Any
+
+_Job = tuple[Callable[[], Any], list[Any], threading.Event]
+
+
+class _Worker:
+    def __init__(self) -> None:
+        self.pid = os.getpid()
+        self.jobs: queue.SimpleQueue[_Job] = queue.SimpleQueue()
+        self.abandoned = False
+        self.keep: Any = None  # what an abandoned call uses
+        self.thread = threading.Thread(target=self._run, name="iocbench-bounded-call", daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        while True:
+            call, box, done = self.jobs.get()
+            try:
+                box.append((True, call()))
+            except BaseException as exc:  # noqa: BLE001 - handed to the caller, raised there
+                box.append((False, exc))
+            done.set()
+            if self.abandoned:
+                return
+
+
+_state: dict[str, _Worker | None] = {"worker": None}
+_lock = threading.Lock()
+#: workers given up on, kept referenced so that what their call uses stays alive
+ABANDONED: list[_Worker] = []
+
+
+def _worker() -> _Worker:
+    with _lock:
+        w = _state["worker"]
+        if w is None or w.pid != os.getpid() or w.abandoned or not w.thread.is_alive():
+            w = _state["worker"] = _Worker()
+        return w
+
+
+def _lower_priority(native_id: int | None) -> None:
+    """nice 19 for one thread (Linux: setpriority on a thread id affects that thread only)."""
+    if native_id is None:
+        return
+    try:
+        os.setpriority(os.PRIO_PROCESS, native_id, 19)
+    except (OSError, AttributeError):  # not permitted, or not Linux: the thread keeps its priority
+        pass
+
+
+def _abandon(w: _Worker, keep: Any) -> None:
+    with _lock:
+        w.abandoned, w.keep = True, keep
+        ABANDONED.append(w)
+        if _state["worker"] is w:
+            _state["worker"] = None
+    _lower_priority(w.thread.native_id)
+
+
+def call_bounded(call: Callable[[], Any], wall_time: float, keep: Any = None) -> tuple[bool, Any]:
+    """(True, call()) when ``call`` returns within ``wall_time`` [s]; (False, None) when it does not.
+
+    An exception of ``call`` is raised here. After a timeout the worker (and ``keep``, the objects
+    the call uses) stays referenced in :data:`ABANDONED`; the caller must not use those objects again.
+    """
+    if not wall_time > 0:
+        raise ValueError(f"wall_time={wall_time!r} must be > 0 seconds")
+    w = _worker()
+    box: list[Any] = []
+    done = threading.Event()
+    w.jobs.put((call, box, done))
+    try:
+        finished = done.wait(wall_time)
+    except BaseException:  # Ctrl-C while waiting: the call goes on, unowned
+        _abandon(w, keep)
+        raise
+    if not finished:
+        _abandon(w, keep)
+        return False, None
+    ok, value = box[0]
+    if not ok:
+        raise value
+    return True, value
