@@ -140,7 +140,8 @@ class FatropSolver:
         self._ineq = np.concatenate(ineq_rows) if ineq_rows else np.zeros(0, int)
         # the NLP without its terminal rows; _variant adds x_N[rows] = xN[rows] for the rows a solve keeps
         self._parts = (ca.vertcat(*w), ca.vertcat(x0, xN, ca.vec(Th)), cost, g, eq, X[N], xN)
-        self._variants: dict[tuple[int, ...], tuple[Any, np.ndarray, np.ndarray]] = {}
+        self._variants: dict[tuple[Any, ...], tuple[Any, np.ndarray, np.ndarray]] = {}
+        self._reachable: dict[bytes, np.ndarray] = {}  # start (X, U) bytes -> reachable end directions
         xu = ca.vertcat(xs, us)
         jac = ca.Function("AB", [xs, us], [ca.jacobian(f(xs, us), xu)])
         self._AB = jac.map(N)
@@ -201,7 +202,12 @@ class FatropSolver:
         if across:
             rows = tuple(i for i in range(n) if i not in across)
             return (("rows", rows), none) if len(across) <= MAX_DROPPED else None
-        V, _ = reachable_directions(*self._jacobians(X, U), REACH_RTOL)
+        key = np.concatenate([X.ravel(), U.ravel()]).tobytes()
+        if key not in self._reachable:  # the same start recurs: an IOC fit solves one end at many weights
+            if len(self._reachable) >= 64:
+                self._reachable.pop(next(iter(self._reachable)))
+            self._reachable[key] = reachable_directions(*self._jacobians(X, U), REACH_RTOL)[0]
+        V = self._reachable[key]
         r = V.shape[1]
         if r == n:
             return ("rows", tuple(range(n))), none

@@ -47,7 +47,7 @@ def reachable_directions(A: np.ndarray, B: np.ndarray, rtol: float = REACH_RTOL)
     R = reachability_matrix(A, B)
     if not (scale > 0 and np.all(np.isfinite(R))):
         return np.zeros((n, 0)), np.zeros(n)
-    V, s, _ = np.linalg.svd(R, full_matrices=True)
+    V, s, _ = np.linalg.svd(R, full_matrices=False)  # V (n, min(n, N m)): the rest reaches nothing
     rel = np.zeros(n)
-    rel[: s.size] = s[:n] / scale
-    return V[:, rel > rtol], rel
+    rel[: s.size] = s / scale
+    return V[:, rel[: s.size] > rtol], rel
