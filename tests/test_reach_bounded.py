@@ -56,3 +56,21 @@ def test_call_bounded_returns_raises_and_abandons_a_call_that_does_not_return():
     release.set()
     with pytest.raises(ValueError, match="wall_time=0 must be > 0 seconds"):
         bounded_call.call_bounded(lambda: 1, 0)
+
+
+def test_callers_on_two_threads_do_not_queue_behind_each_other():
+    """Each caller thread has its own worker: two 0.5 s calls with a 2 s bound both finish (queued on
+    one worker, the second would wait for the first)."""
+    results = []
+
+    def caller():
+        results.append(bounded_call.call_bounded(lambda: time.sleep(0.5) or "done", 2.0))
+
+    threads = [threading.Thread(target=caller) for _ in range(2)]
+    start = time.monotonic()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(30)
+    assert results == [(True, "done"), (True, "done")]
+    assert time.monotonic() - start < 1.5  # they ran side by side

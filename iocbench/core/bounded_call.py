@@ -12,8 +12,9 @@ microseconds (``python -m benchmarks.bench_structured`` measures the default pat
 
 When the wait times out the worker is abandoned: it keeps the objects of its call (which the caller
 must never use again), it runs at the lowest scheduling priority (nice 19) so it only takes CPU no one
-else wants, and it ends with the process; the next call starts a new worker. A process that forked
-(Dask, multiprocessing) starts its own worker (threads do not survive a fork).
+else wants, and it ends with the process; the next call starts a new worker. Each calling thread has
+its own worker, and a process that forked (Dask, multiprocessing) starts its own (threads do not
+survive a fork).
 """
 
 from __future__ import annotations
@@ -48,17 +49,20 @@ class _Worker:
                 return
 
 
-_state: dict[str, _Worker | None] = {"worker": None}
+#: (process id, caller thread id) -> that caller's worker: callers on several threads do not queue
+#: behind each other (a queued call would spend its wall time waiting)
+_workers: dict[tuple[int, int], _Worker] = {}
 _lock = threading.Lock()
 #: workers given up on, kept referenced so that what their call uses stays alive
 ABANDONED: list[_Worker] = []
 
 
 def _worker() -> _Worker:
+    key = (os.getpid(), threading.get_ident())
     with _lock:
-        w = _state["worker"]
-        if w is None or w.pid != os.getpid() or w.abandoned or not w.thread.is_alive():
-            w = _state["worker"] = _Worker()
+        w = _workers.get(key)
+        if w is None or w.abandoned or not w.thread.is_alive():
+            w = _workers[key] = _Worker()
         return w
 
 
@@ -76,8 +80,8 @@ def _abandon(w: _Worker, keep: Any) -> None:
     with _lock:
         w.abandoned, w.keep = True, keep
         ABANDONED.append(w)
-        if _state["worker"] is w:
-            _state["worker"] = None
+        for key in [k for k, v in _workers.items() if v is w]:
+            del _workers[key]
     _lower_priority(w.thread.native_id)
 
 
