@@ -59,18 +59,17 @@ def test_call_bounded_returns_raises_and_abandons_a_call_that_does_not_return():
 
 
 def test_callers_on_two_threads_do_not_queue_behind_each_other():
-    """Each caller thread has its own worker: two 0.5 s calls with a 2 s bound both finish (queued on
-    one worker, the second would wait for the first)."""
+    """Each caller thread has its own worker: two calls that each wait for the other both finish (on
+    one shared worker the first would wait for the second, queued behind it, until its bound)."""
+    both = threading.Barrier(2)
     results = []
 
     def caller():
-        results.append(bounded_call.call_bounded(lambda: time.sleep(0.5) or "done", 2.0))
+        results.append(bounded_call.call_bounded(lambda: both.wait(10) >= 0, 20.0))
 
     threads = [threading.Thread(target=caller) for _ in range(2)]
-    start = time.monotonic()
     for t in threads:
         t.start()
     for t in threads:
-        t.join(30)
-    assert results == [(True, "done"), (True, "done")]
-    assert time.monotonic() - start < 1.5  # they ran side by side
+        t.join(60)
+    assert results == [(True, True), (True, True)]
