@@ -63,9 +63,9 @@ def test_hard_start_matches_ipopt():
 
 def test_quadrotor_fixed_end_is_projected_on_the_reachable_directions_free_end_to_fatrop():
     """The quaternion's norm is conserved by the attitude dynamics (plain RK4, no manifold declared), so
-    no input reaches it: the end constraint is kept on the 12 reachable directions only (found from the
-    linearisation along the start), fatrop solves that, and its end agrees with xN on the reachable
-    subspace and, since the demo's end is on the sphere, in every coordinate; with a free end (how
+    no input reaches it: the end constraint leaves out the coordinate that carries that direction (qw,
+    found from the linearisation along the start), fatrop solves that, and its end agrees with xN in
+    the held coordinates and, since the demo's end is on the sphere, in every one; with a free end (how
     demos are generated) fatrop solves it, also from 2 m and 30 degrees off."""
     quad = get_system(QUADROTOR)
     N = 12
@@ -73,13 +73,11 @@ def test_quadrotor_fixed_end_is_projected_on_the_reachable_directions_free_end_t
     dm = generate_demos(quad, None, TS, N, 2, seed=4)
     x0, xN = dm.x[1, 0], dm.x[1, -1]
     fs = fatrop_solver(quad, N, TS)
-    key, P = fs.end_constraint(*fatrop_ocp.start_point(x0, xN, N, quad.m, None), xN)
-    assert key == ("proj", 12) and P.shape == (12, 13)
-    q = xN[3:7] / np.linalg.norm(xN[3:7])
-    assert np.abs(P[:, 3:7] @ q).max() < 2e-2  # the left-out direction is (nearly) the quaternion itself
+    rows = fs.end_constraint(*fatrop_ocp.start_point(x0, xN, N, quad.m, None), xN)
+    assert rows == tuple(i for i in range(13) if i != 3)  # qw, the largest quaternion component, left out
     fa = solve_shortest_path(quad, TS, x0, xN, theta, solver="fatrop")
     assert (fa.solver, fa.status) == ("fatrop", "ok")
-    assert np.abs(P @ (fa.X[-1] - xN)).max() < 1e-9  # the reachable part of the end is held
+    assert np.abs(fa.X[-1, list(rows)] - xN[list(rows)]).max() < 1e-9  # the held part of the end
     assert np.abs(fa.X - dm.x[1]).max() < 1e-6
     _agree(fa, solve_shortest_path(quad, TS, x0, xN, theta, solver="ipopt"))
     half = np.radians(30) / 2
@@ -89,10 +87,40 @@ def test_quadrotor_fixed_end_is_projected_on_the_reachable_directions_free_end_t
         _agree(fa, solve_shortest_path(quad, TS, start, None, theta, solver="ipopt", terminal="free"))
 
 
+DRIFT = f"{PLUGINS / 'pendulum_with_drift.py'}:PendulumWithDrift"
+
+
+def test_an_end_coordinate_no_input_reaches_is_left_out_and_the_rest_held():
+    """c decays on its own: the detection leaves out exactly c; a target that is not the free-end
+    optimum (theta 0.2 rad off) is reached in theta and omega, and c ends where its own dynamics take
+    it, which is the target's c (so the solve is ok); a target with another c is a miss."""
+    from iocbench.core.discretize import discrete_function
+
+    system = get_system(DRIFT)
+    N = 30
+    theta = system.true_theta(None, TS * np.arange(N))
+    x0 = np.array([0.5, 0.0, 0.8])
+    f = discrete_function(system, TS)
+    c_end = x0[2]
+    for _ in range(N):
+        c_end = float(np.asarray(f(np.r_[0.0, 0.0, c_end], [0.0])).ravel()[2])
+    xN = np.array([-0.2, 0.0, c_end])
+    fs = fatrop_solver(system, N, TS)
+    assert fs.end_constraint(*fatrop_ocp.start_point(x0, xN, N, 1, None), xN) == (0, 1)
+    fa = solve_shortest_path(system, TS, x0, xN, theta, solver="fatrop")
+    assert (fa.solver, fa.status) == ("fatrop", "ok")
+    np.testing.assert_allclose(fa.X[-1], xN, atol=1e-9)
+    free = solve_shortest_path(system, TS, x0, None, theta, solver="fatrop", terminal="free")
+    assert abs(free.X[-1, 0] - xN[0]) > 0.05  # the free end is elsewhere: theta_N was held
+    missed = solve_shortest_path(system, TS, x0, xN + np.r_[0.0, 0.0, 0.1], theta, solver="fatrop")
+    assert not missed.ok and missed.status.startswith("fatrop: end missed by 1.0e-01")
+    np.testing.assert_allclose(missed.X[-1, :2], xN[:2], atol=1e-9)  # the reachable part still held
+
+
 def test_projected_end_off_the_reachable_set_is_a_miss_and_goes_to_ipopt():
-    """|q_N| = 1.05 on the RK4 quadrotor (norm conserved, |q_0| = 1): the projected solve holds the
-    reachable directions but cannot reach the norm; that is reported as a miss, and auto reports
-    Ipopt's verdict."""
+    """|q_N| = 1.05 on the RK4 quadrotor (norm conserved, |q_0| = 1): the solve holds the other
+    coordinates but cannot reach the norm; that is reported as a miss, and auto reports Ipopt's
+    verdict."""
     quad = get_system(QUADROTOR)
     N = 12
     dm = generate_demos(quad, None, TS, N, 1, seed=4)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from iocbench.core import bounded_call
-from iocbench.core.reach import reachability_matrix, reachable_directions
+from iocbench.core.reach import reachability_matrix, reachable_directions, unreachable_coordinates
 
 
 def _uncontrollable(N=20):
@@ -40,6 +40,21 @@ def test_reachable_directions_find_the_known_unreachable_one():
     assert reachable_directions(A, B, rtol=1e-12)[0].shape == (3, 3)
     B[0, 0, 0] = np.nan
     assert reachable_directions(A, B)[0].shape == (3, 0)  # non-finite Jacobians reach nothing
+    assert unreachable_coordinates(A, B) == (0, 1, 2)
+
+
+def test_unreachable_coordinates_pick_the_coordinate_along_the_unreachable_direction():
+    A, B = _uncontrollable()
+    assert unreachable_coordinates(A, B) == (2,)
+    B[:, 2, 0] = 0.05
+    assert unreachable_coordinates(A, B) == ()
+    # the unreachable state mixed into the others by a rotation: still the coordinate it lies along most
+    c, s = np.cos(0.3), np.sin(0.3)
+    T = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    A, B = _uncontrollable()
+    At, Bt = T @ A @ T.T, T @ B  # x' = T x: the unreachable direction is T e_2 = (0, -s, c)
+    assert unreachable_coordinates(At, Bt) == (2,)
+    assert reachable_directions(At, Bt)[0].shape == (3, 2)
 
 
 def test_call_bounded_returns_raises_and_abandons_a_call_that_does_not_return():

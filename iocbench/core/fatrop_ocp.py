@@ -31,9 +31,12 @@ correction instead of failing. Two cases:
   whose singular value exceeds :data:`REACH_RTOL` times max_k ||B_k|| (the reach of one step; R's
   largest singular value would grow with unstable modes; :mod:`iocbench.core.reach`). All n: every
   coordinate of x_N is fixed. r < n, at most :data:`MAX_DROPPED` directions short (a quaternion norm
-  that plain RK4 keeps): only the reachable part is, V_r^T (x_N - xN) = 0 (one more stage-N row block,
-  so the Riccati structure stays), and the solve counts as a success only if it reaches xN anyway
-  (|x_N - xN| <= END_ATOL (1 + max |xN|)); else "fatrop: end missed ...". More directions short:
+  that plain RK4 keeps): the n - r coordinates that carry the unreachable directions most are left
+  out (QR with column pivoting, as for a manifold), so that only the reachable part is held, and the
+  solve counts as a success only if it reaches xN anyway (|x_N - xN| <= END_ATOL (1 + max |xN|));
+  else "fatrop: end missed ...". (A rotated constraint V_r^T (x_N - xN) = 0 hung fatrop: the
+  direction found along the straight line is up to 1e-2 off the one at the solution, and that
+  component keeps the rows nearly dependent.) More directions short:
   "fatrop: end not reachable in every direction", without calling fatrop. Measured ratio at the
   straight-line start and at the solution: >= 0.38 on sys1, sys2, spring1 and the damped pendulum
   (N = 20 to 120); 0.05 to 0.13 at the demos of the robot arm and the cart-pole (N = 20 to 60: states
@@ -44,8 +47,10 @@ correction instead of failing. Two cases:
   1e-5 the end rows are eliminated through a tiny pivot and the inertia correction, which has no upper
   limit, diverges. :data:`FATROP_OPTIONS` sets 1e-4 (6 of 6 converge, to 1e-10 of the demo or
   closer), and every call runs under a wall-time bound
-  (:data:`iocbench.core.solvebounds.FATROP_WALL_TIME`, :mod:`iocbench.core.bounded_call`): a call
-  past it is abandoned with the status "fatrop: no result within ...", and no cold run follows.
+  (:data:`iocbench.core.solvebounds.FATROP_WALL_TIME`, lowered to FATROP_TYPICAL_FACTOR times the
+  slowest call the solver returned from, at least FATROP_MIN_WALL_TIME;
+  :mod:`iocbench.core.bounded_call`): a call past it is abandoned with the status "fatrop: no result
+  within ...", and no cold run follows.
 In every failure the caller goes on to Ipopt, which regularises the Jacobian, so every failure status
 is Ipopt's.
 Choices not in the paper: the default initial guess is the straight line x0 -> xN with u = 0 (as for
@@ -64,6 +69,7 @@ cold one.
 
 from __future__ import annotations
 
+import time
 from typing import TYPE_CHECKING, Any
 
 import casadi as ca
@@ -74,8 +80,8 @@ from iocbench.core.bounded_call import call_bounded
 from iocbench.core.discretize import discrete_function, symbols
 from iocbench.core.manifold import coordinates_across
 from iocbench.core.ocp_solution import OCPSolution, start_point
-from iocbench.core.reach import REACH_RTOL, reachability_matrix, reachable_directions
-from iocbench.core.solvebounds import FATROP_WALL_TIME, start_screen
+from iocbench.core.reach import REACH_RTOL, reachability_matrix, unreachable_coordinates
+from iocbench.core.solvebounds import FATROP_MIN_WALL_TIME, FATROP_TYPICAL_FACTOR, FATROP_WALL_TIME, start_screen
 
 if TYPE_CHECKING:
     from iocbench.system import System
@@ -140,27 +146,21 @@ class FatropSolver:
         self._ineq = np.concatenate(ineq_rows) if ineq_rows else np.zeros(0, int)
         # the NLP without its terminal rows; _variant adds x_N[rows] = xN[rows] for the rows a solve keeps
         self._parts = (ca.vertcat(*w), ca.vertcat(x0, xN, ca.vec(Th)), cost, g, eq, X[N], xN)
-        self._variants: dict[tuple[Any, ...], tuple[Any, np.ndarray, np.ndarray]] = {}
-        self._reachable: dict[bytes, np.ndarray] = {}  # start (X, U) bytes -> reachable end directions
+        self._variants: dict[tuple[int, ...], tuple[Any, np.ndarray, np.ndarray]] = {}
+        self._slowest = 0.0  # [s] the slowest fatrop call that returned (sets the wall-time limit)
+        self._reachable: dict[bytes, tuple[int, ...]] = {}  # start (X, U) bytes -> end coordinates left out
         xu = ca.vertcat(xs, us)
         jac = ca.Function("AB", [xs, us], [ca.jacobian(f(xs, us), xu)])
         self._AB = jac.map(N)
         self._f, self._jac = f, jac  # one stage: the start screen (iocbench.core.solvebounds)
 
-    def _variant(self, key: tuple[Any, ...]) -> tuple[Any, np.ndarray, np.ndarray]:
-        """(nlpsol, lbg, ubg) of the NLP with the end rows ``key`` (built once per key):
-        ("rows", rows): x_N[rows] = xN[rows]; ("proj", r): P (x_N - xN) = 0 with P (r, n) a parameter
-        (appended to p, column-major)."""
-        if key not in self._variants:
+    def _variant(self, rows: tuple[int, ...]) -> tuple[Any, np.ndarray, np.ndarray]:
+        """(nlpsol, lbg, ubg) of the NLP whose end keeps x_N[rows] = xN[rows] (built once per rows)."""
+        if rows not in self._variants:
             w, p, cost, g, eq, x_end, xN = self._parts
             g, eq = list(g), list(eq)
-            if key[0] == "proj":
-                P = ca.SX.sym("P", key[1], self.system.n)
-                g.append(ca.mtimes(P, x_end - xN))
-                eq += [True] * key[1]
-                p = ca.vertcat(p, ca.vec(P))
-            elif key[1]:
-                idx = list(key[1])
+            if rows:
+                idx = list(rows)
                 g.append(x_end[idx] - xN[idx])
                 eq += [True] * len(idx)
             eq_arr = np.array(eq)
@@ -172,8 +172,8 @@ class FatropSolver:
                 "fatrop": dict(FATROP_OPTIONS),
             }
             solver = ca.nlpsol("spp_fatrop", "fatrop", {"x": w, "p": p, "f": cost, "g": ca.vertcat(*g)}, opts)
-            self._variants[key] = (solver, np.where(eq_arr, 0.0, -np.inf), np.zeros(eq_arr.size))
-        return self._variants[key]
+            self._variants[rows] = (solver, np.where(eq_arr, 0.0, -np.inf), np.zeros(eq_arr.size))
+        return self._variants[rows]
 
     def _jacobians(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Stage Jacobians A (N, n, n), B (N, n, m) of f along X (N+1, n), U (N, m)."""
@@ -186,38 +186,29 @@ class FatropSolver:
         A, B = self._jacobians(X, U)
         return reachability_matrix(A, B), float(np.linalg.norm(B, ord=2, axis=(1, 2)).max(initial=0.0))
 
-    def end_constraint(self, X: np.ndarray, U: np.ndarray, xN: np.ndarray) -> tuple[tuple[Any, ...], np.ndarray] | None:
-        """(variant key, P) of the end rows a fixed-end solve keeps (module docstring), or None (Ipopt).
+    def end_constraint(self, X: np.ndarray, U: np.ndarray, xN: np.ndarray) -> tuple[int, ...] | None:
+        """The coordinates of x_N a fixed-end solve holds (module docstring), or None (Ipopt).
 
-        A system on a manifold: ("rows", every coordinate but those that carry the manifold's normal
-        directions at xN most), at most :data:`MAX_DROPPED` left out. Otherwise the reachable end
-        directions V_r (n, r) along the guess X (N+1, n), U (N, m)
-        (:func:`iocbench.core.reach.reachable_directions`, threshold :data:`REACH_RTOL`): all n:
-        ("rows", all); n - r <= MAX_DROPPED: ("proj", r) with P = V_r^T (r, n), the end constrained on
-        the reachable subspace only. P is (0, n) for a "rows" key.
+        A system on a manifold: every coordinate but those that carry the manifold's normal directions
+        at xN most. Otherwise every coordinate but those that carry the end directions no input
+        reaches along the guess X (N+1, n), U (N, m) most
+        (:func:`iocbench.core.reach.unreachable_coordinates`, threshold :data:`REACH_RTOL`). At most
+        :data:`MAX_DROPPED` left out, else None.
         """
         n = self.system.n
         across = coordinates_across(self.system, xN)
-        none = np.zeros((0, n))
-        if across:
-            rows = tuple(i for i in range(n) if i not in across)
-            return (("rows", rows), none) if len(across) <= MAX_DROPPED else None
-        key = np.concatenate([X.ravel(), U.ravel()]).tobytes()
-        if key not in self._reachable:  # the same start recurs: an IOC fit solves one end at many weights
-            if len(self._reachable) >= 64:
-                self._reachable.pop(next(iter(self._reachable)))
-            self._reachable[key] = reachable_directions(*self._jacobians(X, U), REACH_RTOL)[0]
-        V = self._reachable[key]
-        r = V.shape[1]
-        if r == n:
-            return ("rows", tuple(range(n))), none
-        return (("proj", r), V.T.copy()) if 0 < r and n - r <= MAX_DROPPED else None
+        if not across:
+            key = np.concatenate([X.ravel(), U.ravel()]).tobytes()
+            if key not in self._reachable:  # the same start recurs: an IOC fit solves one end at many weights
+                if len(self._reachable) >= 64:
+                    self._reachable.pop(next(iter(self._reachable)))
+                self._reachable[key] = unreachable_coordinates(*self._jacobians(X, U), REACH_RTOL)
+            across = self._reachable[key]
+        return tuple(i for i in range(n) if i not in across) if len(across) <= MAX_DROPPED else None
 
     def end_rows(self, X: np.ndarray, U: np.ndarray, xN: np.ndarray) -> tuple[int, ...] | None:
-        """The end coordinates a fixed-end solve constrains when it constrains coordinates, else None
-        (a projected end, or Ipopt); see :meth:`end_constraint`."""
-        chosen = self.end_constraint(X, U, xN)
-        return chosen[0][1] if chosen is not None and chosen[0][0] == "rows" else None
+        """Alias of :meth:`end_constraint` (the name of earlier versions)."""
+        return self.end_constraint(X, U, xN)
 
     def _pack(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """(X (N+1, n), U (N, m)) -> w in stage-wise order."""
@@ -262,36 +253,36 @@ class FatropSolver:
         if why is not None:  # fatrop loops on such a start instead of returning (iocbench.core.solvebounds)
             nan = (np.full((N + 1, n), np.nan), np.full((N, m), np.nan))
             return OCPSolution(*nan, f"fatrop: not started: {why}", 0, "fatrop")
-        if self.terminal == "fixed":
-            chosen = self.end_constraint(X0, U0, xN)
-        else:
-            chosen = ("rows", ()), np.zeros((0, n))
-        if chosen is None:
+        rows = self.end_constraint(X0, U0, xN) if self.terminal == "fixed" else ()
+        if rows is None:
             nan = (np.full((N + 1, n), np.nan), np.full((N, m), np.nan))
             return OCPSolution(*nan, "fatrop: end not reachable in every direction", 0, "fatrop")
-        key, P = chosen
-        solver, lbg, ubg = self._variant(key)
-        p = np.r_[x0, xN, theta.T.ravel(order="F"), P.ravel(order="F")]
+        solver, lbg, ubg = self._variant(rows)
+        p = np.r_[x0, xN, theta.T.ravel(order="F")]
         w0 = self._pack(X0, U0)
         if warm:  # fatrop 1.1.8 takes zero steps from an exact KKT point (module docstring)
             w0 = w0 + WARM_NUDGE * (1.0 + np.abs(w0)) * np.random.default_rng(0).standard_normal(w0.size)
+        limit = FATROP_WALL_TIME
+        if self._slowest > 0:
+            limit = min(limit, max(FATROP_MIN_WALL_TIME, FATROP_TYPICAL_FACTOR * self._slowest))
+        started = time.perf_counter()
         try:
-            done, res = call_bounded(lambda: solver(x0=w0, p=p, lbg=lbg, ubg=ubg), FATROP_WALL_TIME, keep=solver)
+            done, res = call_bounded(lambda: solver(x0=w0, p=p, lbg=lbg, ubg=ubg), limit, keep=solver)
         except RuntimeError as exc:  # fatrop raises on, e.g., a non-finite function value
             failed = np.full((N + 1, n), np.nan), np.full((N, m), np.nan)
             return OCPSolution(*failed, f"fatrop error: {exc}", 0, "fatrop")
         if not done:  # the abandoned solver object is never called again: a new one is built next time
-            self._variants.pop(key, None)
+            self._variants.pop(rows, None)
             failed = np.full((N + 1, n), np.nan), np.full((N, m), np.nan)
-            return OCPSolution(*failed, f"{TIMED_OUT} {FATROP_WALL_TIME:g} s (abandoned)", 0, "fatrop")
+            return OCPSolution(*failed, f"{TIMED_OUT} {limit:g} s (abandoned)", 0, "fatrop")
+        self._slowest = max(self._slowest, time.perf_counter() - started)
         stats = solver.stats()
         w = np.asarray(res["x"]).ravel()
         X, U = self._unpack(w)
         lam = np.asarray(res["lam_g"]).ravel()[self._ineq].reshape(N, self.P) if self.P else None
         ok = bool(stats.get("success", False)) and np.all(np.isfinite(w))
         status = "ok" if ok else f"fatrop: {stats.get('return_status', 'failed')}"
-        dropped = key[0] == "proj" or len(key[1]) < n
-        if ok and self.terminal == "fixed" and dropped:
+        if ok and self.terminal == "fixed" and len(rows) < n:
             missed = np.abs(X[N] - xN).max()
             if not missed <= END_ATOL * (1.0 + np.abs(xN).max()):
                 status = f"fatrop: end missed by {missed:.1e} in the directions no input reaches"

@@ -18,6 +18,7 @@ recursion cannot regularise (iocbench.core.bounded_call). Pure functions.
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg
 
 #: default relative singular-value threshold of :func:`reachable_directions`
 REACH_RTOL = 1e-3
@@ -47,7 +48,26 @@ def reachable_directions(A: np.ndarray, B: np.ndarray, rtol: float = REACH_RTOL)
     R = reachability_matrix(A, B)
     if not (scale > 0 and np.all(np.isfinite(R))):
         return np.zeros((n, 0)), np.zeros(n)
-    V, s, _ = np.linalg.svd(R, full_matrices=False)  # V (n, min(n, N m)): the rest reaches nothing
+    V, s, _ = np.linalg.svd(R, full_matrices=R.shape[1] < n)  # V (n, n) either way
     rel = np.zeros(n)
     rel[: s.size] = s / scale
-    return V[:, rel[: s.size] > rtol], rel
+    return V[:, rel > rtol], rel
+
+
+def unreachable_coordinates(A: np.ndarray, B: np.ndarray, rtol: float = REACH_RTOL) -> tuple[int, ...]:
+    """The n - r coordinates of x_N that carry the unreachable end directions most (QR with column
+    pivoting of their basis), sorted; () when every direction is reached. Holding the other r
+    coordinates is a well-conditioned end constraint when each unreachable direction lies mostly
+    along its coordinate (a quaternion norm: along the largest component), even where the direction
+    found along a start is a little off the one at the solution (a constraint along a rotated basis
+    V_r^T would keep that small component and stay nearly dependent). A (N, n, n), B (N, n, m);
+    non-finite Jacobians: every coordinate."""
+    n = B.shape[1]
+    V, rel = reachable_directions(A, B, rtol)
+    if V.shape[1] == n:
+        return ()
+    if V.shape[1] == 0:
+        return tuple(range(n))
+    Q = np.linalg.svd(V, full_matrices=True)[0][:, V.shape[1] :]  # (n, n - r) orthogonal complement
+    pivots = scipy.linalg.qr(Q.T, pivoting=True)[2]
+    return tuple(sorted(int(i) for i in pivots[: Q.shape[1]]))

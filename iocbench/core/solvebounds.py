@@ -26,6 +26,10 @@ import numpy as np
 MAX_WALL_TIME = 600.0
 #: wall-clock limit of one fatrop call [s]; a forward solve of the benchmark takes milliseconds (N = 50)
 FATROP_WALL_TIME = 10.0
+#: once a solver has returned, its limit is min(FATROP_WALL_TIME, max(FATROP_MIN_WALL_TIME, this factor
+#: times the slowest call it returned from)): a call that never returns then costs about a second
+FATROP_TYPICAL_FACTOR = 100.0
+FATROP_MIN_WALL_TIME = 1.0
 #: a start point whose dynamics defect or Jacobian exceeds this magnitude is refused (fatrop hung at a
 #: Jacobian entry of 1e8: a quadrotor of mass 1e-9 kg; it can hang on milder ones too, hence the
 #: process-level bounds of the module docstring)
