@@ -5,10 +5,11 @@ the primal regularisation delta_w until the KKT matrix has the right inertia: th
 limit on delta_w, so on a KKT matrix no finite delta_w makes acceptable (numerically: a nearly
 rank-deficient equality Jacobian, or Riccati factors that overflow) it runs until delta_w is infinite
 and then for ever. No callback runs inside it (the CasADi plugin has no iteration callback), and a
-subprocess per solve costs more than the solve (a fork of the loaded interpreter: tens of ms against
-5-10 ms solves), so the call runs on one long-lived worker thread of this process (CasADi releases the
-GIL while it solves) and the caller waits at most ``wall_time`` seconds: a hand-off costs tens of
-microseconds (``python -m benchmarks.bench_structured`` measures the default path against Ipopt).
+subprocess per solve costs more than the solve (a fork of the loaded interpreter takes longer than a
+forward solve of the benchmark), so the call runs on a long-lived worker thread of this process
+(CasADi releases the GIL while it solves) and the caller waits at most ``wall_time`` seconds; the
+hand-off is a queue and an event (``python -m benchmarks.bench_structured`` times the default path
+against Ipopt).
 
 When the wait times out the worker is abandoned: it keeps the objects of its call (which the caller
 must never use again), it runs at the lowest scheduling priority (nice 19) so it only takes CPU no one

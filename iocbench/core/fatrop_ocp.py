@@ -35,18 +35,18 @@ correction instead of failing. Two cases:
   out (QR with column pivoting, as for a manifold), so that only the reachable part is held, and the
   solve counts as a success only if it reaches xN anyway (|x_N - xN| <= END_ATOL (1 + max |xN|));
   else "fatrop: end missed ...". (A rotated constraint V_r^T (x_N - xN) = 0 hung fatrop: the
-  direction found along the straight line is up to 1e-2 off the one at the solution, and that
+  direction found along the straight line is a little off the one at the solution, and that
   component keeps the rows nearly dependent.) More directions short:
   "fatrop: end not reachable in every direction", without calling fatrop. Measured ratio at the
   straight-line start and at the solution: >= 0.38 on sys1, sys2, spring1 and the damped pendulum
   (N = 20 to 120); 0.05 to 0.13 at the demos of the robot arm and the cart-pole (N = 20 to 60: states
-  of different units); 1.8e-4 to 4.9e-2 on the explicit-Euler quadrotor of the tests (whose norm
-  changes at second order in the rates; N = 20, 50, 3 demos each) and 8e-3 to 1.3e-2 at its demos.
+  of different units); lower on the explicit-Euler quadrotor of the tests, whose quaternion norm
+  changes only at second order in the rates (``tests/plugins/quadrotor_euler.py``).
 - A weakly reachable direction (that Euler quadrotor) passes the test but made fatrop never return
-  from the straight line (3 of 6 demos at N = 50): with fatrop's default ``linsol_lu_fact_tol`` of
+  from the straight line for some of its demonstrations' endpoints: with fatrop's default ``linsol_lu_fact_tol`` of
   1e-5 the end rows are eliminated through a tiny pivot and the inertia correction, which has no upper
-  limit, diverges. :data:`FATROP_OPTIONS` sets 1e-4 (6 of 6 converge, to 1e-10 of the demo or
-  closer), and every call runs under a wall-time bound
+  limit, diverges. :data:`FATROP_OPTIONS` sets 1e-4 (with it those solves converge to the demo;
+  ``python -m benchmarks.bench_structured``), and every call runs under a wall-time bound
   (:data:`iocbench.core.solvebounds.FATROP_WALL_TIME`, lowered to FATROP_TYPICAL_FACTOR times the
   slowest call the solver returned from, at least FATROP_MIN_WALL_TIME;
   :mod:`iocbench.core.bounded_call`): a call past it is abandoned with the status "fatrop: no result
