@@ -45,8 +45,11 @@ class StructuredForward:
     timeout = 600
 
     def setup(self, system_name, solver):
+        from iocbench.core import fatrop_ocp
         from iocbench.core.ocp import solve_shortest_path
 
+        if not fatrop_ocp.available():
+            raise NotImplementedError("this CasADi build has no fatrop plugin")
         self.system, self.problems, self.dm = _problem(system_name)
         self.solver, self._solve = solver, solve_shortest_path
         for sol in self.solve():  # builds and warms the solvers

@@ -111,6 +111,7 @@ def test_asv_discovers_the_new_benchmarks(tmp_path):
     assert found["bench_threads.TTDThreads.track_default_threads_ratio"]["unit"] == "ratio"
     assert found["bench_cli.ColdCLI.track_cli_cold_ratio"]["type"] == "track"
     assert found["bench_cli.ColdCLI.time_cli_fit_spioc"]["type"] == "time"
+    assert found["bench_structured.StructuredForward.time_solve"]["param_names"] == ["system", "solver"]
     scaling = found["bench_scaling.TTDScaling.time_fit"]
     assert scaling["param_names"] == ["N", "D"]
     assert scaling["params"] == [["60", "250", "500"], ["10", "100", "1000"]]
