@@ -80,7 +80,7 @@ from iocbench.core.bounded_call import call_bounded
 from iocbench.core.discretize import discrete_function, symbols
 from iocbench.core.manifold import coordinates_across
 from iocbench.core.ocp_solution import OCPSolution, start_point
-from iocbench.core.reach import REACH_RTOL, reachability_matrix, unreachable_coordinates
+from iocbench.core.reach import REACH_RTOL, unreachable_coordinates
 from iocbench.core.solvebounds import FATROP_MIN_WALL_TIME, FATROP_TYPICAL_FACTOR, FATROP_WALL_TIME, start_screen
 
 if TYPE_CHECKING:
@@ -180,11 +180,6 @@ class FatropSolver:
         n, N = self.system.n, self.N
         AB = np.asarray(self._AB(X[:N].T, U.T)).reshape(n, N, -1)  # (n, N, n + m)
         return np.moveaxis(AB[:, :, :n], 1, 0), np.moveaxis(AB[:, :, n:], 1, 0)
-
-    def _reach(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, float]:
-        """The reachability matrix R (n, N m) of x_N along X (N+1, n), U (N, m), and max_k ||B_k||."""
-        A, B = self._jacobians(X, U)
-        return reachability_matrix(A, B), float(np.linalg.norm(B, ord=2, axis=(1, 2)).max(initial=0.0))
 
     def end_constraint(self, X: np.ndarray, U: np.ndarray, xN: np.ndarray) -> tuple[int, ...] | None:
         """The coordinates of x_N a fixed-end solve holds (module docstring), or None (Ipopt).
