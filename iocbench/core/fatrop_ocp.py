@@ -25,15 +25,32 @@ correction instead of failing. Two cases:
   solution is the fixed-end one when it reaches them anyway: it counts as a success only if
   |x_N - xN| <= :data:`END_ATOL` (1 + max |xN|) in every coordinate; otherwise (an end off the
   manifold, which no trajectory reaches) the status is "fatrop: end missed ...".
-- Any other system: before the solve the endpoint's reachability matrix at the initial guess,
-  R = [Phi_{N,1} B_0, ..., B_{N-1}] (n, N m) with A_k, B_k the Jacobians of f along the guess and
-  Phi_{N,k} = A_{N-1} ... A_k, is checked: when its n-th singular value is below :data:`REACH_RTOL`
-  times max_k ||B_k|| (the reach of one step; R's largest singular value would grow with unstable
-  modes), the status is "fatrop: end not reachable in every direction", without calling fatrop.
-  Measured ratio at the guess and at the solution: >= 0.38 on sys1, sys2, spring1 and the damped
-  pendulum (N = 20 to 120); 0.05 to 0.13 at the demos of the robot arm and the cart-pole (N = 20 to
-  60: states of different units); at the guess of a 13-state quaternion quadrotor without a declared
-  manifold (plain RK4) 9e-5 to 3.5e-2 (N = 12 to 50, 3 demos each), 1.3e-6 at its solutions.
+- Any other system: before the solve the reachable end directions along the start are found from
+  the reachability matrix R = [Phi_{N,1} B_0, ..., B_{N-1}] (n, N m) of the linearisation (A_k, B_k
+  the Jacobians of f along the start, Phi_{N,k} = A_{N-1} ... A_k): the left singular vectors V_r of R
+  whose singular value exceeds :data:`REACH_RTOL` times max_k ||B_k|| (the reach of one step; R's
+  largest singular value would grow with unstable modes; :mod:`iocbench.core.reach`). All n: every
+  coordinate of x_N is fixed. r < n, at most :data:`MAX_DROPPED` directions short (a quaternion norm
+  that plain RK4 keeps): the n - r coordinates that carry the unreachable directions most are left
+  out (QR with column pivoting, as for a manifold), so that only the reachable part is held, and the
+  solve counts as a success only if it reaches xN anyway (|x_N - xN| <= END_ATOL (1 + max |xN|));
+  else "fatrop: end missed ...". (A rotated constraint V_r^T (x_N - xN) = 0 hung fatrop: the
+  direction found along the straight line is a little off the one at the solution, and that
+  component keeps the rows nearly dependent.) More directions short:
+  "fatrop: end not reachable in every direction", without calling fatrop. Measured ratio at the
+  straight-line start and at the solution: >= 0.38 on sys1, sys2, spring1 and the damped pendulum
+  (N = 20 to 120); 0.05 to 0.13 at the demos of the robot arm and the cart-pole (N = 20 to 60: states
+  of different units); lower on the explicit-Euler quadrotor of the tests, whose quaternion norm
+  changes only at second order in the rates (``tests/plugins/quadrotor_euler.py``).
+- A weakly reachable direction (that Euler quadrotor) passes the test but made fatrop never return
+  from the straight line for some of its demonstrations' endpoints: with fatrop's default ``linsol_lu_fact_tol`` of
+  1e-5 the end rows are eliminated through a tiny pivot and the inertia correction, which has no upper
+  limit, diverges. :data:`FATROP_OPTIONS` sets 1e-4 (with it those solves converge to the demo;
+  ``python -m benchmarks.bench_structured``), and every call runs under a wall-time bound
+  (:data:`iocbench.core.solvebounds.FATROP_WALL_TIME`, lowered to FATROP_TYPICAL_FACTOR times the
+  slowest call the solver returned from, at least FATROP_MIN_WALL_TIME;
+  :mod:`iocbench.core.bounded_call`): a call past it is abandoned with the status "fatrop: no result
+  within ...", and no cold run follows.
 In every failure the caller goes on to Ipopt, which regularises the Jacobian, so every failure status
 is Ipopt's.
 Choices not in the paper: the default initial guess is the straight line x0 -> xN with u = 0 (as for
@@ -52,28 +69,35 @@ cold one.
 
 from __future__ import annotations
 
+import time
 from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
+from iocbench.core.bounded_call import call_bounded
 from iocbench.core.discretize import discrete_function, symbols
 from iocbench.core.manifold import coordinates_across
 from iocbench.core.ocp_solution import OCPSolution, start_point
-from iocbench.core.solvebounds import start_screen
+from iocbench.core.reach import REACH_RTOL, unreachable_coordinates
+from iocbench.core.solvebounds import FATROP_MIN_WALL_TIME, FATROP_TYPICAL_FACTOR, FATROP_WALL_TIME, start_screen
 
 if TYPE_CHECKING:
     from iocbench.system import System
 
-#: fatrop's own options (the ``fatrop`` dict of ``nlpsol``): tolerances of the Ipopt path, silent
-FATROP_OPTIONS = {"tol": 1e-12, "max_iter": 500, "print_level": 0}
+#: fatrop's own options (the ``fatrop`` dict of ``nlpsol``): tolerances of the Ipopt path, silent;
+#: ``linsol_lu_fact_tol`` (fatrop's default 1e-5) is the pivot below which the LU factorisation of a
+#: stage's equality rows counts a row as dependent and hands it on to the stage before: at 1e-5 a
+#: weakly reachable end direction (the quaternion norm of an explicit-Euler quadrotor) is eliminated
+#: through a tiny pivot and the inertia correction never ends (module docstring)
+FATROP_OPTIONS = {"tol": 1e-12, "max_iter": 500, "print_level": 0, "linsol_lu_fact_tol": 1e-4}
 #: relative size of the fixed pseudo-random nudge a caller's guess gets before fatrop starts from it
 WARM_NUDGE = 1e-8
-#: relative singular-value threshold of the fixed-end reachability check (module docstring)
-REACH_RTOL = 1e-3
-#: at most this many end coordinates are left out of a fixed-end solve (a quaternion's norm: 1)
+#: at most this many end coordinates or directions are left out of a fixed-end solve (a quaternion's norm: 1)
 MAX_DROPPED = 2
+#: status prefix of a fatrop call abandoned after FATROP_WALL_TIME (iocbench.core.bounded_call)
+TIMED_OUT = "fatrop: no result within"
 #: a solve with end coordinates left out succeeds only if it reaches them anyway, to this tolerance
 #: (relative to 1 + max |xN|; Ipopt's tolerance is 1e-12)
 END_ATOL = 1e-9
@@ -123,6 +147,8 @@ class FatropSolver:
         # the NLP without its terminal rows; _variant adds x_N[rows] = xN[rows] for the rows a solve keeps
         self._parts = (ca.vertcat(*w), ca.vertcat(x0, xN, ca.vec(Th)), cost, g, eq, X[N], xN)
         self._variants: dict[tuple[int, ...], tuple[Any, np.ndarray, np.ndarray]] = {}
+        self._slowest = 0.0  # [s] the slowest fatrop call that returned (sets the wall-time limit)
+        self._reachable: dict[bytes, tuple[int, ...]] = {}  # start (X, U) bytes -> end coordinates left out
         xu = ca.vertcat(xs, us)
         jac = ca.Function("AB", [xs, us], [ca.jacobian(f(xs, us), xu)])
         self._AB = jac.map(N)
@@ -149,31 +175,35 @@ class FatropSolver:
             self._variants[rows] = (solver, np.where(eq_arr, 0.0, -np.inf), np.zeros(eq_arr.size))
         return self._variants[rows]
 
-    def _reach(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, float]:
-        """The reachability matrix R (n, N m) of x_N along X (N+1, n), U (N, m), and max_k ||B_k||."""
+    def _jacobians(self, X: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Stage Jacobians A (N, n, n), B (N, n, m) of f along X (N+1, n), U (N, m)."""
         n, N = self.system.n, self.N
         AB = np.asarray(self._AB(X[:N].T, U.T)).reshape(n, N, -1)  # (n, N, n + m)
-        blocks, Phi = [], np.eye(n)
-        for k in range(N - 1, -1, -1):
-            blocks.append(Phi @ AB[:, k, n:])
-            Phi = Phi @ AB[:, k, :n]
-        return np.hstack(blocks), float(np.linalg.norm(AB[:, :, n:], ord=2, axis=(0, 2)).max(initial=0.0))
+        return np.moveaxis(AB[:, :, :n], 1, 0), np.moveaxis(AB[:, :, n:], 1, 0)
 
-    def end_rows(self, X: np.ndarray, U: np.ndarray, xN: np.ndarray) -> tuple[int, ...] | None:
-        """The coordinates of x_N a fixed-end solve constrains (module docstring), or None (call Ipopt).
+    def end_constraint(self, X: np.ndarray, U: np.ndarray, xN: np.ndarray) -> tuple[int, ...] | None:
+        """The coordinates of x_N a fixed-end solve holds (module docstring), or None (Ipopt).
 
-        A system on a manifold (``System.project_observed`` overridden): every coordinate but those that
-        carry the manifold's normal directions at xN most (``iocbench.core.manifold.coordinates_across``),
-        at most :data:`MAX_DROPPED`. Otherwise every coordinate, provided the reachability
-        matrix along the guess X (N+1, n), U (N, m) has sigma_n > REACH_RTOL max_k ||B_k||.
+        A system on a manifold: every coordinate but those that carry the manifold's normal directions
+        at xN most. Otherwise every coordinate but those that carry the end directions no input
+        reaches along the guess X (N+1, n), U (N, m) most
+        (:func:`iocbench.core.reach.unreachable_coordinates`, threshold :data:`REACH_RTOL`). At most
+        :data:`MAX_DROPPED` left out, else None.
         """
         n = self.system.n
         across = coordinates_across(self.system, xN)
-        if across:
-            return tuple(i for i in range(n) if i not in across) if len(across) <= MAX_DROPPED else None
-        R, scale = self._reach(X, U)
-        sv = np.linalg.svd(R, compute_uv=False) if np.all(np.isfinite(R)) else np.zeros(0)
-        return tuple(range(n)) if sv.size >= n and sv[n - 1] > REACH_RTOL * scale else None
+        if not across:
+            key = np.concatenate([X.ravel(), U.ravel()]).tobytes()
+            if key not in self._reachable:  # the same start recurs: an IOC fit solves one end at many weights
+                if len(self._reachable) >= 64:
+                    self._reachable.pop(next(iter(self._reachable)))
+                self._reachable[key] = unreachable_coordinates(*self._jacobians(X, U), REACH_RTOL)
+            across = self._reachable[key]
+        return tuple(i for i in range(n) if i not in across) if len(across) <= MAX_DROPPED else None
+
+    def end_rows(self, X: np.ndarray, U: np.ndarray, xN: np.ndarray) -> tuple[int, ...] | None:
+        """Alias of :meth:`end_constraint` (the name of earlier versions)."""
+        return self.end_constraint(X, U, xN)
 
     def _pack(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """(X (N+1, n), U (N, m)) -> w in stage-wise order."""
@@ -201,7 +231,7 @@ class FatropSolver:
         spent = 0
         if guess is not None:
             warm = self._solve_from(x0, xN, theta, guess.X, guess.U, warm=True)
-            if warm.ok:
+            if warm.ok or warm.status.startswith(TIMED_OUT):
                 return warm
             spent = warm.iterations
         cold = self._solve_from(x0, xN, theta, *start_point(x0, xN, N, m, None), warm=False)
@@ -218,7 +248,7 @@ class FatropSolver:
         if why is not None:  # fatrop loops on such a start instead of returning (iocbench.core.solvebounds)
             nan = (np.full((N + 1, n), np.nan), np.full((N, m), np.nan))
             return OCPSolution(*nan, f"fatrop: not started: {why}", 0, "fatrop")
-        rows = self.end_rows(X0, U0, xN) if self.terminal == "fixed" else ()
+        rows = self.end_constraint(X0, U0, xN) if self.terminal == "fixed" else ()
         if rows is None:
             nan = (np.full((N + 1, n), np.nan), np.full((N, m), np.nan))
             return OCPSolution(*nan, "fatrop: end not reachable in every direction", 0, "fatrop")
@@ -227,11 +257,20 @@ class FatropSolver:
         w0 = self._pack(X0, U0)
         if warm:  # fatrop 1.1.8 takes zero steps from an exact KKT point (module docstring)
             w0 = w0 + WARM_NUDGE * (1.0 + np.abs(w0)) * np.random.default_rng(0).standard_normal(w0.size)
+        limit = FATROP_WALL_TIME
+        if self._slowest > 0:
+            limit = min(limit, max(FATROP_MIN_WALL_TIME, FATROP_TYPICAL_FACTOR * self._slowest))
+        started = time.perf_counter()
         try:
-            res = solver(x0=w0, p=p, lbg=lbg, ubg=ubg)
+            done, res = call_bounded(lambda: solver(x0=w0, p=p, lbg=lbg, ubg=ubg), limit, keep=solver)
         except RuntimeError as exc:  # fatrop raises on, e.g., a non-finite function value
             failed = np.full((N + 1, n), np.nan), np.full((N, m), np.nan)
             return OCPSolution(*failed, f"fatrop error: {exc}", 0, "fatrop")
+        if not done:  # the abandoned solver object is never called again: a new one is built next time
+            self._variants.pop(rows, None)
+            failed = np.full((N + 1, n), np.nan), np.full((N, m), np.nan)
+            return OCPSolution(*failed, f"{TIMED_OUT} {limit:g} s (abandoned)", 0, "fatrop")
+        self._slowest = max(self._slowest, time.perf_counter() - started)
         stats = solver.stats()
         w = np.asarray(res["x"]).ravel()
         X, U = self._unpack(w)
@@ -241,5 +280,5 @@ class FatropSolver:
         if ok and self.terminal == "fixed" and len(rows) < n:
             missed = np.abs(X[N] - xN).max()
             if not missed <= END_ATOL * (1.0 + np.abs(xN).max()):
-                status = f"fatrop: end missed by {missed:.1e} in the coordinates no input reaches"
+                status = f"fatrop: end missed by {missed:.1e} in the directions no input reaches"
         return OCPSolution(X, U, status, int(stats.get("iter_count", -1)), "fatrop", lam)
