@@ -19,6 +19,7 @@ import casadi as ca
 import numpy as np
 
 from iocbench.pluginspec import plugin_spec
+from iocbench.profile import is_vector, vector_theta
 
 #: largest magnitude of a physical parameter (SI units); beyond it the dynamics overflow in float64
 MAX_PARAMETER = 1e9
@@ -191,13 +192,16 @@ class System:
 
     # ---- the truth ---------------------------------------------------------------------
     def true_theta(self, profile: Callable[[np.ndarray], np.ndarray] | None, t: Any) -> np.ndarray:
-        """True Theta(t) (len(t), q): the constant weights, with ``varying`` replaced by profile(t)."""
+        """True Theta(t) (len(t), q): the constant weights, with ``varying`` replaced by profile(t) (a
+        vector profile: the weights it names replaced, :func:`iocbench.profile.vector_theta`)."""
         t = np.asarray(t, dtype=float).reshape(-1)
         missing = [w for w in self.weight_names if w not in self.weights]
         if missing:
             raise ValueError(f"system {self.name!r}: no true weight for {missing} (class attribute weights)")
         base = np.array([self.weights[w] for w in self.weight_names], dtype=float)
         theta = np.tile(base, (t.size, 1))
+        if is_vector(profile):  # several weights at once (iocbench.profile.VectorProfile)
+            return vector_theta(profile, self.weight_names, theta, t, self.name)
         if profile is not None and not getattr(profile, "constant", False) and self.varying is not None:
             name = getattr(profile, "name", None) or getattr(profile, "__name__", repr(profile))
             try:  # a plugin's profile: any failure, a wrong signature or shape, is one line naming it

@@ -74,9 +74,25 @@ STUDY_KEYS = {
     "base": ("table", "none", "ablation mode only: the base value of every axis with several values"),
     "report": ("table", "none", "the study's section in the report (keys below)"),
     "scoring": ("table", "none", "the study's own metric plugins and the shipped metrics' options (keys below)"),
-    "demonstrator": ("table", 'none (`kind = "optimal"`)', "scenario stage: who produces the demonstrations (below)"),
-    "mismatch": ("table", "none", "scenario stage: the demonstrations' plant, physical parameters x factor (below)"),
-    "observation": ("table", "none (all observed)", "scenario stage: what of the demonstrations is observed (below)"),
+    "demonstrator": (
+        "table, or a list of tables",
+        'none (`kind = "optimal"`)',
+        "scenario stage: who produces the demonstrations (below); a list of tables is one axis whose points are "
+        'whole tables, keys that vary together (`demonstrator = [{kind = "optimal"}, {kind = "mpc", horizon = 5}]`)',
+    ),
+    "mismatch": (
+        "table, or a list of tables",
+        "none",
+        "scenario stage: the demonstrations' plant, physical parameters x factor (below); a list of tables is one "
+        "axis of whole tables (`mismatch = [{m1 = 1.0, m2 = 1.0}, {m1 = 1.2, m2 = 1.2}]`)",
+    ),
+    "observation": (
+        "table, or a list of tables",
+        "none (all observed)",
+        "scenario stage: what of the demonstrations is observed (below); a list of tables is one axis of whole "
+        "tables (`observation = [{}, {every = 2}, {missing = 0.1}]`, `{}` observing everything), so that keys "
+        "naming one system's channels vary only where that system runs in an ablation",
+    ),
     "data": (
         "string or list of strings",
         "none",

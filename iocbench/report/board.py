@@ -127,6 +127,29 @@ def ranking_sentence(df: pd.DataFrame, report: dict | None = None) -> str:
     return f"Ranked by {L.metric_name(metric)} ({why}); non-converged fits {fails}."
 
 
+def axis_frame(df: pd.DataFrame, report: dict | None = None, n_boot: int = 200) -> pd.DataFrame:
+    """A leaderboard per robustness axis (:mod:`iocbench.report.severity`; the nominal cells in each):
+    one row per (axis, competitor), best first by the primary metric, with its medians and its
+    not-applicable runs; empty unless the rows depart on at least two axes."""
+    from iocbench.report import severity
+
+    rows = L.training_rows(df)
+    panels = severity.axis_rows(rows) if not rows.empty and "scenario" in rows else {}
+    if len(panels) < 2:
+        return pd.DataFrame()
+    out = []
+    for axis, sub in panels.items():
+        lb = leaderboard_frame(sub.drop(columns=["axis", "severity", "severity_label"]), n_boot, report)
+        if lb.empty:
+            continue
+        na = L.not_applicable(sub)
+        na_runs = dict(zip(na["competitor"], na["runs"])) if not na.empty else {}
+        lb.insert(0, "axis", axis)
+        lb["not applicable runs"] = [int(na_runs.get(m, 0)) for m in lb["method"]]
+        out.append(lb)
+    return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
+
+
 def leaderboard_tables(df: pd.DataFrame, key: str, report: dict | None = None) -> list[dict]:
     """The table models of one study's leaderboard (``key``: a unique id prefix)."""
     lb, na = leaderboard_frame(df, report=report), L.not_applicable(df)
@@ -146,38 +169,61 @@ def leaderboard_tables(df: pd.DataFrame, key: str, report: dict | None = None) -
     metric, nonconv = _ranking(df, report)
     name = L.metric_name(metric)
     fails = "a failed or non-converged run ranks last" if nonconv else "a failed run ranks last"
+    return (
+        [
+            table_model(
+                lb,
+                f"{ranking_sentence(df, report)} Methods by mean rank of {name} over grid points (1 = best; ties "
+                f"shared; {fails}); medians and interquartile ranges over the runs that finished",
+                table_id=f"{key}-leaderboard",
+                collapse=50,
+                csv_name=f"{key}-leaderboard.csv",
+            ),
+            table_model(
+                metric_ranks_frame(df, report),
+                "Mean rank of every method by each metric (1 = best; 95 % bootstrap interval over seeds), in the "
+                "headline order: a method that predicts well but does not recover the weights shows it here",
+                heading="Ranks by metric",
+                table_id=f"{key}-ranks",
+                collapse=50,
+                csv_name=f"{key}-ranks-by-metric.csv",
+            ),
+            table_model(
+                wtl_frame(df, report),
+                "Wins / ties / losses of the row's method against the column's on the same problems (grid point "
+                f"and seed), {name}; ties as the claims define them",
+                heading="Head to head",
+                table_id=f"{key}-wtl",
+                collapse=50,
+                csv_name=f"{key}-head-to-head.csv",
+            ),
+            table_model(
+                cell_frame(df, report),
+                "Per grid point: mean rank over seeds and medians of every method",
+                heading="By system, profile and grid point",
+                table_id=f"{key}-cells",
+                csv_name=f"{key}-grid-points.csv",
+            ),
+        ]
+        + _axis_tables(df, key, report)
+        + na_tables
+    )
+
+
+def _axis_tables(df: pd.DataFrame, key: str, report: dict | None) -> list[dict]:
+    """The per-axis leaderboard's table model ([] for a study without robustness axes)."""
+    axes = axis_frame(df, report)
+    if axes.empty:
+        return []
     return [
         table_model(
-            lb,
-            f"{ranking_sentence(df, report)} Methods by mean rank of {name} over grid points (1 = best; ties "
-            f"shared; {fails}); medians and interquartile ranges over the runs that finished",
-            table_id=f"{key}-leaderboard",
+            axes,
+            "A leaderboard per robustness axis: the methods ranked on the nominal cells and that axis's departures "
+            "only (mean rank of the primary metric over its grid points and seeds); a method not applicable on some "
+            "of them is ranked on the rest, its not-applicable runs counted",
+            heading="By robustness axis",
+            table_id=f"{key}-axes",
             collapse=50,
-            csv_name=f"{key}-leaderboard.csv",
-        ),
-        table_model(
-            metric_ranks_frame(df, report),
-            "Mean rank of every method by each metric (1 = best; 95 % bootstrap interval over seeds), in the "
-            "headline order: a method that predicts well but does not recover the weights shows it here",
-            heading="Ranks by metric",
-            table_id=f"{key}-ranks",
-            collapse=50,
-            csv_name=f"{key}-ranks-by-metric.csv",
-        ),
-        table_model(
-            wtl_frame(df, report),
-            "Wins / ties / losses of the row's method against the column's on the same problems (grid point "
-            f"and seed), {name}; ties as the claims define them",
-            heading="Head to head",
-            table_id=f"{key}-wtl",
-            collapse=50,
-            csv_name=f"{key}-head-to-head.csv",
-        ),
-        table_model(
-            cell_frame(df, report),
-            "Per grid point: mean rank over seeds and medians of every method",
-            heading="By system, profile and grid point",
-            table_id=f"{key}-cells",
-            csv_name=f"{key}-grid-points.csv",
-        ),
-    ] + na_tables
+            csv_name=f"{key}-by-axis.csv",
+        )
+    ]

@@ -3,7 +3,9 @@
 ``[demonstrator]``, ``[observation]`` and ``[mismatch]`` tables and a top-level ``data`` key. Every
 value may be a list, a grid axis named ``<stage>.<key>`` (``observation.noise = [0, 0.01]``); the
 values that are lists themselves (``observation.states``) are an axis as a list of lists. A table
-value (per-channel ``noise``, ``outliers``) is one point; a list of tables is an axis. A cell's
+value (per-channel ``noise``, ``outliers``) is one point; a list of tables is an axis. A stage given
+as a list of tables (``demonstrator = [{kind = "optimal"}, {kind = "mpc", horizon = 5}]``) is one axis
+named after the stage whose points are whole tables: keys that vary together. A cell's
 scenario is the dict :func:`scenario_of` builds from its grid point ({} without scenario keys).
 """
 
@@ -36,6 +38,11 @@ def parse(data: dict, where: Any) -> list[Axis]:
         table = data.get(stage)
         if table is None:
             continue
+        if isinstance(table, list):  # whole tables as one axis: keys that vary together (kind and horizon)
+            if not table or not all(isinstance(v, dict) for v in table):
+                raise ScenarioError(f"{where}: key {stage!r}: value {table!r}: a list of tables (one per point)")
+            out.append(((stage,), [(v,) for v in table]))
+            continue
         if not isinstance(table, dict) or not table:
             raise ScenarioError(f"{where}: key {stage!r}: value {table!r}: must be a non-empty table")
         for key, value in table.items():
@@ -58,6 +65,8 @@ def scenario_of(point: dict, base_dir: Path) -> dict:
         stage, _, key = name.partition(".")
         if stage in STAGES and key:
             out.setdefault(stage, {})[key] = value
+        elif stage in STAGES and stage != "data" and isinstance(value, dict):  # a whole-table point
+            out.setdefault(stage, {}).update(value)
     if "data" in point:
         path = resolve(point["data"], base_dir)
         out.update(data=point["data"], data_path=str(path), data_sha256=_sha256(path))
@@ -79,45 +88,51 @@ def _sha256(path: Path) -> str:
 
 
 def validate(
-    scenario_axes: list[Axis], points: list[dict], systems: dict, where: Any, base_dir: Path, evaluate
+    scenario_axes: list[Axis],
+    points: list[dict],
+    systems: dict,
+    where: Any,
+    base_dir: Path,
+    evaluate,
+    pairs: list[tuple[dict, dict]] | None = None,
 ) -> None:
     """Check every scenario point against every (system, Ts, N, D, noise) of the study's ``points``
-    (systems: name -> instance). ScenarioError naming ``where``, the key and the value."""
+    (systems: name -> instance), or only the (study point, scenario point) ``pairs`` that run (an
+    ablation). ScenarioError naming ``where``, the key and the value."""
     if not scenario_axes:
         return
     if evaluate:
         raise ScenarioError(f"{where}: key 'evaluate': value {evaluate!r}: not supported with scenario keys")
-    names = [n for names, _ in scenario_axes for n in names]
-    combos: list[dict[str, Any]] = [
-        {n: v[0] for n, v in zip(names, vals)} for vals in itertools.product(*(pts for _, pts in scenario_axes))
-    ]
+    if pairs is None:
+        names = [n for names, _ in scenario_axes for n in names]
+        combos: list[dict[str, Any]] = [
+            {n: v[0] for n, v in zip(names, vals)} for vals in itertools.product(*(pts for _, pts in scenario_axes))
+        ]
+        pairs = [(pt, combo) for pt in points for combo in combos]
     seen = set()
-    for pt in points:
+    for pt, combo in pairs:
         Ts, N, noise = float(pt["Ts"]), int(pt["N"]), float(pt.get("noise", 0.0))
         count = int(pt["D_train"]) + int(pt["D_val"]) + int(pt["D_test"])
-        if (pt["system"], Ts, N, count, noise) in seen:
+        if (pt["system"], Ts, N, count, noise, repr(combo)) in seen:
             continue
-        seen.add((pt["system"], Ts, N, count, noise))
+        seen.add((pt["system"], Ts, N, count, noise, repr(combo)))
         system = systems[pt["system"]]
-        for combo in combos:
-            sc = scenario_of({k: v for k, v in combo.items() if k != "data"}, base_dir)
-            if "demonstrator" in sc:
-                demonstrator.check(sc["demonstrator"], system, where)
-            if "mismatch" in sc:
-                mismatch.check(sc["mismatch"], system, where)
-            if "observation" in sc:
-                observation.check(sc["observation"], system, where, N)
-                if "noise" in sc["observation"] and noise:
-                    raise ScenarioError(
-                        f"{where}: key 'observation.noise': value {sc['observation']['noise']!r}: the study's noise "
-                        f"is {noise!r}; give the noise in one place (set noise = 0)"
-                    )
-            if "data" in combo:
-                others = [s for s in sc if s in ("demonstrator", "mismatch", "observation")]
-                if others:
-                    raise ScenarioError(
-                        f"{where}: key 'data': value {combo['data']!r}: not combined with [{others[0]}]"
-                    )
-                if noise:
-                    raise ScenarioError(f"{where}: key 'data': value {combo['data']!r}: recorded data take noise = 0")
-                recorded.check(str(resolve(combo["data"], base_dir)), system, where, Ts, N, count)
+        sc = scenario_of({k: v for k, v in combo.items() if k != "data"}, base_dir)
+        if "demonstrator" in sc:
+            demonstrator.check(sc["demonstrator"], system, where)
+        if "mismatch" in sc:
+            mismatch.check(sc["mismatch"], system, where)
+        if "observation" in sc:
+            observation.check(sc["observation"], system, where, N)
+            if "noise" in sc["observation"] and noise:
+                raise ScenarioError(
+                    f"{where}: key 'observation.noise': value {sc['observation']['noise']!r}: the study's noise "
+                    f"is {noise!r}; give the noise in one place (set noise = 0)"
+                )
+        if "data" in combo:
+            others = [s for s in sc if s in ("demonstrator", "mismatch", "observation")]
+            if others:
+                raise ScenarioError(f"{where}: key 'data': value {combo['data']!r}: not combined with [{others[0]}]")
+            if noise:
+                raise ScenarioError(f"{where}: key 'data': value {combo['data']!r}: recorded data take noise = 0")
+            recorded.check(str(resolve(combo["data"], base_dir)), system, where, Ts, N, count)

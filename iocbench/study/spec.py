@@ -165,12 +165,16 @@ class MethodEntry:
     marker: str | None = None
 
     def points(self, ablate: bool) -> list[dict]:
-        """The method's parameter grid: a full product, or one-at-a-time around its defaults."""
+        """The method's parameter grid: a full product, or one-at-a-time around its defaults (a parameter
+        given one value is fixed at it, not varied around its default)."""
         if not self.axes:
             return [{}]
         if not ablate:
             return grid.product(self.axes)
-        base = {names: tuple(self.cls.parameters.get(n) for n in names) for names, _ in self.axes}
+        base = {
+            names: points[0] if len(points) == 1 else tuple(self.cls.parameters.get(n) for n in names)
+            for names, points in self.axes
+        }
         return grid.ablation(self.axes, base)
 
 
@@ -430,6 +434,7 @@ def parse_study(data: dict, path: Path) -> Study:
     if not isinstance(pairing, str) or pairing not in PAIRINGS:
         fail("pairing", pairing, f"choose one of {list(PAIRINGS)}")
     base = _parse_base(data.get("base"), axes, mode, fail)
+    _check_profiles(grid.ablation(axes, base) if mode == "ablation" else grid.product(axes), resolved, fail)
     evaluate = _parse_evaluate(data.get("evaluate"), fail)
     axes, base = _parse_scenario(data, path, axes, base, resolved, evaluate)
     too_big = check_grid_size(axes, len(seeds))
@@ -594,6 +599,25 @@ def _check_ranking(report: dict, scoring_table: dict, fail) -> None:
         fail("report.nonconverged", report["nonconverged"], f"choose one of {list(NONCONVERGED)}")
 
 
+def _check_profiles(points: list[dict], resolved: dict, fail) -> None:
+    """Every (system, profile) pair of the study's points gives true weights on its horizon (a vector
+    profile naming a weight the system lacks, of the wrong shape, complex or non-finite: one line naming
+    the key ``profiles`` and the value), before any cell runs."""
+    import numpy as np
+
+    seen = set()
+    for point in points:
+        key = (point["system"], point["profile"], float(point["Ts"]), int(point["N"]))
+        if key in seen:
+            continue
+        seen.add(key)
+        try:
+            system = plugins.get_system(resolved[key[0]])
+            system.true_theta(plugins.get_profile(resolved[key[1]]), key[2] * np.arange(key[3] + 1))
+        except ValueError as exc:
+            fail("profiles", key[1], f"on system {key[0]!r}: {exc}")
+
+
 def _parse_base(base, axes, mode, fail) -> dict:
     if mode != "ablation":
         if base is not None:
@@ -719,7 +743,12 @@ def _parse_scenario(data: dict, path: Path, axes: list, base: dict, resolved: di
         if not extra:
             return axes, base
         systems = {spec: plugins.get_system(resolved[spec]) for spec in {p["system"] for p in grid.product(axes)}}
-        studykeys.validate(extra, grid.product(axes), systems, path, path.parent, evaluate)
+        pairs = None
+        if data.get("mode") == "ablation":  # only the (study point, scenario point) pairs that run
+            names = [n for names, _ in extra for n in names]
+            full = grid.ablation(axes + extra, {**base, **{n: p[0] for n, p in extra}})
+            pairs = [(pt, {n: pt[n] for n in names}) for pt in full]
+        studykeys.validate(extra, grid.product(axes), systems, path, path.parent, evaluate, pairs)
     except ScenarioError as exc:
         raise StudyError(str(exc)) from None
     return axes + extra, {**base, **{names: points[0] for names, points in extra}}

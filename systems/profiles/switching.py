@@ -6,7 +6,7 @@
   acceleration phase, then a braking phase that penalises the hand's speed more; the middle of the
   2 s reaches of the studies, N = 20 at Ts = 0.1 s).
 - ``reach_launch``: 6 before t = 1 s, 2 from then on (the reverse: a careful start, a free end).
-Each carries its ``switch_time`` [s] and the ``levels`` (before, after).
+Each carries its ``switch_time`` [s], the ``levels`` (before, after) and ``phases`` = 2.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ def _step(name: str, before: float, after: float, at: float, doc: str) -> Profil
         doc,
         switch_time=at,
         levels=(before, after),
+        phases=2,
     )
 
 
