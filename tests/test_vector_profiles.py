@@ -133,3 +133,15 @@ def test_a_study_rejects_a_profile_its_system_cannot_take_before_any_cell(tmp_pa
     assert "\n" not in text and "key 'profiles': value 'sys1_phases3'" in text and "'f1': not a weight" in text
     path.write_text(STUDY.format(system="sys1", profile="sys1_phases3"))
     assert len(load_study(path).cells()) == 1
+
+
+def test_the_extending_page_vector_profile_example_runs():
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parent.parent / "docs" / "extending.md").read_text()
+    code = next(c for c in re.findall(r"```python\n(.*?)```", text, re.S) if "@vector_profile(" in c)
+    namespace: dict = {}
+    exec(compile(code, "docs/extending.md vector profile example", "exec"), namespace)
+    theta = sys1().true_theta(namespace["my_ramps"], [0.0, 1.0])
+    assert theta[:, 6].tolist() == [2.0, 3.0] and theta[:, 8].tolist() == [6.0, 5.0]
