@@ -147,3 +147,10 @@ def test_breakdown_figures_draw_one_panel_per_axis():
         assert ticks == ["nominal", "every 2", "every 4"]
     empty = fig_robustness_breakdown(df.assign(scenario="", profile="constant"))
     assert "no results" in empty.axes[0].texts[0].get_text()
+
+
+def test_the_leaderboard_of_a_robustness_study_has_its_per_axis_table():
+    headings = [t.get("heading") for t in board.leaderboard_tables(_study_rows(), "k")]
+    assert "By robustness axis" in headings
+    flat = _study_rows().assign(scenario="", profile="constant")
+    assert "By robustness axis" not in [t.get("heading") for t in board.leaderboard_tables(flat, "k")]

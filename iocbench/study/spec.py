@@ -613,9 +613,14 @@ def _check_profiles(points: list[dict], resolved: dict, fail) -> None:
         seen.add(key)
         try:
             system = plugins.get_system(resolved[key[0]])
-            system.true_theta(plugins.get_profile(resolved[key[1]]), key[2] * np.arange(key[3] + 1))
-        except ValueError as exc:
-            fail("profiles", key[1], f"on system {key[0]!r}: {exc}")
+            profile = plugins.get_profile(resolved[key[1]])
+        except Exception:  # noqa: BLE001 - a system or profile that cannot load is its cells' failure
+            continue
+        try:
+            system.true_theta(profile, key[2] * np.arange(key[3] + 1))
+        except Exception as exc:  # noqa: BLE001 - only the profile's own refusals are the study's error
+            if str(exc).startswith("profile "):
+                fail("profiles", key[1], f"on system {key[0]!r}: {exc}")
 
 
 def _parse_base(base, axes, mode, fail) -> dict:
