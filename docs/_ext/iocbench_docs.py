@@ -29,7 +29,8 @@ STUDY_KEYS = {
     "mode": (
         "string",
         '`"grid"`',
-        "`grid`: the cartesian product of every axis; `ablation`: the base point and every axis varied alone",
+        "`grid`: the cartesian product of every axis; `ablation`: the base point and every axis varied alone "
+        "(a method parameter given one value is fixed at it)",
     ),  # fmt: skip
     "systems": (
         "string or list of strings",

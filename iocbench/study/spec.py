@@ -47,9 +47,13 @@ Scenario keys (:mod:`iocbench.scenario`; any value may be a list, a grid axis; s
     states = ["x1", "x2", "x3"]        #   every = k, missing = f, noise = number or {channel = std},
     every = [1, 2]                     #   outliers = {fraction = f, scale = s}
 
+A scenario stage may instead be a list of whole tables, one axis whose points vary their keys together
+(``demonstrator = [{kind = "optimal"}, {kind = "mpc", horizon = 5}]``; ``{}``: the stage's nominal).
+
 Grid mode: the cartesian product of all axes x methods x method grids x seeds. Ablation mode: the
 base point plus every axis varied alone, method parameters included (their base is the method's
-default); seeds stay full products.
+default; a parameter given one value is fixed at it); seeds stay full products; the scenario points
+are checked only at the study points they run with.
 ``evaluate`` keys are ``Ts``, ``N`` or coupled ``"Ts, N"``; a missing one means "the training value".
 """
 
