@@ -169,45 +169,42 @@ def leaderboard_tables(df: pd.DataFrame, key: str, report: dict | None = None) -
     metric, nonconv = _ranking(df, report)
     name = L.metric_name(metric)
     fails = "a failed or non-converged run ranks last" if nonconv else "a failed run ranks last"
-    return (
-        [
-            table_model(
-                lb,
-                f"{ranking_sentence(df, report)} Methods by mean rank of {name} over grid points (1 = best; ties "
-                f"shared; {fails}); medians and interquartile ranges over the runs that finished",
-                table_id=f"{key}-leaderboard",
-                collapse=50,
-                csv_name=f"{key}-leaderboard.csv",
-            ),
-            table_model(
-                metric_ranks_frame(df, report),
-                "Mean rank of every method by each metric (1 = best; 95 % bootstrap interval over seeds), in the "
-                "headline order: a method that predicts well but does not recover the weights shows it here",
-                heading="Ranks by metric",
-                table_id=f"{key}-ranks",
-                collapse=50,
-                csv_name=f"{key}-ranks-by-metric.csv",
-            ),
-            table_model(
-                wtl_frame(df, report),
-                "Wins / ties / losses of the row's method against the column's on the same problems (grid point "
-                f"and seed), {name}; ties as the claims define them",
-                heading="Head to head",
-                table_id=f"{key}-wtl",
-                collapse=50,
-                csv_name=f"{key}-head-to-head.csv",
-            ),
-            table_model(
-                cell_frame(df, report),
-                "Per grid point: mean rank over seeds and medians of every method",
-                heading="By system, profile and grid point",
-                table_id=f"{key}-cells",
-                csv_name=f"{key}-grid-points.csv",
-            ),
-        ]
-        + _axis_tables(df, key, report)
-        + na_tables
-    )
+    na_tables = _axis_tables(df, key, report) + na_tables  # the per-axis leaderboard, then the n/a runs
+    return [
+        table_model(
+            lb,
+            f"{ranking_sentence(df, report)} Methods by mean rank of {name} over grid points (1 = best; ties "
+            f"shared; {fails}); medians and interquartile ranges over the runs that finished",
+            table_id=f"{key}-leaderboard",
+            collapse=50,
+            csv_name=f"{key}-leaderboard.csv",
+        ),
+        table_model(
+            metric_ranks_frame(df, report),
+            "Mean rank of every method by each metric (1 = best; 95 % bootstrap interval over seeds), in the "
+            "headline order: a method that predicts well but does not recover the weights shows it here",
+            heading="Ranks by metric",
+            table_id=f"{key}-ranks",
+            collapse=50,
+            csv_name=f"{key}-ranks-by-metric.csv",
+        ),
+        table_model(
+            wtl_frame(df, report),
+            "Wins / ties / losses of the row's method against the column's on the same problems (grid point "
+            f"and seed), {name}; ties as the claims define them",
+            heading="Head to head",
+            table_id=f"{key}-wtl",
+            collapse=50,
+            csv_name=f"{key}-head-to-head.csv",
+        ),
+        table_model(
+            cell_frame(df, report),
+            "Per grid point: mean rank over seeds and medians of every method",
+            heading="By system, profile and grid point",
+            table_id=f"{key}-cells",
+            csv_name=f"{key}-grid-points.csv",
+        ),
+    ] + na_tables
 
 
 def _axis_tables(df: pd.DataFrame, key: str, report: dict | None) -> list[dict]:

@@ -103,36 +103,39 @@ def validate(
         return
     if evaluate:
         raise ScenarioError(f"{where}: key 'evaluate': value {evaluate!r}: not supported with scenario keys")
-    if pairs is None:
-        names = [n for names, _ in scenario_axes for n in names]
-        combos: list[dict[str, Any]] = [
-            {n: v[0] for n, v in zip(names, vals)} for vals in itertools.product(*(pts for _, pts in scenario_axes))
-        ]
-        pairs = [(pt, combo) for pt in points for combo in combos]
+    names = [n for names, _ in scenario_axes for n in names]
+    combos: list[dict[str, Any]] = [
+        {n: v[0] for n, v in zip(names, vals)} for vals in itertools.product(*(pts for _, pts in scenario_axes))
+    ]
+    if pairs is not None:  # each study point with the one scenario point it runs with
+        points = [pt for pt, _ in pairs]
     seen = set()
-    for pt, combo in pairs:
+    for i, pt in enumerate(points):
         Ts, N, noise = float(pt["Ts"]), int(pt["N"]), float(pt.get("noise", 0.0))
         count = int(pt["D_train"]) + int(pt["D_val"]) + int(pt["D_test"])
-        if (pt["system"], Ts, N, count, noise, repr(combo)) in seen:
+        if (pt["system"], Ts, N, count, noise, i if pairs else 0) in seen:
             continue
-        seen.add((pt["system"], Ts, N, count, noise, repr(combo)))
+        seen.add((pt["system"], Ts, N, count, noise, i if pairs else 0))
         system = systems[pt["system"]]
-        sc = scenario_of({k: v for k, v in combo.items() if k != "data"}, base_dir)
-        if "demonstrator" in sc:
-            demonstrator.check(sc["demonstrator"], system, where)
-        if "mismatch" in sc:
-            mismatch.check(sc["mismatch"], system, where)
-        if "observation" in sc:
-            observation.check(sc["observation"], system, where, N)
-            if "noise" in sc["observation"] and noise:
-                raise ScenarioError(
-                    f"{where}: key 'observation.noise': value {sc['observation']['noise']!r}: the study's noise "
-                    f"is {noise!r}; give the noise in one place (set noise = 0)"
-                )
-        if "data" in combo:
-            others = [s for s in sc if s in ("demonstrator", "mismatch", "observation")]
-            if others:
-                raise ScenarioError(f"{where}: key 'data': value {combo['data']!r}: not combined with [{others[0]}]")
-            if noise:
-                raise ScenarioError(f"{where}: key 'data': value {combo['data']!r}: recorded data take noise = 0")
-            recorded.check(str(resolve(combo["data"], base_dir)), system, where, Ts, N, count)
+        for combo in combos if pairs is None else [pairs[i][1]]:
+            sc = scenario_of({k: v for k, v in combo.items() if k != "data"}, base_dir)
+            if "demonstrator" in sc:
+                demonstrator.check(sc["demonstrator"], system, where)
+            if "mismatch" in sc:
+                mismatch.check(sc["mismatch"], system, where)
+            if "observation" in sc:
+                observation.check(sc["observation"], system, where, N)
+                if "noise" in sc["observation"] and noise:
+                    raise ScenarioError(
+                        f"{where}: key 'observation.noise': value {sc['observation']['noise']!r}: the study's noise "
+                        f"is {noise!r}; give the noise in one place (set noise = 0)"
+                    )
+            if "data" in combo:
+                others = [s for s in sc if s in ("demonstrator", "mismatch", "observation")]
+                if others:
+                    raise ScenarioError(
+                        f"{where}: key 'data': value {combo['data']!r}: not combined with [{others[0]}]"
+                    )
+                if noise:
+                    raise ScenarioError(f"{where}: key 'data': value {combo['data']!r}: recorded data take noise = 0")
+                recorded.check(str(resolve(combo["data"], base_dir)), system, where, Ts, N, count)
