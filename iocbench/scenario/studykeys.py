@@ -3,7 +3,9 @@
 ``[demonstrator]``, ``[observation]`` and ``[mismatch]`` tables and a top-level ``data`` key. Every
 value may be a list, a grid axis named ``<stage>.<key>`` (``observation.noise = [0, 0.01]``); the
 values that are lists themselves (``observation.states``) are an axis as a list of lists. A table
-value (per-channel ``noise``, ``outliers``) is one point; a list of tables is an axis. A cell's
+value (per-channel ``noise``, ``outliers``) is one point; a list of tables is an axis. A stage given
+as a list of tables (``demonstrator = [{kind = "optimal"}, {kind = "mpc", horizon = 5}]``) is one axis
+named after the stage whose points are whole tables: keys that vary together. A cell's
 scenario is the dict :func:`scenario_of` builds from its grid point ({} without scenario keys).
 """
 
@@ -36,6 +38,11 @@ def parse(data: dict, where: Any) -> list[Axis]:
         table = data.get(stage)
         if table is None:
             continue
+        if isinstance(table, list):  # whole tables as one axis: keys that vary together (kind and horizon)
+            if not table or not all(isinstance(v, dict) for v in table):
+                raise ScenarioError(f"{where}: key {stage!r}: value {table!r}: a list of tables (one per point)")
+            out.append(((stage,), [(v,) for v in table]))
+            continue
         if not isinstance(table, dict) or not table:
             raise ScenarioError(f"{where}: key {stage!r}: value {table!r}: must be a non-empty table")
         for key, value in table.items():
@@ -58,6 +65,8 @@ def scenario_of(point: dict, base_dir: Path) -> dict:
         stage, _, key = name.partition(".")
         if stage in STAGES and key:
             out.setdefault(stage, {})[key] = value
+        elif stage in STAGES and stage != "data" and isinstance(value, dict):  # a whole-table point
+            out.setdefault(stage, {}).update(value)
     if "data" in point:
         path = resolve(point["data"], base_dir)
         out.update(data=point["data"], data_path=str(path), data_sha256=_sha256(path))
@@ -79,10 +88,17 @@ def _sha256(path: Path) -> str:
 
 
 def validate(
-    scenario_axes: list[Axis], points: list[dict], systems: dict, where: Any, base_dir: Path, evaluate
+    scenario_axes: list[Axis],
+    points: list[dict],
+    systems: dict,
+    where: Any,
+    base_dir: Path,
+    evaluate,
+    pairs: list[tuple[dict, dict]] | None = None,
 ) -> None:
     """Check every scenario point against every (system, Ts, N, D, noise) of the study's ``points``
-    (systems: name -> instance). ScenarioError naming ``where``, the key and the value."""
+    (systems: name -> instance), or only the (study point, scenario point) ``pairs`` that run (an
+    ablation). ScenarioError naming ``where``, the key and the value."""
     if not scenario_axes:
         return
     if evaluate:
@@ -91,15 +107,17 @@ def validate(
     combos: list[dict[str, Any]] = [
         {n: v[0] for n, v in zip(names, vals)} for vals in itertools.product(*(pts for _, pts in scenario_axes))
     ]
+    if pairs is not None:  # each study point with the one scenario point it runs with
+        points = [pt for pt, _ in pairs]
     seen = set()
-    for pt in points:
+    for i, pt in enumerate(points):
         Ts, N, noise = float(pt["Ts"]), int(pt["N"]), float(pt.get("noise", 0.0))
         count = int(pt["D_train"]) + int(pt["D_val"]) + int(pt["D_test"])
-        if (pt["system"], Ts, N, count, noise) in seen:
+        if (pt["system"], Ts, N, count, noise, i if pairs else 0) in seen:
             continue
-        seen.add((pt["system"], Ts, N, count, noise))
+        seen.add((pt["system"], Ts, N, count, noise, i if pairs else 0))
         system = systems[pt["system"]]
-        for combo in combos:
+        for combo in combos if pairs is None else [pairs[i][1]]:
             sc = scenario_of({k: v for k, v in combo.items() if k != "data"}, base_dir)
             if "demonstrator" in sc:
                 demonstrator.check(sc["demonstrator"], system, where)
