@@ -18,10 +18,23 @@ import numpy as np
 NOT_APPLICABLE = "not applicable"
 
 
+def masks(demos: Any) -> tuple[np.ndarray, np.ndarray]:
+    """(mask_x (D, N+1, n), mask_u (D, N, m)) of ``demos``: True = observed; absent = all observed;
+    a non-finite value counts as unobserved whatever the mask says."""
+    mx = np.asarray(demos.meta.get("mask_x", np.ones(demos.x.shape, bool)), bool) & np.isfinite(demos.x)
+    mu = np.asarray(demos.meta.get("mask_u", np.ones(demos.u.shape, bool)), bool) & np.isfinite(demos.u)
+    return mx, mu
+
+
+def fully_observed(demos: Any) -> bool:
+    """Every state and input of ``demos`` observed."""
+    mx, mu = masks(demos)
+    return bool(mx.all() and mu.all())
+
+
 def not_applicable(cls: Any, demos: Any) -> str:
     """Why method class ``cls`` cannot run on ``demos`` ("" if it can)."""
-    mx: np.ndarray = np.asarray(demos.meta.get("mask_x", np.ones(demos.x.shape, bool)), bool)
-    mu: np.ndarray = np.asarray(demos.meta.get("mask_u", np.ones(demos.u.shape, bool)), bool)
+    mx, mu = masks(demos)
     gone: Any = ~mx.any(axis=2)  # (D, N+1): samples with nothing observed
     if getattr(cls, "needs_uniform_grid", True) and gone.any():
         return f"needs every sample on a uniform grid; {int(gone.sum())} of {gone.size} samples are missing"

@@ -9,6 +9,7 @@ from iocbench.core.problem import Problem
 from iocbench.core.threads import limit_blas
 from iocbench.method import Method
 from iocbench.params import Param
+from iocbench.scenario.capabilities import fully_observed, masks, not_applicable
 
 from .lm import levenberg_marquardt
 from .model import WeightModel, model_from_state, model_state
@@ -38,6 +39,19 @@ def bic(cost: float, n_rows: int, n_params: int, floor: float) -> float:
     the dimension of a model", Ann. Statist. 1978) with the unknown noise variance profiled out: RSS
     the residual sum of squares (``cost``, floored at ``floor`` so exact fits compare by P alone)."""
     return float(n_rows * np.log(max(cost, floor) / n_rows) + n_params * np.log(n_rows))
+
+
+def _masked_difference_variance(y, mask) -> np.ndarray:
+    """:func:`iocbench.core.uncertainty.difference_variance` of y (D, K, c) over the third differences
+    whose samples are all observed (``mask``); 0 for a component with none. Equal to it when all are."""
+    from iocbench.core import uncertainty as unc
+
+    y = np.where(mask, y, np.nan)
+    K = y.shape[1] - unc.DIFF3.size + 1
+    d = sum(c * y[:, i : K + i] for i, c in enumerate(unc.DIFF3))
+    ok = np.isfinite(d)
+    n = ok.sum(axis=(0, 1))
+    return (np.where(ok, d, 0.0) ** 2).sum(axis=(0, 1)) / np.maximum(n, 1)
 
 
 class Bilevel(Method):
@@ -94,11 +108,25 @@ class Bilevel(Method):
     count as observations of the same noise, exact for prior = 1): one standard error per weight
     (constant) or per coefficient plus a pointwise band of Theta(t) (trig).
 
+    Partial observation (masks ``mask_x`` / ``mask_u``, NaN where unobserved): F sums over the
+    observed entries only, so the method needs neither the full state, nor the inputs, nor every
+    sample (``needs_* = False``). Choice: with ``endpoints="estimated"`` an unobserved component of
+    x0_d or xN_d has no prior term and is an extra decision variable, fitted through the dynamics by
+    the observed interior samples (started from the observed samples interpolated in t, 0 when never
+    observed); ``endpoints="fixed"`` skips unless every endpoint entry is observed. A start method that
+    cannot run on the data (spIOC and TTD-IOC need the full state and the inputs) is left out;
+    without any, the constant model starts from equal weights (every weight at the normalisation
+    value). Model and prox selection use the validation error only on fully observed validation
+    demos (else BIC; a prox search skips). The noise floor counts the observed entries only.
+
     Fitted: ``p_`` (P,), ``prox_``, ``endpoints_`` (D, 2, n) or None, ``runs_`` (one per model,
     start and prox), ``selection_`` (the model choice), ``uncertainty_``.
     """
 
     name = "bilevel"
+    needs_full_state = False
+    needs_inputs = False
+    needs_uniform_grid = False
     parameters = {
         "model": Param(
             "auto",
@@ -172,8 +200,16 @@ class Bilevel(Method):
     def skip(self, problem: Problem) -> tuple[bool, str]:
         if len(self.params["prox_grid"]) > 1 and problem.val is None:
             return True, "the prox search needs validation demonstrations"
+        if len(self.params["prox_grid"]) > 1 and not fully_observed(problem.val):
+            return True, "the prox search needs fully observed validation demonstrations"
+        if self.params["endpoints"] == "fixed":
+            mx = masks(problem.train)[0]
+            if not (mx[:, 0].all() and mx[:, -1].all()):
+                return True, 'endpoints="fixed" needs every endpoint entry observed; use endpoints="estimated"'
         if isinstance(self.params["init"], str) and self.params["init"] != "auto":
-            return self._init_method(self.params["init"], self.params).skip(problem)
+            start = self._init_method(self.params["init"], self.params)
+            why = not_applicable(type(start), problem.train)
+            return (True, f"start method {self.params['init']}: {why}") if why else start.skip(problem)
         return False, ""
 
     # -- starts -----------------------------------------------------------------------
@@ -196,6 +232,11 @@ class Bilevel(Method):
             return [{"label": "explicit values", "W": W, "A": A, "theta": theta}]
         if init != "auto":
             return [self._fit_start(init, problem, t)]
+        spioc = self._init_method("spioc", self.params)
+        if not_applicable(type(spioc), problem.train):  # partly observed data: no residual-method start
+            why = not_applicable(type(spioc), problem.train)
+            theta = np.full((1, problem.system.q), float(problem.normalization.value))
+            return [{"label": f"equal weights (spioc and ttd-ioc: {why})", "W": None, "A": None, "theta": theta}]
         starts = [self._fit_start("spioc", problem, t)]
         ttd = self._init_method("ttd-ioc", self.params)
         if not ttd.skip(problem)[0]:
@@ -384,7 +425,7 @@ class Bilevel(Method):
         if len(kinds) == 1:
             return kinds[0], {"by": "fixed", "scores": {kinds[0]: None}}
         scores = {}
-        if problem.val is not None:
+        if problem.val is not None and fully_observed(problem.val):
             by = "validation error"
             for k in kinds:
                 m, q = best[k]["model"], np.asarray(best[k]["chosen"]["p"], float)
@@ -446,13 +487,13 @@ class Bilevel(Method):
         from iocbench.core import uncertainty as unc
 
         dm = problem.train
-        try:
-            sx, su = unc.difference_variance(dm.x), unc.difference_variance(dm.u)
-        except ValueError:
+        if dm.N + 1 < unc.DIFF3.size:
             return None, None
-        rows = dm.D * ((dm.N - 1) * sx.sum() + dm.N * su.sum())
+        mx, mu = objective.mask_x, objective.mask_u
+        sx, su = _masked_difference_variance(dm.x, mx), _masked_difference_variance(dm.u, mu)
+        rows = float(mx[:, 1:-1].sum(axis=(0, 1)) @ sx + mu.sum(axis=(0, 1)) @ su)
         if objective.estimate_endpoints:
-            rows += dm.D * 2 * objective.rho * sx.sum()
+            rows += objective.rho * float((mx[:, 0].sum(axis=0) + mx[:, -1].sum(axis=0)) @ sx)
         dof = max(objective.n_rows - objective.size, 1) / objective.n_rows
         floor = max(rows / (dm.D * dm.N) * dof, FLOOR_RTOL * objective.data_square())
         return float(floor), float(np.sqrt(np.mean(np.r_[sx, su])))

@@ -19,6 +19,15 @@ relative to the normalisation value v. F = ||r(x)||^2 for the stacked residual r
 exact (:mod:`.sensitivity`, chained through Pi's Jacobian by central differences), so g = J^T r and
 M = J^T J are the exact gradient / 2 and the Gauss-Newton Hessian / 2. The prior is on e_d itself, so
 it also fixes e_d's component across the manifold, which Pi ignores (M stays nonsingular).
+
+Partial observation (``demos.meta["mask_x"]`` (D, N+1, n), ``["mask_u"]`` (D, N, m), NaN where
+unobserved; :func:`iocbench.scenario.capabilities.masks`): every sum above runs over the observed
+entries only (the residual keeps just those rows), including the prior terms: an unobserved
+component of an endpoint has no prior and is a free decision variable, fitted by the interior
+residuals through the dynamics (e.g. the initial velocities when only positions are observed). Its
+starting value is the channel's observed samples interpolated linearly in t (held constant beyond
+the first / last observed one), 0 for a channel never observed in that demo. Fixed endpoints need
+every endpoint entry observed (the method's ``skip`` says so otherwise).
 """
 
 from __future__ import annotations
@@ -28,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from iocbench.core.manifold import declares_manifold, projection_jacobian
+from iocbench.scenario.capabilities import masks
 
 from .model import WeightModel
 from .sensitivity import differentiate_many, forward
@@ -54,6 +64,9 @@ class TrajectoryObjective:
         self.theta0 = np.asarray(theta0, dtype=float)  # (T, q) at t_unique
         self.scale = 1.0 / np.sqrt(demos.D * demos.N)
         self.guess: list = [None] * demos.D  # Ipopt warm starts: the last linearised solutions
+        self.mask_x, self.mask_u = masks(demos)  # (D, N+1, n), (D, N, m): True = observed
+        self.x_filled = filled_states(demos.t, demos.x, self.mask_x)  # (D, N+1, n), no NaN
+        self.rows = [self._row_mask(d) for d in range(demos.D)]  # per demo: which residual rows are observed
 
     # -- parameter vector ----------------------------------------------------------------
     @property
@@ -66,15 +79,23 @@ class TrajectoryObjective:
 
     @property
     def n_rows(self) -> int:
-        """Rows of the stacked residual r: per demo the N-1 interior states, N inputs (and 2 endpoints)."""
-        n, m, N = self.system.n, self.system.m, self.demos.N
-        return self.demos.D * ((N - 1) * n + N * m + self.n_endpoint)
+        """Rows of the stacked residual r: per demo the observed entries of the N-1 interior states, the
+        N inputs (and the 2 endpoints' prior)."""
+        return int(sum(int(rows.sum()) for rows in self.rows))
+
+    def _row_mask(self, d: int) -> np.ndarray:
+        """Which rows of demo d's full residual [interior states, inputs, (e0, eN)] are observed."""
+        mx, mu = self.mask_x[d], self.mask_u[d]
+        parts = [mx[1:-1].ravel(), mu.ravel()]
+        if self.estimate_endpoints:
+            parts += [mx[0], mx[-1]]
+        return np.concatenate(parts)
 
     def initial(self, p0) -> np.ndarray:
-        """x0 of the search: p0 and the recorded endpoints."""
+        """x0 of the search: p0 and the recorded endpoints (unobserved entries: see the module docstring)."""
         if not self.estimate_endpoints:
             return np.asarray(p0, float).copy()
-        ends = np.concatenate([self.demos.x[:, 0], self.demos.x[:, -1]], axis=1).ravel()
+        ends = np.concatenate([self.x_filled[:, 0], self.x_filled[:, -1]], axis=1).ravel()
         return np.r_[np.asarray(p0, float), ends]
 
     def raw_endpoints(self, x):
@@ -97,17 +118,19 @@ class TrajectoryObjective:
     def data_square(self) -> float:
         """Mean square of the recorded samples, on the scale of F: 1/(D N) sum ||x_dk||^2 + ||u_dk||^2."""
         dm = self.demos
-        return float((np.sum(dm.x[:, :-1] ** 2) + np.sum(dm.u**2)) / (dm.D * dm.N))
+        xs = np.where(self.mask_x[:, :-1], dm.x[:, :-1], 0.0)
+        us = np.where(self.mask_u, dm.u, 0.0)
+        return float((np.sum(xs**2) + np.sum(us**2)) / (dm.D * dm.N))
 
     # -- residual ------------------------------------------------------------------------
     def _demo_residual(self, d, X, U, e0, eN):
         """Demo d's residual; the prior terms on the endpoint parameters e0, eN (n,) as estimated."""
-        dm = self.demos
-        parts = [(X[1:-1] - dm.x[d, 1:-1]).ravel(), (U - dm.u[d]).ravel()]
+        dm, xf = self.demos, self.x_filled
+        parts = [(X[1:-1] - xf[d, 1:-1]).ravel(), (U - np.nan_to_num(dm.u[d])).ravel()]
         if self.estimate_endpoints:
             sr = np.sqrt(self.rho)
-            parts += [sr * (e0 - dm.x[d, 0]), sr * (eN - dm.x[d, -1])]
-        return self.scale * np.concatenate(parts)
+            parts += [sr * (e0 - xf[d, 0]), sr * (eN - xf[d, -1])]
+        return self.scale * np.concatenate(parts)[self.rows[d]]
 
     def _prox_residual(self, p):
         if self.kappa == 0:
@@ -155,7 +178,7 @@ class TrajectoryObjective:
                 J, cols = np.vstack([J, prior]), np.r_[np.arange(P), P + d * ne + np.arange(ne)]
             else:
                 J, cols = J[:, :P], np.arange(P)
-            out.append((self._demo_residual(d, sol.X, sol.U, e0s[d], eNs[d]), self.scale * J, cols))
+            out.append((self._demo_residual(d, sol.X, sol.U, e0s[d], eNs[d]), self.scale * J[self.rows[d]], cols))
         return out
 
     def _prox_jacobian(self, p) -> np.ndarray:
@@ -198,3 +221,16 @@ class TrajectoryObjective:
             rs.append(self._prox_residual(p))
             Js.append(np.hstack([self._prox_jacobian(p), np.zeros((rs[-1].size, self.size - P))]))
         return np.concatenate(rs), np.vstack(Js)
+
+
+def filled_states(t, x, mask) -> np.ndarray:
+    """x (D, N+1, n) with every unobserved entry (``mask`` False) replaced by the channel's observed
+    samples interpolated linearly in t (D, N+1) [s], held constant outside them; 0 for a channel with no
+    observed sample in that demo. Observed entries are unchanged."""
+    out = np.where(mask, x, 0.0)
+    for d in range(x.shape[0]):
+        for j in range(x.shape[2]):
+            seen = mask[d, :, j]
+            if seen.any() and not seen.all():
+                out[d, ~seen, j] = np.interp(t[d, ~seen], t[d, seen], x[d, seen, j])
+    return out
