@@ -2,8 +2,8 @@
 
 Data: sys1, constant true weights, Ts = 0.1 s, N = 20, 5 training demos (seed 4); the observation
 stage keeps the positions x1, x2, x3 (the velocities are NaN, mask_x False) and, in one case, drops
-the inputs too. The constant model is fitted (the start: equal weights, since spIOC and TTD-IOC
-cannot run on positions only).
+the inputs too. The constant model is fitted (the start: spIOC on the smoothed demonstrations, since
+spIOC and TTD-IOC cannot run on positions only).
 """
 
 import dataclasses
@@ -53,7 +53,7 @@ def test_positions_only_recovers_the_weights(sys1, noise, tol):
     truth, pos = _observed(sys1, noise=noise, states=POSITIONS)
     assert np.isnan(pos.x[:, :, 1::2]).all() and not np.isnan(pos.x[:, :, ::2]).any()
     est = _fit(sys1, pos)
-    assert "equal weights" in est.diagnostics_["init"]
+    assert "smoothed" in est.diagnostics_["init"]
     assert est.endpoints_ is not None and np.isfinite(est.endpoints_).all()
     assert _error(est, truth) < tol, (_error(est, truth), est.diagnostics_)
 

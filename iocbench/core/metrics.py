@@ -9,6 +9,13 @@ in the units of the states and inputs. A demo whose forward solve fails (status 
 "not convex" for a Theta_hat without a minimiser) has no score: e_v is NaN and ``reason`` names the
 failures; a number is never computed from such a solve.
 
+Partly observed demonstrations (masks ``meta["mask_x"]`` / ``["mask_u"]``, NaN where hidden): the
+endpoints of each forward solve are the observed ones, a hidden endpoint component the estimate of
+the smoothing front end (:func:`iocbench.core.smoothing.reconstruct`, the same for every method: it
+does not depend on Theta_hat), and the sums above run over the observed entries only, the mean over
+the samples k < N with at least one observed entry. A demonstration is never solved from a NaN
+endpoint (:func:`iocbench.core.ocp.solve_shortest_path` refuses it with a status).
+
 weight_error: max and RMS of |Theta_hat(t) - Theta(t)| over the given times, divided by max |Theta|.
 
 weight_error_scale_free: IOC determines the weights up to a positive factor, so the estimate is first
@@ -49,8 +56,18 @@ def validation_report(
     """{"error": e_v, "per_demo": (D,), "failed": count, "status": [..], "reason": str, "solutions":
     [OCPSolution | None] (the forward solution of each demo under ``theta_fn``)} for ``theta_fn(t) ->
     (len(t), q)``; error and the failed demos' entries are NaN when a solve failed."""
+    from iocbench.core import smoothing
+
     per, status = np.empty(demos.D), []
     solutions: list[OCPSolution | None] = []
+    mx, mu = smoothing.masks(demos)
+    partial = not (mx.all() and mu.all())
+    ends = demos.x
+    if partial:  # hidden endpoint components from the smoother; if it fails they stay NaN (no solve)
+        try:
+            ends = np.where(mx, demos.x, _estimated_states(system, demos))
+        except ValueError:
+            ends = np.where(mx, demos.x, np.nan)
     for d in range(demos.D):
         theta = np.asarray(theta_fn(demos.t[d, :-1]), dtype=float)
         if theta.shape != (demos.N, system.q) or not np.all(np.isfinite(theta)):
@@ -58,12 +75,15 @@ def validation_report(
             status.append(f"theta has shape {theta.shape} or is not finite")
             solutions.append(None)
             continue
-        start = OCPSolution(demos.x[d], demos.u[d], "demonstration", 0, "demonstration")
-        sol = solve_shortest_path(system, demos.Ts, demos.x[d, 0], demos.x[d, -1], theta, solver=solver, guess=start)
+        start = OCPSolution(ends[d], np.nan_to_num(demos.u[d]), "demonstration", 0, "demonstration")
+        sol = solve_shortest_path(system, demos.Ts, ends[d, 0], ends[d, -1], theta, solver=solver, guess=start)
         status.append(sol.status)
         solutions.append(sol)
         if not sol.ok:
             per[d] = np.nan
+            continue
+        if partial:
+            per[d] = _masked_error(sol, demos.x[d], demos.u[d], mx[d], mu[d])
             continue
         dx = sol.X[:-1] - demos.x[d, :-1]
         du = sol.U - demos.u[d]
@@ -79,6 +99,23 @@ def validation_report(
         "reason": reason,
         "solutions": solutions,
     }
+
+
+def _estimated_states(system: System, demos: Demonstrations) -> np.ndarray:
+    """The smoothing front end's states (D, N+1, n) of partly observed ``demos`` (module docstring)."""
+    from iocbench.core.smoothing import reconstruct
+
+    return reconstruct(system, demos).x
+
+
+def _masked_error(sol: OCPSolution, x: np.ndarray, u: np.ndarray, mx: np.ndarray, mu: np.ndarray) -> float:
+    """One demo's eq. (9) over its observed entries (module docstring); x (N+1, n), u (N, m), masks alike."""
+    dx = np.where(mx[:-1], sol.X[:-1] - np.nan_to_num(x[:-1]), 0.0)
+    du = np.where(mu, sol.U - np.nan_to_num(u), 0.0)
+    seen = mx[:-1].any(axis=1) | mu.any(axis=1)
+    if not seen.any():
+        return float("nan")
+    return float(np.sqrt(np.sum(dx**2) / seen.sum() + np.sum(du**2) / seen.sum()))
 
 
 def validation_error(

@@ -287,6 +287,22 @@ def fatrop_solver(system: System, N: int, Ts: float, terminal: str = "fixed") ->
 SOLVERS = ("auto", "fatrop", "ipopt", "lq")
 
 
+#: the status prefix of a forward solve refused because an endpoint is not finite
+NONFINITE_ENDPOINT = "non-finite endpoint"
+
+
+def nonfinite_endpoint(x0: ArrayLike, xN: ArrayLike | None) -> str:
+    """ "" if x0 (n,) and xN (n,) (None: free end) are finite, else the status naming the entries."""
+    for label, v in (("x0", x0), ("xN", xN)):
+        if v is None:
+            continue
+        v = np.asarray(v, dtype=float).reshape(-1)
+        if not np.all(np.isfinite(v)):
+            idx = np.flatnonzero(~np.isfinite(v)).tolist()
+            return f"{NONFINITE_ENDPOINT}: {label} entries {idx} are not finite (unobserved?); not solved"
+    return ""
+
+
 def solve_shortest_path(
     system: System,
     Ts: float,
@@ -305,12 +321,16 @@ def solve_shortest_path(
     succeed (so every failure status is Ipopt's), warm-started from ``guess`` or else the LQ solution.
     "fatrop" alone never falls back. A linear-quadratic problem whose reduced Hessian is not positive
     definite returns the LQ solution with status "not convex" (no fallback: it has no minimiser, and
-    Ipopt would report an unbounded descent).
+    Ipopt would report an unbounded descent). A non-finite x0 or xN is never handed to a solver: the
+    result is NaN with status ``"non-finite endpoint: ..."`` (:func:`nonfinite_endpoint`).
     """
     theta = np.asarray(theta, dtype=float)
     N = theta.shape[0]
     if solver not in SOLVERS:
         raise ValueError(f"solver={solver!r}: choose 'auto', 'fatrop', 'ipopt' or 'lq'")
+    bad = nonfinite_endpoint(x0, xN)
+    if bad:  # e.g. a hidden state of a partly observed demonstration: no solver is started from NaN
+        return OCPSolution(np.full((N + 1, system.n), np.nan), np.full((N, system.m), np.nan), bad, 0, "none")
     if guess is not None and (
         guess.X.shape != (N + 1, system.n) or not np.all(np.isfinite(guess.X)) or not np.all(np.isfinite(guess.U))
     ):

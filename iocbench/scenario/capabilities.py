@@ -14,22 +14,12 @@ from typing import Any
 
 import numpy as np
 
+from iocbench.core.smoothing import fully_observed, masks
+
+__all__ = ["NOT_APPLICABLE", "fully_observed", "masks", "not_applicable"]
+
 #: the status of a cell whose method cannot run on its data
 NOT_APPLICABLE = "not applicable"
-
-
-def masks(demos: Any) -> tuple[np.ndarray, np.ndarray]:
-    """(mask_x (D, N+1, n), mask_u (D, N, m)) of ``demos``: True = observed; absent = all observed;
-    a non-finite value counts as unobserved whatever the mask says."""
-    mx = np.asarray(demos.meta.get("mask_x", np.ones(demos.x.shape, bool)), bool) & np.isfinite(demos.x)
-    mu = np.asarray(demos.meta.get("mask_u", np.ones(demos.u.shape, bool)), bool) & np.isfinite(demos.u)
-    return mx, mu
-
-
-def fully_observed(demos: Any) -> bool:
-    """Every state and input of ``demos`` observed."""
-    mx, mu = masks(demos)
-    return bool(mx.all() and mu.all())
 
 
 def not_applicable(cls: Any, demos: Any) -> str:

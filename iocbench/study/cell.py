@@ -379,7 +379,12 @@ def run_cell(cell: Cell) -> list[dict]:
             "weight_error_rms": test_w["rms"],
             "weight_error_varying": test_w["varying"],
             "weight_error_const": test_w["const"],
-            **identifiability_columns(problem, type(method), estimate),
+            # the KKT regressor of partly observed data has NaN rows: no identifiability diagnosis
+            **(
+                identifiability_columns(problem, type(method), estimate)
+                if capabilities.fully_observed(demos["train"])
+                else {}
+            ),
             **selection_columns(type(method), estimate),
             **uncertainty_columns(system, profile, estimate),
             "iterations": _num(diag.get("iterations")),

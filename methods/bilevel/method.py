@@ -6,6 +6,7 @@ import numpy as np
 
 from iocbench.core import trig
 from iocbench.core.problem import Problem
+from iocbench.core.smoothing import masked_difference_variance
 from iocbench.core.threads import limit_blas
 from iocbench.method import Method
 from iocbench.params import Param
@@ -39,19 +40,6 @@ def bic(cost: float, n_rows: int, n_params: int, floor: float) -> float:
     the dimension of a model", Ann. Statist. 1978) with the unknown noise variance profiled out: RSS
     the residual sum of squares (``cost``, floored at ``floor`` so exact fits compare by P alone)."""
     return float(n_rows * np.log(max(cost, floor) / n_rows) + n_params * np.log(n_rows))
-
-
-def _masked_difference_variance(y, mask) -> np.ndarray:
-    """:func:`iocbench.core.uncertainty.difference_variance` of y (D, K, c) over the third differences
-    whose samples are all observed (``mask``); 0 for a component with none. Equal to it when all are."""
-    from iocbench.core import uncertainty as unc
-
-    y = np.where(mask, y, np.nan)
-    K = y.shape[1] - unc.DIFF3.size + 1
-    d = sum(c * y[:, i : K + i] for i, c in enumerate(unc.DIFF3))
-    ok = np.isfinite(d)
-    n = ok.sum(axis=(0, 1))
-    return (np.where(ok, d, 0.0) ** 2).sum(axis=(0, 1)) / np.maximum(n, 1)
 
 
 class Bilevel(Method):
@@ -114,9 +102,10 @@ class Bilevel(Method):
     x0_d or xN_d has no prior term and is an extra decision variable, fitted through the dynamics by
     the observed interior samples (started from the observed samples interpolated in t, 0 when never
     observed); ``endpoints="fixed"`` skips unless every endpoint entry is observed. A start method that
-    cannot run on the data (spIOC and TTD-IOC need the full state and the inputs) is left out;
-    without any, the constant model starts from equal weights (every weight at the normalisation
-    value). Model and prox selection use the validation error only on fully observed validation
+    cannot run on the data (spIOC and TTD-IOC need the full state and the inputs) is left out; in
+    its place ``init="auto"`` starts from spIOC on the demonstrations reconstructed by the smoothing
+    front end (:mod:`iocbench.core.smoothing`), or, if that fails, from equal weights (every weight
+    at the normalisation value). Model and prox selection use the validation error only on fully observed validation
     demos (else BIC; a prox search skips). The noise floor counts the observed entries only.
 
     Fitted: ``p_`` (P,), ``prox_``, ``endpoints_`` (D, 2, n) or None, ``runs_`` (one per model,
@@ -233,10 +222,9 @@ class Bilevel(Method):
         if init != "auto":
             return [self._fit_start(init, problem, t)]
         spioc = self._init_method("spioc", self.params)
-        if not_applicable(type(spioc), problem.train):  # partly observed data: no residual-method start
-            why = not_applicable(type(spioc), problem.train)
-            theta = np.full((1, problem.system.q), float(problem.normalization.value))
-            return [{"label": f"equal weights (spioc and ttd-ioc: {why})", "W": None, "A": None, "theta": theta}]
+        why = not_applicable(type(spioc), problem.train)
+        if why:  # partly observed data: spIOC on the smoothed demonstrations, else equal weights
+            return [self._smoothed_start(problem, t, why)]
         starts = [self._fit_start("spioc", problem, t)]
         ttd = self._init_method("ttd-ioc", self.params)
         if not ttd.skip(problem)[0]:
@@ -248,6 +236,22 @@ class Bilevel(Method):
                 mean = s["theta"].mean(axis=0)
                 starts += [s, {"label": "constant part of " + s["label"], "W": None, "A": None, "theta": mean[None]}]
         return starts
+
+    def _smoothed_start(self, problem: Problem, t, why: str) -> dict:
+        """spIOC on the training demonstrations reconstructed by the smoothing front end
+        (:mod:`iocbench.core.smoothing`); equal weights (each at the normalisation value) when the
+        smoother or spIOC fails or gives a non-finite estimate."""
+        from iocbench.core.smoothing import reconstruct
+
+        try:
+            smoothed = Problem.build(problem.system, reconstruct(problem.system, problem.train))
+            theta = self._init_method("spioc", self.params).fit(smoothed).theta(t)
+            if np.all(np.isfinite(theta)):
+                return {"label": "spioc on the smoothed demonstrations", "W": None, "A": None, "theta": theta}
+        except (RuntimeError, ValueError, ArithmeticError, np.linalg.LinAlgError):
+            pass
+        theta = np.full((1, problem.system.q), float(problem.normalization.value))
+        return {"label": f"equal weights (spioc and ttd-ioc: {why})", "W": None, "A": None, "theta": theta}
 
     def _p0(self, problem: Problem, kind: str, start: dict, t):
         """(model, p0, Theta_0 at t) of a start for the model ``kind``."""
@@ -490,7 +494,7 @@ class Bilevel(Method):
         if dm.N + 1 < unc.DIFF3.size:
             return None, None
         mx, mu = objective.mask_x, objective.mask_u
-        sx, su = _masked_difference_variance(dm.x, mx), _masked_difference_variance(dm.u, mu)
+        sx, su = masked_difference_variance(dm.x, mx), masked_difference_variance(dm.u, mu)
         rows = float(mx[:, 1:-1].sum(axis=(0, 1)) @ sx + mu.sum(axis=(0, 1)) @ su)
         if objective.estimate_endpoints:
             rows += objective.rho * float((mx[:, 0].sum(axis=0) + mx[:, -1].sum(axis=0)) @ sx)

@@ -37,7 +37,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from iocbench.core.manifold import declares_manifold, projection_jacobian
-from iocbench.scenario.capabilities import masks
+from iocbench.core.smoothing import filled as filled_states
+from iocbench.core.smoothing import masks
 
 from .model import WeightModel
 from .sensitivity import differentiate_many, forward
@@ -221,16 +222,3 @@ class TrajectoryObjective:
             rs.append(self._prox_residual(p))
             Js.append(np.hstack([self._prox_jacobian(p), np.zeros((rs[-1].size, self.size - P))]))
         return np.concatenate(rs), np.vstack(Js)
-
-
-def filled_states(t, x, mask) -> np.ndarray:
-    """x (D, N+1, n) with every unobserved entry (``mask`` False) replaced by the channel's observed
-    samples interpolated linearly in t (D, N+1) [s], held constant outside them; 0 for a channel with no
-    observed sample in that demo. Observed entries are unchanged."""
-    out = np.where(mask, x, 0.0)
-    for d in range(x.shape[0]):
-        for j in range(x.shape[2]):
-            seen = mask[d, :, j]
-            if seen.any() and not seen.all():
-                out[d, ~seen, j] = np.interp(t[d, ~seen], t[d, seen], x[d, seen, j])
-    return out
