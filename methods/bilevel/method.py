@@ -103,8 +103,8 @@ class Bilevel(Method):
     the observed interior samples (started from the observed samples interpolated in t, 0 when never
     observed); ``endpoints="fixed"`` skips unless every endpoint entry is observed. A start method that
     cannot run on the data (spIOC and TTD-IOC need the full state and the inputs) is left out; in
-    its place ``init="auto"`` starts from spIOC on the demonstrations reconstructed by the smoothing
-    front end (:mod:`iocbench.core.smoothing`), or, if that fails, from equal weights (every weight
+    its place ``init="auto"`` takes its usual starts fitted on the demonstrations reconstructed by the
+    smoothing front end (:mod:`iocbench.core.smoothing`), or, if that fails, equal weights (every weight
     at the normalisation value). Model and prox selection use the validation error only on fully observed validation
     demos (else BIC; a prox search skips). The noise floor counts the observed entries only.
 
@@ -223,8 +223,8 @@ class Bilevel(Method):
             return [self._fit_start(init, problem, t)]
         spioc = self._init_method("spioc", self.params)
         why = not_applicable(type(spioc), problem.train)
-        if why:  # partly observed data: spIOC on the smoothed demonstrations, else equal weights
-            return [self._smoothed_start(problem, t, why)]
+        if why:  # partly observed data: the starts on the smoothed demonstrations, else equal weights
+            return self._smoothed_starts(problem, t, why)
         starts = [self._fit_start("spioc", problem, t)]
         ttd = self._init_method("ttd-ioc", self.params)
         if not ttd.skip(problem)[0]:
@@ -237,21 +237,23 @@ class Bilevel(Method):
                 starts += [s, {"label": "constant part of " + s["label"], "W": None, "A": None, "theta": mean[None]}]
         return starts
 
-    def _smoothed_start(self, problem: Problem, t, why: str) -> dict:
-        """spIOC on the training demonstrations reconstructed by the smoothing front end
-        (:mod:`iocbench.core.smoothing`); equal weights (each at the normalisation value) when the
-        smoother or spIOC fails or gives a non-finite estimate."""
+    def _smoothed_starts(self, problem: Problem, t, why: str) -> list[dict]:
+        """The ``init="auto"`` starts (spIOC, TTD-IOC and its constant part) fitted on the training
+        demonstrations reconstructed by the smoothing front end (:mod:`iocbench.core.smoothing`), whose
+        states also start the hidden endpoint components; equal weights (each at the normalisation
+        value) when the smoother or spIOC fails or gives a non-finite estimate."""
         from iocbench.core.smoothing import reconstruct
 
         try:
-            smoothed = Problem.build(problem.system, reconstruct(problem.system, problem.train))
-            theta = self._init_method("spioc", self.params).fit(smoothed).theta(t)
-            if np.all(np.isfinite(theta)):
-                return {"label": "spioc on the smoothed demonstrations", "W": None, "A": None, "theta": theta}
+            train = reconstruct(problem.system, problem.train)
+            starts = self._starts(Problem.build(problem.system, train), t)
+            if all(np.all(np.isfinite(st["theta"])) for st in starts):
+                self.__dict__["_smoothed_x"] = train.x
+                return [{**st, "label": f"{st['label']} on the smoothed demonstrations"} for st in starts]
         except (RuntimeError, ValueError, ArithmeticError, np.linalg.LinAlgError):
             pass
         theta = np.full((1, problem.system.q), float(problem.normalization.value))
-        return {"label": f"equal weights (spioc and ttd-ioc: {why})", "W": None, "A": None, "theta": theta}
+        return [{"label": f"equal weights (spioc and ttd-ioc: {why})", "W": None, "A": None, "theta": theta}]
 
     def _p0(self, problem: Problem, kind: str, start: dict, t):
         """(model, p0, Theta_0 at t) of a start for the model ``kind``."""
@@ -277,7 +279,14 @@ class Bilevel(Method):
         p = self.params
         grid = sorted((float(v) for v in p["prox_grid"]), reverse=True)
         objective = TrajectoryObjective(
-            problem.system, problem.train, model, p["endpoints"] == "estimated", p["prior"], 0.0, theta0
+            problem.system,
+            problem.train,
+            model,
+            p["endpoints"] == "estimated",
+            p["prior"],
+            0.0,
+            theta0,
+            x_start=self.__dict__.get("_smoothed_x"),
         )
         P = model.size
         lo, hi = model.bounds(p["omega_min"], p["omega_max"], bool(p["nonneg"]))
@@ -366,6 +375,7 @@ class Bilevel(Method):
                 "needs validation demonstrations (problem.val / --val)"
             )
         t = np.unique(problem.train.t[:, :-1].ravel())
+        self.__dict__["_smoothed_x"] = None  # hidden endpoints' start (partly observed data; see _smoothed_start)
         starts = self._starts(problem, t)
         best: dict[str, dict] = {}
         all_runs: list[dict] = []

@@ -25,8 +25,9 @@ unobserved; :func:`iocbench.scenario.capabilities.masks`): every sum above runs 
 entries only (the residual keeps just those rows), including the prior terms: an unobserved
 component of an endpoint has no prior and is a free decision variable, fitted by the interior
 residuals through the dynamics (e.g. the initial velocities when only positions are observed). Its
-starting value is the channel's observed samples interpolated linearly in t (held constant beyond
-the first / last observed one), 0 for a channel never observed in that demo. Fixed endpoints need
+starting value is ``x_start`` (the method passes the smoothing front end's states,
+:mod:`iocbench.core.smoothing`), else the channel's observed samples interpolated linearly in t
+(held constant beyond the first / last observed one), 0 for a channel never observed in that demo. Fixed endpoints need
 every endpoint entry observed (the method's ``skip`` says so otherwise).
 """
 
@@ -57,7 +58,17 @@ class Evaluation:
 class TrajectoryObjective:
     """F(x) of the module docstring for recorded demos (Demonstrations) and a WeightModel."""
 
-    def __init__(self, system, demos, model: WeightModel, estimate_endpoints: bool, rho: float, kappa: float, theta0):
+    def __init__(
+        self,
+        system,
+        demos,
+        model: WeightModel,
+        estimate_endpoints: bool,
+        rho: float,
+        kappa: float,
+        theta0,
+        x_start=None,
+    ):
         self.system, self.demos, self.model = system, demos, model
         self.estimate_endpoints, self.rho, self.kappa = bool(estimate_endpoints), float(rho), float(kappa)
         self.t = demos.t[:, :-1]  # (D, N) stage times [s]
@@ -66,7 +77,10 @@ class TrajectoryObjective:
         self.scale = 1.0 / np.sqrt(demos.D * demos.N)
         self.guess: list = [None] * demos.D  # Ipopt warm starts: the last linearised solutions
         self.mask_x, self.mask_u = masks(demos)  # (D, N+1, n), (D, N, m): True = observed
-        self.x_filled = filled_states(demos.t, demos.x, self.mask_x)  # (D, N+1, n), no NaN
+        # (D, N+1, n), no NaN: observed entries as recorded; hidden ones from x_start (the smoother's
+        # states) if given, else interpolated (module docstring)
+        fill = filled_states(demos.t, demos.x, self.mask_x) if x_start is None else np.asarray(x_start, float)
+        self.x_filled = np.where(self.mask_x, np.nan_to_num(demos.x), fill)
         self.rows = [self._row_mask(d) for d in range(demos.D)]  # per demo: which residual rows are observed
 
     # -- parameter vector ----------------------------------------------------------------
