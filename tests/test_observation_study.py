@@ -66,6 +66,9 @@ def test_partial_observation_study_runs_into_a_leaderboard_with_named_na_cells(t
     assert set(ok[~full.loc[ok.index]]["method_label"]) == {"bilevel", "smoothed spIOC", "smoothed TTD-IOC"}
     for col in ("test_error", "test_error_observed", "val_error", "weight_error_max"):
         assert np.isfinite(ok[col]).all(), col
+    obs = ok["scenario"].map(lambda s: json.loads(s)["observation"])
+    pos = obs.map(lambda o: len(o["states"]) == 3 and o["inputs"] and o["missing"] == 0)
+    assert pos.any() and np.allclose(ok[pos]["noise_floor"], 0.01 * np.sqrt(6))  # 3 positions + 3 inputs
     out = tmp_path / "report.html"
     assert main(["report", str(path), "--results", str(root), "--out", str(out)]) == 0
     html = out.read_text()

@@ -111,3 +111,9 @@ def test_scoring_says_why_when_the_hidden_endpoints_cannot_be_estimated(sys1, mo
     _, _, pos = _observed(sys1, states=POSITIONS)
     rep = validation_report(sys1, pos, lambda t: sys1.true_theta(None, t))
     assert np.isnan(rep["error"]) and NONFINITE_ENDPOINT in rep["reason"]
+
+
+def test_the_noise_floor_counts_the_observed_channels(sys1):
+    _, gen, pos = _observed(sys1, states=POSITIONS, inputs=False)
+    assert capabilities.observed_channels(gen) == sys1.n + sys1.m
+    assert capabilities.observed_channels(pos) == 3

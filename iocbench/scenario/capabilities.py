@@ -16,7 +16,7 @@ import numpy as np
 
 from iocbench.core.smoothing import fully_observed, masks
 
-__all__ = ["NOT_APPLICABLE", "fully_observed", "masks", "not_applicable"]
+__all__ = ["NOT_APPLICABLE", "fully_observed", "masks", "not_applicable", "observed_channels"]
 
 #: the status of a cell whose method cannot run on its data
 NOT_APPLICABLE = "not applicable"
@@ -35,3 +35,12 @@ def not_applicable(cls: Any, demos: Any) -> str:
     if getattr(cls, "needs_inputs", True) and not mu[~gone[:, :-1]].all():
         return "needs the observed inputs; the inputs are not observed"
     return ""
+
+
+def observed_channels(demos: Any) -> float:
+    """The mean number of observed entries (states and inputs) per sample k < N that has any: n + m
+    when fully observed (the noise floor of eq. (9) on the observed channels is noise x its root)."""
+    mx, mu = masks(demos)
+    count = mx[:, :-1].sum(axis=2) + mu.sum(axis=2)  # (D, N)
+    seen = count > 0
+    return float(count[seen].mean()) if seen.any() else 0.0

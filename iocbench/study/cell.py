@@ -359,9 +359,10 @@ def run_cell(cell: Cell) -> list[dict]:
         val_err, _, val_reason = _scores(system, profile, demos["val"], method.theta)
         test_rep = validation_report(system, clean_test, method.theta)
         test_err, test_w, test_reason = _scores(system, profile, clean_test, method.theta, test_rep)
+        partial = not capabilities.fully_observed(demos["test"])  # scored on its observed channels only
         observed = (
             test_err
-            if noise == 0 and not (scn and scn.noise_std)
+            if noise == 0 and not (scn and scn.noise_std) and not partial
             else _scores(system, profile, demos["test"], method.theta)[0]
         )
         truth = scn.truth_error if scn else truth_error(*refs, Ts, N, cell.D_test, rows[0]["seed_test"])
@@ -373,7 +374,7 @@ def run_cell(cell: Cell) -> list[dict]:
             "test_error_observed": observed,
             "test_error_truth": truth,
             "error_floor": error_floor(truth, clean_test),
-            "noise_floor": noise * math.sqrt(system.n + system.m),
+            "noise_floor": noise * math.sqrt(capabilities.observed_channels(demos["test"])),
             "score_reason": "; ".join(reasons),
             "weight_error_max": test_w["max"],
             "weight_error_rms": test_w["rms"],
