@@ -43,7 +43,9 @@ def _cls(name: str) -> type[Method]:
 
 
 class Smoothed(Method):
-    """The wrapped method on the smoothed (full-state) demonstrations (module docstring)."""
+    """A residual method (``method``, e.g. spIOC or TTD-IOC) on partly observed demonstrations: their
+    hidden states and inputs are first reconstructed with the dynamics by the batch smoother of
+    ``iocbench.core.smoothing``. In a study: ``name = "smoothed"``, ``method = "spioc"``."""
 
     name = "smoothed"
     label, color, marker = "smoothed", "tab:olive", "P"

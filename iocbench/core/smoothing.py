@@ -52,8 +52,9 @@ WALK_RANGE = (-6.0, 6.0)
 WALK_STEPS = 10
 #: the difference orders of the noise estimate (:func:`measurement_std`)
 DIFF_ORDERS = (3, 4, 5, 6)
-#: third-difference coefficients (as iocbench.core.uncertainty.DIFF3: variance 20 sigma^2)
-DIFF3 = np.array([-1.0, 3.0, -3.0, 1.0])
+#: normalised third-difference coefficients (as iocbench.core.uncertainty.DIFF3: white noise of variance
+#: s^2 gives differences of variance s^2)
+DIFF3 = np.array([1.0, -3.0, 3.0, -1.0]) / np.sqrt(20.0)
 
 #: the first pass's walk weight relative to the largest state weight 1 / s^2 (the states decide the inputs)
 FIRST_PASS = 1e-6
@@ -80,9 +81,9 @@ def fully_observed(demos: Demonstrations) -> bool:
 
 
 def masked_difference_variance(y: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Per-channel noise variance (c,) of y (D, K, c) from the third differences whose four samples are
-    all observed (``mask``): mean square / 20 (white noise of variance s^2 gives 20 s^2; a smooth
-    signal adds O(Ts^6)); 0 for a channel with none. The caller divides by 20 or not (see the users)."""
+    """Per-channel noise variance (c,) of y (D, K, c) from the normalised third differences whose four
+    samples are all observed (``mask``): :func:`iocbench.core.uncertainty.difference_variance` over the
+    observed entries (equal to it when all are); 0 for a channel with none."""
     y = np.where(mask, y, np.nan)
     K = y.shape[1] - DIFF3.size + 1
     if K < 1:
