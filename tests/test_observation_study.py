@@ -63,7 +63,7 @@ def test_partial_observation_study_runs_into_a_leaderboard_with_named_na_cells(t
     assert "needs the observed inputs; the inputs are not observed" in reasons
     assert any(r.startswith("needs every sample on a uniform grid") for r in reasons)
     ok = df[df["status"] == "ok"]
-    assert set(ok[~full.loc[ok.index]]["method_label"]) == {"bilevel", "smoothed spIOC", "smoothed TTD-IOC"}
+    assert set(ok[~full.loc[ok.index]]["method_label"]) == {"bilevel", "smoothed spIOC"}
     for col in ("test_error", "test_error_observed", "val_error", "weight_error_max"):
         assert np.isfinite(ok[col]).all(), col
     obs = ok["scenario"].map(lambda s: json.loads(s)["observation"])

@@ -78,6 +78,13 @@ def test_smoothed_spioc_recovers_the_weights_from_positions_and_inputs(sys1, noi
     assert est.diagnostics_["smoothing"]["input_walk"] is not None
 
 
+def test_smoothed_ttd_ioc_recovers_the_weights_from_positions_and_inputs(sys1):
+    truth, _, pos = _observed(sys1, states=POSITIONS)
+    est = plugins.method_class("smoothed")(method="ttd-ioc", method_params={"E": 1}).fit(Problem.build(sys1, pos))
+    assert _werr(est, truth) < 1e-4, _werr(est, truth)
+    assert est.get_state()["method"] == "ttd-ioc" and "frequencies" in str(est.get_state()["inner"])
+
+
 def test_smoothed_wraps_a_rejected_method_with_a_clear_error():
     Smoothed = plugins.method_class("smoothed")
     with pytest.raises(ValueError, match="parameter 'method': value 'no-such'"):
