@@ -28,10 +28,12 @@ itself (the smoother returns the data unchanged).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from iocbench.core.problem import Problem
-from iocbench.core.smoothing import reconstruct
+from iocbench.core.smoothing import filled, fully_observed, masks, reconstruct
 from iocbench.method import Method
 from iocbench.params import Param
 
@@ -86,25 +88,35 @@ class Smoothed(Method):
         return _cls(self.params["method"])(**dict(self.params["method_params"]))
 
     def _smoothed(self, problem: Problem) -> Problem:
-        """The problem on the reconstructed demonstrations (cached for one problem)."""
-        cached = self.__dict__.get("_smoothed_for")
-        if cached is not None and cached[0] is problem:
-            return cached[1]
+        """The problem on the reconstructed demonstrations (done in ``fit``, so its time is the fit's)."""
         walk = self.params["input_walk"]
         train = reconstruct(problem.system, problem.train, walk)
         val = None if problem.val is None else reconstruct(problem.system, problem.val, walk)
-        out = Problem.build(problem.system, train, val)
-        self.__dict__["_smoothed_for"] = (problem, out)
-        return out
+        return Problem.build(problem.system, train, val)
 
     def skip(self, problem: Problem) -> tuple[bool, str]:
-        return self._inner().skip(self._smoothed(problem))
+        """The wrapped method's skip on a cheap stand-in of the smoothed data: the hidden entries
+        interpolated in t (:func:`iocbench.core.smoothing.filled`); ``fit`` checks again on the
+        smoothed data and raises ValueError with the wrapped method's reason if it skips there."""
+
+        def stand_in(demos):
+            if demos is None or fully_observed(demos):
+                return demos
+            mx, mu = masks(demos)
+            x, u = filled(demos.t, demos.x, mx), filled(demos.t[:, :-1], demos.u, mu)
+            meta = {k: v for k, v in demos.meta.items() if k not in ("mask_x", "mask_u")}
+            return dataclasses.replace(demos, x=x, u=u, meta=meta)
+
+        return self._inner().skip(Problem.build(problem.system, stand_in(problem.train), stand_in(problem.val)))
 
     def fit(self, problem: Problem) -> Smoothed:
         smoothed = self._smoothed(problem)
-        inner = self._inner().fit(smoothed)
+        inner = self._inner()
+        skip, why = inner.skip(smoothed)
+        if skip:
+            raise ValueError(f"smoothed: {self.params['method']} skips on the smoothed demonstrations: {why}")
+        inner.fit(smoothed)
         self.inner_ = inner
-        self.__dict__.pop("_smoothed_for", None)
         unc = getattr(inner, "uncertainty_", None)
         if unc is not None:
             self.uncertainty_ = unc
