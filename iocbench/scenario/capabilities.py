@@ -5,7 +5,9 @@ A method declares what it needs as class attributes (defaults on :class:`iocbenc
 ``needs_uniform_grid`` (every sample present on one uniform grid). :func:`not_applicable` reads the
 observation masks (``meta["mask_x"]`` (D, N+1, n), ``meta["mask_u"]`` (D, N, m); absent = all
 observed) and names the first need the data do not meet. A cell it names is stored with status
-:data:`NOT_APPLICABLE` and the reason: not a failure.
+:data:`NOT_APPLICABLE` and the reason: not a failure. Methods for partly observed data: bilevel
+(trajectory matching on the observed channels) and the ``smoothed`` wrapper (any method, e.g. spIOC,
+on the demonstrations reconstructed by :mod:`iocbench.core.smoothing`).
 """
 
 from __future__ import annotations
