@@ -74,3 +74,20 @@ def test_partial_observation_study_runs_into_a_leaderboard_with_named_na_cells(t
     html = out.read_text()
     assert 'id="lb-observation-leaderboard"' in html and 'id="lb-observation-not-applicable"' in html
     assert "needs the full state; not observed: x1dot, x2dot, x3dot" in html
+
+
+def test_an_observation_noise_floor_counts_only_the_observed_channels():
+    from iocbench import plugins
+    from iocbench.core.generate import generate_demo_pair
+    from iocbench.scenario import observation
+    from iocbench.scenario.celldata import CellData
+
+    sys1 = plugins.get_system("sys1")
+    truth, gen = generate_demo_pair(sys1, None, 0.1, 12, 2, seed=1)
+    spec = observation.check({"states": ["x1", "x2", "x3"], "noise": 0.0}, sys1, "t", 12)
+    pos = observation.observe(truth, gen, spec, sys1, np.random.default_rng(0))
+    std = (np.full(6, 0.01), np.full(3, 0.02))
+    floor = CellData({"test": (truth, pos)}, 0.0, noise_std=std).columns(lambda t: t, 0.0)["noise_floor"]
+    assert floor == pytest.approx(np.sqrt(3 * 0.01**2 + 3 * 0.02**2))
+    full = CellData({"test": (truth, gen)}, 0.0, noise_std=std).columns(lambda t: t, 0.0)["noise_floor"]
+    assert full == pytest.approx(np.sqrt(6 * 0.01**2 + 3 * 0.02**2))

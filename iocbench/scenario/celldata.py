@@ -21,7 +21,7 @@ import numpy as np
 
 from iocbench.core.data import Demonstrations
 from iocbench.core.metrics import validation_report, weight_error
-from iocbench.scenario import demonstrator, mismatch, observation, recorded
+from iocbench.scenario import capabilities, demonstrator, mismatch, observation, recorded
 
 ROLES = ("train", "val", "test")
 #: spawn key of the observation's stream (the generator uses 0 and 1, the actuation noise 2)
@@ -40,11 +40,15 @@ class CellData:
     def columns(self, theta_fn: Callable[[np.ndarray], np.ndarray], error_floor: float) -> dict:
         """Row columns that replace the generated-data ones: for recorded data the weight errors
         against the file's truth (n/a without it), the truth error and the noise floor (unknown); for an
-        observation with its own noise the noise floor sqrt(sum of the channels' variances)."""
+        observation with its own noise the noise floor sqrt(sum of the observed channels' variances),
+        averaged over the test samples that have any observed channel."""
         if not self.recorded:
             if self.noise_std is None:
                 return {}
-            return {"noise_floor": float(np.sqrt(np.sum(self.noise_std[0] ** 2) + np.sum(self.noise_std[1] ** 2)))}
+            mx, mu = capabilities.masks(self.pairs["test"][1])  # the channels observed at each sample k < N
+            var = mx[:, :-1] @ self.noise_std[0] ** 2 + mu @ self.noise_std[1] ** 2  # (D, N)
+            seen = mx[:, :-1].any(axis=2) | mu.any(axis=2)
+            return {"noise_floor": float(np.sqrt(var[seen].mean())) if seen.any() else math.nan}
         out: dict[str, Any] = {"test_error_truth": math.nan, "noise_floor": math.nan, "error_floor": error_floor}
         nan = dict.fromkeys(("weight_error_max", "weight_error_rms", "weight_error_varying", "weight_error_const"))
         if self.truth is None:
