@@ -6,9 +6,11 @@ import numpy as np
 
 from iocbench.core import trig
 from iocbench.core.problem import Problem
+from iocbench.core.smoothing import masked_difference_variance
 from iocbench.core.threads import limit_blas
 from iocbench.method import Method
 from iocbench.params import Param
+from iocbench.scenario.capabilities import fully_observed, masks, not_applicable
 
 from .lm import levenberg_marquardt
 from .model import WeightModel, model_from_state, model_state
@@ -94,11 +96,26 @@ class Bilevel(Method):
     count as observations of the same noise, exact for prior = 1): one standard error per weight
     (constant) or per coefficient plus a pointwise band of Theta(t) (trig).
 
+    Partial observation (masks ``mask_x`` / ``mask_u``, NaN where unobserved): F sums over the
+    observed entries only, so the method needs neither the full state, nor the inputs, nor every
+    sample (``needs_* = False``). Choice: with ``endpoints="estimated"`` an unobserved component of
+    x0_d or xN_d has no prior term and is an extra decision variable, fitted through the dynamics by
+    the observed interior samples (started from the observed samples interpolated in t, 0 when never
+    observed); ``endpoints="fixed"`` skips unless every endpoint entry is observed. A start method that
+    cannot run on the data (spIOC and TTD-IOC need the full state and the inputs) is left out; in
+    its place ``init="auto"`` takes its usual starts fitted on the demonstrations reconstructed by the
+    smoothing front end (:mod:`iocbench.core.smoothing`), or, if that fails, equal weights (every weight
+    at the normalisation value). Model and prox selection use the validation error only on fully observed validation
+    demos (else BIC; a prox search skips). The noise floor counts the observed entries only.
+
     Fitted: ``p_`` (P,), ``prox_``, ``endpoints_`` (D, 2, n) or None, ``runs_`` (one per model,
     start and prox), ``selection_`` (the model choice), ``uncertainty_``.
     """
 
     name = "bilevel"
+    needs_full_state = False
+    needs_inputs = False
+    needs_uniform_grid = False
     parameters = {
         "model": Param(
             "auto",
@@ -172,8 +189,16 @@ class Bilevel(Method):
     def skip(self, problem: Problem) -> tuple[bool, str]:
         if len(self.params["prox_grid"]) > 1 and problem.val is None:
             return True, "the prox search needs validation demonstrations"
+        if len(self.params["prox_grid"]) > 1 and not fully_observed(problem.val):
+            return True, "the prox search needs fully observed validation demonstrations"
+        if self.params["endpoints"] == "fixed":
+            mx = masks(problem.train)[0]
+            if not (mx[:, 0].all() and mx[:, -1].all()):
+                return True, 'endpoints="fixed" needs every endpoint entry observed; use endpoints="estimated"'
         if isinstance(self.params["init"], str) and self.params["init"] != "auto":
-            return self._init_method(self.params["init"], self.params).skip(problem)
+            start = self._init_method(self.params["init"], self.params)
+            why = not_applicable(type(start), problem.train)
+            return (True, f"start method {self.params['init']}: {why}") if why else start.skip(problem)
         return False, ""
 
     # -- starts -----------------------------------------------------------------------
@@ -196,6 +221,10 @@ class Bilevel(Method):
             return [{"label": "explicit values", "W": W, "A": A, "theta": theta}]
         if init != "auto":
             return [self._fit_start(init, problem, t)]
+        spioc = self._init_method("spioc", self.params)
+        why = not_applicable(type(spioc), problem.train)
+        if why:  # partly observed data: the starts on the smoothed demonstrations, else equal weights
+            return self._smoothed_starts(problem, t, why)
         starts = [self._fit_start("spioc", problem, t)]
         ttd = self._init_method("ttd-ioc", self.params)
         if not ttd.skip(problem)[0]:
@@ -207,6 +236,24 @@ class Bilevel(Method):
                 mean = s["theta"].mean(axis=0)
                 starts += [s, {"label": "constant part of " + s["label"], "W": None, "A": None, "theta": mean[None]}]
         return starts
+
+    def _smoothed_starts(self, problem: Problem, t, why: str) -> list[dict]:
+        """The ``init="auto"`` starts (spIOC, TTD-IOC and its constant part) fitted on the training
+        demonstrations reconstructed by the smoothing front end (:mod:`iocbench.core.smoothing`), whose
+        states also start the hidden endpoint components; equal weights (each at the normalisation
+        value) when the smoother or spIOC fails or gives a non-finite estimate."""
+        from iocbench.core.smoothing import reconstruct
+
+        try:
+            train = reconstruct(problem.system, problem.train)
+            starts = self._starts(Problem.build(problem.system, train), t)
+            if all(np.all(np.isfinite(st["theta"])) for st in starts):
+                self.__dict__["_smoothed_x"] = train.x
+                return [{**st, "label": f"{st['label']} on the smoothed demonstrations"} for st in starts]
+        except (RuntimeError, ValueError, ArithmeticError, np.linalg.LinAlgError):
+            pass
+        theta = np.full((1, problem.system.q), float(problem.normalization.value))
+        return [{"label": f"equal weights (spioc and ttd-ioc: {why})", "W": None, "A": None, "theta": theta}]
 
     def _p0(self, problem: Problem, kind: str, start: dict, t):
         """(model, p0, Theta_0 at t) of a start for the model ``kind``."""
@@ -232,7 +279,14 @@ class Bilevel(Method):
         p = self.params
         grid = sorted((float(v) for v in p["prox_grid"]), reverse=True)
         objective = TrajectoryObjective(
-            problem.system, problem.train, model, p["endpoints"] == "estimated", p["prior"], 0.0, theta0
+            problem.system,
+            problem.train,
+            model,
+            p["endpoints"] == "estimated",
+            p["prior"],
+            0.0,
+            theta0,
+            x_start=self.__dict__.get("_smoothed_x"),
         )
         P = model.size
         lo, hi = model.bounds(p["omega_min"], p["omega_max"], bool(p["nonneg"]))
@@ -321,6 +375,7 @@ class Bilevel(Method):
                 "needs validation demonstrations (problem.val / --val)"
             )
         t = np.unique(problem.train.t[:, :-1].ravel())
+        self.__dict__["_smoothed_x"] = None  # hidden endpoints' start (partly observed data; see _smoothed_start)
         starts = self._starts(problem, t)
         best: dict[str, dict] = {}
         all_runs: list[dict] = []
@@ -384,7 +439,7 @@ class Bilevel(Method):
         if len(kinds) == 1:
             return kinds[0], {"by": "fixed", "scores": {kinds[0]: None}}
         scores = {}
-        if problem.val is not None:
+        if problem.val is not None and fully_observed(problem.val):
             by = "validation error"
             for k in kinds:
                 m, q = best[k]["model"], np.asarray(best[k]["chosen"]["p"], float)
@@ -446,13 +501,13 @@ class Bilevel(Method):
         from iocbench.core import uncertainty as unc
 
         dm = problem.train
-        try:
-            sx, su = unc.difference_variance(dm.x), unc.difference_variance(dm.u)
-        except ValueError:
+        if dm.N + 1 < unc.DIFF3.size:
             return None, None
-        rows = dm.D * ((dm.N - 1) * sx.sum() + dm.N * su.sum())
+        mx, mu = objective.mask_x, objective.mask_u
+        sx, su = masked_difference_variance(dm.x, mx), masked_difference_variance(dm.u, mu)
+        rows = float(mx[:, 1:-1].sum(axis=(0, 1)) @ sx + mu.sum(axis=(0, 1)) @ su)
         if objective.estimate_endpoints:
-            rows += dm.D * 2 * objective.rho * sx.sum()
+            rows += objective.rho * float((mx[:, 0].sum(axis=0) + mx[:, -1].sum(axis=0)) @ sx)
         dof = max(objective.n_rows - objective.size, 1) / objective.n_rows
         floor = max(rows / (dm.D * dm.N) * dof, FLOOR_RTOL * objective.data_square())
         return float(floor), float(np.sqrt(np.mean(np.r_[sx, su])))
