@@ -31,7 +31,11 @@ Selection (like TTD-IOC's beta line search): ``window = None`` selects M from ``
 ``stride = "select"`` the overlap from ``overlap_grid``, ``q_process = None`` the process noise from
 ``q_grid`` (and ``smoother = None`` filter or smoother), every combination fitted on the training
 demos and scored by the validation error (paper eq. (9)) on ``problem.val``; the smallest wins (ties:
-the first in grid order). ``selection_`` records every combination's validation error. The default
+the first in grid order). ``selection_`` records every combination's validation error, or, for a
+combination that cannot win, a lower bound of it (``val_error`` None, ``val_error_bound``): the
+demos' forward solves of a candidate stop once their partial sum exceeds D times the best error found
+(:func:`select_by_validation`; demo 0 of every candidate is solved first and the candidates completed
+in that order), so the choice and the estimate are those of the exhaustive evaluation. The default
 grids (70 candidates: 4 windows x 3 overlaps, the whole-horizon window once, x 7 process noises)
 reach from the shortest informative window (M m > n) to N and from no process noise (constant
 weights across windows) over ten decades, two apart, up to 1e6, where the windows are independent
@@ -55,6 +59,7 @@ from filterpy.kalman import KalmanFilter
 from iocbench.core.data import Demonstrations, step_times
 from iocbench.core.kkt import kkt_from_local, local_arrays
 from iocbench.core.limits import MAX_WINDOW
+from iocbench.core.metrics import validation_report
 from iocbench.core.windows import window_selection, window_starts
 from iocbench.method import Method
 from iocbench.params import Param
@@ -77,6 +82,37 @@ def cut_windows(demos, starts, window: int) -> Demonstrations:
         demos.Ts,
         meta={"windows_of": demos.meta.get("system"), "window": window},
     )
+
+
+def _demo_error(problem, theta_fn, d: int) -> float:
+    """Demo d's term of the validation error (paper eq. (9)): NaN when its forward solve failed."""
+    return float(validation_report(problem.system, problem.val.subset([d]), theta_fn)["per_demo"][0])
+
+
+def select_by_validation(n: int, D: int, demo_error) -> list[tuple[float | None, float | None]]:
+    """The validation errors e_c = mean_d demo_error(c, d) of n candidates over D demos, with only the
+    forward solves that can change the choice: (e_c, None) for every candidate computed in full, (None,
+    bound) for one pruned once its partial sum exceeded D times the best error found (bound = partial
+    sum / D < e_c). The choice is unchanged: the first candidate of the smallest error (a NaN error,
+    from a failed solve, never wins; none finite: candidate 0), since a pruned candidate's error
+    exceeds a computed one. Demo 0 is solved for every candidate first and the candidates completed in
+    the order of that term, so a good bound is found early. demo_error(c, d) -> float (>= 0 or NaN)."""
+    first = [demo_error(c, 0) for c in range(n)]
+    out: list[tuple[float | None, float | None]] = [(None, None)] * n
+    best = np.inf
+    order = sorted(range(n), key=lambda c: (not np.isfinite(first[c]), first[c], c))
+    for c in order:
+        per = [first[c]]
+        while len(per) < D and np.isfinite(per[-1]) and not sum(per) > D * best * (1 + 1e-12):
+            per.append(demo_error(c, len(per)))
+        if len(per) < D and np.isfinite(per[-1]):
+            out[c] = (None, float(sum(per) / D))
+            continue
+        e = float(np.mean(per)) if len(per) == D and np.all(np.isfinite(per)) else float("nan")
+        out[c] = (e, None)
+        if e < best:
+            best = e
+    return out
 
 
 def _range_basis(V: np.ndarray) -> np.ndarray | None:
@@ -245,7 +281,7 @@ class SlidingWindowKF(Method):
         qs = [float(p["q_process"])] if p["q_process"] is not None else [float(q) for q in p["q_grid"]]
         smooth = [bool(p["smoother"])] if p["smoother"] is not None else [False, True]
         select = self._needs_selection()
-        best, best_e, table = None, np.inf, []
+        fits, table = [], []
         for M in self.windows(problem):
             seen = set()
             for stride in self.strides(M):
@@ -256,19 +292,22 @@ class SlidingWindowKF(Method):
                 prep = self._measurements(problem, M, stride)
                 for sm in smooth:
                     for qp in qs:
-                        fitted = self._filter(problem, prep, qp, sm)
-                        e = problem.validation_error(self._theta_fn(fitted)) if select else float("nan")
+                        fits.append(self._filter(problem, prep, qp, sm))
                         table.append(
-                            {
-                                "window": M,
-                                "stride": stride,
-                                "smoother": sm,
-                                "q_process": qp,
-                                "val_error": None if np.isnan(e) else float(e),
-                            }
+                            {"window": M, "stride": stride, "smoother": sm, "q_process": qp, "val_error": None}
                         )
-                        if best is None or e < best_e:
-                            best, best_e = fitted, e
+        k, best_e = 0, float("nan")
+        if select:
+            errors = select_by_validation(
+                len(fits), problem.val.D, lambda c, d: _demo_error(problem, self._theta_fn(fits[c]), d)
+            )
+            for row, (e, bound) in zip(table, errors):
+                row["val_error"] = None if e is None or np.isnan(e) else e
+                if bound is not None:
+                    row["val_error_bound"] = bound
+            k = int(np.argmin([np.inf if e is None or not np.isfinite(e) else e for e, _ in errors]))
+            best_e = float("nan") if errors[k][0] is None else float(errors[k][0])
+        best = fits[k]
         self.window_starts_ = best["starts"]
         self.window_centers_ = best["centers"]
         self.theta_windows_ = best["theta"]
@@ -283,7 +322,7 @@ class SlidingWindowKF(Method):
             q_process=self.q_process_,
             stride=best["stride"],
             smoother=best["smoother"],
-            val_error=None if not select else float(best_e),
+            val_error=None if not select else best_e,
             n_candidates=len(table),
             n_active=best["n_active"],
         )

@@ -14,7 +14,7 @@ from iocbench.core.generate import generate_demos
 from iocbench.core.metrics import weight_error
 from iocbench.core.problem import Problem
 from iocbench.core.windows import window_starts
-from iocbench.methods.sliding_window_kf import SlidingWindowKF
+from iocbench.methods.sliding_window_kf import SlidingWindowKF, select_by_validation
 from iocbench.methods.spioc import SpIOC
 from iocbench.plugins import get_profile, get_system
 
@@ -32,6 +32,42 @@ def spring():
     return get_system("spring1")
 
 
+def _least_error(table):
+    """The candidate of least validation error among those computed in full; every pruned one's lower
+    bound of its error exceeds that error (so it could not have been chosen)."""
+    done = [r for r in table if r["val_error"] is not None]
+    best = min(done, key=lambda r: r["val_error"])
+    assert all(r["val_error_bound"] > best["val_error"] for r in table if r["val_error"] is None)
+    return best
+
+
+def test_pruned_selection_is_the_exhaustive_one():
+    """select_by_validation picks what evaluating every candidate on every demo picks (the first of the
+    least mean error; NaN never wins; ties to the first), with fewer demo solves, on random tables."""
+    rng = np.random.default_rng(0)
+    solved = exhaustive = 0
+    for trial in range(200):
+        n, D = int(rng.integers(1, 9)), int(rng.integers(1, 6))
+        err = np.round(rng.exponential(1.0, (n, D)) * rng.choice([1.0, 100.0], (n, 1)), 1)  # rounding: ties
+        err[rng.random((n, D)) < 0.05] = np.nan
+        if trial % 7 == 0:
+            err[:] = np.nan
+        calls = []
+        out = select_by_validation(n, D, lambda c, d, calls=calls, err=err: calls.append((c, d)) or err[c, d])
+        full = [np.mean(err[c]) for c in range(n)]
+        finite = [c for c in range(n) if np.isfinite(full[c])]
+        want = min(finite, key=lambda c: (full[c], c)) if finite else 0
+        got = int(np.argmin([np.inf if e is None or not np.isfinite(e) else e for e, _ in out]))
+        assert got == want and len(set(calls)) == len(calls) <= n * D
+        solved, exhaustive = solved + len(calls), exhaustive + n * D
+        for c, (e, bound) in enumerate(out):
+            if e is not None:
+                assert e == full[c] or (np.isnan(e) and np.isnan(full[c]))
+            if bound is not None:
+                assert full[want] < bound and (bound <= full[c] * (1 + 1e-12) or np.isnan(full[c]))
+    assert solved < 0.8 * exhaustive  # the pruning saves solves
+
+
 def test_selection_on_validation_demos(spring):
     """window and q_process are selected on the validation demos: the chosen pair has the smallest
     validation error of the grid, the record lists every candidate, and the window slides by 1."""
@@ -39,7 +75,7 @@ def test_selection_on_validation_demos(spring):
     est = SlidingWindowKF(window_grid=[10, 20, 30], q_grid=[1e-3, 1e-1], stride=1).fit(problem)
     table = est.selection_
     assert len(table) == 6 and {r["window"] for r in table} == {10, 20, 30}
-    best = min(table, key=lambda r: r["val_error"])
+    best = _least_error(table)
     assert (est.window_, est.q_process_) == (best["window"], best["q_process"])
     assert est.diagnostics_["val_error"] == pytest.approx(problem.validation_error(est.theta), rel=1e-9)
     np.testing.assert_array_equal(est.window_starts_, np.arange(N - est.window_ + 1))  # stride 1
@@ -57,7 +93,7 @@ def test_overlap_and_smoother_are_selected_on_validation_demos(spring):
     pairs = {(10, 1), (10, 5), (10, 10), (20, 1), (20, 10), (20, 20), (N, 1)}
     assert {(r["window"], r["stride"]) for r in table} == pairs
     assert {r["smoother"] for r in table} == {False, True} and len(table) == 7 * 2 * 2
-    best = min(table, key=lambda r: r["val_error"])
+    best = _least_error(table)
     chosen = (est.window_, est.stride_, est.smoother_, est.q_process_)
     assert chosen == (best["window"], best["stride"], best["smoother"], best["q_process"])
     assert est.window_starts_[1] - est.window_starts_[0] == est.stride_
