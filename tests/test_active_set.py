@@ -83,3 +83,37 @@ def test_lasso_qp_without_constraints_is_the_least_squares():
     sol = lasso_qp(H, f, np.zeros(0, int), np.zeros(0), np.zeros(0, int), np.zeros((0, H.shape[0])))
     np.testing.assert_allclose(sol.x, np.linalg.solve(H, f), rtol=1e-10)
     assert sol.iterations == 1
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_orthant_least_squares_is_the_lasso_qp(seed):
+    """iocbench.core.lstsq.lasso_inequality_lstsq (orthants, a working subset of G's rows) reaches the
+    optimum of the dense active-set QP and of qpOASES: the same x, multipliers and objective, from any
+    start orthant and row set (the sign rows of the nonneg coordinates go into G)."""
+    from iocbench.core.lstsq import lasso_inequality_lstsq, triangular_reduce
+
+    rng = np.random.default_rng(100 + seed)
+    n, m, k = 14, 40, 8
+    K = rng.standard_normal((3 * n, n))
+    b = rng.standard_normal(3 * n) * 3
+    xc = rng.standard_normal(n)  # an interior point of the cone G x >= 0: g_j . xc >= 0.1 |xc|
+    G = rng.standard_normal((m, n)) * 0.3
+    G += np.maximum(0.1 * np.linalg.norm(xc) - G @ xc, 0.0)[:, None] * xc / (xc @ xc)
+    H, f = K.T @ K, K.T @ b
+    lasso, lw = np.arange(k), np.full(k, (0.05 + 0.3 * rng.random()) * np.abs(f).max())
+    ref = lasso_qp(H, f, lasso, lw, np.zeros(0, int), G)
+    qx, _ = _qpoases(H, f, lasso, lw, np.zeros(0, int), G)
+    R, c = triangular_reduce(K, b)
+    starts = [(None, None), (rng.choice([-1.0, 1.0], k), rng.choice(m, 5, replace=False))]
+    for signs, rows in starts:
+        out = lasso_inequality_lstsq(R, c, G, lasso, lw, signs, rows)
+        assert out is not None
+        x, lam, _, _ = out
+        scale = max(1.0, np.abs(ref.x).max())
+        np.testing.assert_allclose(x, ref.x, rtol=0, atol=1e-9 * scale)
+        np.testing.assert_allclose(x, qx, rtol=0, atol=1e-6 * scale)
+        if np.sum(ref.nu > 0) + np.sum(ref.x[lasso] == 0) <= n:  # else the multipliers are not unique
+            np.testing.assert_allclose(lam, ref.nu, rtol=0, atol=1e-7 * max(1.0, np.abs(ref.nu).max()))
+        assert np.all(G @ x >= -1e-10 * scale * np.abs(G).max())
+        assert _objective(H, f, lasso, lw, x) <= _objective(H, f, lasso, lw, ref.x) + 1e-12 * np.abs(f).max() * scale
+    assert np.any(ref.nu > 0)  # the rows bind (the lasso zeroes coordinates in some seeds)

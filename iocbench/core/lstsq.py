@@ -124,3 +124,70 @@ def _equality_lstsq(R: np.ndarray, c: np.ndarray, Ga: np.ndarray) -> np.ndarray:
     if info != 0:
         v = np.linalg.lstsq(RN, c, rcond=None)[0]
     return N @ v[: N.shape[1]]
+
+
+def lasso_inequality_lstsq(
+    R: np.ndarray,
+    c: np.ndarray,
+    G: np.ndarray,
+    lasso: np.ndarray,
+    lw: np.ndarray,
+    signs: np.ndarray | None = None,
+    rows: np.ndarray | None = None,
+    max_rounds: int = 60,
+    tol: float = 1e-10,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """Exact min ||R w - c||^2 + sum_i lw_i |w_i| (i in ``lasso``, lw_i > 0) s.t. G w >= 0, for a
+    nonsingular upper-triangular R (k, k) and G (m, k): (w (k,), lambda (m,) the multipliers of G w >= 0,
+    signs (len(lasso),) the orthant, rows: the rows of G in the last working set).
+
+    Orthants: on s (s_i w_i >= 0 on the lasso coordinates) the L1 term is the linear term
+    sum_i lw_i s_i w_i, absorbed into the least squares (||R w - c||^2 + (lw s)^T w = ||R w - c_s||^2 +
+    const, R^T c_s = R^T c - lw s / 2), so an orthant is one :func:`inequality_lstsq` with the rows of G
+    and s_i e_i. Its solution is the global optimum exactly when every lasso coordinate at 0 has a
+    subgradient in [-lw_i, lw_i], i.e. the multiplier mu_i of s_i w_i >= 0 is <= 2 lw_i (the objective is
+    strictly convex: the optimum is unique and lies in the orthant of its signs). Otherwise the coordinates
+    with mu_i > 2 lw_i (1 + tol) flip sign: the previous point is feasible in the new orthant and not
+    optimal there, so the objective falls every round.
+
+    Rows: only a working subset of G enters each solve (``rows``, e.g. the active rows of a previous,
+    nearby solve; default none); rows the solution violates are added and the orthant solved again. A
+    relaxation whose optimum satisfies every row is the optimum with every row, so the result is exact.
+    ``signs``: the start orthant (default the signs of the unconstrained least squares). None when
+    :func:`inequality_lstsq` declines or ``max_rounds`` is reached (the caller then uses a QP solver).
+    """
+    R, c, G = np.asarray(R, float), np.asarray(c, float), np.asarray(G, float)
+    lasso, lw = np.asarray(lasso, dtype=int), np.asarray(lw, dtype=float)
+    k, m, nl = R.shape[1], G.shape[0], lasso.size
+    if signs is None or np.shape(signs) != (nl,):
+        w_ls = solve_triangular(R, c, check_finite=False)
+        signs = np.where(w_ls[lasso] < 0, -1.0, 1.0)
+    s = np.where(np.asarray(signs, float) < 0, -1.0, 1.0)
+    work = np.zeros(m, dtype=bool)
+    if rows is not None:
+        work[np.asarray(rows, dtype=int)] = True
+    gabs = np.abs(G).sum(axis=1)
+    S = np.zeros((nl, k))
+    S[np.arange(nl), lasso] = 1.0
+    for _ in range(max_rounds):
+        idx = np.flatnonzero(work)
+        Gx = np.vstack([G[idx], S * s[:, None]])
+        lin = np.zeros(k)
+        lin[lasso] = lw * s
+        cs = c - 0.5 * solve_triangular(R, lin, trans="T", check_finite=False)
+        out = inequality_lstsq(R, cs, Gx, tol)
+        if out is None:
+            return None
+        w, lam = out
+        viol = ~work & (G @ w < -1e-14 * gabs * max(1.0, float(np.abs(w).max(initial=0.0))))
+        if viol.any():  # a row outside the working set is violated: add every such row
+            work |= viol
+            continue
+        mu = lam[idx.size :]
+        flip = mu > 2.0 * lw * (1.0 + tol)  # mu > 0 only on active sign rows (w_i = 0 to rounding)
+        if not flip.any():
+            lam_g = np.zeros(m)
+            lam_g[idx] = lam[: idx.size]
+            return w, lam_g, s, idx
+        s = np.where(flip, -s, s)
+    return None

@@ -11,9 +11,12 @@ with z_L the lasso entries (the paper's A(2:2E+1, 2:q)). It is solved exactly: b
 every beta_l = 0 and the least-squares solution is feasible (then it is the QP optimum); with
 Theta >= 0 binding and no lasso as a least squares with linear inequalities
 (:func:`iocbench.core.lstsq.inequality_lstsq`); with a lasso as a QP, by default (``qp="active-set"``)
-with every Theta >= 0 row at once by the exact dense active-set solver
-:func:`iocbench.core.active_set.lasso_qp` (L1 on its orthants, started from the fit's previous solution:
-the optimum is unique, so the start only saves iterations; it falls back to qpOASES when it declines), or
+with every Theta >= 0 row at once: first on its orthants, each an exact least squares with inequalities
+on the rows' triangular factor (:func:`iocbench.core.lstsq.lasso_inequality_lstsq`: NNLS in compiled
+code, K not squared into K^T K, started from the orthant and active rows of the fit's previous solve),
+then, where that declines, by the exact dense active-set solver :func:`iocbench.core.active_set.lasso_qp`
+(L1 on its orthants, started from the fit's previous solution: the optimum is unique, so the starts only
+save iterations; it falls back to qpOASES when it declines), or
 (L1 via slacks s >= |z_L|, cutting planes on the Theta >= 0 rows) with a CasADi conic solver owned by the
 fit. Without the Gram-compressed system (or where it is untrusted) the D*Nm rows enter through their thin
 QR, computed once per fit (:meth:`TTDSetup.exact`): the same least squares with N (q-1) + n_active rows.
@@ -38,7 +41,7 @@ from scipy.optimize import least_squares, minimize
 from iocbench.core import trig
 from iocbench.core.active_set import lasso_qp
 from iocbench.core.kkt import backprop
-from iocbench.core.lstsq import inequality_lstsq, triangular_reduce
+from iocbench.core.lstsq import inequality_lstsq, lasso_inequality_lstsq, triangular_reduce
 from iocbench.core.qp import QP_SOLVERS as CASADI_QP_SOLVERS
 from iocbench.core.qp import qp_solver
 from iocbench.methods.ttd_ioc.gram import CompressedSystem, shared_grid
@@ -482,6 +485,9 @@ def _active_set(setup, W, fac: _Factor, lw, rows, mask):
         warm = replace(warm, rows=at[ok].tolist())
     lwf = np.zeros(p + na)
     lwf[np.flatnonzero(mask)[: lw.size]] = lw
+    orthant = _orthant_lsi(setup, fac, G, lasso, lwf[lasso])
+    if orthant is not None:
+        return orthant
     x0 = setup.qp_cache.get(ACTIVE_SET + ":x")
     if x0 is not None and x0.size == p + na and len(rows):  # feasible start: raise each weight's constant
         x0 = x0.copy()  # term (its Omega column is 1) until Theta >= 0 on the rows used here
@@ -495,6 +501,37 @@ def _active_set(setup, W, fac: _Factor, lw, rows, mask):
     setup.qp_cache[ACTIVE_SET] = replace(sol.active, rows=rows[sol.active.rows].tolist())
     setup.qp_cache[ACTIVE_SET + ":x"] = sol.x
     return sol.x, -sol.nu
+
+
+def _orthant_lsi(setup, fac: _Factor, G: np.ndarray, lasso: np.ndarray, lw: np.ndarray):
+    """The lasso QP of :func:`_active_set` on its orthants (:func:`iocbench.core.lstsq.lasso_inequality_lstsq`:
+    one exact least squares with inequalities per orthant, NNLS in compiled code), from the signs of the
+    fit's previous solve: (w, mu) or None (rank-deficient K, or the rounds did not settle)."""
+    rc = fac.triangular()
+    if rc is None:
+        return None
+    p, na = setup.p, setup.n_active
+    Gx = np.zeros((G.shape[0] + na, p + na))
+    Gx[: G.shape[0]] = G
+    Gx[G.shape[0] :, p:] = np.eye(na)  # lam >= 0
+    signs, work = setup.qp_cache.get("orthant"), setup.qp_cache.get("orthant:rows")
+    if signs is not None and signs.size != lasso.size:
+        signs = None
+    out = lasso_inequality_lstsq(
+        rc[0],
+        rc[1],
+        Gx,
+        lasso,
+        lw,
+        signs,
+        work if work is not None and work.size and work.max() < Gx.shape[0] else None,
+    )
+    if out is None:
+        return None
+    w, lam, s, work = out
+    setup.qp_cache["orthant"] = np.where(w[lasso] != 0, np.sign(w[lasso]), s)
+    setup.qp_cache["orthant:rows"] = work[lam[work] > 0]  # the active rows: the next solve's start
+    return w, -lam[: G.shape[0]]
 
 
 def _qp(setup, W, K, b, lw, rows, qp, mask):
@@ -659,11 +696,15 @@ def fit_varpro(
     gauss_newton: bool = True,
 ) -> tuple[StartResult, list]:
     """Multi-start local searches; returns (best, all) with best the lowest objective. Once one search
-    finds the compressed system untrusted, the remaining ones use the full rows directly."""
+    finds the compressed system untrusted, the remaining ones use the full rows directly, and so do the
+    later calls on this setup (the other betas of the line search: ``setup.exact_cache["untrusted"]``)."""
     results = []
+    if setup.approximate and setup.exact_cache.get("untrusted"):
+        setup = setup.exact()
     for W0 in starts:
         results.append(local_search(setup, W0, lw, nonneg, lo, hi, qp, max_iter, gauss_newton))
         if setup.approximate and results[-1].rows == "full":
+            setup.exact_cache["untrusted"] = True
             setup = setup.exact()
     best = min(results, key=lambda r: r.inner.objective if np.isfinite(r.inner.objective) else np.inf)
     return best, results
