@@ -117,3 +117,28 @@ def test_orthant_least_squares_is_the_lasso_qp(seed):
         assert np.all(G @ x >= -1e-10 * scale * np.abs(G).max())
         assert _objective(H, f, lasso, lw, x) <= _objective(H, f, lasso, lw, ref.x) + 1e-12 * np.abs(f).max() * scale
     assert np.any(ref.nu > 0)  # the rows bind (the lasso zeroes coordinates in some seeds)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_verify_accepts_only_the_optimal_working_set(seed):
+    """active_set.verify returns lasso_qp's optimum from its own final working set (one KKT solve) and
+    refuses a working set that is not optimal (a bound row dropped, a zero lasso coordinate freed)."""
+    from iocbench.core.active_set import verify
+
+    H, f, lasso, lw, nonneg, G = _random_qp(seed)
+    ref = lasso_qp(H, f, lasso, lw, nonneg, G)
+    sol = verify(H, f, lasso, lw, nonneg, G, ref.active)
+    assert sol is not None and sol.iterations == 1
+    np.testing.assert_allclose(sol.x, ref.x, rtol=0, atol=1e-12 * np.abs(ref.x).max())
+    wrong = []
+    if ref.active.rows:
+        wrong.append(ActiveSet(ref.active.fixed, ref.active.sign, ref.active.rows[1:]))
+    zero = [j for j in lasso if ref.active.fixed[j]]
+    if zero:
+        fixed, sign = ref.active.fixed.copy(), ref.active.sign.copy()
+        fixed[zero[0]], sign[zero[0]] = False, 1 if (2 * H @ ref.x - 2 * f)[zero[0]] < 0 else -1
+        sign[zero[0]] *= -1  # the orthant that the gradient does not point into
+        wrong.append(ActiveSet(fixed, sign, ref.active.rows))
+    assert wrong
+    for ws in wrong:
+        assert verify(H, f, lasso, lw, nonneg, G, ws) is None

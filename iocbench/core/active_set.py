@@ -14,7 +14,8 @@ Exactness: H positive definite makes the optimum unique, so the solution does no
 the working set a caller passes (``warm``: the coordinates fixed at 0, the signs and the rows of G of a
 previous, nearby solve; the start point is x = 0, which is feasible for every working set, so a warm
 working set only changes the number of iterations). Returns None (the caller falls back to a general
-solver) when a KKT system is singular or the iteration limit is reached.
+solver) when a KKT system is singular or the iteration limit is reached. :func:`verify` tests a guessed
+working set alone (one KKT solve): the optimum when that set is optimal, else None.
 """
 
 from __future__ import annotations
@@ -133,6 +134,61 @@ def lasso_qp(
             if is_lasso[j]:
                 sign[j] = -1 if g[j] > 0 else 1
     return None
+
+
+def verify(
+    H: np.ndarray,
+    f: np.ndarray,
+    lasso: np.ndarray,
+    lw: np.ndarray,
+    nonneg: np.ndarray,
+    G: np.ndarray,
+    warm: ActiveSet,
+    tol: float = 1e-13,
+) -> Solution | None:
+    """The QP's optimum (arguments as in :func:`lasso_qp`) when the working set ``warm`` (e.g. a previous,
+    nearby solve's) is its optimal working set, else None: one equality-constrained solve, then every
+    optimality condition tested (the sign constraints of the free coordinates and every row of G,
+    nonnegative row multipliers, |gradient| <= l on the lasso coordinates held at 0, no descent on the
+    sign-constrained ones). The optimum is unique, so a set that passes gives :func:`lasso_qp`'s x."""
+    n, m = H.shape[0], G.shape[0]
+    lasso, nonneg = np.asarray(lasso, dtype=int), np.asarray(nonneg, dtype=int)
+    if warm.fixed.shape != (n,) or any(r >= m for r in warm.rows):
+        return None
+    lwf = np.zeros(n)
+    lwf[lasso] = lw
+    is_lasso = np.zeros(n, dtype=bool)
+    is_lasso[lasso] = True
+    is_nonneg = np.zeros(n, dtype=bool)
+    is_nonneg[nonneg] = True
+    fixed, sign, rows = warm.fixed.copy(), warm.sign.copy(), list(warm.rows)
+    sign[~is_lasso] = 0
+    fixed[~(is_lasso | is_nonneg)] = False
+    fixed[is_lasso & (sign == 0)] = True
+    gscale = max(float(np.max(np.abs(f), initial=0.0)), float(np.max(lwf, initial=0.0)), 1e-300)
+    eqp = _equality_qp(H, f, lwf * sign, G, np.flatnonzero(~fixed), rows)
+    if eqp is None:
+        return None
+    x, nu_w = eqp
+    if rows and float(nu_w.min()) < -tol * gscale:
+        return None
+    scale = max(1.0, float(np.abs(x).max(initial=0.0)))
+    s = np.where(is_lasso, sign, 1)
+    signed = ~fixed & (is_lasso | is_nonneg)
+    if np.any(s[signed] * x[signed] < -1e-14 * scale):
+        return None
+    out = np.ones(m, dtype=bool)
+    out[rows] = False
+    if np.any((G @ x)[out] < -1e-14 * np.abs(G[out]).sum(axis=1) * scale):
+        return None
+    x[signed & (s * x < 0)] = 0.0  # rounding below the tolerance, as in the iterations
+    g = 2.0 * (H @ x) - 2.0 * f - (G[rows].T @ nu_w if rows else 0.0)
+    fx = np.flatnonzero(fixed)
+    if fx.size and float(np.max(np.where(is_lasso[fx], np.abs(g[fx]) - lwf[fx], -g[fx]))) > tol * gscale:
+        return None
+    nu = np.zeros(m)
+    nu[rows] = nu_w
+    return Solution(x, nu, ActiveSet(fixed, sign, rows), 1)
 
 
 def _feasible(x, is_nonneg, G) -> bool:

@@ -39,7 +39,7 @@ from scipy.linalg import lapack, solve_triangular
 from scipy.optimize import least_squares, minimize
 
 from iocbench.core import trig
-from iocbench.core.active_set import lasso_qp
+from iocbench.core.active_set import ActiveSet, lasso_qp, verify
 from iocbench.core.kkt import backprop
 from iocbench.core.lstsq import inequality_lstsq, lasso_inequality_lstsq, triangular_reduce
 from iocbench.core.qp import QP_SOLVERS as CASADI_QP_SOLVERS
@@ -485,8 +485,17 @@ def _active_set(setup, W, fac: _Factor, lw, rows, mask):
         warm = replace(warm, rows=at[ok].tolist())
     lwf = np.zeros(p + na)
     lwf[np.flatnonzero(mask)[: lw.size]] = lw
+    if setup.approximate and warm is not None:  # well-conditioned rows: the previous working set, if optimal
+        sol = verify(fac.gram(), K.T @ b, lasso, lwf[lasso], p + np.arange(na), G, warm)
+        if sol is not None:
+            setup.qp_cache[ACTIVE_SET] = replace(sol.active, rows=rows[sol.active.rows].tolist())
+            setup.qp_cache[ACTIVE_SET + ":x"] = sol.x
+            return sol.x, -sol.nu
     orthant = _orthant_lsi(setup, fac, G, lasso, lwf[lasso])
     if orthant is not None:
+        w, mu = orthant
+        setup.qp_cache[ACTIVE_SET] = _working_set(w, mu, lasso, p + np.arange(na), rows)
+        setup.qp_cache[ACTIVE_SET + ":x"] = w
         return orthant
     x0 = setup.qp_cache.get(ACTIVE_SET + ":x")
     if x0 is not None and x0.size == p + na and len(rows):  # feasible start: raise each weight's constant
@@ -501,6 +510,20 @@ def _active_set(setup, W, fac: _Factor, lw, rows, mask):
     setup.qp_cache[ACTIVE_SET] = replace(sol.active, rows=rows[sol.active.rows].tolist())
     setup.qp_cache[ACTIVE_SET + ":x"] = sol.x
     return sol.x, -sol.nu
+
+
+def _working_set(w: np.ndarray, mu: np.ndarray, lasso: np.ndarray, nonneg: np.ndarray, rows: np.ndarray):
+    """The :class:`iocbench.core.active_set.ActiveSet` of a solution w (n,) with nonneg-row multipliers mu
+    (in :func:`_qp`'s sign): zero lasso and sign-constrained coordinates fixed, the rows with mu < 0 (by
+    their index into ``setup.nonneg_rows``)."""
+    n = w.size
+    zero = np.abs(w) <= 1e-14 * max(float(np.abs(w).max(initial=0.0)), 1e-300)  # at 0 to rounding
+    fixed = np.zeros(n, dtype=bool)
+    fixed[lasso] = zero[lasso]
+    fixed[nonneg] = zero[nonneg]
+    sign = np.zeros(n, dtype=int)
+    sign[lasso] = np.where(zero[lasso], 0, np.sign(w[lasso])).astype(int)
+    return ActiveSet(fixed, sign, rows[np.flatnonzero(mu < 0)].tolist())
 
 
 def _orthant_lsi(setup, fac: _Factor, G: np.ndarray, lasso: np.ndarray, lw: np.ndarray):
