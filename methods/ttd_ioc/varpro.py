@@ -48,6 +48,9 @@ from iocbench.methods.ttd_ioc.gram import CompressedSystem, shared_grid
 
 ACTIVE_SET = "active-set"  # the exact dense solver of iocbench.core.active_set (no CasADi)
 QP_SOLVERS = (ACTIVE_SET, *CASADI_QP_SOLVERS)
+#: a previous working set is tested by a KKT solve on K^T K only when cond(K) is below about this
+#: (:meth:`_Factor.well_conditioned`; sys2's rows, cond ~1e6, go to the orthant least squares on K's factor)
+VERIFY_COND = 1e3
 #: entries of the dense per-step Jacobians (8 bytes each) above which A(W) goes through adjoint sweeps
 MAX_DENSE = 4_000_000
 
@@ -381,6 +384,19 @@ class _Factor:
             self.H = self.K.T @ self.K
         return self.H
 
+    def well_conditioned(self, limit: float = VERIFY_COND) -> bool:
+        """True when the Cholesky factor U of H = K^T K has max U_ii / min U_ii <= ``limit`` (a lower
+        estimate of cond(K)): then a KKT solve on H (:func:`iocbench.core.active_set.verify`) loses
+        at most about eps limit^2 of relative accuracy; False for a rank-deficient or ill-conditioned K."""
+        H = self.gram()
+        if not H.shape[0]:
+            return True
+        U, info = lapack.dpotrf(H, lower=0, clean=0)
+        if info != 0:
+            return False
+        d = np.abs(np.diag(U))
+        return bool(d.min() > 0 and d.max() <= limit * d.min())
+
     def triangular(self):
         """(R, c) with ||K w - b||^2 = ||R w - c||^2 + const, or None (rank deficient)."""
         if self._rc is False:
@@ -485,7 +501,7 @@ def _active_set(setup, W, fac: _Factor, lw, rows, mask):
         warm = replace(warm, rows=at[ok].tolist())
     lwf = np.zeros(p + na)
     lwf[np.flatnonzero(mask)[: lw.size]] = lw
-    if setup.approximate and warm is not None:  # well-conditioned rows: the previous working set, if optimal
+    if warm is not None and fac.well_conditioned():  # the previous working set, if it is optimal here
         sol = verify(fac.gram(), K.T @ b, lasso, lwf[lasso], p + np.arange(na), G, warm)
         if sol is not None:
             setup.qp_cache[ACTIVE_SET] = replace(sol.active, rows=rows[sol.active.rows].tolist())
