@@ -142,3 +142,29 @@ def test_verify_accepts_only_the_optimal_working_set(seed):
     assert wrong
     for ws in wrong:
         assert verify(H, f, lasso, lw, nonneg, G, ws) is None
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_verify_repairs_a_nearby_working_set(seed):
+    """With max_changes, verify changes a wrong guess (a bound row dropped, a zero lasso coordinate freed)
+    one condition at a time until every optimality condition holds: lasso_qp's optimum; a guess too far
+    for the allowed changes gives None."""
+    from iocbench.core.active_set import verify
+
+    H, f, lasso, lw, nonneg, G = _random_qp(seed)
+    ref = lasso_qp(H, f, lasso, lw, nonneg, G)
+    fixed, sign = ref.active.fixed.copy(), ref.active.sign.copy()
+    zero = [j for j in lasso if fixed[j]]
+    changes = 0
+    if zero:
+        fixed[zero[0]], sign[zero[0]] = False, 1
+        changes += 1
+    rows = ref.active.rows[1:]
+    changes += len(ref.active.rows) - len(rows)
+    guess = ActiveSet(fixed, sign, rows)
+    assert changes and verify(H, f, lasso, lw, nonneg, G, guess) is None
+    sol = verify(H, f, lasso, lw, nonneg, G, guess, max_changes=10)
+    assert sol is not None and 1 < sol.iterations <= 11
+    np.testing.assert_allclose(sol.x, ref.x, rtol=0, atol=1e-12 * np.abs(ref.x).max())
+    far = ActiveSet(np.zeros_like(fixed), np.where(np.isin(np.arange(fixed.size), lasso), 1, 0), [])
+    assert verify(H, f, lasso, lw, nonneg, G, far, max_changes=0) is None

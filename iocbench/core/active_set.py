@@ -145,12 +145,15 @@ def verify(
     G: np.ndarray,
     warm: ActiveSet,
     tol: float = 1e-13,
+    max_changes: int = 0,
 ) -> Solution | None:
-    """The QP's optimum (arguments as in :func:`lasso_qp`) when the working set ``warm`` (e.g. a previous,
-    nearby solve's) is its optimal working set, else None: one equality-constrained solve, then every
-    optimality condition tested (the sign constraints of the free coordinates and every row of G,
-    nonnegative row multipliers, |gradient| <= l on the lasso coordinates held at 0, no descent on the
-    sign-constrained ones). The optimum is unique, so a set that passes gives :func:`lasso_qp`'s x."""
+    """The QP's optimum (arguments as in :func:`lasso_qp`) from a guessed working set ``warm`` (e.g. a
+    previous, nearby solve's), else None. Each round is one equality-constrained solve on the working set,
+    then every optimality condition is tested (the sign constraints of the free coordinates and every row
+    of G, nonnegative row multipliers, |gradient| <= l on the lasso coordinates held at 0, no descent on
+    the sign-constrained ones held at 0). When all hold the point is the optimum (unique: the same x as
+    :func:`lasso_qp`); otherwise the most violated condition (primal ones first) changes the working set,
+    for at most ``max_changes`` rounds (0: the guess alone is tested), then None."""
     n, m = H.shape[0], G.shape[0]
     lasso, nonneg = np.asarray(lasso, dtype=int), np.asarray(nonneg, dtype=int)
     if warm.fixed.shape != (n,) or any(r >= m for r in warm.rows):
@@ -166,29 +169,56 @@ def verify(
     fixed[~(is_lasso | is_nonneg)] = False
     fixed[is_lasso & (sign == 0)] = True
     gscale = max(float(np.max(np.abs(f), initial=0.0)), float(np.max(lwf, initial=0.0)), 1e-300)
-    eqp = _equality_qp(H, f, lwf * sign, G, np.flatnonzero(~fixed), rows)
-    if eqp is None:
-        return None
-    x, nu_w = eqp
-    if rows and float(nu_w.min()) < -tol * gscale:
-        return None
-    scale = max(1.0, float(np.abs(x).max(initial=0.0)))
-    s = np.where(is_lasso, sign, 1)
-    signed = ~fixed & (is_lasso | is_nonneg)
-    if np.any(s[signed] * x[signed] < -1e-14 * scale):
-        return None
-    out = np.ones(m, dtype=bool)
-    out[rows] = False
-    if np.any((G @ x)[out] < -1e-14 * np.abs(G[out]).sum(axis=1) * scale):
-        return None
-    x[signed & (s * x < 0)] = 0.0  # rounding below the tolerance, as in the iterations
-    g = 2.0 * (H @ x) - 2.0 * f - (G[rows].T @ nu_w if rows else 0.0)
-    fx = np.flatnonzero(fixed)
-    if fx.size and float(np.max(np.where(is_lasso[fx], np.abs(g[fx]) - lwf[fx], -g[fx]))) > tol * gscale:
-        return None
-    nu = np.zeros(m)
-    nu[rows] = nu_w
-    return Solution(x, nu, ActiveSet(fixed, sign, rows), 1)
+    gabs = np.abs(G).sum(axis=1)
+    for it in range(1, max_changes + 2):
+        eqp = _equality_qp(H, f, lwf * sign, G, np.flatnonzero(~fixed), rows)
+        if eqp is None:
+            return None
+        x, nu_w = eqp
+        scale = max(1.0, float(np.abs(x).max(initial=0.0)))
+        s = np.where(is_lasso, sign, 1)
+        signed = ~fixed & (is_lasso | is_nonneg)
+        worst, what = 1e-14, None  # primal: relative violations of the sign constraints and rows
+        v = np.where(signed, -s * x / scale, -np.inf)
+        k = int(np.argmax(v))
+        if v[k] > worst:
+            worst, what = float(v[k]), ("fix", k)
+        if m:
+            v = -(G @ x) / (gabs * scale + 1e-300)
+            v[rows] = -np.inf
+            k = int(np.argmax(v))
+            if v[k] > worst:
+                worst, what = float(v[k]), ("add", k)
+        if what is None:  # primal feasible: the dual conditions, relative to the gradient's scale
+            x[signed & (s * x < 0)] = 0.0  # rounding below the tolerance, as in the iterations
+            g = 2.0 * (H @ x) - 2.0 * f - (G[rows].T @ nu_w if rows else 0.0)
+            worst = tol * gscale
+            if rows and -float(nu_w.min()) > worst:
+                worst, what = -float(nu_w.min()), ("drop", int(np.argmin(nu_w)))
+            fx = np.flatnonzero(fixed)
+            if fx.size:
+                v = np.where(is_lasso[fx], np.abs(g[fx]) - lwf[fx], -g[fx])
+                k = int(np.argmax(v))
+                if v[k] > worst:
+                    what = ("free", int(fx[k]))
+            if what is None:
+                nu = np.zeros(m)
+                nu[rows] = nu_w
+                return Solution(x, nu, ActiveSet(fixed, sign, rows), it)
+        if it > max_changes:
+            return None
+        kind, j = what
+        if kind == "fix":
+            fixed[j], sign[j] = True, 0
+        elif kind == "add":
+            rows = rows + [j]
+        elif kind == "drop":
+            rows = rows[:j] + rows[j + 1 :]
+        else:
+            fixed[j] = False
+            if is_lasso[j]:
+                sign[j] = -1 if g[j] > 0 else 1
+    return None
 
 
 def _feasible(x, is_nonneg, G) -> bool:

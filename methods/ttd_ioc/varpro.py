@@ -53,6 +53,8 @@ QP_SOLVERS = (ACTIVE_SET, *CASADI_QP_SOLVERS)
 #: a previous working set is tested by a KKT solve on K^T K only when cond(K) is below about this
 #: (:meth:`_Factor.well_conditioned`; sys2's rows, cond ~1e6, go to the orthant least squares on K's factor)
 VERIFY_COND = 1e3
+#: working-set changes tried from the previous solve's set before the orthant least squares
+VERIFY_CHANGES = 4
 #: entries of the dense per-step Jacobians (8 bytes each) above which A(W) goes through adjoint sweeps
 MAX_DENSE = 4_000_000
 
@@ -504,7 +506,7 @@ def _active_set(setup, W, fac: _Factor, lw, rows, mask):
     lwf = np.zeros(p + na)
     lwf[np.flatnonzero(mask)[: lw.size]] = lw
     if warm is not None and fac.well_conditioned():  # the previous working set, if it is optimal here
-        sol = verify(fac.gram(), K.T @ b, lasso, lwf[lasso], p + np.arange(na), G, warm)
+        sol = verify(fac.gram(), K.T @ b, lasso, lwf[lasso], p + np.arange(na), G, warm, max_changes=VERIFY_CHANGES)
         if sol is not None:
             setup.qp_cache[ACTIVE_SET] = replace(sol.active, rows=rows[sol.active.rows].tolist())
             setup.qp_cache[ACTIVE_SET + ":x"] = sol.x
