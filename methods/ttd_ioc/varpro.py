@@ -12,11 +12,12 @@ every beta_l = 0 and the least-squares solution is feasible (then it is the QP o
 Theta >= 0 binding and no lasso as a least squares with linear inequalities
 (:func:`iocbench.core.lstsq.inequality_lstsq`); with a lasso as a QP, by default (``qp="active-set"``)
 with every Theta >= 0 row at once: where K is well conditioned, the previous solve's working set is tested
-first (:func:`iocbench.core.active_set.verify`, one KKT solve); else on its orthants, each an exact
+first and repaired by at most ``VERIFY_CHANGES`` changes (:func:`iocbench.core.active_set.verify`, one KKT
+solve each); else on its orthants, each an exact
 least squares with inequalities on the rows' triangular factor
 (:func:`iocbench.core.lstsq.lasso_inequality_lstsq`: NNLS in compiled code, K not squared into K^T K,
 started from the orthant and active rows of the fit's previous solve),
-then, where that declines, by the exact dense active-set solver :func:`iocbench.core.active_set.lasso_qp`
+then, where those decline, by the exact dense active-set solver :func:`iocbench.core.active_set.lasso_qp`
 (L1 on its orthants, started from the fit's previous solution: the optimum is unique, so the starts only
 save iterations; it falls back to qpOASES when it declines), or
 (L1 via slacks s >= |z_L|, cutting planes on the Theta >= 0 rows) with a CasADi conic solver owned by the
