@@ -147,7 +147,8 @@ class System(Plant, Cost):
             self.cost: Cost = self
             self._check_cost()
         else:
-            self.cost = _owned(cls.cost_class, self._who, {k: getattr(cls, k) for k in COST_ATTRS}, plant)
+            attrs = {k: getattr(cls, k) for k in COST_ATTRS} | {"name": self.name}  # its errors name the system
+            self.cost = _owned(cls.cost_class, self._who, attrs, plant)
 
     def _sync_plant(self) -> None:
         if self.plant is not self:

@@ -269,8 +269,7 @@ class Cost:
         base = np.array([self.weights[w] for w in self.weight_names], dtype=float)
         theta = np.tile(base, (t.size, 1))
         if is_vector(profile):  # several weights at once (iocbench.profile.VectorProfile)
-            owner = getattr(self, "name", None) or getattr(self.plant, "name", None) or ""
-            return vector_theta(profile, self.weight_names, theta, t, owner)
+            return vector_theta(profile, self.weight_names, theta, t, getattr(self, "name", None) or "")
         if profile is not None and not getattr(profile, "constant", False) and self.varying is not None:
             name = getattr(profile, "name", None) or getattr(profile, "__name__", repr(profile))
             try:  # a plugin's profile: any failure, a wrong signature or shape, is one line naming it
