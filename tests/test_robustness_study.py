@@ -80,9 +80,9 @@ def test_shipped_robustness_studies_cover_every_axis(name, severities, seeds):
     study = load_study(name)
     cells = study.cells()
     methods = {c.method for c in cells}
-    assert {"maxent-ioc", "phase-ioc", "recovery-matrix", "bilevel", "spioc"} <= methods
+    assert {"maxent-ioc", "phase-ioc", "recovery-matrix", "bilevel", "spioc", "smoothed"} <= methods
     assert {c.system for c in cells} == {"sys1", "planar-reach"}
-    assert len(study.seeds) == seeds and study.report["reproduction"] is False
+    assert len(study.seeds) == seeds and study.report["reproduction"] is True  # in the reproduction and the reference
     rows = V.annotate(
         pd.DataFrame([{"system": c.system, "profile": c.profile, "scenario": json.dumps(c.scenario)} for c in cells])
     )

@@ -33,7 +33,16 @@ SINGLE_PHASE = ("spioc", "maxent-ioc")
 #: methods that fit the trajectories (forward solves), not a KKT residual
 TRAJECTORY = ("bilevel", "single-level")
 #: methods that minimise a KKT (optimality-condition) residual of the observed data
-RESIDUAL = ("spioc", "per-step-kkt", "ttd-ioc", "sliding-window-kf", "recovery-matrix", "windowed-ioc", "kernel-kkt")
+RESIDUAL = (
+    "spioc",
+    "per-step-kkt",
+    "ttd-ioc",
+    "sliding-window-kf",
+    "recovery-matrix",
+    "windowed-ioc",
+    "kernel-kkt",
+    "smoothed",  # a residual method on the smoothing front end's reconstruction (methods/smoothed.py)
+)
 #: the demonstrator axes of robust_suboptimal
 SUBOPTIMAL_AXES = ("MPC demonstrator", "noisy demonstrator")
 METRIC = "weight_error_max"
