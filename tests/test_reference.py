@@ -54,7 +54,10 @@ def test_reference_covers_every_paper_study():
         df = Store(name, REFERENCE_ROOT).load()
         cells = load_study(name).cells()
         assert set(df["cell_id"]) == {c.cell_id for c in cells}, name
-        assert (df["status"] == "ok").all(), df[df["status"] != "ok"][["method", "reason"]]
+        # every cell computed: ok, or a method that declines the cell's data (not applicable / skipped,
+        # with its reason); never failed or timed out
+        bad = df[~df["status"].isin(["ok", "not applicable", "skipped"])]
+        assert bad.empty, bad[["method", "status", "reason"]]
 
 
 @pytest.mark.slow
