@@ -15,7 +15,9 @@ When the wait times out the worker is abandoned: it keeps the objects of its cal
 must never use again), it runs at the lowest scheduling priority (nice 19) so it only takes CPU no one
 else wants, and it ends with the process; the next call starts a new worker. Each calling thread has
 its own worker, and a process that forked (Dask, multiprocessing) starts its own (threads do not
-survive a fork).
+survive a fork). :func:`abandoned_running` counts the abandoned calls still running: a study's cell
+worker process ends after a cell that left one (``iocbench.study.isolate.worker_main``), so the CPU it
+burns does not outlive that cell.
 """
 
 from __future__ import annotations
@@ -84,6 +86,12 @@ def _abandon(w: _Worker, keep: Any) -> None:
         for key in [k for k, v in _workers.items() if v is w]:
             del _workers[key]
     _lower_priority(w.thread.native_id)
+
+
+def abandoned_running() -> int:
+    """The number of abandoned calls of this process still running (their threads alive)."""
+    with _lock:
+        return sum(1 for w in ABANDONED if w.pid == os.getpid() and w.thread.is_alive())
 
 
 def call_bounded(call: Callable[[], Any], wall_time: float, keep: Any = None) -> tuple[bool, Any]:

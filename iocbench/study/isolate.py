@@ -18,6 +18,7 @@ import threading
 import time
 from multiprocessing.connection import Connection, wait
 
+from iocbench.core.bounded_call import abandoned_running
 from iocbench.core.threads import single_thread_env
 from iocbench.study.cell import _now, execute_cell, failure_rows
 from iocbench.study.cellspec import Cell
@@ -44,25 +45,39 @@ def timeout_reason(timeout) -> str:
     return f"exceeded --cell-timeout {timeout:g} s; the cell process was killed"
 
 
-def worker_main(conn) -> None:
-    """Loop of a persistent worker: receive a cell, send back its rows; None or EOF ends it."""
+#: a worker that ends after its cell sends (RETIRE, rows) instead of the rows: one message, so the
+#: parent has the rows before it can see the process gone
+RETIRE = "retire"
+
+
+def worker_main(conn) -> str | None:
+    """Loop of a persistent worker: receive a cell, send back its rows; None or EOF ends it (None).
+
+    A cell that left an abandoned solver call running (:func:`iocbench.core.bounded_call.abandoned_running`:
+    a fatrop call past its wall time, still burning CPU on its thread) ends the worker: it sends
+    (:data:`RETIRE`, rows) and returns :data:`RETIRE` (the caller then exits at once, without
+    the interpreter's finalisation, which would free what that thread still uses); the parent starts a
+    fresh worker for the next cell."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and kills us
     while True:
         try:
             cell = conn.recv()
         except (EOFError, OSError):
-            return
+            return None
         if cell is None:
-            return
+            return None
         try:
             conn.send("started")  # the parent's clock for --cell-timeout starts now
         except (BrokenPipeError, OSError):
-            return
+            return None
         rows = execute_cell(cell)
+        retire = abandoned_running() > 0
         try:
-            conn.send(rows)
+            conn.send((RETIRE, rows) if retire else rows)
         except (BrokenPipeError, OSError):
-            return
+            return None
+        if retire:
+            return RETIRE
 
 
 class _Duplex:
@@ -110,6 +125,7 @@ class Worker:
         self.conn = _Duplex(c2p_r, p2c_w)
         self.cell = None
         self.deadline = None
+        self.retiring = False  # the worker said it ends after its cell (RETIRE): closed, not reused
 
     def submit(self, cell: Cell, timeout: float | None) -> None:
         self.conn.send(cell)
@@ -123,7 +139,8 @@ class Worker:
 
     def poll(self) -> list[dict] | None:
         """The finished cell's rows, a failed/timeout row set if the process died or overran, or
-        None while still running. After a failure row set the worker is dead (``alive`` False)."""
+        None while still running. After a failure row set, or the rows of a worker that sent
+        :data:`RETIRE` with them, the worker is dead (``alive`` False) and the caller starts a new one."""
         dead = False
         while self.conn.poll():
             try:
@@ -135,6 +152,10 @@ class Worker:
                 self._clock()
                 continue
             self.cell = None
+            if isinstance(msg, tuple) and len(msg) == 2 and msg[0] == RETIRE:
+                # it ends now (an abandoned solver call burns CPU there): no next cell
+                self.retiring, msg = True, msg[1]
+                self.close(kill=True)
             return msg
         wall = time.perf_counter() - self.t0
         if dead or self.proc.poll() is not None:

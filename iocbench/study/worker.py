@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 
@@ -12,9 +13,12 @@ def main(argv: list[str]) -> int:
 
     if not arm():
         return 1
-    from iocbench.study.isolate import _Duplex, worker_main
+    from iocbench.study.isolate import RETIRE, _Duplex, worker_main
 
-    worker_main(_Duplex(int(argv[0]), int(argv[1])))
+    if worker_main(_Duplex(int(argv[0]), int(argv[1]))) == RETIRE:
+        # an abandoned solver call still runs on a thread: exit without finalising the interpreter
+        # (which would free the objects that call uses); the rows are written to the pipe already
+        os._exit(0)
     return 0
 
 
