@@ -11,6 +11,10 @@
   :func:`iocbench.core.bounded_call.call_bounded` with :data:`FATROP_WALL_TIME`: a call that has not
   returned by then is abandoned, the solve is a failed one with a status, and ``solver="auto"`` falls
   back to Ipopt, which is bounded.
+- An iterative fit (bilevel's Levenberg-Marquardt searches over its starts and prox values,
+  single-level's prox sequence of Ipopt solves) is bounded by its iteration limits and by
+  :data:`FIT_WALL_TIME`: past it the search stops at the best point so far with
+  :data:`FIT_BUDGET_STATUS` (each of single-level's Ipopt calls gets at most that wall time too).
 - A process stuck in C anyway (a plugin system fatrop cannot leave) is ended by SIGTERM / SIGINT within
   seconds (:mod:`iocbench.core.sigwatch`) and a study cell by its time limit
   (``iocbench.study.spec.DEFAULT_CELL_TIMEOUT``).
@@ -26,6 +30,10 @@ import numpy as np
 MAX_WALL_TIME = 600.0
 #: wall-clock limit of one fatrop call [s]; a forward solve of the benchmark takes milliseconds (N = 50)
 FATROP_WALL_TIME = 10.0
+#: wall-clock budget of one method's fit [s] (module docstring); a fit of the benchmark takes seconds
+FIT_WALL_TIME = 180.0
+#: the status of a search stopped by :data:`FIT_WALL_TIME`
+FIT_BUDGET_STATUS = "stopped: the fit's wall-time budget is used up; returned the best point so far"
 #: once a solver has returned, its limit is min(FATROP_WALL_TIME, max(FATROP_MIN_WALL_TIME, this factor
 #: times the slowest call it returned from)): a call that never returns then costs about a second
 FATROP_TYPICAL_FACTOR = 100.0

@@ -21,16 +21,20 @@ there and says so.
 
 Stops when the relative cost decrease of an accepted step is below ``tol``, when a step is below
 1e-12 (||x|| + 1e-12), when F <= ``cost_floor`` (exact data fitted to rounding: the caller passes
-1e-20 times the mean square of the data), or after ``max_iter`` iterations.
+1e-20 times the mean square of the data), after ``max_iter`` iterations, or once ``time.monotonic()``
+passes ``deadline`` (the fit's wall-time budget, :data:`iocbench.core.solvebounds.FIT_WALL_TIME`;
+status :data:`~iocbench.core.solvebounds.FIT_BUDGET_STATUS`, checked before each iteration).
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from iocbench.core.qp import qp_solver
+from iocbench.core.solvebounds import FIT_BUDGET_STATUS
 
 FEAS_TOL = 1e-9
 XTOL = 1e-12
@@ -81,9 +85,10 @@ def levenberg_marquardt(
     tol: float = 1e-10,
     max_fail: int = 8,
     cost_floor: float = 0.0,
+    deadline: float | None = None,
 ) -> LMResult:
     """Minimise F. evaluate(x) -> object with .cost, .ok, .status; linearize(x, ev) -> (g, M);
-    constraints(x) -> (c (k,), G (k, size)) or None."""
+    constraints(x) -> (c (k,), G (k, size)) or None; deadline a ``time.monotonic()`` instant or None."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     x = np.clip(np.asarray(x0, float), lo, hi)
     ev = evaluate(x)
@@ -95,6 +100,9 @@ def levenberg_marquardt(
     n_eval, n_fail, n_qp, consecutive, status, converged = 1, 0, 0, 0, "maximum iterations reached", False
     it = 0
     while it < max_iter:
+        if deadline is not None and time.monotonic() >= deadline:
+            status = FIT_BUDGET_STATUS
+            break
         it += 1
         if not np.any(g) or F <= cost_floor:
             status, converged = "zero gradient" if F > cost_floor else "cost below the exact-data floor", True

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
-from iocbench.core import trig
+from iocbench.core import solvebounds, trig
 from iocbench.core.problem import Problem
 from iocbench.core.smoothing import masked_difference_variance
 from iocbench.core.threads import limit_blas
@@ -73,7 +75,10 @@ class Bilevel(Method):
 
     Gradients and Gauss-Newton matrices are exact: implicit differentiation of the forward problem's
     KKT system (``sensitivity.py``; one Riccati sweep over the stages when no inequality is active).
-    Solver: projected Levenberg-Marquardt (``lm.py``).
+    Solver: projected Levenberg-Marquardt (``lm.py``), each search at most ``max_iter`` iterations and
+    every search of one fit (starts, models, prox values) within one wall-time budget
+    (:data:`iocbench.core.solvebounds.FIT_WALL_TIME`; past it each search stops at its best point so far
+    with status :data:`~iocbench.core.solvebounds.FIT_BUDGET_STATUS`, not converged).
     Starts (``init``): ``"auto"`` (default) every cheap estimate: the constant model from spIOC and
     from the constant part (mean over t) of TTD-IOC's estimate (with ``init_params``; left out when
     it skips or fails), the trig model from TTD-IOC's (without it: from the constant-model fit; a
@@ -313,6 +318,7 @@ class Bilevel(Method):
                 int(p["max_iter"]),
                 float(p["tol"]),
                 cost_floor=EXACT_FLOOR * objective.data_square(),
+                deadline=self.__dict__.get("_deadline"),
             )
             x = res.x
             rp = objective._prox_residual(x[:P])
@@ -375,6 +381,8 @@ class Bilevel(Method):
                 "needs validation demonstrations (problem.val / --val)"
             )
         t = np.unique(problem.train.t[:, :-1].ravel())
+        # every search of this fit (starts, models, prox values) shares one wall-time budget
+        self.__dict__["_deadline"] = time.monotonic() + solvebounds.FIT_WALL_TIME
         self.__dict__["_smoothed_x"] = None  # hidden endpoints' start (partly observed data; see _smoothed_start)
         starts = self._starts(problem, t)
         best: dict[str, dict] = {}

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
+from iocbench.core import solvebounds
 from iocbench.core.problem import Problem
 from iocbench.method import Method
 from iocbench.methods.bilevel.method import EXACT_FLOOR, Bilevel
@@ -64,7 +67,11 @@ class SingleLevel(Method):
     barrier parameter starting at 1e-6 (the start is feasible; from Ipopt's 0.1, 71 instead of 26
     iterations on sys2), tolerance ``tol``; a fit whose objective is below bilevel's exact-data floor with the
     constraints met to 1e-9 counts as converged (on exact data Ipopt's last step fails on the
-    degenerate optimum). fatrop is not used: its stage-wise structure has no place for weights
+    degenerate optimum). Bounds: ``max_iter`` Ipopt iterations and at most
+    :data:`iocbench.core.solvebounds.FIT_WALL_TIME` of wall time per Ipopt call (status
+    ``Maximum_WallTime_Exceeded``); the prox sequence stops once the fit has used that budget (its status
+    then :data:`~iocbench.core.solvebounds.FIT_BUDGET_STATUS`, naming how many prox values ran), so a fit
+    takes at most about twice the budget. fatrop is not used: its stage-wise structure has no place for weights
     shared by every stage of every demo (they would have to be carried as extra states). Only systems
     without inequality constraints (their complementarity would make this an MPCC): others are
     skipped. For a nonlinear inner problem the constraints admit every stationary point, not only
@@ -192,7 +199,11 @@ class SingleLevel(Method):
 
         runs, best, w = [], None, w0
         exact = prob.residual_square(w0, par) / DN <= EXACT_FLOOR * mean_square
+        deadline, stopped = time.monotonic() + solvebounds.FIT_WALL_TIME, False
         for kappa in grid:
+            if runs and time.monotonic() >= deadline:  # the fit's wall-time budget: keep the runs so far
+                stopped = True
+                break
             par[-2] = kappa
             if exact and prob.constraint_violation(w0, par) <= 1e-9:  # the start fits exact data already
                 w, status, iterations, solver = w0.copy(), "ok", 0, "none (the start fits the exact data)"
@@ -231,6 +242,8 @@ class SingleLevel(Method):
         status = chosen["status"]
         if len(grid) > 1 and chosen["val_error"] is None:
             status = "every validation forward solve failed"
+        if stopped:
+            status = f"{solvebounds.FIT_BUDGET_STATUS} (after {len(runs)} of {len(grid)} prox values)"
         self.diagnostics_ = dict(
             status=status,
             iterations=int(sum(r["iterations"] for r in runs)),

@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from iocbench.core import solvebounds
 from iocbench.core.discretize import discrete_function, symbols
 from iocbench.core.ocp import ipopt_options
 
@@ -263,9 +264,12 @@ def _derivatives(p, wd, pard, c, r, demo_jac, theta_fn, model, wall, parall, D, 
 
 
 def options(max_iter: int, tol: float) -> dict:
-    """Ipopt settings: the suite's (silent, exact Hessian) with this method's tolerance and iteration limit."""
+    """Ipopt settings: the suite's (silent, exact Hessian) with this method's tolerance and iteration limit,
+    and at most the fit's wall-time budget (:data:`iocbench.core.solvebounds.FIT_WALL_TIME`) per call."""
+    base = ipopt_options(max_iter)
     return {
-        **ipopt_options(max_iter),
+        **base,
+        "ipopt.max_wall_time": min(float(base["ipopt.max_wall_time"]), float(solvebounds.FIT_WALL_TIME)),
         "ipopt.tol": float(tol),
         "ipopt.acceptable_tol": float(tol) * 100,
         "ipopt.mu_init": 1e-6,
