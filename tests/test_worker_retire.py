@@ -9,6 +9,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
@@ -171,3 +172,62 @@ def test_the_worker_process_exits_after_the_cell_though_the_abandoned_call_never
             break
     assert msgs == ["started", (isolate.RETIRE, [{"cell": "c1"}])]  # c2 never started
     assert pickle.dumps(msgs)  # plain data, as the parent reads it
+
+
+PLUGINS = Path(__file__).parent / "plugins"
+STUDY = f"""
+name = "retire"
+systems = ["spring1"]
+profiles = ["nonlin1"]
+Ts = 0.1
+N = 20
+D_train = 2
+D_val = 2
+D_test = 2
+seeds = 1
+[[methods]]
+name = "{PLUGINS / "misbehave.py"}:AbandonsACall"
+[[methods]]
+name = "{PLUGINS / "lsq.py"}:ConstantLSQ"
+ridge = [0.0, 0.1]
+"""
+
+
+def test_the_local_backend_runs_the_cells_after_an_abandoning_one_in_a_fresh_worker(tmp_path):
+    from iocbench.study.cellspec import RunOptions
+    from iocbench.study.runner import run_study
+    from iocbench.study.spec import load_study
+    from iocbench.study.store import study_results
+
+    path = tmp_path / "retire.toml"
+    path.write_text(STUDY)
+    study = load_study(path)
+    out = run_study(study, RunOptions(workers=1, root=tmp_path / "runs", progress=False))
+    assert out["counts"] == {"ok": 3}
+    rows = study_results(study, tmp_path / "runs").sort_values("started_at")
+    abandons = rows["method_spec"].str.endswith(":AbandonsACall")
+    assert list(abandons) == [True, False, False]  # the cells run in the study's order on one worker
+    first, after = rows["prov_pid"][abandons].iloc[0], set(rows["prov_pid"][~abandons])
+    assert first not in after  # the abandoning cell's worker ended after it ...
+    assert len(after) == 1  # ... and the fresh one, abandoning nothing, served both later cells
+
+
+def test_the_dask_task_replaces_a_worker_that_retired(monkeypatch):
+    made = []
+
+    class Fake:
+        def __init__(self):
+            self.alive, self.n = True, len(made)
+            made.append(self)
+
+        def submit(self, cell, timeout):
+            self.cell = cell
+
+        def run_submitted(self):
+            self.alive = self.cell != "abandons"  # as Worker.poll after (RETIRE, rows): closed
+            return [{"cell": self.cell, "worker": self.n}]
+
+    monkeypatch.setattr(isolate, "Worker", Fake)
+    monkeypatch.setattr(isolate, "_LOCAL", threading.local())
+    got = [isolate.run_isolated(c)[0]["worker"] for c in ("a", "abandons", "b", "c")]
+    assert got == [0, 0, 1, 1]

@@ -42,3 +42,19 @@ class Skips(_Base):
 
     def skip(self, problem):
         return True, f"not for N={problem.train.N}"
+
+
+class AbandonsACall(_Base):
+    """Leaves a bounded call running (as a fatrop call past its wall time): the cell is ok, and its
+    worker process ends after it."""
+
+    name = "test_abandons_a_call"
+
+    def fit(self, problem):
+        import threading
+
+        from iocbench.core.bounded_call import call_bounded
+
+        ok, _ = call_bounded(threading.Event().wait, 0.05)
+        assert not ok
+        return self
