@@ -69,9 +69,10 @@ class SingleLevel(Method):
     constraints met to 1e-9 counts as converged (on exact data Ipopt's last step fails on the
     degenerate optimum). Bounds: ``max_iter`` Ipopt iterations and at most
     :data:`iocbench.core.solvebounds.FIT_WALL_TIME` of wall time per Ipopt call (status
-    ``Maximum_WallTime_Exceeded``); the prox sequence stops once the fit has used that budget (its status
-    then :data:`~iocbench.core.solvebounds.FIT_BUDGET_STATUS`, naming how many prox values ran), so a fit
-    takes at most about twice the budget. fatrop is not used: its stage-wise structure has no place for weights
+    ``Maximum_WallTime_Exceeded``); the prox sequence stops once the fit, its start included, has used
+    that budget (status :data:`~iocbench.core.solvebounds.FIT_BUDGET_STATUS`, naming how many prox
+    values ran): at most the start's fit (bounded by that method's own limits) plus the budget plus one
+    Ipopt call. fatrop is not used: its stage-wise structure has no place for weights
     shared by every stage of every demo (they would have to be carried as extra states). Only systems
     without inequality constraints (their complementarity would make this an MPCC): others are
     skipped. For a nonlinear inner problem the constraints admit every stationary point, not only
@@ -152,6 +153,7 @@ class SingleLevel(Method):
     # -- fitting ----------------------------------------------------------------------
     def fit(self, problem: Problem) -> SingleLevel:
         prm = self.params
+        deadline = time.monotonic() + solvebounds.FIT_WALL_TIME  # the start's fit counts too
         grid = sorted((float(v) for v in prm["prox_grid"]), reverse=True)
         if len(grid) > 1 and problem.val is None:
             raise ValueError(
@@ -199,7 +201,7 @@ class SingleLevel(Method):
 
         runs, best, w = [], None, w0
         exact = prob.residual_square(w0, par) / DN <= EXACT_FLOOR * mean_square
-        deadline, stopped = time.monotonic() + solvebounds.FIT_WALL_TIME, False
+        stopped = False
         for kappa in grid:
             if runs and time.monotonic() >= deadline:  # the fit's wall-time budget: keep the runs so far
                 stopped = True
