@@ -143,7 +143,10 @@ def claim_multiphase(frames, role: str = "robustness") -> list[dict]:
 
 def claim_positions_only(frames, role: str = "robustness") -> list[dict]:
     rows = departed(frames, role, ["states hidden"])
-    present = [m for m in TRAJECTORY if not rows.empty and m in set(rows["method"])] or list(TRAJECTORY[:1])
+    # the trajectory methods that run on hidden states (one that declares it cannot would only give a
+    # claim that is never decidable); the first one's claim says why when none runs
+    ran = rows[rows["status"] == "ok"] if not rows.empty and "status" in rows else rows
+    present = [m for m in TRAJECTORY if not ran.empty and m in set(ran["method"])] or list(TRAJECTORY[:1])
     return [
         group_claim(
             rows,
