@@ -83,5 +83,18 @@ def test_fixed_endpoints_skip_when_an_endpoint_is_hidden(sys1):
     _, pos = _observed(sys1, states=POSITIONS)
     skip, why = Bilevel(endpoints="fixed").skip(Problem.build(sys1, pos))
     assert skip and "endpoint" in why
-    skip, why = Bilevel(init="spioc").skip(Problem.build(sys1, pos))
-    assert skip and "full state" in why
+    # an explicit start method that needs the full state runs on the smoothed demonstrations instead
+    assert Bilevel(init="spioc").skip(Problem.build(sys1, pos)) == (False, "")
+
+
+def test_an_explicit_start_method_runs_on_the_smoothed_demonstrations(sys1):
+    """init="ttd-ioc" (the robustness study's setting): TTD-IOC cannot run on positions only, so the
+    fit does not skip but starts from TTD-IOC fitted on the smoothed demonstrations."""
+    truth, pos = _observed(sys1, states=POSITIONS)
+    _, val = _observed(sys1, states=POSITIONS)  # TTD-IOC's beta search needs validation demos
+    params = {"init": "ttd-ioc", "init_params": {"beta_i": 0.0, "beta_f": 1.2, "beta_s": 0.6}}
+    problem = Problem.build(sys1, pos, val)
+    assert Bilevel(model="constant", **params).skip(problem) == (False, "")
+    est = Bilevel(model="constant", **params).fit(problem)
+    assert "ttd-ioc" in est.diagnostics_["init"] and "smoothed" in est.diagnostics_["init"]
+    assert _error(est, truth) < 1e-6, (_error(est, truth), est.diagnostics_)

@@ -108,10 +108,11 @@ class Bilevel(Method):
     the observed interior samples (started from the observed samples interpolated in t, 0 when never
     observed); ``endpoints="fixed"`` skips unless every endpoint entry is observed. A start method that
     cannot run on the data (spIOC and TTD-IOC need the full state and the inputs) is left out; in
-    its place ``init="auto"`` takes its usual starts fitted on the demonstrations reconstructed by the
-    smoothing front end (:mod:`iocbench.core.smoothing`), or, if that fails, equal weights (every weight
-    at the normalisation value). Model and prox selection use the validation error only on fully observed validation
-    demos (else BIC; a prox search skips). The noise floor counts the observed entries only.
+    its place ``init="auto"`` takes its usual starts (an explicit ``init`` method: that method) fitted on
+    the demonstrations reconstructed by the smoothing front end (:mod:`iocbench.core.smoothing`), or, if
+    that fails, equal weights (every weight at the normalisation value). Model and prox selection use
+    the validation error only on fully observed validation demos (else BIC; a prox search skips). The
+    noise floor counts the observed entries only.
 
     Fitted: ``p_`` (P,), ``prox_``, ``endpoints_`` (D, 2, n) or None, ``runs_`` (one per model,
     start and prox), ``selection_`` (the model choice), ``uncertainty_``.
@@ -202,8 +203,8 @@ class Bilevel(Method):
                 return True, 'endpoints="fixed" needs every endpoint entry observed; use endpoints="estimated"'
         if isinstance(self.params["init"], str) and self.params["init"] != "auto":
             start = self._init_method(self.params["init"], self.params)
-            why = not_applicable(type(start), problem.train)
-            return (True, f"start method {self.params['init']}: {why}") if why else start.skip(problem)
+            # a start method that cannot run on partly observed data runs on the smoothed demonstrations
+            return (False, "") if not_applicable(type(start), problem.train) else start.skip(problem)
         return False, ""
 
     # -- starts -----------------------------------------------------------------------
@@ -225,6 +226,9 @@ class Bilevel(Method):
             theta = np.tile(np.asarray(init["theta"], float), (t.size, 1)) if "theta" in init else trig.omega(W, t) @ A
             return [{"label": "explicit values", "W": W, "A": A, "theta": theta}]
         if init != "auto":
+            why = not_applicable(type(self._init_method(init, self.params)), problem.train)
+            if why:  # partly observed data: the start method on the smoothed demonstrations
+                return self._smoothed_starts(problem, t, why)
             return [self._fit_start(init, problem, t)]
         spioc = self._init_method("spioc", self.params)
         why = not_applicable(type(spioc), problem.train)
@@ -243,22 +247,29 @@ class Bilevel(Method):
         return starts
 
     def _smoothed_starts(self, problem: Problem, t, why: str) -> list[dict]:
-        """The ``init="auto"`` starts (spIOC, TTD-IOC and its constant part) fitted on the training
-        demonstrations reconstructed by the smoothing front end (:mod:`iocbench.core.smoothing`), whose
+        """The ``init`` starts (``"auto"``: spIOC, TTD-IOC and its constant part) fitted on the training
+        demonstrations (and, for the start's own selection, the validation ones) reconstructed by the
+        smoothing front end (:mod:`iocbench.core.smoothing`), whose
         states also start the hidden endpoint components; equal weights (each at the normalisation
         value) when the smoother or spIOC fails or gives a non-finite estimate."""
         from iocbench.core.smoothing import reconstruct
 
+        val = None
+        if problem.val is not None:  # the start method's own selection (TTD-IOC's beta) needs them
+            try:
+                val = reconstruct(problem.system, problem.val)
+            except (RuntimeError, ValueError, ArithmeticError, np.linalg.LinAlgError):
+                val = None
         try:
             train = reconstruct(problem.system, problem.train)
-            starts = self._starts(Problem.build(problem.system, train), t)
+            starts = self._starts(Problem.build(problem.system, train, val), t)
             if all(np.all(np.isfinite(st["theta"])) for st in starts):
                 self.__dict__["_smoothed_x"] = train.x
                 return [{**st, "label": f"{st['label']} on the smoothed demonstrations"} for st in starts]
         except (RuntimeError, ValueError, ArithmeticError, np.linalg.LinAlgError):
             pass
         theta = np.full((1, problem.system.q), float(problem.normalization.value))
-        return [{"label": f"equal weights (spioc and ttd-ioc: {why})", "W": None, "A": None, "theta": theta}]
+        return [{"label": f"equal weights (the start methods: {why})", "W": None, "A": None, "theta": theta}]
 
     def _p0(self, problem: Problem, kind: str, start: dict, t):
         """(model, p0, Theta_0 at t) of a start for the model ``kind``."""
