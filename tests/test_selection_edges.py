@@ -132,3 +132,28 @@ def test_a_selection_that_degenerates_into_per_step_kkt_is_flagged():
     result = claim_selection_edges({"E": kernel_rows(3)}, "E")
     assert result["verdict"] == "does not hold" and "degenerate 3: another method" in result["measured"]
     assert claim_selection_edges({"E": kernel_rows(0)}, "E")["verdict"] == "holds"
+
+
+def test_a_pruned_candidate_counts_by_its_error_bound():
+    """The sliding-window KF stops a candidate's validation once it cannot win (val_error None, a lower
+    bound val_error_bound): the bound decides the edge rule when it clears the tie tolerance, a bound
+    within it is no edge, and the bound is never taken for a selected parameter."""
+    errs = {(5, 1e-4): 1.0, (5, 1e-2): 2.0, (10, 1e-4): 1.5, (10, 1e-2): 2.5, (60, 1e-4): 3.0, (60, 1e-2): 3.0}
+    exact = sw_estimate(5, 1e-4, errs)
+    pruned = sw_estimate(5, 1e-4, errs)
+    for row in pruned["model"]["selection"]:
+        if (row["window"], row["q_process"]) != (5, 1e-4):
+            # pruned once its partial mean passed the best error: best < bound < its exhaustive error
+            row["val_error_bound"], row["val_error"] = 1.0 + 0.5 * (row["val_error"] - 1.0), None
+    assert pruned["model"]["selection"][0]["val_error"] == 1.0  # the chosen one is exact
+    assert edges(*candidates(pruned)) == edges(*candidates(exact)) == {"window": "low", "q_process": "low"}
+    cands, chosen = candidates(pruned)
+    assert "val_error_bound" not in chosen
+    tie = sw_estimate(5, 1e-4, errs)
+    for row in tie["model"]["selection"]:
+        if (row["window"], row["q_process"]) == (10, 1e-4):  # the next window: bound within the tolerance
+            row["val_error_bound"], row["val_error"] = 1.0 + 1e-6, None
+    assert edges(*candidates(tie))["window"] == ""
+    none = sw_estimate(5, 1e-4, errs)  # a candidate without error nor bound (a failed fit) is worse
+    none["model"]["selection"][2]["val_error"] = None
+    assert edges(*candidates(none))["window"] == "low"

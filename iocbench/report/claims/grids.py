@@ -51,7 +51,8 @@ def candidates(estimate: dict) -> tuple[list[dict], dict]:
         return cands, {"beta": float(model["beta"])}
     table = model.get("selection")
     if isinstance(table, list) and len(table) > 1:  # a list of candidates (bilevel's is a dict: its model choice)
-        keys = [k for k in table[0] if k not in ("val_error", "failed")]  # "failed": a candidate without a fit
+        # "failed": a candidate without a fit; "val_error_bound": a pruned candidate's lower bound
+        keys = [k for k in table[0] if k not in ("val_error", "failed", "val_error_bound")]
         params = [k for k in keys if len({json.dumps(r.get(k)) for r in table}) > 1]
         return [dict(r) for r in table], {k: model.get(k, model.get(f"{k}_")) for k in params}
     runs = model.get("runs") or []
@@ -106,6 +107,11 @@ def edges(cands: list[dict], chosen: dict, N: int | None = None, min_window: int
         errs: dict[float, float] = {}  # parameter value -> best validation error
         for c in line:
             e = c.get("val_error")
+            if e is None and c.get("val_error_bound") is not None:
+                # a candidate whose validation was stopped once it could not win (the sliding-window
+                # KF): its error is at least the bound, and the bound decides the edge rule whenever it
+                # clears the tie tolerance; below it the comparison is undecided and not an edge
+                e = float(c["val_error_bound"])
             e = math.inf if e is None or not np.isfinite(float(e)) else float(e)
             errs[float(c[param])] = min(errs.get(float(c[param]), math.inf), e)
         grid = sorted(errs)
