@@ -45,9 +45,14 @@ ALL_IDS = {
 SPECS = claim_specs("quick")
 
 
+#: roles whose claims have their own fabricated-row tests (tests/test_robustness_claims.py)
+OWN_TESTS = ("robustness",)
+
+
 def verdicts(frames, *roles) -> pd.Series:
-    """Verdicts of the claims of ``roles`` (default: every claim of the reproduction)."""
-    specs = {r: SPECS[r] for r in roles} if roles else None
+    """Verdicts of the claims of ``roles`` (default: every claim of the reproduction but those of
+    OWN_TESTS, which these fabricated frames do not cover)."""
+    specs = {r: SPECS[r] for r in (roles or [r for r in SPECS if r not in OWN_TESTS])}
     return paper_claims(frames, specs).set_index("id")["verdict"]
 
 

@@ -77,13 +77,16 @@ def subplots(panels: int = 1, legend: bool = True, **kw):
     return fig, flat[:panels]
 
 
-def legend_outside(fig, axes, title: str | None = None) -> None:
+def legend_outside(fig, axes, title: str | None = None, extra=()) -> None:
     """One legend for the figure, right of the panels (never over the data); handles from every axis,
-    each label once, in drawing order."""
+    each label once, in drawing order, then the ``extra`` proxy handles (legend keys that are no data,
+    e.g. one line style per system)."""
     seen: dict[str, object] = {}
     for ax in axes:
         for h, lab in zip(*ax.get_legend_handles_labels()):
             seen.setdefault(lab, h)
+    for h in extra:
+        seen.setdefault(h.get_label(), h)
     if seen:
         fig.legend(list(seen.values()), list(seen), loc="outside right upper", title=title)
 

@@ -6,9 +6,12 @@ there (the panel's title counts those runs), a failed run none either (counted t
 
 from __future__ import annotations
 
+import textwrap
+
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.lines import Line2D
 
 from iocbench.report import severity as V
 from iocbench.report.figures import context, empty, legend_outside, log_limits, positive, subplots
@@ -43,7 +46,7 @@ def breakdown(df: pd.DataFrame, metric: str, ctx=None):
     for ax, (axis, sub) in zip(axes, panels.items()):
         levels = sub.drop_duplicates("severity").sort_values("severity")
         xs = {float(s): i for i, s in enumerate(levels["severity"])}
-        labels = [str(lab) for lab in levels["severity_label"]]
+        labels = [textwrap.fill(str(lab), 12) for lab in levels["severity_label"]]  # no overlap
         na = int((sub["status"] == V_NA).sum()) if "status" in sub else 0
         ok = ok_rows(sub)
         ok = ok[np.isfinite(pd.to_numeric(ok[metric], errors="coerce"))] if metric in ok else ok.iloc[0:0]
@@ -71,10 +74,13 @@ def breakdown(df: pd.DataFrame, metric: str, ctx=None):
         ax.set_title(f"{axis}" + (f" ({extra})" if extra else ""))
         ax.set_xlabel(V.AXES[axis])
         ax.set_ylabel(METRICS.get(metric, metric))
-    if len(systems) > 1:  # the line styles: one entry per system, in grey
-        for s, system in enumerate(systems):
-            axes[0].plot([], [], color="0.35", linestyle=LINESTYLES[s % len(LINESTYLES)], label=f"system {system}")
-    legend_outside(fig, axes, title="method")
+    styles = []  # the line styles: one legend key per system, in grey (proxies, not data in a panel)
+    if len(systems) > 1:
+        styles = [
+            Line2D([], [], color="0.35", linestyle=LINESTYLES[s % len(LINESTYLES)], label=f"system {system}")
+            for s, system in enumerate(systems)
+        ]
+    legend_outside(fig, axes, title="method", extra=styles)
     return fig
 
 
