@@ -7,6 +7,7 @@ there (the panel's title counts those runs), a failed run none either (counted t
 from __future__ import annotations
 
 import textwrap
+from typing import Literal
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -19,7 +20,7 @@ from iocbench.report.registry import figure
 from iocbench.report.rows import ok_rows
 from iocbench.report.style import ordered
 
-LINESTYLES = ("-", "--", ":", "-.")
+LINESTYLES: tuple[Literal["-", "--", ":", "-."], ...] = ("-", "--", ":", "-.")
 #: the metrics drawn, each its own figure: column -> y label
 METRICS = {
     "weight_error_max": "max relative weight error",
