@@ -15,6 +15,8 @@ from iocbench.report.figures.robustness import fig_robustness_breakdown, fig_rob
 
 SEEDS = range(6)
 POSITIONS = json.dumps({"observation": {"states": ["x1", "x2", "x3"]}})
+XS = ["x1", "x2", "x3"]
+NOISY_POSITIONS = json.dumps({"observation": {"states": ["x1", "x2", "x3"], "noise": 0.003}})
 MPC = json.dumps({"demonstrator": {"kind": "mpc", "horizon": 5}})
 
 
@@ -71,6 +73,23 @@ def test_positions_only_claim_is_not_decidable_while_trajectory_matching_cannot_
     assert c["verdict"] == "no data" and "not decidable: spioc not applicable" in c["measured"]
 
 
+def test_positions_only_claim_is_decided_on_the_noisy_axis_where_the_noise_free_one_ties():
+    """Noise-free, both sides recover the weights to rounding (below the floor: ties the sign test drops);
+    the noisy positions-only rows decide, for or against trajectory matching."""
+    tied = frame({"bilevel": 1e-14, "smoothed": 1e-15}, scenario=POSITIONS)
+    c = only(R.claim_positions_only(tied))
+    assert c["verdict"] == "does not hold" and "0 wins, 6 ties, 0 losses" in c["measured"]
+
+    def both(bilevel, smoothed):
+        noisy = frame({"bilevel": bilevel, "smoothed": smoothed}, scenario=NOISY_POSITIONS)["robustness"]
+        return {"robustness": pd.concat([tied["robustness"], noisy], ignore_index=True)}
+
+    c = only(R.claim_positions_only(both(0.01, 0.03)))
+    assert c["verdict"] == "holds" and "6 wins, 6 ties, 0 losses of 12 pairs" in c["measured"]
+    assert "'states hidden, noisy'" in c["basis"]
+    assert only(R.claim_positions_only(both(0.03, 0.01)))["verdict"] == "does not hold"
+
+
 def test_suboptimal_claim_holds_and_fails():
     assert only(R.claim_suboptimal(frame({"maxent-ioc": 0.05, "spioc": 0.3}, scenario=MPC)))["verdict"] == "holds"
     worse = frame({"maxent-ioc": 0.5, "spioc": 0.3}, scenario=MPC)
@@ -84,6 +103,9 @@ def test_suboptimal_claim_holds_and_fails():
         ("sys1", "constant", "", V.NOMINAL, 0.0),
         ("sys1", "constant", {"observation": {}}, V.NOMINAL, 0.0),
         ("sys1", "constant", {"observation": {"states": ["x1", "x2", "x3"]}}, "states hidden", 0.5),
+        ("sys1", "constant", {"observation": {"states": XS, "noise": 0.003}}, "states hidden, noisy", 0.5),
+        ("sys1", "constant", {"observation": {"states": XS, "noise": 0.0}}, "states hidden", 0.5),
+        ("sys1", "constant", {"observation": {"states": XS, "every": 2, "noise": 0.01}}, V.COMBINED, np.nan),
         ("sys1", "constant", {"observation": {"every": 4}}, "every k", 4.0),
         ("sys1", "constant", {"observation": {"missing": 0.3}}, "missing", 0.3),
         ("sys1", "constant", {"observation": {"noise": {"x1": 0.001, "x1dot": 0.01}}}, "noise per channel", 0.01),

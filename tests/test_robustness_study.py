@@ -88,8 +88,8 @@ def test_shipped_robustness_studies_cover_every_axis(name, severities, seeds):
     )
     assert V.COMBINED not in set(rows["axis"])
     levels = {a: g["severity"].nunique() + 1 for a, g in rows.groupby("axis") if a != V.NOMINAL}  # + nominal
-    wanted = {"states hidden", "every k", "missing", "noise per channel", "outliers", "MPC demonstrator",
-              "noisy demonstrator", "model mismatch", "multiphase weights"}  # fmt: skip
+    wanted = {"states hidden", "states hidden, noisy", "every k", "missing", "noise per channel", "outliers",
+              "MPC demonstrator", "noisy demonstrator", "model mismatch", "multiphase weights"}  # fmt: skip
     assert set(levels) == wanted
     assert all(n >= severities for n in levels.values()), levels
     # every method on every point

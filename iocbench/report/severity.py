@@ -6,6 +6,8 @@ noise-free, the optimal demonstrator, the nominal model, a weight profile of one
 (axis, severity, label):
 
 - ``states hidden``: ``observation.states`` omits some states; severity = the fraction not observed;
+- ``states hidden, noisy``: states hidden and observation noise together (the study fixes the noise
+  and hides more states); severity = the fraction not observed, the label names the largest std;
 - ``inputs hidden``: ``observation.inputs = false``; severity 1;
 - ``every k``: ``observation.every = k > 1``; severity k;
 - ``missing``: ``observation.missing = f > 0``; severity f (the fraction dropped per demonstration);
@@ -19,8 +21,8 @@ noise-free, the optimal demonstrator, the nominal model, a weight profile of one
   ``switching.py``); severity = the number of phases.
 
 A row without departures is nominal (severity 0): it belongs to every axis its system departs on. A
-row with several departures is ``combined`` and on no axis (a grid study crosses them; the robustness
-study varies one at a time).
+row with several departures (other than the pair of ``states hidden, noisy``) is ``combined`` and on
+no axis (a grid study crosses them; the robustness study varies one at a time).
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ import pandas as pd
 #: the axes in display order, each with the meaning of its severity (the breakdown figure's x label)
 AXES = {
     "states hidden": "fraction of the states not observed",
+    "states hidden, noisy": "fraction of the states not observed (observation noise fixed)",
     "inputs hidden": "inputs not observed",
     "every k": "k: every k-th sample observed",
     "missing": "fraction of the samples missing",
@@ -112,6 +115,10 @@ def departures(system: str, profile: str, scenario: str | dict | None) -> list[t
     phases = _phases(profile)
     if phases > 1:
         out.append(("multiphase weights", float(phases), f"{phases} phases"))
+    axes = {d[0]: d for d in out}
+    if set(axes) == {"states hidden", "noise per channel"}:  # one axis: hiding states from noisy data
+        hidden, noisy = axes["states hidden"], axes["noise per channel"]
+        return [("states hidden, noisy", hidden[1], f"{hidden[2]}, {noisy[2]}")]
     return out
 
 

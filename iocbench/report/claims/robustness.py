@@ -6,8 +6,10 @@ sign test as there):
 
 - ``robust_multiphase``: per multiphase method (:data:`MULTIPHASE`: recovery-matrix, phase-ioc), on
   multiphase weights its weight error is below every single-phase method's (:data:`SINGLE_PHASE`);
-- ``robust_positions_only``: per trajectory-matching method (:data:`TRAJECTORY`), with states hidden its
-  weight error is below every residual method's (:data:`RESIDUAL`) that runs there;
+- ``robust_positions_only``: per trajectory-matching method (:data:`TRAJECTORY`), with states hidden
+  (noise-free and noisy: :data:`POSITIONS_AXES`) its weight error is below every residual method's
+  (:data:`RESIDUAL`) that runs there; noise-free, both sides often recover the weights to rounding
+  (ties, which the sign test drops), so the noisy axis decides;
 - ``robust_suboptimal``: maxent-ioc (a likelihood that tolerates suboptimal demonstrations) has a lower
   weight error than spIOC with an MPC or a noisy demonstrator.
 
@@ -43,6 +45,8 @@ RESIDUAL = (
     "kernel-kkt",
     "smoothed",  # a residual method on the smoothing front end's reconstruction (methods/smoothed.py)
 )
+#: the axes of robust_positions_only (states hidden from noise-free and from noisy observations)
+POSITIONS_AXES = ("states hidden", "states hidden, noisy")
 #: the demonstrator axes of robust_suboptimal
 SUBOPTIMAL_AXES = ("MPC demonstrator", "noisy demonstrator")
 METRIC = "weight_error_max"
@@ -142,7 +146,7 @@ def claim_multiphase(frames, role: str = "robustness") -> list[dict]:
 
 
 def claim_positions_only(frames, role: str = "robustness") -> list[dict]:
-    rows = departed(frames, role, ["states hidden"])
+    rows = departed(frames, role, POSITIONS_AXES)
     # the trajectory methods that run on hidden states (one that declares it cannot would only give a
     # claim that is never decidable); the first one's claim says why when none runs
     ran = rows[rows["status"] == "ok"] if not rows.empty and "status" in rows else rows
@@ -155,7 +159,7 @@ def claim_positions_only(frames, role: str = "robustness") -> list[dict]:
             f"robust_positions_only_{m}",
             f"When only some states (the positions) are observed, trajectory matching ({m}) recovers the weights "
             "better than the residual methods",
-            BASIS.format(role=role, axes="states hidden", a=m),
+            BASIS.format(role=role, axes=" and ".join(repr(a) for a in POSITIONS_AXES), a=m),
         )
         for m in present
     ]
