@@ -26,8 +26,8 @@ def sys1():
     return plugins.get_system("sys1")
 
 
-def _observed(sys1, noise=0.0, **spec):
-    truth, gen = generate_demo_pair(sys1, None, 0.1, 20, 5, seed=4, noise=noise)
+def _observed(sys1, noise=0.0, seed=4, **spec):
+    truth, gen = generate_demo_pair(sys1, None, 0.1, 20, 5, seed=seed, noise=noise)
     spec = observation.check(spec, sys1, "t.toml", 20)
     return truth, observation.observe(truth, gen, spec, sys1, np.random.default_rng(0))
 
@@ -91,7 +91,8 @@ def test_an_explicit_start_method_runs_on_the_smoothed_demonstrations(sys1):
     """init="ttd-ioc" (the robustness study's setting): TTD-IOC cannot run on positions only, so the
     fit does not skip but starts from TTD-IOC fitted on the smoothed demonstrations."""
     truth, pos = _observed(sys1, states=POSITIONS)
-    _, val = _observed(sys1, states=POSITIONS)  # TTD-IOC's beta search needs validation demos
+    _, val = _observed(sys1, seed=5, states=POSITIONS)  # TTD-IOC's beta search: other demonstrations
+    assert not np.allclose(np.nan_to_num(val.x), np.nan_to_num(pos.x))
     params = {"init": "ttd-ioc", "init_params": {"beta_i": 0.0, "beta_f": 1.2, "beta_s": 0.6}}
     problem = Problem.build(sys1, pos, val)
     assert Bilevel(model="constant", **params).skip(problem) == (False, "")
