@@ -17,7 +17,7 @@ eliminated by projecting onto the orthogonal complement of their Jacobians (thei
 Each window's rows, stacked over the demonstrations sharing its step indices, are scaled to unit
 mean squared column norm and compressed by a QR factorisation to a (q-1)-dim measurement.
 
-filterpy's KalmanFilter tracks theta_f across windows with the random walk
+A Kalman filter tracks theta_f across windows with the random walk
     theta_{w+1} = theta_w + e_w,  e_w ~ N(0, q_process I)   [weight^2 per window]
     z_w = H_w theta_w + v_w,      v_w ~ N(0, r_meas I)      [relative to the scaled residual]
 from the prior N(v 1, p0 I) (v the normalisation value); ``smoother`` applies the RTS smoother
@@ -26,6 +26,11 @@ the smoothed random walk tracks a slowly varying weight without the filter's lag
 filter or smoother on the validation demos), ``nonneg`` clips the estimate at 0. The estimate is
 piecewise constant per window. A window of the whole horizon N is one constant weight vector, spIOC's
 model: the grid contains it, so on a slowly varying weight the selection can fall back to it.
+The filters of every process noise (and the smoother on the same filtered pass) run together in
+stacked numpy products (:mod:`iocbench.core.kalman`); filterpy 2.x's KalmanFilter, the reference
+implementation, gives the same estimates (``SlidingWindowKF._filter``; the tests compare the two).
+The windows of every stride of one length are measured once, from the union of their starts (each
+window's measurement depends on its own rows only).
 
 Selection (like TTD-IOC's beta line search): ``window = None`` selects M from ``window_grid``,
 ``stride = "select"`` the overlap from ``overlap_grid``, ``q_process = None`` the process noise from
@@ -34,8 +39,9 @@ demos and scored by the validation error (paper eq. (9)) on ``problem.val``; the
 the first in grid order). ``selection_`` records every combination's validation error, or, for a
 combination that cannot win, a lower bound of it (``val_error`` None, ``val_error_bound``): the
 demos' forward solves of a candidate stop once their partial sum exceeds D times the best error found
-(:func:`select_by_validation`; demo 0 of every candidate is solved first and the candidates completed
-in that order), so the choice and the estimate are those of the exhaustive evaluation. The default
+(:func:`select_by_validation`; the candidates one after the other, the longest windows first, each
+candidate's demos in decreasing order of the best candidate's errors), so the choice and the estimate
+are those of the exhaustive evaluation. The default
 grids (70 candidates: 4 windows x 3 overlaps, the whole-horizon window once, x 7 process noises)
 reach from the shortest informative window (M m > n) to N and from no process noise (constant
 weights across windows) over ten decades, two apart, up to 1e6, where the windows are independent
@@ -52,11 +58,13 @@ training span this is the window containing t; outside it, the first or last win
 from __future__ import annotations
 
 import weakref
+from collections.abc import Sequence
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
 from iocbench.core.data import Demonstrations, step_times
+from iocbench.core.kalman import random_walk_filter, random_walk_smoother
 from iocbench.core.kkt import kkt_from_local, local_arrays
 from iocbench.core.limits import MAX_WINDOW
 from iocbench.core.metrics import validation_report
@@ -89,29 +97,43 @@ def _demo_error(problem, theta_fn, d: int) -> float:
     return float(validation_report(problem.system, problem.val.subset([d]), theta_fn)["per_demo"][0])
 
 
-def select_by_validation(n: int, D: int, demo_error) -> list[tuple[float | None, float | None]]:
+def select_by_validation(
+    n: int, D: int, demo_error, order: Sequence[int] | None = None
+) -> list[tuple[float | None, float | None]]:
     """The validation errors e_c = mean_d demo_error(c, d) of n candidates over D demos, with only the
     forward solves that can change the choice: (e_c, None) for every candidate computed in full, (None,
     bound) for one pruned once its partial sum exceeded D times the best error found (bound = partial
     sum / D < e_c). The choice is unchanged: the first candidate of the smallest error (a NaN error,
     from a failed solve, never wins; none finite: candidate 0), since a pruned candidate's error
-    exceeds a computed one. Demo 0 is solved for every candidate first and the candidates completed in
-    the order of that term, so a good bound is found early. demo_error(c, d) -> float (>= 0 or NaN)."""
-    first = [demo_error(c, 0) for c in range(n)]
+    exceeds a computed one, and e_c is summed in demo order, as the exhaustive evaluation sums it.
+
+    The candidates are evaluated one after the other in ``order`` (a permutation of 0..n-1, default
+    in index order), all of one candidate's demos in a row (a linear-quadratic forward solve reuses
+    its factorisation for every demo of the same weights); a candidate's demos in decreasing order of
+    the best candidate's per-demo errors so far (ties, and before any candidate is complete: by
+    index), so the partial sum of a candidate that cannot win passes the bound after few solves. The
+    order changes only which candidates are pruned and their bounds. demo_error(c, d) -> float (>= 0
+    or NaN)."""
+    seq = list(range(n)) if order is None else [int(c) for c in order]
+    if sorted(seq) != list(range(n)):
+        raise ValueError(f"select_by_validation: order={seq!r} is not a permutation of 0..{n - 1}")
     out: list[tuple[float | None, float | None]] = [(None, None)] * n
-    best = np.inf
-    order = sorted(range(n), key=lambda c: (not np.isfinite(first[c]), first[c], c))
-    for c in order:
-        per = [first[c]]
-        while len(per) < D and np.isfinite(per[-1]) and not sum(per) > D * best * (1 + 1e-12):
-            per.append(demo_error(c, len(per)))
-        if len(per) < D and np.isfinite(per[-1]):
-            out[c] = (None, float(sum(per) / D))
+    best, demos = np.inf, list(range(D))
+    for c in seq:
+        errs: dict[int, float] = {}
+        while len(errs) < D and not sum(errs.values()) > D * best * (1 + 1e-12):
+            d = demos[len(errs)]
+            errs[d] = float(demo_error(c, d))
+            if not np.isfinite(errs[d]):
+                break
+        if len(errs) < D and all(np.isfinite(list(errs.values()))):
+            out[c] = (None, float(sum(errs.values()) / D))
             continue
-        e = float(np.mean(per)) if len(per) == D and np.all(np.isfinite(per)) else float("nan")
+        per = [errs.get(d, np.nan) for d in range(D)]
+        e = float(np.mean(per)) if np.all(np.isfinite(per)) else float("nan")
         out[c] = (e, None)
         if e < best:
-            best = e
+            best, demos = e, sorted(range(D), key=lambda d: (-per[d], d))
     return out
 
 
@@ -133,6 +155,23 @@ def _window_index(centers: np.ndarray, t: np.ndarray) -> np.ndarray:
 def _nearest_window(centers, theta_windows, t) -> np.ndarray:
     t = np.asarray(t, dtype=float).reshape(-1)
     return np.asarray(theta_windows)[_window_index(centers, t)].copy()
+
+
+def _take_windows(every: dict, starts: np.ndarray, stride: int) -> dict:
+    """The measurements of the windows starting at ``starts`` (a subset of ``every["starts"]``) from
+    :meth:`SlidingWindowKF._window_measurements`, as one candidate's ``prep`` (n_active: their total)."""
+    idx = np.searchsorted(every["starts"], starts)
+    if idx.size and (idx.max() >= every["starts"].size or np.any(every["starts"][idx] != starts)):
+        raise ValueError(f"window starts {starts.tolist()} are not all among {every['starts'].tolist()}")
+    return {
+        "starts": np.asarray(starts, dtype=int),
+        "centers": every["centers"][idx],
+        "zs": every["zs"][idx],
+        "Hs": every["Hs"][idx],
+        "window": every["window"],
+        "stride": stride,
+        "n_active": int(every["n_active"][idx].sum()),
+    }
 
 
 class SlidingWindowKF(Method):
@@ -283,23 +322,28 @@ class SlidingWindowKF(Method):
         select = self._needs_selection()
         fits, table = [], []
         for M in self.windows(problem):
-            seen = set()
+            sets, seen = [], set()
             for stride in self.strides(M):
                 starts = tuple(window_starts(problem.train.N, M, stride))
-                if starts in seen:  # the same windows (e.g. one window of the whole horizon)
-                    continue
-                seen.add(starts)
-                prep = self._measurements(problem, M, stride)
+                if starts not in seen:  # the same windows (e.g. one window of the whole horizon) once
+                    seen.add(starts)
+                    sets.append((stride, np.asarray(starts, dtype=int)))
+            every = self._window_measurements(problem, M, np.unique(np.concatenate([s for _, s in sets])))
+            for stride, starts in sets:
+                prep = _take_windows(every, starts, stride)
+                filtered = self._filter_grid(problem, prep, qs, smooth)
                 for sm in smooth:
                     for qp in qs:
-                        fits.append(self._filter(problem, prep, qp, sm))
+                        fits.append(filtered[sm, qp])
                         table.append(
                             {"window": M, "stride": stride, "smoother": sm, "q_process": qp, "val_error": None}
                         )
         k, best_e = 0, float("nan")
         if select:
+            # longest windows first: the fewest free weights, a good error early that prunes the rest
+            order = sorted(range(len(table)), key=lambda c: (-table[c]["window"], c))
             errors = select_by_validation(
-                len(fits), problem.val.D, lambda c, d: _demo_error(problem, self._theta_fn(fits[c]), d)
+                len(fits), problem.val.D, lambda c, d: _demo_error(problem, self._theta_fn(fits[c]), d), order
             )
             for row, (e, bound) in zip(table, errors):
                 row["val_error"] = None if e is None or np.isnan(e) else e
@@ -330,10 +374,18 @@ class SlidingWindowKF(Method):
 
     def _measurements(self, problem, M: int, stride: int) -> dict:
         """Per-window compressed measurements (z_w, H_w) of the windows of M steps (module doc)."""
+        starts = window_starts(problem.train.N, M, stride)
+        return _take_windows(self._window_measurements(problem, M, starts), starts, stride)
+
+    def _window_measurements(self, problem, M: int, starts: np.ndarray) -> dict:
+        """The compressed measurements of the windows of M steps starting at ``starts`` (module doc):
+        {"starts" (W,), "centers" (W,) [s], "zs" (W, q-1, 1), "Hs" (W, q-1, q-1), "n_active" (W,) the
+        active-constraint columns of each window}. Each window's numbers depend on its own rows only,
+        so the windows of every stride of one length are computed once, from the union of their starts."""
         train, sys = problem.train, problem.system
         j0, v = problem.norm_index, problem.normalization.value
         p = sys.q - 1
-        starts = window_starts(train.N, M, stride)
+        starts = np.asarray(starts, dtype=int)
         wk = self._window_kkt(problem, starts, M)
         Mm = wk.Nm
         A, b, C = wk.constant_system(j0, v)
@@ -354,23 +406,14 @@ class SlidingWindowKF(Method):
         yw[pos] /= scale[pos, None]
         Qr, R = np.linalg.qr(Hw)  # stacked: the same QR per window
         k = R.shape[1]
-        zs, Hs = [], []
+        Hs, zs = np.zeros((nw, p, p)), np.zeros((nw, p, 1))
+        Hs[:, :k] = R
         for w in range(nw):
-            Hc, zc = np.zeros((p, p)), np.zeros((p, 1))
-            Hc[:k], zc[:k, 0] = R[w], Qr[w].T @ yw[w]
-            Hs.append(Hc)
-            zs.append(zc)
+            zs[w, :k, 0] = Qr[w].T @ yw[w]
         t_steps = step_times(train)
         centers = np.array([t_steps[s : s + M].mean() for s in starts])
-        return {
-            "starts": starts,
-            "centers": centers,
-            "zs": zs,
-            "Hs": Hs,
-            "window": M,
-            "stride": stride,
-            "n_active": int(C.shape[1]),
-        }
+        active = np.array([G.shape[1] for G in wk.Ga], dtype=int).reshape(nw, D).sum(axis=1)
+        return {"starts": starts, "centers": centers, "zs": zs, "Hs": Hs, "window": M, "n_active": active}
 
     def _window_kkt(self, problem, starts: np.ndarray, M: int):
         """``build_kkt(system, cut_windows(train, starts, M))`` from the local derivatives at the training
@@ -382,30 +425,51 @@ class SlidingWindowKF(Method):
         if ref is None or ref() is not train or cache.get("system") is not problem.system:
             cache.clear()
             cache.update(train=weakref.ref(train), system=problem.system, arrays=local_arrays(problem.system, train))
-        steps = (np.asarray(starts)[:, None] + np.arange(M)).ravel()  # window-major, then step
+        starts = np.asarray(starts, dtype=int)
+        D = train.D
+        dd = np.tile(np.arange(D), starts.size)[:, None]  # window-major: row w * D + d, like cut_windows
+        steps = np.repeat(starts, D)[:, None] + np.arange(M)
 
-        def cut(a):  # (D, N, ...) -> (W*D, M, ...), index w*D + d like cut_windows
-            out = a[:, steps].reshape(a.shape[0], len(starts), M, *a.shape[2:])
-            return np.ascontiguousarray(np.swapaxes(out, 0, 1)).reshape(len(starts) * a.shape[0], M, *a.shape[2:])
+        def cut(a):  # (D, N, ...) -> (W*D, M, ...) in one gather
+            return a[dd, steps]
 
         fx, fu, px, pu, g, gx, gu = (cut(a) for a in cache["arrays"])
         return kkt_from_local(cut(train.t[:, : train.N]), fx, fu, px, pu, g, gx, gu)
 
     def _filter(self, problem, prep: dict, q_process: float, smoother: bool) -> dict:
-        """Kalman filter (and RTS smoother) over the windows' measurements with process noise q_process."""
-        q, j0, v = problem.system.q, problem.norm_index, problem.normalization.value
-        free = [j for j in range(q) if j != j0]
-        p = q - 1
+        """Kalman filter (and RTS smoother) over the windows' measurements with process noise q_process,
+        by filterpy's KalmanFilter: the reference implementation of :meth:`_filter_grid` (the tests
+        check that both give the same estimates)."""
+        p = problem.system.q - 1
         kf = KalmanFilter(dim_x=p, dim_z=p)
-        kf.x = np.full((p, 1), float(v))
+        kf.x = np.full((p, 1), float(problem.normalization.value))
         kf.P = float(self.params["p0"]) * np.eye(p)
         kf.F = np.eye(p)
         kf.Q = float(q_process) * np.eye(p)
         Rs = [float(self.params["r_meas"]) * np.eye(p)] * len(prep["zs"])
-        means, covs, _, _ = kf.batch_filter(prep["zs"], Hs=prep["Hs"], Rs=Rs)
+        means, covs, _, _ = kf.batch_filter(list(prep["zs"]), Hs=list(prep["Hs"]), Rs=Rs)
         if smoother:
             means, covs, _, _ = kf.rts_smoother(means, covs)
-        est = means[:, :, 0]
+        return self._estimate(problem, prep, means[:, :, 0], covs, q_process, smoother)
+
+    def _filter_grid(self, problem, prep: dict, qs: list[float], smooth: list[bool]) -> dict:
+        """:meth:`_filter` for every process noise in ``qs`` and smoother setting in ``smooth`` at once
+        (:mod:`iocbench.core.kalman`: the filters advanced together, the smoother run on the same
+        filtered pass): {(smoother, q_process): fitted candidate}."""
+        p = problem.system.q - 1
+        x0 = np.full(p, float(problem.normalization.value))
+        fm, fc = random_walk_filter(prep["zs"][:, :, 0], prep["Hs"], x0, self.params["p0"], qs, self.params["r_meas"])
+        out = {}
+        for sm in smooth:
+            means, covs = random_walk_smoother(fm, fc, qs) if sm else (fm, fc)
+            for i, qp in enumerate(qs):
+                out[sm, qp] = self._estimate(problem, prep, means[i], covs[i], qp, sm)
+        return out
+
+    def _estimate(self, problem, prep: dict, est: np.ndarray, covs: np.ndarray, q_process: float, smoother: bool):
+        """A fitted candidate from the filtered or smoothed means est (W, q-1) and covariances covs."""
+        q, j0, v = problem.system.q, problem.norm_index, problem.normalization.value
+        free = [j for j in range(q) if j != j0]
         if self.params["nonneg"]:
             est = np.maximum(est, 0.0)
         theta = np.full((prep["starts"].size, q), float(v))
