@@ -30,7 +30,11 @@ The filters of every process noise (and the smoother on the same filtered pass) 
 stacked numpy products (:mod:`iocbench.core.kalman`); filterpy 2.x's KalmanFilter, the reference
 implementation, gives the same estimates (``SlidingWindowKF._filter``; the tests compare the two).
 The windows of every stride of one length are measured once, from the union of their starts (each
-window's measurement depends on its own rows only).
+window's measurement depends on its own rows only). Without active constraints a window's projected
+rows are those of each demo's whole-horizon gradient at the window's inputs (Bellman's principle:
+:meth:`SlidingWindowKF._window_rows`), equal to the cut windows' own to rounding; with active
+constraints they are computed on the cut windows (a window whose rows the constraints explain
+entirely is left with rounding noise, scaled up, which must not change with the arithmetic).
 
 Selection (like TTD-IOC's beta line search): ``window = None`` selects M from ``window_grid``,
 ``stride = "select"`` the overlap from ``overlap_grid``, ``q_process = None`` the process noise from
@@ -155,6 +159,46 @@ def _window_index(centers: np.ndarray, t: np.ndarray) -> np.ndarray:
 def _nearest_window(centers, theta_windows, t) -> np.ndarray:
     t = np.asarray(t, dtype=float).reshape(-1)
     return np.asarray(theta_windows)[_window_index(centers, t)].copy()
+
+
+def _local_cache(problem) -> dict:
+    """_LOCAL_CACHE for ``problem``'s training set: its local derivatives (``"arrays"``, evaluated once
+    per training set), refreshed when the training set or the system changes."""
+    train, cache = problem.train, _LOCAL_CACHE  # the last training set only (not on the estimator)
+    ref = cache.get("train")
+    if ref is None or ref() is not train or cache.get("system") is not problem.system:
+        cache.clear()
+        cache.update(train=weakref.ref(train), system=problem.system, arrays=local_arrays(problem.system, train))
+    return cache
+
+
+def _demo_gradients(problem) -> tuple[np.ndarray, np.ndarray]:
+    """Each training demo's unprojected constant-weight gradients over its whole horizon: sum_i J_i^T
+    of the q-1 free weights, (D, N m, q-1), and of the normalised weight at its value, (D, N m)
+    (:meth:`iocbench.core.kkt.KKTStructure.gradients`; cached with the local derivatives)."""
+    cache = _local_cache(problem)
+    key = ("gradients", problem.norm_index, float(problem.normalization.value))
+    if key not in cache:
+        train, q, j0 = problem.train, problem.system.q, problem.norm_index
+        full = kkt_from_local(train.t[:, : train.N], *cache["arrays"])
+        free = [j for j in range(q) if j != j0]
+        basis = np.zeros((train.D, train.N, q, q - 1))
+        basis[:, :, free, np.arange(q - 1)] = 1.0
+        offset = np.zeros((train.D, train.N, q))
+        offset[:, :, j0] = float(problem.normalization.value)
+        cache[key] = full.gradients(basis), full.gradients(offset[..., None])[..., 0]
+    return cache[key]
+
+
+def _window_constraints(Gp: list[np.ndarray], Mm: int) -> np.ndarray:
+    """One window's projected active-constraint columns over its D demos' rows (D*Mm, a), the blocks
+    Gp[d] (Mm, a_d) on the diagonal, the columns that are zero in every row dropped."""
+    a = sum(G.shape[1] for G in Gp)
+    C, col = np.zeros((len(Gp) * Mm, a)), 0
+    for d, G in enumerate(Gp):
+        C[d * Mm : (d + 1) * Mm, col : col + G.shape[1]] = G
+        col += G.shape[1]
+    return C[:, np.any(C != 0, axis=0)]
 
 
 def _take_windows(every: dict, starts: np.ndarray, stride: int) -> dict:
@@ -382,22 +426,18 @@ class SlidingWindowKF(Method):
         {"starts" (W,), "centers" (W,) [s], "zs" (W, q-1, 1), "Hs" (W, q-1, q-1), "n_active" (W,) the
         active-constraint columns of each window}. Each window's numbers depend on its own rows only,
         so the windows of every stride of one length are computed once, from the union of their starts."""
-        train, sys = problem.train, problem.system
-        j0, v = problem.norm_index, problem.normalization.value
-        p = sys.q - 1
+        train, p = problem.train, problem.system.q - 1
         starts = np.asarray(starts, dtype=int)
         wk = self._window_kkt(problem, starts, M)
-        Mm = wk.Nm
-        A, b, C = wk.constant_system(j0, v)
-        D = train.D
-        nw = starts.size
-        Hw = A.reshape(nw, D * Mm, p).copy()
-        yw = b.reshape(nw, D * Mm).copy()
+        Mm, D, nw = wk.Nm, train.D, starts.size
+        if wk.n_active:  # constant_system's own rows, number for number (module doc)
+            A, b, _ = wk.constant_system(problem.norm_index, problem.normalization.value)
+        else:
+            A, b = self._window_rows(problem, wk, starts, M)
+        Hw = A.reshape(nw, D * Mm, p)
+        yw = b.reshape(nw, D * Mm)
         for w in range(nw):
-            rows = slice(w * D * Mm, (w + 1) * D * Mm)
-            Cw = C[rows]
-            Cw = Cw[:, np.any(Cw != 0, axis=0)]
-            Uc = _range_basis(Cw)
+            Uc = _range_basis(_window_constraints(wk.Gp[w * D : (w + 1) * D], Mm))
             if Uc is not None:  # eliminate the active-constraint multipliers
                 Hw[w], yw[w] = Hw[w] - Uc @ (Uc.T @ Hw[w]), yw[w] - Uc @ (Uc.T @ yw[w])
         scale = np.sqrt(np.sum(Hw * Hw, axis=(1, 2)) / p)
@@ -415,16 +455,26 @@ class SlidingWindowKF(Method):
         active = np.array([G.shape[1] for G in wk.Ga], dtype=int).reshape(nw, D).sum(axis=1)
         return {"starts": starts, "centers": centers, "zs": zs, "Hs": Hs, "window": M, "n_active": active}
 
+    def _window_rows(self, problem, wk, starts: np.ndarray, M: int) -> tuple[np.ndarray, np.ndarray]:
+        """The windows' projected constant-weight rows, ``wk.constant_system(norm_index, value)``'s A as
+        (W*D, M m, q-1) and b as (W*D, M m) (window-major like ``wk``), from each demo's whole-horizon
+        gradients (:func:`_demo_gradients`): by Bellman's principle the costs after a window's end e
+        reach its inputs only through the adjoint at e, as J_e^T lambda_e (J_e = d x_e / dU_w), which
+        is in the range the projection removes, so the projected rows of the window's inputs are the
+        window's own. Equal in exact arithmetic; to rounding in floating point (tested against
+        ``constant_system``), with one adjoint sweep per demo instead of two per window."""
+        GA, Gb = _demo_gradients(problem)
+        D, m = problem.train.D, problem.system.m
+        dd = np.tile(np.arange(D), starts.size)[:, None]
+        rows = np.repeat(starts, D)[:, None] * m + np.arange(M * m)
+        return wk.project(GA[dd, rows]), -wk.project(Gb[dd, rows][..., None])[..., 0]
+
     def _window_kkt(self, problem, starts: np.ndarray, M: int):
         """``build_kkt(system, cut_windows(train, starts, M))`` from the local derivatives at the training
         points, evaluated once per fit (:func:`iocbench.core.kkt.local_arrays`) and sliced per window:
         the windows of every (M, stride) candidate share the same points, so the same numbers."""
         train = problem.train
-        cache = _LOCAL_CACHE  # the last training set's arrays only (not on the estimator: nothing pickled)
-        ref = cache.get("train")
-        if ref is None or ref() is not train or cache.get("system") is not problem.system:
-            cache.clear()
-            cache.update(train=weakref.ref(train), system=problem.system, arrays=local_arrays(problem.system, train))
+        cache = _local_cache(problem)
         starts = np.asarray(starts, dtype=int)
         D = train.D
         dd = np.tile(np.arange(D), starts.size)[:, None]  # window-major: row w * D + d, like cut_windows

@@ -137,3 +137,53 @@ def test_pruned_selection_is_the_exhaustive_one_in_any_order():
                 assert e == full[c] or (np.isnan(e) and np.isnan(full[c]))
             if bound is not None:
                 assert full[want] < bound and (bound <= full[c] * (1 + 1e-12) or np.isnan(full[c]))
+
+
+@pytest.mark.parametrize("window, stride", [(10, 1), (30, 15), (60, 1)])
+def test_window_rows_from_the_whole_horizon_gradients_are_the_windows_own(window, stride):
+    """Bellman's principle: each window's projected constant-weight rows taken from the demos'
+    whole-horizon gradients equal constant_system on the cut windows (sys2, no active constraints),
+    to rounding of the rows' scale; the rows of the cut windows' costs only, unprojected, would not."""
+    system = get_system("sys2")
+    demos = generate_demos(system, get_profile("theta_m1"), 0.1, N, 10, seed=1)
+    prob = Problem.build(system, demos)
+    kf = SlidingWindowKF()
+    starts = window_starts(N, window, stride)
+    wk = kf._window_kkt(prob, starts, window)
+    assert wk.n_active == 0
+    A, b, _ = wk.constant_system(prob.norm_index, prob.normalization.value)
+    A2, b2 = kf._window_rows(prob, wk, starts, window)
+    np.testing.assert_allclose(A2.reshape(A.shape), A, rtol=0, atol=1e-12 * np.abs(A).max())
+    np.testing.assert_allclose(b2.reshape(b.shape), b, rtol=0, atol=1e-12 * np.abs(b).max())
+    if window < N:  # before projection the later costs are in the rows: the projection removes them
+        from iocbench.methods.sliding_window_kf import _demo_gradients
+
+        GA, _ = _demo_gradients(prob)
+        dd = np.tile(np.arange(10), starts.size)[:, None]
+        rows = np.repeat(starts, 10)[:, None] * system.m + np.arange(window * system.m)
+        raw = GA[dd, rows].reshape(A.shape)
+        assert np.abs(raw - A).max() > 1e-3 * np.abs(A).max()
+
+
+def test_windows_with_active_constraints_keep_the_cut_windows_rows(boxed):
+    """With active constraints the measurements are those of constant_system on the cut windows, number
+    for number (a window the constraints explain entirely is rounding noise: it must not move)."""
+    kf = SlidingWindowKF()
+    starts = window_starts(N, 3, 1)
+    wk = kf._window_kkt(boxed, starts, 3)
+    assert wk.n_active > 0
+    got = kf._window_measurements(boxed, 3, starts)
+    A, b, C = wk.constant_system(boxed.norm_index, boxed.normalization.value)
+    D, Mm, p = boxed.train.D, wk.Nm, boxed.system.q - 1
+    Hw, yw = A.reshape(starts.size, D * Mm, p), b.reshape(starts.size, D * Mm)
+    for w in [0, 11, starts.size - 1]:
+        Cw = C[w * D * Mm : (w + 1) * D * Mm]
+        Cw = Cw[:, np.any(Cw != 0, axis=0)]
+        U = np.linalg.svd(Cw, full_matrices=False)[0] if Cw.shape[1] else np.zeros((D * Mm, 0))
+        s = np.linalg.svd(Cw, compute_uv=False) if Cw.shape[1] else np.zeros(0)
+        U = U[:, s > s.max(initial=0.0) * max(Cw.shape) * np.finfo(float).eps]
+        H, y = Hw[w] - U @ (U.T @ Hw[w]), yw[w] - U @ (U.T @ yw[w])
+        scale = np.sqrt(np.sum(H * H) / p)
+        Qr, R = np.linalg.qr(H / scale)
+        np.testing.assert_array_equal(got["Hs"][w][: R.shape[0]], R)
+        np.testing.assert_array_equal(got["zs"][w][: R.shape[0], 0], Qr.T @ (y / scale))
