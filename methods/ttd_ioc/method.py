@@ -14,7 +14,14 @@ to 1e-4 relative) and that choice followed rounding (a rerun in another process 
 the grid's upper edge means the error still fell there by more than the tolerance (grid too narrow).
 Grid of initial frequencies: every w_1 < ... < w_E from
 arange(omega_i, omega_f, omega_s) (omega_s = 0: the single value omega_i), W bounded to
-[omega_min, omega_max].
+[omega_min, omega_max]. Where the searches at each beta begin (``beta_start``; the paper's Algorithm 1
+says "solve with beta" and leaves the initialisation of each solve open): ``"continue"`` (default,
+solver ``varpro``) searches the first beta from the grid and each later beta from every start's end
+point at the previous beta (a continuation along the line search: the minima move little from one
+beta to the next, and a frequency whose coefficients the lasso has set to zero is not left stranded
+at its grid value, where its gradient is zero); starts that ended at the same point
+(``varpro.same_start``) are searched once. ``"grid"``: every beta from the grid (the solver
+``ipopt`` always does this).
 
 Solvers (parameter ``solver``):
 - ``varpro`` (default): exact convex inner solve for (A, lambda) given W; over W Gauss-Newton
@@ -52,6 +59,7 @@ from iocbench.params import Param
 
 SOLVERS = ("varpro", "ipopt")
 BETA_SCALES = ("relative", "absolute")
+BETA_STARTS = ("continue", "grid")
 IPOPT_FORMS = ("projected", "multipliers")
 
 
@@ -79,6 +87,12 @@ class TTDIOC(Method):
         "beta_s": Param(0.0, "float", low=0, unit="1", doc="step of the beta line search (0: the single beta_i)"),
         "beta_scale": Param(
             "relative", "str", choices=BETA_SCALES, doc="beta relative to the residual's scale, or the paper's raw beta"
+        ),
+        "beta_start": Param(
+            "continue",
+            "str",
+            choices=BETA_STARTS,
+            doc="each later beta searched from the previous beta's end points, or every beta from the grid",
         ),
         "omega_i": Param(0.5, "float", low=0, unit="rad/s", doc="first value of the grid of frequency starts"),
         "omega_f": Param(2.5, "float", low=0, unit="rad/s", doc="last value of the grid of frequency starts"),
@@ -122,6 +136,7 @@ class TTDIOC(Method):
         {"E": 65},
         {"E": 10, "omega_s": 0.001},
         {"beta_f": 1.0, "beta_s": 1e-9},
+        {"beta_start": "warm"},
     ]
 
     # -- hyperparameters --------------------------------------------------------------
@@ -224,9 +239,12 @@ class TTDIOC(Method):
 
             joint = JointData.from_problem(problem, setup, p["ipopt_form"])
         per_beta = []
+        inits = starts  # where this beta's searches begin (class docstring: beta_start)
         for beta in betas:
             lw = setup.lasso_weights(float(beta), p["beta_scale"] == "relative")
-            W, A, lam, obj, runs = self._solve(problem, setup, joint, starts, lw)
+            W, A, lam, obj, runs = self._solve(problem, setup, joint, starts, inits, lw)
+            if p["solver"] == "varpro" and p["beta_start"] == "continue":
+                inits = np.array([r["W"] for r in runs], dtype=float).reshape(starts.shape)
             entry = {
                 "beta": float(beta),
                 "beta_eff": float(lw[0]) if lw.size else 0.0,
@@ -268,24 +286,29 @@ class TTDIOC(Method):
         )
         return self
 
-    def _solve(self, problem, setup, joint, starts, lw):
-        """One beta: (W, A, lam, objective, per-start diagnostics) of the best start."""
+    def _solve(self, problem, setup, joint, starts, inits, lw):
+        """One beta: (W, A, lam, objective, per-start diagnostics) of the best start; the searches of the
+        grid ``starts`` (S, E) begin at ``inits`` (S, E) (varpro; ipopt begins at the starts). Per start:
+        W0 its grid start, W_init where this beta's search began, ``shared`` the index of the start whose
+        search it shares (its W_init coincided with that one's) or None."""
         p = self.params
         lo, hi = p["omega_min"], p["omega_max"]
         if p["solver"] == "varpro":
-            best, runs = fit_varpro(setup, starts, lw, bool(p["nonneg"]), lo, hi, p["qp_solver"], int(p["max_iter"]))
+            best, runs = fit_varpro(setup, inits, lw, bool(p["nonneg"]), lo, hi, p["qp_solver"], int(p["max_iter"]))
             A = trig.assemble_A(best.inner.z, setup.E, setup.q, setup.norm_index, setup.value)
             diag = [
                 {
-                    "W0": r.W0.tolist(),
+                    "W0": np.asarray(W0, dtype=float).tolist(),
+                    "W_init": r.W0.tolist(),
                     "W": r.W.tolist(),
                     "objective": r.inner.objective,
                     "iterations": r.iterations,
                     "status": r.status,
                     "inner": r.inner.method,
                     "rows": r.rows,
+                    "shared": r.shared,
                 }
-                for r in runs
+                for W0, r in zip(starts, runs)
             ]
             return best.W, A, best.inner.lam, best.inner.objective, diag
         from iocbench.methods.ttd_ioc.ipopt import fit_joint

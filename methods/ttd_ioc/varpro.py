@@ -637,6 +637,7 @@ class StartResult:
     message: str
     success: bool
     rows: str = "full"  # "compressed": searched on the compressed system (gram.py), else the D*Nm rows
+    shared: int | None = None  # the index of the start whose search this one shares (:func:`fit_varpro`)
 
     @property
     def status(self) -> str:
@@ -728,6 +729,18 @@ def _projected_gradient(x: np.ndarray, g: np.ndarray, lo: float, hi: float) -> f
     return float(np.max(np.abs(pg), initial=0.0))
 
 
+#: two search start points coincide when they agree to this, relative to max(1, max |W|) (:func:`same_start`)
+SAME_START_RTOL = 1e-9
+
+
+def same_start(a: np.ndarray, b: np.ndarray) -> bool:
+    """True when the frequency vectors a, b (E,) [rad/s] agree to SAME_START_RTOL: two searches begun there
+    end at the same point to the precision of the search (its gradient tolerance of 1e-13 leaves the
+    converged W uncertain by far more)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return bool(np.max(np.abs(a - b), initial=0.0) <= SAME_START_RTOL * max(1.0, float(np.max(np.abs(a), initial=0.0))))
+
+
 def fit_varpro(
     setup: TTDSetup,
     starts: np.ndarray,
@@ -739,13 +752,21 @@ def fit_varpro(
     max_iter: int = 500,
     gauss_newton: bool = True,
 ) -> tuple[StartResult, list]:
-    """Multi-start local searches; returns (best, all) with best the lowest objective. Once one search
-    finds the compressed system untrusted, the remaining ones use the full rows directly, and so do the
-    later calls on this setup (the other betas of the line search: ``setup.exact_cache["untrusted"]``)."""
-    results = []
+    """Multi-start local searches from the rows of ``starts`` (S, E) [rad/s]; returns (best, all) with best
+    the lowest objective and all in the order of ``starts``. A start that coincides with an earlier one
+    (:func:`same_start`; e.g. two grid starts that ended at the same point of the previous beta, from which
+    the beta line search continues) is not searched again: its result is that start's, with ``shared``
+    set to its index. Once one search finds the compressed system untrusted, the remaining ones use the
+    full rows directly, and so do the later calls on this setup (the other betas of the line search:
+    ``setup.exact_cache["untrusted"]``)."""
+    results: list[StartResult] = []
     if setup.approximate and setup.exact_cache.get("untrusted"):
         setup = setup.exact()
-    for W0 in starts:
+    for W0 in np.atleast_2d(starts):
+        k = next((j for j, r in enumerate(results) if r.shared is None and same_start(r.W0, W0)), None)
+        if k is not None:
+            results.append(replace(results[k], W0=np.asarray(W0, float), iterations=0, shared=k))
+            continue
         results.append(local_search(setup, W0, lw, nonneg, lo, hi, qp, max_iter, gauss_newton))
         if setup.approximate and results[-1].rows == "full":
             setup.exact_cache["untrusted"] = True
