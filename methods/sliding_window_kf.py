@@ -34,10 +34,10 @@ demos and scored by the validation error (paper eq. (9)) on ``problem.val``; the
 the first in grid order). ``selection_`` records every combination's validation error, or, for a
 combination that cannot win, a lower bound of it (``val_error`` None, ``val_error_bound``): the
 demos' forward solves of a candidate stop once their partial sum exceeds D times the best error found
-(:func:`select_by_validation`; demo 0 of every candidate is solved first and the candidates completed
-in that order), so the choice and the estimate are those of the exhaustive evaluation. The default
-grids (70 candidates: 4 windows x 3 overlaps, the whole-horizon window once, x 7 process noises)
-reach from the shortest informative window (M m > n) to N and from no process noise (constant
+(:func:`iocbench.core.selection.select_by_validation`; demo 0 of every candidate is solved first and
+the candidates completed in that order), so the choice and the estimate are those of the exhaustive
+evaluation. The default grids (70 candidates: 4 windows x 3 overlaps, the whole-horizon window once,
+x 7 process noises) reach from the shortest informative window (M m > n) to N and from no process noise (constant
 weights across windows) over ten decades, two apart, up to 1e6, where the windows are independent
 (the validation error no longer changes from 1e4 on in a probe on sys2; with 100 as the largest
 value the choice sat there in 11-14 % of some studies' cells, with 1e4 in 17 %),
@@ -59,7 +59,8 @@ from filterpy.kalman import KalmanFilter
 from iocbench.core.data import Demonstrations, step_times
 from iocbench.core.kkt import kkt_from_local, local_arrays
 from iocbench.core.limits import MAX_WINDOW
-from iocbench.core.metrics import validation_report
+from iocbench.core.selection import demo_error as _demo_error
+from iocbench.core.selection import select_by_validation
 from iocbench.core.windows import window_selection, window_starts
 from iocbench.method import Method
 from iocbench.params import Param
@@ -82,37 +83,6 @@ def cut_windows(demos, starts, window: int) -> Demonstrations:
         demos.Ts,
         meta={"windows_of": demos.meta.get("system"), "window": window},
     )
-
-
-def _demo_error(problem, theta_fn, d: int) -> float:
-    """Demo d's term of the validation error (paper eq. (9)): NaN when its forward solve failed."""
-    return float(validation_report(problem.system, problem.val.subset([d]), theta_fn)["per_demo"][0])
-
-
-def select_by_validation(n: int, D: int, demo_error) -> list[tuple[float | None, float | None]]:
-    """The validation errors e_c = mean_d demo_error(c, d) of n candidates over D demos, with only the
-    forward solves that can change the choice: (e_c, None) for every candidate computed in full, (None,
-    bound) for one pruned once its partial sum exceeded D times the best error found (bound = partial
-    sum / D < e_c). The choice is unchanged: the first candidate of the smallest error (a NaN error,
-    from a failed solve, never wins; none finite: candidate 0), since a pruned candidate's error
-    exceeds a computed one. Demo 0 is solved for every candidate first and the candidates completed in
-    the order of that term, so a good bound is found early. demo_error(c, d) -> float (>= 0 or NaN)."""
-    first = [demo_error(c, 0) for c in range(n)]
-    out: list[tuple[float | None, float | None]] = [(None, None)] * n
-    best = np.inf
-    order = sorted(range(n), key=lambda c: (not np.isfinite(first[c]), first[c], c))
-    for c in order:
-        per = [first[c]]
-        while len(per) < D and np.isfinite(per[-1]) and not sum(per) > D * best * (1 + 1e-12):
-            per.append(demo_error(c, len(per)))
-        if len(per) < D and np.isfinite(per[-1]):
-            out[c] = (None, float(sum(per) / D))
-            continue
-        e = float(np.mean(per)) if len(per) == D and np.all(np.isfinite(per)) else float("nan")
-        out[c] = (e, None)
-        if e < best:
-            best = e
-    return out
 
 
 def _range_basis(V: np.ndarray) -> np.ndarray | None:

@@ -141,6 +141,34 @@ def test_untrusted_compression_falls_back_to_full_rows():
     np.testing.assert_allclose(best.W, [2.0, 3.0], atol=1e-7)
 
 
+def test_untrusted_search_continues_on_full_rows_from_its_end_point(monkeypatch):
+    """The first start's search ends untrusted on the compressed rows; the full rows' search then begins at
+    that end point (not at W0 again): the full-row optimum of a search from W0, with fewer full-row inner
+    solves, the result keeping W0."""
+    import iocbench.methods.ttd_ioc.varpro as varpro
+
+    system, prof = get_system("sys2"), get_profile("theta_m1")
+    prob2 = Problem.build(system, generate_demos(system, prof, 0.1, 60, 10, seed=1))
+    W0 = np.array([0.5, 1.5])
+    calls = []
+    inner = varpro.inner_solve
+
+    def counting(setup, *args, **kwargs):
+        calls.append(setup.approximate)
+        return inner(setup, *args, **kwargs)
+
+    monkeypatch.setattr(varpro, "inner_solve", counting)
+    setup = TTDSetup.from_problem(prob2, 2)
+    res = varpro.local_search(setup, W0, setup.lasso_weights(0.0, True), True, 0.05, 5.0)
+    n_full = calls.count(False)
+    assert res.rows == "full" and np.array_equal(res.W0, W0) and calls.count(True) > 0
+    calls.clear()
+    ref = varpro.local_search(setup.exact(), W0, setup.lasso_weights(0.0, True), True, 0.05, 5.0)
+    assert n_full < 0.5 * len(calls), (n_full, len(calls))
+    np.testing.assert_allclose(res.W, ref.W, rtol=0, atol=1e-8)
+    assert res.status == "ok" and res.iterations > 0
+
+
 def test_compressed_system_refuses_different_time_grids(prob):
     kkt = prob.kkt
     shifted = dataclasses.replace(kkt, t=kkt.t + np.arange(kkt.D)[:, None] * 0.01)

@@ -25,6 +25,27 @@ def test_ttd_beta_edges():
     assert edges(*candidates(inside)) == {"beta": ""}
 
 
+def test_ttd_pruned_beta_counts_by_its_error_bound():
+    """TTD-IOC's beta line search records a pruned beta's lower bound (val_error None, val_error_bound above
+    twice the least error): the candidates carry it, and the edge rule is decided by the bound as by the
+    error (a bound within the tie tolerance would be no edge)."""
+    at_top = ttd_estimate([3.0, 2.5, 1.0], 0.02)
+    pruned = ttd_estimate([3.0, None, 1.0], 0.02)
+    pruned["model"]["per_beta"][1]["val_error_bound"] = 2.1  # 1.0 < 2.1 <= 2.5: what the pruning records
+    assert candidates(pruned)[0][1]["val_error_bound"] == 2.1
+    assert edges(*candidates(pruned)) == edges(*candidates(at_top)) == {"beta": "high"}
+    tie = ttd_estimate([3.0, None, 1.0], 0.02)
+    tie["model"]["per_beta"][1]["val_error_bound"] = 1.0 + 1e-6
+    assert edges(*candidates(tie)) == {"beta": ""}
+    low = ttd_estimate([1.0, None, None], 0.0)  # beta = 0 chosen, the others pruned: a natural bound
+    for e, b in zip(low["model"]["per_beta"][1:], (2.5, 4.0)):
+        e["val_error_bound"] = b
+    assert edges(*candidates(low)) == {"beta": ""}
+    inside = ttd_estimate([None, 1.0, None], 0.01)
+    inside["model"]["per_beta"][0]["val_error_bound"] = inside["model"]["per_beta"][2]["val_error_bound"] = 2.2
+    assert edges(*candidates(inside)) == {"beta": ""}
+
+
 def sw_estimate(window, q, errs):
     """A sliding-window selection table over windows (5, 10, 60) x q (1e-4, 1e-2), stride 1."""
     table = [

@@ -216,10 +216,10 @@ def test_noisy_theta_m1_beats_constant_weights_on_held_out_demos():
 def test_beta_line_search_selects_by_validation_error():
     prob = problem("sys1", "theta_m1")
     est = TTD(beta_i=0.0, beta_f=0.02, beta_s=0.01).fit(prob)
-    errs = [b["val_error"] for b in est.per_beta_]
+    errs = [b["val_error"] if b["val_error"] is not None else b["val_error_bound"] for b in est.per_beta_]
     assert [b["beta"] for b in est.per_beta_] == pytest.approx([0.0, 0.01, 0.02])
     assert est.beta_ == est.per_beta_[int(np.argmin(errs))]["beta"] == 0.0
-    assert errs[1] > errs[0] and est.diagnostics_["val_error"] == min(errs)
+    assert errs[1] > errs[0] and est.diagnostics_["val_error"] == min(errs) == est.per_beta_[0]["val_error"]
     no_val = Problem(prob.system, prob.train, prob.kkt, prob.normalization, None)
     est = TTD(beta_i=0.0, beta_f=0.02, beta_s=0.01)
     assert est.skip(no_val)[0]
@@ -281,7 +281,8 @@ def test_select_beta_takes_the_smallest_beta_within_the_tie_tolerance():
 
 def test_beta_search_reports_the_tie_rule_in_its_choice():
     est = TTD(beta_i=0.0, beta_f=0.3, beta_s=0.15).fit(problem(noise=1e-2))
-    errors = [e["val_error"] for e in est.per_beta_]
+    # a beta whose validation stopped early records a lower bound of its error (above twice the least)
+    errors = [e["val_error"] if e["val_error"] is not None else e["val_error_bound"] for e in est.per_beta_]
     k = [e["beta"] for e in est.per_beta_].index(est.beta_)
     assert errors[k] <= min(errors) * (1 + 1e-3)
     assert all(e > min(errors) * (1 + 1e-3) for e in errors[:k])

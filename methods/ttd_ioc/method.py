@@ -12,6 +12,13 @@ equal errors; once the lasso has zeroed every oscillatory coefficient the error 
 to 1e-4 relative) and that choice followed rounding (a rerun in another process picked 1.05 instead of
 0.6): with the tolerance the least regularisation that reaches the best error is chosen, and a beta on
 the grid's upper edge means the error still fell there by more than the tolerance (grid too narrow).
+The betas' validation forward solves stop once a beta cannot be chosen
+(:func:`iocbench.core.selection.select_by_validation` with factor PRUNE_FACTOR = 2): demo 0 is solved
+for every beta first, and a beta whose partial sum of demo errors exceeds twice D times the best error
+found is not solved further; ``per_beta`` then records ``val_error`` None and ``val_error_bound``, a
+lower bound of its error above twice the least one, so the choice (and any comparison within a
+relative tolerance below 1, e.g. whether a choice on the grid's edge is one) is that of the errors of
+every demo.
 Grid of initial frequencies: every w_1 < ... < w_E from
 arange(omega_i, omega_f, omega_s) (omega_s = 0: the single value omega_i), W bounded to
 [omega_min, omega_max]. Where the searches at each beta begin (``beta_start``; the paper's Algorithm 1
@@ -51,6 +58,7 @@ import numpy as np
 
 from iocbench.core import trig
 from iocbench.core.problem import Problem
+from iocbench.core.selection import demo_error, select_by_validation
 from iocbench.core.threads import limit_blas
 from iocbench.core.uncertainty import kkt_regression
 from iocbench.method import Method
@@ -60,6 +68,8 @@ from iocbench.params import Param
 SOLVERS = ("varpro", "ipopt")
 BETA_SCALES = ("relative", "absolute")
 BETA_STARTS = ("continue", "grid")
+#: a beta's validation stops once its error is known to exceed this times the best (class docstring)
+PRUNE_FACTOR = 2.0
 IPOPT_FORMS = ("projected", "multipliers")
 
 
@@ -256,9 +266,9 @@ class TTDIOC(Method):
                 "starts": runs,
                 "val_error": None,
             }
-            if len(betas) > 1:
-                entry["val_error"] = float(problem.validation_error(lambda t, W=W, A=A: trig.omega(W, t) @ A))
             per_beta.append(entry)
+        if len(betas) > 1:
+            self._validate_betas(problem, per_beta)
         best_k, best_e = select_beta([e["val_error"] for e in per_beta], float(p["beta_tie_rtol"]))
         chosen = per_beta[best_k]
         self.frequencies_ = np.asarray(chosen["frequencies"], dtype=float)
@@ -285,6 +295,24 @@ class TTDIOC(Method):
             n_betas=len(betas),
         )
         return self
+
+    @staticmethod
+    def _validate_betas(problem: Problem, per_beta: list) -> None:
+        """Each entry's ``val_error`` (paper eq. (9) on ``problem.val``), or for a beta that cannot be chosen
+        ``val_error`` None and ``val_error_bound`` (class docstring)."""
+
+        def theta_fn(k):
+            W, A = np.asarray(per_beta[k]["frequencies"]), np.asarray(per_beta[k]["A"])
+            return lambda t: trig.omega(W, t) @ A
+
+        fns = [theta_fn(k) for k in range(len(per_beta))]
+        errors = select_by_validation(
+            len(per_beta), problem.val.D, lambda c, d: demo_error(problem, fns[c], d), PRUNE_FACTOR
+        )
+        for entry, (e, bound) in zip(per_beta, errors):
+            entry["val_error"] = e
+            if bound is not None:
+                entry["val_error_bound"] = bound
 
     def _solve(self, problem, setup, joint, starts, inits, lw):
         """One beta: (W, A, lam, objective, per-start diagnostics) of the best start; the searches of the

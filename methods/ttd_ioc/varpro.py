@@ -670,8 +670,10 @@ def local_search(
     squares and L-BFGS-B runs alone.
 
     With a compressed system (``gram.py``) the search runs on it; if that is not trusted at the final W
-    (ill-conditioned there), the search is repeated from W0 on the full rows. ``gauss_newton=False``: the
-    L-BFGS-B search alone (as before the first phase existed; kept for comparison).
+    (ill-conditioned there), the search continues on the full rows from that W (the compressed rows'
+    minimiser, close to the full rows' one: a descent from W0 again would retrace the same path; the
+    result keeps W0 and counts the iterations of both). ``gauss_newton=False``: the L-BFGS-B search
+    alone (as before the first phase existed; kept for comparison).
     """
     lasso = bool(np.any(np.asarray(lw) > 0))
     memo: dict = {}
@@ -713,7 +715,8 @@ def local_search(
     W = np.sort(W)  # V is symmetric in W: keep it sorted, re-solve there
     inner = solve(W)
     if setup.approximate and setup.compressed is not None and not setup.compressed.trusted(W, inner.gram):
-        return local_search(setup.exact(), W0, lw, nonneg, lo, hi, qp, max_iter, gauss_newton)
+        full = local_search(setup.exact(), W, lw, nonneg, lo, hi, qp, max_iter, gauss_newton)
+        return replace(full, W0=np.asarray(W0, float), iterations=n_gn + nit + full.iterations)
     rows = "compressed" if setup.approximate else "full"
     return StartResult(np.asarray(W0, float), W, inner, n_gn + nit, message, success, rows)
 

@@ -47,7 +47,10 @@ def candidates(estimate: dict) -> tuple[list[dict], dict]:
     ([], {}) without a selection."""
     model = estimate.get("model") or {}
     if len(model.get("per_beta") or []) > 1:
-        cands = [{"beta": float(b["beta"]), "val_error": b.get("val_error")} for b in model["per_beta"]]
+        cands = [
+            {"beta": float(b["beta"]), "val_error": b.get("val_error"), "val_error_bound": b.get("val_error_bound")}
+            for b in model["per_beta"]
+        ]
         return cands, {"beta": float(model["beta"])}
     table = model.get("selection")
     if isinstance(table, list) and len(table) > 1:  # a list of candidates (bilevel's is a dict: its model choice)
@@ -109,8 +112,9 @@ def edges(cands: list[dict], chosen: dict, N: int | None = None, min_window: int
             e = c.get("val_error")
             if e is None and c.get("val_error_bound") is not None:
                 # a candidate whose validation was stopped once it could not win (the sliding-window
-                # KF): its error is at least the bound, and the bound decides the edge rule whenever it
-                # clears the tie tolerance; below it the comparison is undecided and not an edge
+                # KF, TTD-IOC's beta line search): its error is at least the bound, and the bound
+                # decides the edge rule whenever it clears the tie tolerance; below it the comparison
+                # is undecided and not an edge
                 e = float(c["val_error_bound"])
             e = math.inf if e is None or not np.isfinite(float(e)) else float(e)
             errs[float(c[param])] = min(errs.get(float(c[param]), math.inf), e)
