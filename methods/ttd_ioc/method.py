@@ -25,10 +25,12 @@ arange(omega_i, omega_f, omega_s) (omega_s = 0: the single value omega_i), W bou
 says "solve with beta" and leaves the initialisation of each solve open): ``"continue"`` (default,
 solver ``varpro``) searches the first beta from the grid and each later beta from every start's end
 point at the previous beta (a continuation along the line search: the minima move little from one
-beta to the next, and a frequency whose coefficients the lasso has set to zero is not left stranded
-at its grid value, where its gradient is zero); starts that ended at the same point
-(``varpro.same_start``) are searched once. ``"grid"``: every beta from the grid (the solver
-``ipopt`` always does this).
+beta to the next, so a search needs a few inner solves instead of a descent from the grid, and a
+local minimum found at one beta is followed to the next); starts that ended at the same point
+(``varpro.same_start``) are searched once. ``"grid"``: every beta from the grid, as before this
+parameter existed (the solver ``ipopt`` always does this). The estimates of the two agree on the
+paper's compare and E cells (tests); where the grid finds another local minimum at a later beta they
+can differ.
 
 Solvers (parameter ``solver``):
 - ``varpro`` (default): exact convex inner solve for (A, lambda) given W; over W Gauss-Newton
