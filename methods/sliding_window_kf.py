@@ -43,9 +43,9 @@ demos and scored by the validation error (paper eq. (9)) on ``problem.val``; the
 the first in grid order). ``selection_`` records every combination's validation error, or, for a
 combination that cannot win, a lower bound of it (``val_error`` None, ``val_error_bound``): the
 demos' forward solves of a candidate stop once their partial sum exceeds D times the best error found
-(:func:`select_by_validation`; the candidates one after the other, the longest windows first, each
-candidate's demos in decreasing order of the best candidate's errors), so the choice and the estimate
-are those of the exhaustive evaluation. The default
+(:func:`iocbench.core.selection.select_by_validation`; the candidates one after the other, the
+longest windows first, each candidate's demos in decreasing order of the best candidate's errors), so
+the choice and the estimate are those of the exhaustive evaluation. The default
 grids (70 candidates: 4 windows x 3 overlaps, the whole-horizon window once, x 7 process noises)
 reach from the shortest informative window (M m > n) to N and from no process noise (constant
 weights across windows) over ten decades, two apart, up to 1e6, where the windows are independent
@@ -62,7 +62,6 @@ training span this is the window containing t; outside it, the first or last win
 from __future__ import annotations
 
 import weakref
-from collections.abc import Sequence
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
@@ -71,7 +70,8 @@ from iocbench.core.data import Demonstrations, step_times
 from iocbench.core.kalman import random_walk_filter, random_walk_smoother
 from iocbench.core.kkt import kkt_from_local, local_arrays
 from iocbench.core.limits import MAX_WINDOW
-from iocbench.core.metrics import validation_report
+from iocbench.core.selection import demo_error as _demo_error
+from iocbench.core.selection import select_by_validation
 from iocbench.core.windows import window_selection, window_starts
 from iocbench.method import Method
 from iocbench.params import Param
@@ -94,51 +94,6 @@ def cut_windows(demos, starts, window: int) -> Demonstrations:
         demos.Ts,
         meta={"windows_of": demos.meta.get("system"), "window": window},
     )
-
-
-def _demo_error(problem, theta_fn, d: int) -> float:
-    """Demo d's term of the validation error (paper eq. (9)): NaN when its forward solve failed."""
-    return float(validation_report(problem.system, problem.val.subset([d]), theta_fn)["per_demo"][0])
-
-
-def select_by_validation(
-    n: int, D: int, demo_error, order: Sequence[int] | None = None
-) -> list[tuple[float | None, float | None]]:
-    """The validation errors e_c = mean_d demo_error(c, d) of n candidates over D demos, with only the
-    forward solves that can change the choice: (e_c, None) for every candidate computed in full, (None,
-    bound) for one pruned once its partial sum exceeded D times the best error found (bound = partial
-    sum / D < e_c). The choice is unchanged: the first candidate of the smallest error (a NaN error,
-    from a failed solve, never wins; none finite: candidate 0), since a pruned candidate's error
-    exceeds a computed one, and e_c is summed in demo order, as the exhaustive evaluation sums it.
-
-    The candidates are evaluated one after the other in ``order`` (a permutation of 0..n-1, default
-    in index order), all of one candidate's demos in a row (a linear-quadratic forward solve reuses
-    its factorisation for every demo of the same weights); a candidate's demos in decreasing order of
-    the best candidate's per-demo errors so far (ties, and before any candidate is complete: by
-    index), so the partial sum of a candidate that cannot win passes the bound after few solves. The
-    order changes only which candidates are pruned and their bounds. demo_error(c, d) -> float (>= 0
-    or NaN)."""
-    seq = list(range(n)) if order is None else [int(c) for c in order]
-    if sorted(seq) != list(range(n)):
-        raise ValueError(f"select_by_validation: order={seq!r} is not a permutation of 0..{n - 1}")
-    out: list[tuple[float | None, float | None]] = [(None, None)] * n
-    best, demos = np.inf, list(range(D))
-    for c in seq:
-        errs: dict[int, float] = {}
-        while len(errs) < D and not sum(errs.values()) > D * best * (1 + 1e-12):
-            d = demos[len(errs)]
-            errs[d] = float(demo_error(c, d))
-            if not np.isfinite(errs[d]):
-                break
-        if len(errs) < D and all(np.isfinite(list(errs.values()))):
-            out[c] = (None, float(sum(errs.values()) / D))
-            continue
-        per = [errs.get(d, np.nan) for d in range(D)]
-        e = float(np.mean(per)) if np.all(np.isfinite(per)) else float("nan")
-        out[c] = (e, None)
-        if e < best:
-            best, demos = e, sorted(range(D), key=lambda d: (-per[d], d))
-    return out
 
 
 def _range_basis(V: np.ndarray) -> np.ndarray | None:
