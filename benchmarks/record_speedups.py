@@ -2,7 +2,7 @@
 the documentation's performance page shows with its command (no number is typed into the docs).
 
     asv continuous --factor 1.5 -b "^bench_paper_cells" 8f902a8 HEAD
-    python -m benchmarks.record_speedups paper_cells_kf 8f902a8 HEAD --bench bench_paper_cells.SlidingKF \
+    python -m benchmarks.record_speedups paper_cells 8f902a8 HEAD --bench bench_paper_cells \
         --command 'asv continuous --factor 1.5 -b "^bench_paper_cells" 8f902a8 HEAD'
 
 Reads the asv results of both commits (``.asv/results``, the latest run of each benchmark per commit)
