@@ -35,3 +35,23 @@ def acceptance_problem():
     return Problem.build(
         system, generate_demos(system, prof, 0.1, 60, 10, seed=1), generate_demos(system, prof, 0.1, 60, 5, seed=2)
     )
+
+
+@pytest.fixture
+def count_inner_solves(monkeypatch):
+    """A function that makes TTD-IOC's inner lasso solve (``varpro.inner_solve``) count its calls and
+    returns the list the calls are appended to (one entry per call)."""
+    import iocbench.methods.ttd_ioc.varpro as varpro
+
+    def start():
+        calls = []
+        inner = varpro.inner_solve
+
+        def counting(*args, **kwargs):
+            calls.append(1)
+            return inner(*args, **kwargs)
+
+        monkeypatch.setattr(varpro, "inner_solve", counting)
+        return calls
+
+    return start

@@ -23,18 +23,6 @@ def prob(acceptance_problem):
     return acceptance_problem
 
 
-def _counted(monkeypatch):
-    calls = []
-    inner = varpro.inner_solve
-
-    def counting(*args, **kwargs):
-        calls.append(1)
-        return inner(*args, **kwargs)
-
-    monkeypatch.setattr(varpro, "inner_solve", counting)
-    return calls
-
-
 def test_same_start_tolerance():
     W = np.array([2.0, 3.0])
     assert varpro.same_start(W, W + 1e-10)
@@ -42,11 +30,11 @@ def test_same_start_tolerance():
     assert not varpro.same_start(W, np.array([2.0, 3.5]))
 
 
-def test_coinciding_starts_share_one_search(prob, monkeypatch):
+def test_coinciding_starts_share_one_search(prob, count_inner_solves):
     setup = varpro.TTDSetup.from_problem(prob, 2)
     lw = setup.lasso_weights(0.01, True)
     starts = np.array([[2.0, 3.0], [2.0, 3.0 + 1e-11], [0.5, 2.5], [2.0, 3.0 + 1e-6]])
-    calls = _counted(monkeypatch)
+    calls = count_inner_solves()
     best, runs = varpro.fit_varpro(setup, starts, lw, True, 0.05, 5.0)
     shared_calls = len(calls)
     assert [r.shared for r in runs] == [None, 0, None, None]
@@ -59,10 +47,10 @@ def test_coinciding_starts_share_one_search(prob, monkeypatch):
     assert shared_calls == len(calls)  # the shared start cost no inner solve
 
 
-def test_continuation_gives_the_grid_estimates_with_fewer_inner_solves(prob, monkeypatch):
+def test_continuation_gives_the_grid_estimates_with_fewer_inner_solves(prob, count_inner_solves):
     out = {}
     for mode in ("grid", "continue"):
-        calls = _counted(monkeypatch)
+        calls = count_inner_solves()
         est = TTD(beta_f=0.02, beta_s=0.01, beta_start=mode).fit(prob)
         out[mode] = (est, len(calls))
     (grid, n_grid), (cont, n_cont) = out["grid"], out["continue"]

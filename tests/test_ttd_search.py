@@ -27,24 +27,12 @@ def prob(acceptance_problem):
     return acceptance_problem
 
 
-def _counted(monkeypatch):
-    calls = []
-    inner = varpro.inner_solve
-
-    def counting(*args, **kwargs):
-        calls.append(1)
-        return inner(*args, **kwargs)
-
-    monkeypatch.setattr(varpro, "inner_solve", counting)
-    return calls
-
-
-def test_gauss_newton_phase_reaches_the_lbfgsb_optimum_with_fewer_inner_solves(prob, monkeypatch):
+def test_gauss_newton_phase_reaches_the_lbfgsb_optimum_with_fewer_inner_solves(prob, count_inner_solves):
     starts = TTD(E=2).starts()
     out = {}
     for gn in (False, True):
         setup = varpro.TTDSetup.from_problem(prob, 2)
-        calls = _counted(monkeypatch)
+        calls = count_inner_solves()
         best, runs = varpro.fit_varpro(setup, starts, setup.lasso_weights(0.0, True), True, 0.05, 5.0, gauss_newton=gn)
         A = trig.assemble_A(best.inner.z, 2, setup.q, setup.norm_index, setup.value)
         t = prob.train.t[0, :-1]
