@@ -13,9 +13,9 @@ to 1e-4 relative) and that choice followed rounding (a rerun in another process 
 0.6): with the tolerance the least regularisation that reaches the best error is chosen, and a beta on
 the grid's upper edge means the error still fell there by more than the tolerance (grid too narrow).
 The betas' validation forward solves stop once a beta cannot be chosen
-(:func:`iocbench.core.selection.select_by_validation` with factor PRUNE_FACTOR = 2): demo 0 is solved
-for every beta first, and a beta whose partial sum of demo errors exceeds twice D times the best error
-found is not solved further; ``per_beta`` then records ``val_error`` None and ``val_error_bound``, a
+(:func:`iocbench.core.selection.select_by_validation` with factor PRUNE_FACTOR = 2): the betas are
+validated in grid order, and a beta whose partial sum of demo errors exceeds twice D times the best
+error found is not solved further; ``per_beta`` then records ``val_error`` None and ``val_error_bound``, a
 lower bound of its error above twice the least one, so the choice (and any comparison within a
 relative tolerance below 1, e.g. whether a choice on the grid's edge is one) is that of the errors of
 every demo.
