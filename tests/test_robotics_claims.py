@@ -1,7 +1,7 @@
 """The robotics claims (iocbench/report/claims/robotics.py) on fabricated rows: each holds where its
 sentence is true, does not hold where it is false, selects only the cells its basis names (rows
 outside the selection that would flip a pooled rule are ignored), and has no data without those cells;
-the robotics studies decide them in their own report without joining the reproduction."""
+the robotics studies decide them in their own report, and the full one also in the full reproduction."""
 
 import itertools
 
@@ -152,9 +152,33 @@ def test_noise_robust_partly_with_a_missing_cell_and_no_data_without_pairs():
     df.loc[hit, ["status", "weight_error_max"]] = ["failed", np.nan]
     got = {c["id"]: c for c in claim_robot_noise_robust({"robotics": df})}
     assert got["robot_noise_robust_bilevel_quadrotor"]["verdict"] == S.PARTLY
-    assert "1 cells without both" in got["robot_noise_robust_bilevel_quadrotor"]["measured"]
+    assert "1 missing" in got["robot_noise_robust_bilevel_quadrotor"]["measured"]
     no_spioc = df[~((df["system"] == "rocket") & (df["method"] == "spioc"))]
     assert verdicts(claim_robot_noise_robust({"robotics": no_spioc}))["robot_noise_robust_bilevel_rocket"] == S.NODATA
+
+
+def test_noise_robust_is_a_paired_test_not_a_median():
+    """Every pair won but too few of them (one seed, D_train 2: 2 pairs, p = 0.25): partly (the same
+    rows on 2 seeds and 2 data sizes hold, test above); a median far lower, bought by large spIOC
+    errors on one seed, while the robust method loses the other seed's pairs (4 wins, 4 losses):
+    does not hold."""
+    one = rows(truthful, seeds=(0,))
+    one = one[one["D_train"] == 2]  # 2 noisy cells per system: too few pairs for p <= 0.05
+    got = {c["id"]: c for c in claim_robot_noise_robust({"robotics": one})}
+    c = got["robot_noise_robust_bilevel_cartpole"]
+    assert c["verdict"] == S.PARTLY and c["p"] == pytest.approx(0.25)
+
+    def half_worse(r):  # seed 0: bilevel 0.01 against spIOC 5; seed 1: 0.31 against 0.3
+        if r["noise"] > 0 and r["method"] == "bilevel":
+            return 0.01 if r["seed"] == 0 else 0.31
+        if r["noise"] > 0 and r["method"] == "spioc":
+            return 5.0 if r["seed"] == 0 else 0.3
+        return truthful(r)
+
+    c = {c["id"]: c for c in claim_robot_noise_robust({"robotics": rows(half_worse)})}
+    c = c["robot_noise_robust_bilevel_cartpole"]
+    assert c["verdict"] == S.FAILS
+    assert "4 wins, 0 ties, 4 losses" in c["measured"] and "medians 0.16 vs 2.65" in c["measured"]
 
 
 def test_noise_robust_only_judges_the_robust_methods_the_study_runs():
@@ -164,15 +188,17 @@ def test_noise_robust_only_judges_the_robust_methods_the_study_runs():
 
 
 # -- registration and the robotics studies ----------------------------------------------------------
-@pytest.mark.parametrize("name", ["robotics_quick", "robotics_full"])
-def test_robotics_studies_decide_their_claims_outside_the_reproduction(name):
+@pytest.mark.parametrize("name, in_reproduction", [("robotics_quick", False), ("robotics_full", False)])
+def test_robotics_studies_decide_their_claims(name, in_reproduction):
+    """Both decide the claims in their own report; the full profile is part of the full reproduction
+    (its verdicts in the committed reference), the quick one not of the quick reproduction."""
     from iocbench.report.studies import report_studies
     from iocbench.report.studyreport import report_study
     from iocbench.study import load_study
 
     study = load_study(name)
     profile = name.rpartition("_")[2]
-    assert name not in {s.name for s in report_studies(profile)}
+    assert (name in {s.name for s in report_studies(profile)}) == in_reproduction
     claims = report_study(study, set()).report["claims"]
     assert {"robot_weights_recovered", "robot_noise_robust"} <= set(claims)
     table = paper_claims({"robotics": rows(truthful)}, {"robotics": ["robot_weights_recovered", "robot_noise_robust"]})

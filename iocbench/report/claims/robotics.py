@@ -5,8 +5,8 @@
   that Jin, Kulić, Mou, Hirche, "Inverse optimal control from incomplete trajectory observations" (IJRR 2021)
   and Jin, Wang, Yang, Mou, "Pontryagin differentiable programming" (NeurIPS 2020) report on these tasks.
 - ``robot_noise_robust``: per robot system and noise-robust method (bilevel, single-level: those the
-  study runs), with observation noise its median max relative weight error is below spIOC's, over the
-  cells where both have a weight error.
+  study runs), with observation noise its max relative weight error is below spIOC's: the suite's
+  one-sided sign test over the pairs of cells with the same data, one pair per independent draw.
 """
 
 from __future__ import annotations
@@ -78,6 +78,8 @@ def _verdict_of(flags: list[bool]) -> str:
 
 
 def claim_robot_noise_robust(frames, role: str = "robotics", systems=ROBOTS) -> list[dict]:
+    """Per noise-robust method and robot system: its weight error below spIOC's with noise, by the suite's
+    paired sign test over independent draws (:func:`iocbench.report.claims.stats.below`)."""
     df = _rows(frames, role)
     noisy = df[pd.to_numeric(df["noise"], errors="coerce") > 0] if not df.empty else df
     robust = [m for m in ROBUST if not noisy.empty and m in set(noisy["method"])] or [ROBUST[0]]
@@ -85,46 +87,36 @@ def claim_robot_noise_robust(frames, role: str = "robotics", systems=ROBOTS) -> 
     for method in robust:
         for system in systems:
             g = noisy[noisy["system"] == system] if not noisy.empty else noisy
-            keys = [k for k in DATA_KEYS if k in g]
-            base = g[g["method"] == "spioc"] if not g.empty else g
-            rival = g[g["method"] == method] if not g.empty else g
-            if base.empty or rival.empty:
-                paired = pd.DataFrame(columns=["a", "b"])
-            else:
-                a = rival.assign(a=_errors(rival))[[*keys, "a"]]
-                b = base.assign(b=_errors(base))[[*keys, "b"]]
-                paired = a.merge(b, on=keys, how="outer")
-            both = paired.dropna(subset=["a", "b"])
-            missing = len(paired) - len(both)
-            if both.empty:
-                verdict, measured = S.NODATA, "-"
-            else:
-                ma, mb = float(both["a"].median()), float(both["b"].median())
-                lower = ma < mb and not abs(ma - mb) <= S.TIE_RTOL * max(ma, mb)
-                verdict = (S.PARTLY if missing else S.HOLDS) if lower else S.FAILS
-                by = ", ".join(
-                    f"noise {n:g}: {fmt(float(h['a'].median()))} vs {fmt(float(h['b'].median()))}"
-                    for n, h in both.groupby(pd.to_numeric(both["noise"]))
-                )
+            keys = [k for k in DATA_KEYS if k in g and k != "system"]
+            both = S.pair(_method_rows(g, method), _method_rows(g, "spioc"), "weight_error_max", keys)
+            res = S.below(both)
+            measured = "-"
+            if res["n"]:
                 measured = (
-                    f"median max relative weight error {method} {fmt(ma)}, spIOC {fmt(mb)} over {len(both)} "
-                    f"cells ({by})" + (f"; {missing} cells without both weight errors" if missing else "")
+                    f"max relative weight error, {method} against spIOC: {res['text']}; medians "
+                    f"{fmt(float(np.median(both['a'])))} vs {fmt(float(np.median(both['b'])))}"
                 )
             out.append(
                 {
                     "id": f"robot_noise_robust_{method}_{system}",
-                    "claim": f"With observation noise, {method} has a lower median weight error than spIOC on {system}",
+                    "claim": f"With observation noise, {method} has a lower weight error than spIOC on {system}",
                     "measured": measured,
-                    "verdict": verdict,
+                    "verdict": res["verdict"],
+                    "p": res["p"],
                     "basis": f"the {role} study's test rows on {system} with noise > 0 (every profile, noise level, "
-                    f"D_train and seed), {method} and spIOC paired on the same data ({', '.join(DATA_KEYS)}); "
-                    "weight_error_max of the ok rows. holds: the median over the cells where both have a weight "
-                    f"error is lower for {method} (not within a relative {S.TIE_RTOL:g}: a tie is not lower) and no "
-                    "cell lacks one of them; partly: lower but some cells lack one (failed, skipped); does not "
-                    "hold: not lower; no data: no cell with both",
+                    f"D_train and seed), {method} and spIOC paired on the same data ({', '.join(keys or DATA_KEYS)}), "
+                    "one pair per independent draw of demonstrations; weight_error_max of the ok rows. One-sided "
+                    f"sign test of wins against losses (a tie within a relative {S.TIE_RTOL:g}, or below both rows' "
+                    f"error floor, is not a win). holds: p <= {S.ALPHA:g} and no pair missing; partly: more wins "
+                    "than half the pairs but not significant, or a pair missing (failed, skipped); does not hold: "
+                    "wins in at most half the pairs; no data: no complete pair",
                 }
             )
     return out
+
+
+def _method_rows(df: pd.DataFrame, method: str) -> pd.DataFrame:
+    return df[df["method"] == method] if not df.empty else df
 
 
 @claim("robot_weights_recovered")
