@@ -116,11 +116,13 @@ HELP = {
             "Store the current results of the paper studies as the committed reference (compacted tables "
             "and a checksum manifest), copy the README's figures from its report and rewrite the claims "
             "table between its markers in docs/claims.md (the documentation's claims page). For maintainers, "
-            "after `iocbench reproduce`."
+            "after `iocbench reproduce`. A study whose results are missing for some cells (never run, or run "
+            "at other code) is refused."
         ),
         [
             "iocbench reference --profile quick",
             "iocbench reference --results /tmp/rq --figures '' --readme ''",
+            "iocbench reference --results /tmp/rf --studies robotics_full",
         ],
     ),
 }
@@ -178,6 +180,13 @@ def register(sub):
     p.add_argument("--profile", default="full", help="profile to store (the committed reference is full)")
     p.add_argument("--results", default=None, help="results root the studies were run into")
     p.add_argument("--to", default=None, help="reference directory (default results/reference/PROFILE)")
+    p.add_argument(
+        "--studies",
+        nargs="+",
+        default=None,
+        metavar="STUDY",
+        help="store only these studies' tables and keep the others' committed ones (default: every study)",
+    )
     p.add_argument(
         "--figures",
         default="reports/figures",
@@ -348,7 +357,7 @@ def _reference(args) -> int:
     from iocbench.report.reference import reference_root, save_reference
 
     to = Path(args.to) if args.to else reference_root(args.profile)
-    print(f"manifest: {save_reference(args.profile, to, args.results)}", file=sys.stderr)
+    print(f"manifest: {save_reference(args.profile, to, args.results, args.studies)}", file=sys.stderr)
     if args.figures:
         from iocbench.report.reference import readme_figures
 

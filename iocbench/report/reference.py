@@ -4,7 +4,7 @@ Layout: ``results/reference/<profile>/<study>/table.parquet`` (the study store's
 the normal loaders read it) and ``results/reference/<profile>/MANIFEST.sha256`` (``sha256  path``
 lines, as ``sha256sum -c`` reads them) beside ``versions.json`` (the numeric stack that computed it:
 :mod:`iocbench.report.refversions`). The committed reference the README and the tests cite is
-the ``full`` profile (REFERENCE_PROFILE: >= 5 seeds per cell, so the paired verdicts can be
+the ``full`` profile (REFERENCE_PROFILE: 3 to 5 seeds per cell, so the paired verdicts can be
 significant); the quick profile is the smoke run (``iocbench reference --profile quick`` still
 writes ``results/reference/quick``).
 """
@@ -20,8 +20,9 @@ from iocbench.study import load_study, study_results
 from iocbench.study.store import parquet_safe
 
 MANIFEST = "MANIFEST.sha256"
-#: the largest committed reference table [bytes] (tests/test_reference.py checks it)
-MAX_TABLE_BYTES = 2 * 1024**2
+#: the largest committed reference table [bytes] (tests/test_reference.py checks it): the robotics study's
+#: 2700 rows, whose estimates (Theta_hat at every training instant of 10 to 20 weights) the study report draws
+MAX_TABLE_BYTES = 4 * 1024**2
 #: the profile of the committed reference (README claims table, figures, tests/test_reference.py)
 from iocbench.report.studies import REFERENCE_PROFILE, reference_root  # noqa: E402,F401 - one place
 
@@ -51,23 +52,50 @@ def slim(df):
     return out
 
 
-def save_reference(profile: str, ref_root: Path, root=None) -> Path:
+def save_reference(profile: str, ref_root: Path, root=None, studies=None) -> Path:
     """Copy the current results of every paper study of ``profile`` (current code's keys only) to
-    ``ref_root`` as compacted tables, then write the manifest; returns the manifest path."""
+    ``ref_root`` as compacted tables, then write the manifest; returns the manifest path.
+
+    ``studies``: names of the only studies whose tables are rewritten; the others' tables in
+    ``ref_root`` are kept as they are (they must exist) and listed in the manifest again, with the
+    provenance they were computed with (for a study added to the reproduction, or one whose cells alone
+    were recomputed). A study whose results are missing for some of its cells (never run, or run at
+    other code: stale keys) is refused, naming it and the count: a table without those rows would
+    decide the claims on a part of the grid.
+    """
+    import pandas as pd
+
     from iocbench.report.refversions import computed_with, write_versions
 
     ref_root = Path(ref_root)
+    names = list(study_names(profile).values())
+    if studies is not None:
+        unknown = sorted(set(studies) - set(names))
+        if unknown:
+            raise ValueError(f"studies {unknown} are not studies of the {profile} reproduction ({', '.join(names)})")
     lines = []
     frames = []
-    for name in study_names(profile).values():
-        df = study_results(load_study(name), root).drop(columns=["cell"])
-        frames.append(df)
-        if df.empty:
-            raise ValueError(f"study {name!r} has no results for the current code; run it first")
+    for name in names:
         out = ref_root / name / "table.parquet"
-        out.parent.mkdir(parents=True, exist_ok=True)
-        with atomic_path(out) as tmp:  # zstd at its strongest: the estimates' JSON dominates the size
-            parquet_safe(slim(df)).to_parquet(tmp, index=False, compression="zstd", compression_level=19)
+        if studies is not None and name not in studies:
+            if not out.is_file():
+                raise ValueError(f"study {name!r}: no committed table at {out} to keep; store it too (--studies)")
+            frames.append(pd.read_parquet(out))
+        else:
+            study = load_study(name)
+            df = study_results(study, root).drop(columns=["cell"])
+            if df.empty:
+                raise ValueError(f"study {name!r} has no results for the current code; run it first")
+            cells, stored = len(study.cells()), df["key"].nunique()
+            if stored < cells:
+                raise ValueError(
+                    f"study {name!r}: {cells - stored} of its {cells} cells have no results for the current code "
+                    f"(never run, or run at other code); run it first (iocbench run {name})"
+                )
+            frames.append(df)
+            out.parent.mkdir(parents=True, exist_ok=True)
+            with atomic_path(out) as tmp:  # zstd at its strongest: the estimates' JSON dominates the size
+                parquet_safe(slim(df)).to_parquet(tmp, index=False, compression="zstd", compression_level=19)
         lines.append(f"{sha256(out)}  {out.relative_to(ref_root).as_posix()}")
     write_versions(ref_root, computed_with(frames))
     manifest = ref_root / MANIFEST
