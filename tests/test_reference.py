@@ -49,15 +49,29 @@ def test_manifest_checksums():
     assert verify_manifest(REFERENCE_ROOT) == []
 
 
+#: the reason of a cell whose demonstrations could not be generated (iocbench.core.generate)
+DEMO_FAILURE = r"^RuntimeError: demo \d+ \(seed \d+, system [\w-]+\): forward solve failed"
+#: the columns of a cell's data: every method of one data point sees the same demonstrations
+DATA_POINT = ("system", "profile", "Ts", "N", "D_train", "D_val", "D_test", "noise", "seed", "scenario")
+
+
 def test_reference_covers_every_paper_study():
     for name in study_names(PROFILE).values():
         df = Store(name, REFERENCE_ROOT).load()
         cells = load_study(name).cells()
         assert set(df["cell_id"]) == {c.cell_id for c in cells}, name
         # every cell computed: ok, or a method that declines the cell's data (not applicable / skipped,
-        # with its reason); never failed or timed out
+        # with its reason); never failed or timed out, but where the demonstrations themselves could not
+        # be generated (the generator's forward solve failed): then every method of that data point
+        # fails with the same reason, and no method is to blame
         bad = df[~df["status"].isin(["ok", "not applicable", "skipped"])]
-        assert bad.empty, bad[["method", "status", "reason"]]
+        no_demos = bad["reason"].str.contains(DEMO_FAILURE, regex=True, na=False)
+        assert bad[~no_demos].empty, bad.loc[~no_demos, ["method", "status", "reason"]]
+        methods = df["method"].nunique()
+        for point, rows in bad[no_demos].groupby(list(DATA_POINT), dropna=False):
+            everyone = df.merge(rows[list(DATA_POINT)].drop_duplicates(), on=list(DATA_POINT))
+            assert rows["method"].nunique() == methods and len(everyone) == len(rows), (name, point)
+            assert rows["reason"].nunique() == 1, (name, point)
 
 
 @pytest.mark.slow

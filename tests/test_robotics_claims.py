@@ -188,7 +188,7 @@ def test_noise_robust_only_judges_the_robust_methods_the_study_runs():
 
 
 # -- registration and the robotics studies ----------------------------------------------------------
-@pytest.mark.parametrize("name, in_reproduction", [("robotics_quick", False), ("robotics_full", False)])
+@pytest.mark.parametrize("name, in_reproduction", [("robotics_quick", False), ("robotics_full", True)])
 def test_robotics_studies_decide_their_claims(name, in_reproduction):
     """Both decide the claims in their own report; the full profile is part of the full reproduction
     (its verdicts in the committed reference), the quick one not of the quick reproduction."""
