@@ -20,9 +20,8 @@ from iocbench.study import load_study, study_results
 from iocbench.study.store import parquet_safe
 
 MANIFEST = "MANIFEST.sha256"
-#: the largest committed reference table [bytes] (tests/test_reference.py checks it): the robotics study's
-#: 2700 rows, whose estimates (Theta_hat at every training instant of 10 to 20 weights) the study report draws
-MAX_TABLE_BYTES = 4 * 1024**2
+#: the largest committed reference table [bytes] (tests/test_reference.py checks it)
+MAX_TABLE_BYTES = 2 * 1000**2
 #: the profile of the committed reference (README claims table, figures, tests/test_reference.py)
 from iocbench.report.studies import REFERENCE_PROFILE, reference_root  # noqa: E402,F401 - one place
 
@@ -31,24 +30,57 @@ def sha256(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
+#: the system entries of a stored estimate that a reference row keeps (the rest is the system's own data)
+SYSTEM_KEYS = ("name", "class_spec", "varying")
+#: model entries no claim, figure or table reads: arrays of the fit's inner state
+MODEL_DROPPED = ("endpoints", "theta_steps", "coef", "uncertainty")
+#: per candidate of a selection line, the entries the edge rule reads (iocbench.report.claims.grids)
+CANDIDATE_KEYS = {"per_beta": ("beta", "val_error", "val_error_bound"), "runs": ("prox", "val_error")}
+#: significant digits of the numbers in a reference row's estimate (a rerun agrees to about 1e-8 at best)
+DIGITS = 12
+
+
+def _rounded(value):
+    if isinstance(value, float):
+        return float(f"{value:.{DIGITS}g}")
+    if isinstance(value, list):
+        return [_rounded(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    return value
+
+
+def slim_estimate(est: dict) -> dict:
+    """A stored estimate as the committed reference keeps it: what the report reads (t, Theta, the
+    weight names, the normalisation, the system's name and varying weight, the model's coefficients and
+    selection tables) with its numbers to :data:`DIGITS` significant digits. Dropped: the pointwise
+    uncertainty band, the parameters and diagnostics (the row's ``method_params`` and columns hold
+    them), the system's own data and the model's inner arrays (:data:`MODEL_DROPPED`)."""
+    est = {k: v for k, v in est.items() if k not in ("parameters", "diagnostics")}
+    if isinstance(est.get("uncertainty"), dict):
+        est["uncertainty"] = {k: v for k, v in est["uncertainty"].items() if k != "band"}
+    if isinstance(est.get("system"), dict):
+        est["system"] = {k: est["system"][k] for k in SYSTEM_KEYS if k in est["system"]}
+    if isinstance(est.get("model"), dict):
+        model = {k: v for k, v in est["model"].items() if k not in MODEL_DROPPED}
+        for key, keep in CANDIDATE_KEYS.items():
+            if isinstance(model.get(key), list):
+                model[key] = [{k: c[k] for k in keep if k in c} if isinstance(c, dict) else c for c in model[key]]
+        est["model"] = model
+    return _rounded(est)
+
+
 def slim(df):
-    """The rows as the committed reference keeps them: without what no claim, figure or table reads and
-    that would double the size (the pointwise uncertainty band of each time-varying estimate,
-    ``estimate.uncertainty.band``, and the ``unc_std`` column; the coverage columns ``unc_*`` stay)."""
+    """The rows as the committed reference keeps them: the estimates slimmed (:func:`slim_estimate`) and
+    without the ``unc_std`` column (the coverage columns ``unc_*`` stay)."""
     import json
 
-    def drop_band(text):
-        if not isinstance(text, str):
-            return text
-        est = json.loads(text)
-        if isinstance(est.get("uncertainty"), dict) and "band" in est["uncertainty"]:
-            est["uncertainty"].pop("band")
-            return json.dumps(est, sort_keys=True)
-        return text
+    def text(value):
+        return json.dumps(slim_estimate(json.loads(value)), sort_keys=True) if isinstance(value, str) else value
 
     out = df.drop(columns=[c for c in ("unc_std",) if c in df.columns])
     if "estimate" in out.columns:
-        out = out.assign(estimate=out["estimate"].map(drop_band))
+        out = out.assign(estimate=out["estimate"].map(text))
     return out
 
 
